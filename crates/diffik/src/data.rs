@@ -1,0 +1,31 @@
+use nalgebra::Matrix6xX;
+
+use crate::spatial::SE3;
+use crate::Model;
+
+/// Per-query workspace of a [`Model`]: joint poses and the Jacobian buffer.
+///
+/// Made once by [`Model::data`] and reused; no query allocates. A `Data`
+/// belongs to the model that made it; give each thread its own.
+#[derive(Debug, Clone)]
+pub struct Data {
+    /// World pose of each joint's internal (axis-aligned) frame after the
+    /// last forward-kinematics call.
+    pub(crate) joint_poses: Vec<SE3>,
+    /// The last Jacobian computed, `6 x nv`.
+    pub(crate) jacobian: Matrix6xX<f64>,
+}
+
+impl Data {
+    pub(crate) fn new(model: &Model) -> Self {
+        Self {
+            joint_poses: vec![SE3::identity(); model.nq()],
+            jacobian: Matrix6xX::zeros(model.nv()),
+        }
+    }
+
+    /// The last Jacobian computed (`6 x nv`, rows `[v; w]`).
+    pub fn jacobian(&self) -> &Matrix6xX<f64> {
+        &self.jacobian
+    }
+}

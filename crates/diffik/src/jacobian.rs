@@ -1,0 +1,118 @@
+//! Geometric and analytical Jacobians, `6 x nv`, rows `[v; w]`.
+
+use nalgebra::{Matrix6xX, Vector3};
+
+use crate::error::{Error, Result};
+use crate::model::{FrameId, JointKind};
+use crate::spatial::{euler_rate_matrix_inverse, matrix_to_euler, EulerConvention};
+use crate::{Data, Model};
+
+/// In which frame a Jacobian expresses the tip's velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Reference {
+    /// Velocity of the frame's origin and angular velocity, both in base
+    /// axes (the J of the lecture notes; Pinocchio's LOCAL_WORLD_ALIGNED).
+    #[default]
+    World,
+    /// The same twist in the frame's own axes (Modern Robotics' body Jacobian).
+    Body,
+    /// The twist at the base origin, in base axes (Modern Robotics' space
+    /// Jacobian; Pinocchio's WORLD).
+    Space,
+}
+
+impl Reference {
+    /// Parses "world", "body" or "space"; the error lists them.
+    pub fn parse(name: &str) -> Result<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "world" => Ok(Self::World),
+            "body" | "local" => Ok(Self::Body),
+            "space" => Ok(Self::Space),
+            _ => Err(Error::UnknownName {
+                kind: "reference",
+                name: name.to_string(),
+                available: vec!["world".into(), "body".into(), "space".into()],
+            }),
+        }
+    }
+}
+
+impl Model {
+    /// Jacobian of the tip frame at `q`, `6 x nv`.
+    pub fn jacobian<'d>(&self, data: &'d mut Data, q: &[f64], reference: Reference) -> Result<&'d Matrix6xX<f64>> {
+        self.frame_jacobian(data, q, self.tip, reference)
+    }
+
+    /// Jacobian of `frame` at `q`, `6 x nv`; columns of joints that do not
+    /// move the frame are zero.
+    pub fn frame_jacobian<'d>(
+        &self,
+        data: &'d mut Data,
+        q: &[f64],
+        frame: FrameId,
+        reference: Reference,
+    ) -> Result<&'d Matrix6xX<f64>> {
+        self.check_configuration(q)?;
+        self.check_data(data)?;
+        self.check_frame(frame)?;
+        self.fk_joints(data, q, self.joints_moving(frame));
+        self.jacobian_from_poses(data, frame, reference);
+        Ok(&data.jacobian)
+    }
+
+    /// Analytical Jacobian of `frame`: rows `[v; a_dot]` with `a` the Euler
+    /// angles of the frame's orientation, so `[p_dot; a_dot] = J_A q_dot`.
+    /// Fails at gimbal lock, where the rate map is singular.
+    pub fn analytical_jacobian<'d>(
+        &self,
+        data: &'d mut Data,
+        q: &[f64],
+        frame: FrameId,
+        convention: EulerConvention,
+    ) -> Result<&'d Matrix6xX<f64>> {
+        self.frame_jacobian(data, q, frame, Reference::World)?;
+        let pose = self.frame_pose_unchecked(data, frame);
+        let angles = matrix_to_euler(&pose.rotation, convention);
+        let e_inv = euler_rate_matrix_inverse(&angles, convention)?;
+        for mut col in data.jacobian.column_iter_mut() {
+            let w = Vector3::new(col[3], col[4], col[5]);
+            let rates = e_inv * w;
+            col[3] = rates[0];
+            col[4] = rates[1];
+            col[5] = rates[2];
+        }
+        Ok(&data.jacobian)
+    }
+
+    /// Fills `data.jacobian` from the joint poses already in `data`.
+    pub(crate) fn jacobian_from_poses(&self, data: &mut Data, frame: FrameId, reference: Reference) {
+        let moving = self.joints_moving(frame);
+        let p = self.frame_pose_unchecked(data, frame);
+        let tip = p.translation;
+        let jac = &mut data.jacobian;
+        for i in 0..moving {
+            let t = &data.joint_poses[i];
+            let z = Vector3::new(t.rotation[(0, 2)], t.rotation[(1, 2)], t.rotation[(2, 2)]);
+            let (v, w) = match self.joints[i].kind {
+                JointKind::Revolute | JointKind::Continuous => (z.cross(&(tip - t.translation)), z),
+                JointKind::Prismatic => (z, Vector3::zeros()),
+                JointKind::Helical { pitch } => (z.cross(&(tip - t.translation)) + z * pitch, z),
+            };
+            let (v, w) = match reference {
+                Reference::World => (v, w),
+                Reference::Body => (p.rotation.tr_mul(&v), p.rotation.tr_mul(&w)),
+                Reference::Space => (v + tip.cross(&w), w),
+            };
+            let mut col = jac.column_mut(i);
+            col[0] = v.x;
+            col[1] = v.y;
+            col[2] = v.z;
+            col[3] = w.x;
+            col[4] = w.y;
+            col[5] = w.z;
+        }
+        for i in moving..self.nv() {
+            jac.column_mut(i).fill(0.0);
+        }
+    }
+}

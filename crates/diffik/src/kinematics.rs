@@ -1,0 +1,138 @@
+//! Forward kinematics: the pose of any frame in the base frame.
+
+use crate::error::{check_vector, Error, Result};
+use crate::model::{FrameId, JointKind};
+use crate::spatial::SE3;
+use crate::{Data, Model};
+
+impl Model {
+    /// Checks that `q` has `nq` finite values.
+    pub fn check_configuration(&self, q: &[f64]) -> Result<()> {
+        check_vector("joint values", q, self.nq()).map_err(|e| match e {
+            Error::NonFinite { index, value, .. } => Error::NonFinite {
+                what: format!("q (joint '{}')", self.joints[index].name),
+                index,
+                value,
+            },
+            other => other,
+        })
+    }
+
+    /// Checks that `data` was made by a model of this size.
+    pub(crate) fn check_data(&self, data: &Data) -> Result<()> {
+        if data.joint_poses.len() != self.nq() || data.jacobian.ncols() != self.nv() {
+            return Err(Error::invalid(
+                "data",
+                format!(
+                    "this Data was made for a model with {} joints, not this one with {}; use model.data()",
+                    data.joint_poses.len(),
+                    self.nq()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    pub(crate) fn check_frame(&self, frame: FrameId) -> Result<()> {
+        if frame.0 >= self.frames.len() {
+            return Err(Error::invalid(
+                "frame id",
+                format!("{} is not a frame of this model, which has {}", frame.0, self.frames.len()),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Poses of the first `count` joint frames into `data`; no checks.
+    #[inline]
+    pub(crate) fn fk_joints(&self, data: &mut Data, q: &[f64], count: usize) {
+        let mut t = SE3::identity();
+        for i in 0..count {
+            t = if i == 0 { self.placements[0] } else { t.mul(&self.placements[i]) };
+            let qi = q[i];
+            match self.joints[i].kind {
+                JointKind::Revolute | JointKind::Continuous => rotate_z(&mut t, qi),
+                JointKind::Prismatic => translate_z(&mut t, qi),
+                JointKind::Helical { pitch } => {
+                    translate_z(&mut t, pitch * qi);
+                    rotate_z(&mut t, qi);
+                }
+            }
+            data.joint_poses[i] = t;
+        }
+    }
+
+    /// Number of joints that move `frame`.
+    #[inline]
+    pub(crate) fn joints_moving(&self, frame: FrameId) -> usize {
+        self.frames[frame.0].parent_joint.map_or(0, |j| j + 1)
+    }
+
+    /// Pose of `frame` from the joint poses in `data`; no checks.
+    #[inline]
+    pub(crate) fn frame_pose_unchecked(&self, data: &Data, frame: FrameId) -> SE3 {
+        let f = &self.frames[frame.0];
+        match f.parent_joint {
+            Some(j) => data.joint_poses[j].mul(&f.offset),
+            None => f.offset,
+        }
+    }
+
+    /// Forward kinematics of every joint; then [`Model::frame_pose`] reads
+    /// any frame without recomputing.
+    pub fn forward_kinematics(&self, data: &mut Data, q: &[f64]) -> Result<()> {
+        self.check_configuration(q)?;
+        self.check_data(data)?;
+        self.fk_joints(data, q, self.nq());
+        Ok(())
+    }
+
+    /// Pose of `frame` in the base frame after [`Model::forward_kinematics`].
+    pub fn frame_pose(&self, data: &Data, frame: FrameId) -> Result<SE3> {
+        self.check_frame(frame)?;
+        self.check_data(data)?;
+        Ok(self.frame_pose_unchecked(data, frame))
+    }
+
+    /// Pose of the tip frame in the base frame at configuration `q`.
+    pub fn fk(&self, data: &mut Data, q: &[f64]) -> Result<SE3> {
+        self.fk_frame(data, q, self.tip)
+    }
+
+    /// Pose of `frame` in the base frame at configuration `q`.
+    pub fn fk_frame(&self, data: &mut Data, q: &[f64], frame: FrameId) -> Result<SE3> {
+        self.check_configuration(q)?;
+        self.check_data(data)?;
+        self.check_frame(frame)?;
+        self.fk_joints(data, q, self.joints_moving(frame));
+        Ok(self.frame_pose_unchecked(data, frame))
+    }
+
+    /// Poses of all frames, in [`Model::frames`] order, into `out`.
+    pub fn fk_all(&self, data: &mut Data, q: &[f64], out: &mut Vec<SE3>) -> Result<()> {
+        self.forward_kinematics(data, q)?;
+        out.clear();
+        out.extend((0..self.frames.len()).map(|i| self.frame_pose_unchecked(data, FrameId(i))));
+        Ok(())
+    }
+}
+
+/// t <- t * Rz(q)
+#[inline(always)]
+fn rotate_z(t: &mut SE3, q: f64) {
+    let (s, c) = q.sin_cos();
+    let r = &mut t.rotation;
+    for row in 0..3 {
+        let a = r[(row, 0)];
+        let b = r[(row, 1)];
+        r[(row, 0)] = c * a + s * b;
+        r[(row, 1)] = c * b - s * a;
+    }
+}
+
+/// t <- t * Tz(d)
+#[inline(always)]
+fn translate_z(t: &mut SE3, d: f64) {
+    let z = t.rotation.column(2).into_owned();
+    t.translation += z * d;
+}

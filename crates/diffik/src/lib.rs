@@ -1,0 +1,35 @@
+//! diffik: Jacobian-based robot kinematics and Cartesian control.
+//!
+//! A [`Model`] is an immutable serial chain loaded from URDF, a DH table,
+//! screw axes, code ([`ModelBuilder`]) or a built-in ([`robots`]). Each query
+//! gets its own [`Data`] workspace, made once by [`Model::data`]:
+//!
+//! ```
+//! use diffik::{robots, Reference};
+//! let robot = robots::panda()?;
+//! let mut data = robot.data();
+//! let q = robot.neutral();
+//! let pose = robot.fk(&mut data, &q)?;                       // tip in the base frame
+//! let j = robot.jacobian(&mut data, &q, Reference::World)?;  // 6 x 7, rows [v; w]
+//! assert_eq!(j.ncols(), 7);
+//! assert!(pose.translation.z > 0.0);
+//! # Ok::<(), diffik::Error>(())
+//! ```
+//!
+//! Units are SI (m, rad); twists are `[v; w]` and wrenches `[f; m]`.
+
+pub mod batch;
+mod data;
+pub mod error;
+pub mod jacobian;
+pub mod kinematics;
+pub mod model;
+pub mod spatial;
+
+pub use data::Data;
+pub use error::{Error, Result};
+pub use jacobian::Reference;
+pub use model::{
+    robots, DhConvention, DhRow, Frame, FrameId, Joint, JointKind, Limits, Model, ModelBuilder, ScrewAxis, UrdfOptions,
+};
+pub use spatial::SE3;

@@ -1,0 +1,196 @@
+use nalgebra::{Matrix3, Vector3};
+
+use super::{Frame, FrameId, Joint, JointKind, Model};
+use crate::error::{check_finite, Error, Result};
+use crate::spatial::SE3;
+
+/// Position, velocity and effort limits of one joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Lower position limit (rad or m).
+    pub lower: f64,
+    /// Upper position limit (rad or m).
+    pub upper: f64,
+    /// Velocity limit (rad/s or m/s); `+inf` for none.
+    pub velocity: f64,
+    /// Effort limit (N·m or N); `+inf` for none.
+    pub effort: f64,
+}
+
+impl Limits {
+    /// Position limits only.
+    pub fn position(lower: f64, upper: f64) -> Self {
+        Self { lower, upper, velocity: f64::INFINITY, effort: f64::INFINITY }
+    }
+
+    /// No limits at all (continuous joints).
+    pub fn none() -> Self {
+        Self::position(f64::NEG_INFINITY, f64::INFINITY)
+    }
+}
+
+/// Builds a [`Model`] joint by joint with URDF semantics: a joint's
+/// `origin` places it in its parent link's frame, its `axis` is expressed in
+/// its own frame, and its child link's frame is `origin * motion(q)`.
+///
+/// ```
+/// use diffik::{ModelBuilder, JointKind, Limits, SE3};
+/// let mut b = ModelBuilder::new("arm", "base");
+/// b.joint("j1", JointKind::Revolute, "base", "link1", SE3::identity(), [0.0, 0.0, 1.0], Limits::position(-3.0, 3.0))?;
+/// b.frame("tool", "link1", SE3::from_xyz_rpy([0.5, 0.0, 0.0], [0.0; 3]))?;
+/// let model = b.build("tool")?;
+/// assert_eq!(model.nq(), 1);
+/// # Ok::<(), diffik::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct ModelBuilder {
+    name: String,
+    joints: Vec<Joint>,
+    placements: Vec<SE3>,
+    frames: Vec<Frame>,
+}
+
+impl ModelBuilder {
+    /// A chain named `name` whose base frame is `base_link`.
+    pub fn new(name: &str, base_link: &str) -> Self {
+        let base = Frame { name: base_link.to_string(), parent_joint: None, offset: SE3::identity() };
+        Self { name: name.to_string(), joints: Vec::new(), placements: Vec::new(), frames: vec![base] }
+    }
+
+    fn find(&self, name: &str) -> Result<&Frame> {
+        self.frames.iter().find(|f| f.name == name).ok_or_else(|| Error::UnknownName {
+            kind: "link",
+            name: name.to_string(),
+            available: self.frames.iter().map(|f| f.name.clone()).collect(),
+        })
+    }
+
+    fn check_new_name(&self, name: &str) -> Result<()> {
+        if self.frames.iter().any(|f| f.name == name) {
+            return Err(Error::invalid("frame name", format!("'{name}' is used twice; names must be unique")));
+        }
+        Ok(())
+    }
+
+    /// Adds a moving joint after `parent_link`, which must be the last
+    /// link of the chain so far (or a frame fixed to it).
+    #[allow(clippy::too_many_arguments)]
+    pub fn joint(
+        &mut self,
+        name: &str,
+        kind: JointKind,
+        parent_link: &str,
+        child_link: &str,
+        origin: SE3,
+        axis: [f64; 3],
+        limits: Limits,
+    ) -> Result<&mut Self> {
+        if self.joints.iter().any(|j| j.name == name) {
+            return Err(Error::invalid("joint name", format!("'{name}' is used twice; names must be unique")));
+        }
+        self.check_new_name(child_link)?;
+        let parent = self.find(parent_link)?.clone();
+        let last = self.joints.len().checked_sub(1);
+        if parent.parent_joint != last {
+            let tail = self.frames.iter().filter(|f| f.parent_joint == last).map(|f| f.name.clone());
+            return Err(Error::invalid(
+                "parent link",
+                format!(
+                    "joint '{name}' hangs from '{parent_link}', which is not at the end of the chain; \
+                     a serial chain continues from one of: {}",
+                    tail.collect::<Vec<_>>().join(", ")
+                ),
+            ));
+        }
+        check_finite(&format!("axis of joint '{name}'"), &axis)?;
+        check_finite(&format!("origin of joint '{name}'"), origin.translation.as_slice())?;
+        check_finite(&format!("origin of joint '{name}'"), origin.rotation.as_slice())?;
+        let axis = Vector3::from(axis);
+        let norm = axis.norm();
+        if norm < 1e-12 {
+            return Err(Error::invalid(
+                "joint axis",
+                format!("joint '{name}' has a zero axis; give a non-zero direction such as [0, 0, 1]"),
+            ));
+        }
+        let axis = axis / norm;
+        let limits = match kind {
+            JointKind::Continuous => Limits { lower: f64::NEG_INFINITY, upper: f64::INFINITY, ..limits },
+            _ => limits,
+        };
+        if limits.lower.is_nan() || limits.upper.is_nan() || limits.lower > limits.upper {
+            return Err(Error::invalid(
+                "joint limits",
+                format!(
+                    "joint '{name}' has lower = {} and upper = {}; lower must not exceed upper",
+                    limits.lower, limits.upper
+                ),
+            ));
+        }
+        if let JointKind::Helical { pitch } = kind {
+            if !pitch.is_finite() {
+                return Err(Error::invalid("pitch", format!("joint '{name}' has pitch {pitch}; it must be finite")));
+            }
+        }
+        let align = z_to(&axis);
+        self.placements.push(parent.offset.mul(&origin).mul(&SE3::new(align, Vector3::zeros())));
+        self.joints.push(Joint {
+            name: name.to_string(),
+            child_link: child_link.to_string(),
+            kind,
+            axis,
+            lower: limits.lower,
+            upper: limits.upper,
+            velocity: limits.velocity,
+            effort: limits.effort,
+        });
+        self.frames.push(Frame {
+            name: child_link.to_string(),
+            parent_joint: Some(self.joints.len() - 1),
+            offset: SE3::new(align.transpose(), Vector3::zeros()),
+        });
+        Ok(self)
+    }
+
+    /// Adds a frame fixed to an existing frame (a URDF fixed joint, or a tool).
+    pub fn frame(&mut self, name: &str, parent: &str, offset: SE3) -> Result<&mut Self> {
+        self.check_new_name(name)?;
+        check_finite(&format!("offset of frame '{name}'"), offset.translation.as_slice())?;
+        check_finite(&format!("offset of frame '{name}'"), offset.rotation.as_slice())?;
+        let parent = self.find(parent)?.clone();
+        self.frames.push(Frame {
+            name: name.to_string(),
+            parent_joint: parent.parent_joint,
+            offset: parent.offset.mul(&offset),
+        });
+        Ok(self)
+    }
+
+    /// Finishes the model with `tip` as its end-effector frame.
+    pub fn build(&self, tip: &str) -> Result<Model> {
+        let tip = self.find(tip).map_err(|e| match e {
+            Error::UnknownName { name, available, .. } => Error::UnknownName { kind: "tip", name, available },
+            other => other,
+        })?;
+        let index = self.frames.iter().position(|f| f.name == tip.name).unwrap_or(0);
+        Ok(Model {
+            name: self.name.clone(),
+            joints: self.joints.clone(),
+            placements: self.placements.clone(),
+            frames: self.frames.clone(),
+            tip: FrameId(index),
+        })
+    }
+}
+
+/// A rotation taking the z axis onto the unit vector `a` (the smallest one).
+fn z_to(a: &Vector3<f64>) -> Matrix3<f64> {
+    let c = a.z;
+    if c < -1.0 + 1e-12 {
+        // a = -z: half a turn about x.
+        return Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0);
+    }
+    let k = Vector3::new(-a.y, a.x, 0.0); // z x a
+    let kx = k.cross_matrix();
+    Matrix3::identity() + kx + kx * kx / (1.0 + c)
+}

@@ -1,0 +1,24 @@
+use crate::spatial::SE3;
+
+/// Index of a frame of a [`crate::Model`], resolved once by name with
+/// [`crate::Model::frame_id`] and valid for that model only.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct FrameId(pub(crate) usize);
+
+impl FrameId {
+    /// Position of the frame in [`crate::Model::frames`].
+    pub fn index(&self) -> usize {
+        self.0
+    }
+}
+
+/// A named frame rigidly attached to the base or to the output of a joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Frame name: a link name, or a name given to a tool frame.
+    pub name: String,
+    /// Index of the last joint that moves this frame; `None` for the base.
+    pub parent_joint: Option<usize>,
+    /// Placement in the parent joint's internal (axis-aligned) frame.
+    pub(crate) offset: SE3,
+}

@@ -1,0 +1,198 @@
+//! The robot description: an immutable serial chain of joints with named
+//! frames, built from URDF, DH tables, screw axes, code, or the built-ins.
+
+mod builder;
+mod dh;
+mod frame;
+mod joint;
+mod rng;
+pub mod robots;
+mod screws;
+mod urdf;
+
+pub use builder::{Limits, ModelBuilder};
+pub use dh::{DhConvention, DhRow};
+pub use frame::{Frame, FrameId};
+pub use joint::{Joint, JointKind};
+pub(crate) use rng::Rng;
+pub use screws::ScrewAxis;
+pub use urdf::UrdfOptions;
+
+use crate::error::{Error, Result};
+use crate::spatial::SE3;
+use crate::Data;
+
+/// A robot: a serial chain of `nq` one-degree-of-freedom joints from a base
+/// frame to a tip frame, with every link frame along it.
+///
+/// Immutable once built and `Send + Sync`: share one `Model` between threads
+/// and give each query its own [`Data`] from [`Model::data`].
+///
+/// Internally each joint moves about (or along) the z axis of its own frame;
+/// the placements fold the fixed joints and the rotation that takes z to the
+/// joint axis, so forward kinematics is one 3x4 product per joint.
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub(crate) name: String,
+    pub(crate) joints: Vec<Joint>,
+    /// Placement of joint i's internal frame in joint i-1's (or the base's).
+    pub(crate) placements: Vec<SE3>,
+    pub(crate) frames: Vec<Frame>,
+    pub(crate) tip: FrameId,
+}
+
+impl Model {
+    /// Robot name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Number of joint values in a configuration.
+    pub fn nq(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Number of velocity variables (equal to `nq` for these joints).
+    pub fn nv(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// The moving joints, base to tip.
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+
+    /// Joint names, base to tip.
+    pub fn joint_names(&self) -> Vec<String> {
+        self.joints.iter().map(|j| j.name.clone()).collect()
+    }
+
+    /// Every frame: the base first, then link and tool frames.
+    pub fn frames(&self) -> &[Frame] {
+        &self.frames
+    }
+
+    /// Frame names, in [`Model::frames`] order.
+    pub fn frame_names(&self) -> Vec<String> {
+        self.frames.iter().map(|f| f.name.clone()).collect()
+    }
+
+    /// The tip (end-effector) frame that `fk` and `jacobian` use by default.
+    pub fn tip(&self) -> FrameId {
+        self.tip
+    }
+
+    /// The base frame (always frame 0).
+    pub fn base(&self) -> FrameId {
+        FrameId(0)
+    }
+
+    /// Resolves a frame name; the error lists the names that exist.
+    pub fn frame_id(&self, name: &str) -> Result<FrameId> {
+        self.frames
+            .iter()
+            .position(|f| f.name == name)
+            .map(FrameId)
+            .ok_or_else(|| Error::UnknownName {
+                kind: "frame",
+                name: name.to_string(),
+                available: self.frame_names(),
+            })
+    }
+
+    /// The frame behind an id.
+    pub fn frame(&self, id: FrameId) -> &Frame {
+        &self.frames[id.0.min(self.frames.len() - 1)]
+    }
+
+    /// Lower position limits (`-inf` for continuous joints).
+    pub fn lower(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.lower).collect()
+    }
+
+    /// Upper position limits (`+inf` for continuous joints).
+    pub fn upper(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.upper).collect()
+    }
+
+    /// Velocity limits (`+inf` where none is given).
+    pub fn velocity_limit(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.velocity).collect()
+    }
+
+    /// Effort limits (`+inf` where none is given).
+    pub fn effort_limit(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.effort).collect()
+    }
+
+    /// A fresh workspace for queries on this model.
+    pub fn data(&self) -> Data {
+        Data::new(self)
+    }
+
+    /// The neutral configuration: 0 for each joint whose limits contain it,
+    /// otherwise the middle of its limits.
+    pub fn neutral(&self) -> Vec<f64> {
+        self.joints
+            .iter()
+            .map(|j| if j.lower <= 0.0 && 0.0 <= j.upper { 0.0 } else { 0.5 * (j.lower + j.upper) })
+            .collect()
+    }
+
+    /// `count` configurations drawn uniformly within the limits, row-major
+    /// `(count, nq)`. Unlimited angular joints are drawn in `[-pi, pi]`,
+    /// unlimited prismatic ones in `[-1, 1]` m. Deterministic in `seed`.
+    pub fn random_configurations(&self, count: usize, seed: u64) -> Vec<f64> {
+        let mut rng = Rng::new(seed);
+        let bounds: Vec<(f64, f64)> = self.joints.iter().map(sampling_bounds).collect();
+        let mut out = Vec::with_capacity(count * self.nq());
+        for _ in 0..count {
+            for &(lo, hi) in &bounds {
+                out.push(lo + (hi - lo) * rng.next_f64());
+            }
+        }
+        out
+    }
+
+    /// True when every value is within its joint's limits (continuous joints
+    /// always are).
+    pub fn within_limits(&self, q: &[f64]) -> bool {
+        q.len() == self.nq() && self.joints.iter().zip(q).all(|(j, &v)| j.lower <= v && v <= j.upper)
+    }
+
+    /// A copy of this model whose tip is `frame` followed by the fixed
+    /// `tool` transform; the new tip frame is named `tool_name`.
+    pub fn with_tool(&self, tool_name: &str, tool: SE3) -> Result<Model> {
+        if self.frames.iter().any(|f| f.name == tool_name) {
+            return Err(Error::invalid(
+                "tool name",
+                format!("a frame named '{tool_name}' exists already; choose another name"),
+            ));
+        }
+        let tip = &self.frames[self.tip.0];
+        let frame = Frame {
+            name: tool_name.to_string(),
+            parent_joint: tip.parent_joint,
+            offset: tip.offset.mul(&tool),
+        };
+        let mut m = self.clone();
+        m.frames.push(frame);
+        m.tip = FrameId(m.frames.len() - 1);
+        Ok(m)
+    }
+
+    /// A copy of this model with another frame as its tip.
+    pub fn with_tip(&self, frame: &str) -> Result<Model> {
+        let id = self.frame_id(frame)?;
+        let mut m = self.clone();
+        m.tip = id;
+        Ok(m)
+    }
+}
+
+fn sampling_bounds(j: &Joint) -> (f64, f64) {
+    let default = if j.kind.is_angular() { std::f64::consts::PI } else { 1.0 };
+    let lo = if j.lower.is_finite() { j.lower } else { -default };
+    let hi = if j.upper.is_finite() { j.upper } else { default };
+    (lo, hi)
+}

@@ -1,0 +1,234 @@
+//! Loading a chain from URDF text with urdf-rs.
+//!
+//! Revolute, continuous, prismatic and fixed joints are supported. Floating,
+//! planar and spherical joints, and mimic joints, are refused when they lie
+//! on the chosen chain; elsewhere in a tree they are ignored.
+
+use std::collections::{HashMap, VecDeque};
+use std::path::Path;
+
+use super::{JointKind, Limits, Model, ModelBuilder};
+use crate::error::{Error, Result};
+use crate::spatial::SE3;
+
+/// Which chain of a URDF tree to load.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct UrdfOptions {
+    /// Base link; the tree's root when `None`.
+    pub base: Option<String>,
+    /// Tip link; the single leaf below `base` when `None`.
+    pub tip: Option<String>,
+}
+
+impl Model {
+    /// Loads the chain from `base` to `tip` of a URDF file.
+    pub fn from_urdf_file(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<Model> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::Urdf(format!("cannot read '{}': {e}", path.display())))?;
+        Self::from_urdf_str(&text, options)
+    }
+
+    /// Loads the chain from `base` to `tip` of URDF text.
+    pub fn from_urdf_str(text: &str, options: &UrdfOptions) -> Result<Model> {
+        let robot = urdf_rs::read_from_string(text).map_err(|e| Error::Urdf(format!("cannot parse the XML: {e}")))?;
+        Tree::new(&robot)?.chain(options)
+    }
+}
+
+struct Tree<'a> {
+    robot: &'a urdf_rs::Robot,
+    /// child link -> index of its parent joint
+    parent_of: HashMap<&'a str, usize>,
+    /// parent link -> indices of its child joints, in file order
+    children: HashMap<&'a str, Vec<usize>>,
+    links: Vec<&'a str>,
+}
+
+impl<'a> Tree<'a> {
+    fn new(robot: &'a urdf_rs::Robot) -> Result<Self> {
+        let links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
+        let mut parent_of = HashMap::new();
+        let mut children: HashMap<&str, Vec<usize>> = HashMap::new();
+        for (i, j) in robot.joints.iter().enumerate() {
+            for end in [&j.parent.link, &j.child.link] {
+                if !links.contains(&end.as_str()) {
+                    return Err(Error::Urdf(format!(
+                        "joint '{}' refers to link '{end}', which is not defined; links: {}",
+                        j.name,
+                        links.join(", ")
+                    )));
+                }
+            }
+            if let Some(&other) = parent_of.get(j.child.link.as_str()) {
+                let other: &urdf_rs::Joint = &robot.joints[other];
+                return Err(Error::Urdf(format!(
+                    "link '{}' is the child of both '{}' and '{}'; a URDF must be a tree",
+                    j.child.link, other.name, j.name
+                )));
+            }
+            parent_of.insert(j.child.link.as_str(), i);
+            children.entry(j.parent.link.as_str()).or_default().push(i);
+        }
+        Ok(Self { robot, parent_of, children, links })
+    }
+
+    fn unknown(&self, kind: &'static str, name: &str) -> Error {
+        Error::UnknownName { kind, name: name.to_string(), available: self.links.iter().map(|s| s.to_string()).collect() }
+    }
+
+    fn root(&self) -> Result<&'a str> {
+        let roots: Vec<&str> = self.links.iter().copied().filter(|l| !self.parent_of.contains_key(l)).collect();
+        match roots.as_slice() {
+            [one] => Ok(one),
+            [] => Err(Error::Urdf("no root link: the joints form a cycle".into())),
+            many => Err(Error::Urdf(format!("several root links ({}); pass base= to choose one", many.join(", ")))),
+        }
+    }
+
+    /// Links below `base` with no child joints.
+    fn leaves_below(&self, base: &'a str) -> Vec<&'a str> {
+        let mut leaves = Vec::new();
+        let mut queue = VecDeque::from([base]);
+        while let Some(link) = queue.pop_front() {
+            match self.children.get(link) {
+                Some(js) if !js.is_empty() => {
+                    queue.extend(js.iter().map(|&j| self.robot.joints[j].child.link.as_str()))
+                }
+                _ => leaves.push(link),
+            }
+        }
+        leaves
+    }
+
+    fn chain(&self, options: &UrdfOptions) -> Result<Model> {
+        let base = match &options.base {
+            Some(b) => *self.links.iter().find(|l| **l == b.as_str()).ok_or_else(|| self.unknown("base link", b))?,
+            None => self.root()?,
+        };
+        let tip = match &options.tip {
+            Some(t) => *self.links.iter().find(|l| **l == t.as_str()).ok_or_else(|| self.unknown("tip link", t))?,
+            None => match self.leaves_below(base).as_slice() {
+                [one] => *one,
+                many => {
+                    return Err(Error::InvalidParameter {
+                        name: "tip".into(),
+                        reason: format!(
+                            "the tree below '{base}' has {} leaves; pass tip= with one of: {}",
+                            many.len(),
+                            many.join(", ")
+                        ),
+                    })
+                }
+            },
+        };
+        // Walk up from the tip to the base.
+        let mut path = Vec::new();
+        let mut link = tip;
+        while link != base {
+            match self.parent_of.get(link) {
+                Some(&j) => {
+                    path.push(j);
+                    link = self.robot.joints[j].parent.link.as_str();
+                }
+                None => {
+                    return Err(Error::InvalidParameter {
+                        name: "tip".into(),
+                        reason: format!(
+                            "link '{tip}' is not below base '{base}'; links below it: {}",
+                            self.below(base).join(", ")
+                        ),
+                    })
+                }
+            }
+        }
+        path.reverse();
+
+        let mut b = ModelBuilder::new(&self.robot.name, base);
+        for &j in &path {
+            self.add_joint(&mut b, &self.robot.joints[j])?;
+        }
+        // Frames fixed to the chain but off it (a hand, a TCP, sensors).
+        let mut queue: VecDeque<&str> = VecDeque::from([base]);
+        queue.extend(path.iter().map(|&j| self.robot.joints[j].child.link.as_str()));
+        let on_path: Vec<usize> = path.clone();
+        while let Some(link) = queue.pop_front() {
+            for &j in self.children.get(link).map(|v| v.as_slice()).unwrap_or(&[]) {
+                let joint = &self.robot.joints[j];
+                if on_path.contains(&j) || joint.joint_type != urdf_rs::JointType::Fixed {
+                    continue;
+                }
+                b.frame(&joint.child.link, link, pose(&joint.origin))?;
+                queue.push_back(joint.child.link.as_str());
+            }
+        }
+        b.build(tip)
+    }
+
+    fn below(&self, base: &'a str) -> Vec<&'a str> {
+        let mut out = Vec::new();
+        let mut queue = VecDeque::from([base]);
+        while let Some(link) = queue.pop_front() {
+            out.push(link);
+            if let Some(js) = self.children.get(link) {
+                queue.extend(js.iter().map(|&j| self.robot.joints[j].child.link.as_str()));
+            }
+        }
+        out
+    }
+
+    fn add_joint(&self, b: &mut ModelBuilder, j: &urdf_rs::Joint) -> Result<()> {
+        use urdf_rs::JointType as T;
+        let origin = pose(&j.origin);
+        let (parent, child) = (j.parent.link.as_str(), j.child.link.as_str());
+        if let Some(m) = &j.mimic {
+            return Err(Error::Urdf(format!(
+                "joint '{}' on the chain mimics '{}'; mimic joints are not supported on a chain \
+                 (choose base/tip so that the chain avoids it)",
+                j.name, m.joint
+            )));
+        }
+        let kind = match &j.joint_type {
+            T::Fixed => {
+                b.frame(child, parent, origin)?;
+                return Ok(());
+            }
+            T::Revolute => JointKind::Revolute,
+            T::Continuous => JointKind::Continuous,
+            T::Prismatic => JointKind::Prismatic,
+            other => {
+                return Err(Error::Urdf(format!(
+                    "joint '{}' is of type {other:?}, which is not supported on a chain; \
+                     supported: revolute, continuous, prismatic, fixed",
+                    j.name
+                )))
+            }
+        };
+        let l = &j.limit;
+        let positive_or_inf = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
+        let limits = Limits {
+            lower: l.lower,
+            upper: l.upper,
+            velocity: positive_or_inf(l.velocity),
+            effort: positive_or_inf(l.effort),
+        };
+        if kind != JointKind::Continuous && !(l.lower < l.upper) {
+            return Err(Error::Urdf(format!(
+                "joint '{}' ({}) has <limit lower=\"{}\" upper=\"{}\">; a {} joint needs lower < upper \
+                 (use type=\"continuous\" for a joint without limits)",
+                j.name,
+                kind.name(),
+                l.lower,
+                l.upper,
+                kind.name()
+            )));
+        }
+        b.joint(&j.name, kind, parent, child, origin, j.axis.xyz.0, limits)
+            .map_err(|e| Error::Urdf(format!("joint '{}': {e}", j.name)))?;
+        Ok(())
+    }
+}
+
+fn pose(p: &urdf_rs::Pose) -> SE3 {
+    SE3::from_xyz_rpy(p.xyz.0, p.rpy.0)
+}
