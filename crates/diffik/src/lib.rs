@@ -23,6 +23,7 @@ mod data;
 pub mod error;
 pub mod jacobian;
 pub mod kinematics;
+pub mod linalg;
 pub mod model;
 pub mod spatial;
 

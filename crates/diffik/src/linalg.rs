@@ -1,0 +1,2 @@
+//! Pseudo-inverses (SVD and closed forms), damped least squares with fixed,
+//! adaptive and selective damping, weighted inverses and null-space projection.
