@@ -93,10 +93,10 @@ pub fn spherical_wrist() -> Result<Model> {
 pub fn puma560() -> Result<Model> {
     let deg = PI / 180.0;
     let rows = [
-        DhRow::revolute(0.0, FRAC_PI_2, 0.672).with_limits(-160.0 * deg, 160.0 * deg),
-        DhRow::revolute(0.4318, 0.0, 0.0).with_limits(-110.0 * deg, 110.0 * deg),
-        DhRow::revolute(0.0203, -FRAC_PI_2, 0.15005).with_limits(-135.0 * deg, 135.0 * deg),
-        DhRow::revolute(0.0, FRAC_PI_2, 0.4318).with_limits(-266.0 * deg, 266.0 * deg),
+        DhRow::revolute(0.0, FRAC_PI_2, 0.67183).with_limits(-160.0 * deg, 160.0 * deg),
+        DhRow::revolute(0.4318, 0.0, 0.0).with_limits(-45.0 * deg, 225.0 * deg),
+        DhRow::revolute(0.0203, -FRAC_PI_2, 0.15005).with_limits(-225.0 * deg, 45.0 * deg),
+        DhRow::revolute(0.0, FRAC_PI_2, 0.4318).with_limits(-110.0 * deg, 170.0 * deg),
         DhRow::revolute(0.0, -FRAC_PI_2, 0.0).with_limits(-100.0 * deg, 100.0 * deg),
         DhRow::revolute(0.0, 0.0, 0.0).with_limits(-266.0 * deg, 266.0 * deg),
     ];
