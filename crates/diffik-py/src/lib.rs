@@ -1,1 +1,21 @@
+//! Python bindings of diffik: conversion, GIL release and error mapping
+//! only; all kinematics lives in the `diffik` crate.
 
+mod constructors;
+mod convert;
+mod errors;
+mod model;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _diffik(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<model::PyModel>()?;
+    m.add_class::<constructors::PyBuilder>()?;
+    m.add_function(wrap_pyfunction!(constructors::from_dh, m)?)?;
+    m.add_function(wrap_pyfunction!(constructors::from_screws, m)?)?;
+    m.add_function(wrap_pyfunction!(constructors::robot, m)?)?;
+    m.add_function(wrap_pyfunction!(constructors::robot_names, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,369 @@
+//! `diffik.Model`: the robot model with forward kinematics and Jacobians.
+
+use std::sync::{Arc, Mutex};
+
+use diffik::spatial::EulerConvention;
+use diffik::{Data, FrameId, Model, Reference, UrdfOptions, SE3};
+use nalgebra::Matrix4;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{copy_jacobian, f64_array, shape_of, shape_str, slice, to_numpy};
+use crate::errors::{raise, IntoPyResult};
+
+/// A robot: an immutable serial chain with named frames.
+#[pyclass(name = "Model", module = "diffik", frozen)]
+pub struct PyModel {
+    pub(crate) inner: Arc<Model>,
+    /// Workspace for single queries; a query that finds it busy uses a fresh one.
+    data: Mutex<Data>,
+}
+
+impl PyModel {
+    pub(crate) fn new(model: Model) -> Self {
+        let data = model.data();
+        Self { inner: Arc::new(model), data: Mutex::new(data) }
+    }
+
+    pub(crate) fn with_data<R>(&self, f: impl FnOnce(&mut Data) -> R) -> R {
+        match self.data.try_lock() {
+            Ok(mut d) => f(&mut d),
+            Err(_) => f(&mut self.inner.data()),
+        }
+    }
+
+    pub(crate) fn frame(&self, py: Python<'_>, frame: Option<&str>) -> PyResult<FrameId> {
+        match frame {
+            None => Ok(self.inner.tip()),
+            Some(name) => self.inner.frame_id(name).py(py),
+        }
+    }
+
+    /// Splits `q` into (values, batch size or None for a single configuration).
+    pub(crate) fn configurations<'py>(
+        &self,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<(numpy::PyReadonlyArrayDyn<'py, f64>, Option<usize>)> {
+        let py = q.py();
+        let a = f64_array(q, "q")?;
+        let shape = shape_of(&a);
+        let nq = self.inner.nq();
+        match shape.as_slice() {
+            [_] => Ok((a, None)),
+            [n, m] if *m == nq => Ok((a, Some(*n))),
+            _ => Err(raise(
+                py,
+                "ShapeError",
+                format!("expected q of shape ({nq},) or (N, {nq}), got shape {}", shape_str(&shape)),
+            )),
+        }
+    }
+}
+
+pub(crate) fn pose_from_numpy(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<SE3> {
+    let py = obj.py();
+    let a = f64_array(obj, what)?;
+    let shape = shape_of(&a);
+    if shape != [4, 4] {
+        return Err(raise(
+            py,
+            "ShapeError",
+            format!("expected {what} of shape (4, 4), got shape {}", shape_str(&shape)),
+        ));
+    }
+    let v = slice(&a)?;
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(raise(py, "NonFiniteError", format!("{what} must be finite, got {} at index {i}", v[i])));
+    }
+    let m = Matrix4::from_row_slice(v);
+    Ok(SE3::from_matrix(&m))
+}
+
+pub(crate) fn pose_to_numpy<'py>(py: Python<'py>, pose: &SE3) -> PyResult<Bound<'py, PyAny>> {
+    let mut out = vec![0.0; 16];
+    pose.write_row_major(&mut out);
+    to_numpy(py, &[4, 4], out)
+}
+
+fn reference(py: Python<'_>, name: &str) -> PyResult<Reference> {
+    Reference::parse(name).py(py)
+}
+
+#[pymethods]
+impl PyModel {
+    /// Loads the chain from `base` to `tip` of a URDF file.
+    #[staticmethod]
+    #[pyo3(signature = (path, base=None, tip=None))]
+    fn from_urdf(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        base: Option<String>,
+        tip: Option<String>,
+    ) -> PyResult<Self> {
+        let options = UrdfOptions { base, tip };
+        Model::from_urdf_file(&path, &options).py(py).map(Self::new)
+    }
+
+    /// Loads the chain from `base` to `tip` of URDF text.
+    #[staticmethod]
+    #[pyo3(signature = (text, base=None, tip=None))]
+    fn from_urdf_string(py: Python<'_>, text: &str, base: Option<String>, tip: Option<String>) -> PyResult<Self> {
+        let options = UrdfOptions { base, tip };
+        Model::from_urdf_str(text, &options).py(py).map(Self::new)
+    }
+
+    /// Robot name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name().to_string()
+    }
+
+    /// Number of joint values.
+    #[getter]
+    fn nq(&self) -> usize {
+        self.inner.nq()
+    }
+
+    /// Number of joint velocities (equal to nq).
+    #[getter]
+    fn nv(&self) -> usize {
+        self.inner.nv()
+    }
+
+    /// Joint names, base to tip.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.inner.joint_names()
+    }
+
+    /// Joint kinds: "revolute", "continuous", "prismatic" or "helical".
+    #[getter]
+    fn joint_kinds(&self) -> Vec<&'static str> {
+        self.inner.joints().iter().map(|j| j.kind.name()).collect()
+    }
+
+    /// Every frame name: the base first, then link and tool frames.
+    #[getter]
+    fn frame_names(&self) -> Vec<String> {
+        self.inner.frame_names()
+    }
+
+    /// Name of the tip frame that fk and jacobian use by default.
+    #[getter]
+    fn tip(&self) -> String {
+        self.inner.frame(self.inner.tip()).name.clone()
+    }
+
+    /// Name of the base frame.
+    #[getter]
+    fn base(&self) -> String {
+        self.inner.frame(self.inner.base()).name.clone()
+    }
+
+    /// Lower position limits, (nq,), rad or m; -inf for continuous joints.
+    #[getter]
+    fn lower<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_numpy(py, &[self.inner.nq()], self.inner.lower())
+    }
+
+    /// Upper position limits, (nq,), rad or m; +inf for continuous joints.
+    #[getter]
+    fn upper<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_numpy(py, &[self.inner.nq()], self.inner.upper())
+    }
+
+    /// Velocity limits, (nq,), rad/s or m/s; +inf where none is given.
+    #[getter]
+    fn velocity_limit<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_numpy(py, &[self.inner.nq()], self.inner.velocity_limit())
+    }
+
+    /// Effort limits, (nq,), N·m or N; +inf where none is given.
+    #[getter]
+    fn effort_limit<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_numpy(py, &[self.inner.nq()], self.inner.effort_limit())
+    }
+
+    /// The neutral configuration, (nq,).
+    fn neutral<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_numpy(py, &[self.inner.nq()], self.inner.neutral())
+    }
+
+    /// `n` configurations drawn uniformly within the limits, (n, nq).
+    #[pyo3(signature = (n, seed=0))]
+    fn random_configurations<'py>(&self, py: Python<'py>, n: usize, seed: u64) -> PyResult<Bound<'py, PyAny>> {
+        to_numpy(py, &[n, self.inner.nq()], self.inner.random_configurations(n, seed))
+    }
+
+    /// True when every value of q is within the limits.
+    fn within_limits(&self, q: &Bound<'_, PyAny>) -> PyResult<bool> {
+        let a = f64_array(q, "q")?;
+        Ok(self.inner.within_limits(slice(&a)?))
+    }
+
+    /// Pose of `frame` (default: the tip) in the base frame.
+    #[pyo3(signature = (q, frame=None))]
+    fn fk<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, frame: Option<&str>) -> PyResult<Bound<'py, PyAny>> {
+        let frame = self.frame(py, frame)?;
+        let (a, batch) = self.configurations(q)?;
+        let values = slice(&a)?;
+        match batch {
+            None => {
+                let pose = self.with_data(|d| self.inner.fk_frame(d, values, frame)).py(py)?;
+                pose_to_numpy(py, &pose)
+            }
+            Some(n) => {
+                let mut out = vec![0.0; n * 16];
+                let model = &self.inner;
+                py.detach(|| model.fk_batch(values, frame, &mut out)).py(py)?;
+                to_numpy(py, &[n, 4, 4], out)
+            }
+        }
+    }
+
+    /// Poses of every frame, as a dict from frame name to a (4, 4) array.
+    fn fk_all<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+        let a = f64_array(q, "q")?;
+        let values = slice(&a)?;
+        let mut poses = Vec::new();
+        self.with_data(|d| self.inner.fk_all(d, values, &mut poses)).py(py)?;
+        let out = PyDict::new(py);
+        for (f, pose) in self.inner.frames().iter().zip(&poses) {
+            out.set_item(&f.name, pose_to_numpy(py, pose)?)?;
+        }
+        Ok(out)
+    }
+
+    /// Geometric Jacobian of `frame` (default: the tip), (6, nv) or (N, 6, nv).
+    #[pyo3(signature = (q, frame=None, reference="world"))]
+    fn jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        frame: Option<&str>,
+        reference: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let reference = self::reference(py, reference)?;
+        let frame = self.frame(py, frame)?;
+        let (a, batch) = self.configurations(q)?;
+        let values = slice(&a)?;
+        let nv = self.inner.nv();
+        let model = &self.inner;
+        match batch {
+            None => {
+                let mut out = vec![0.0; 6 * nv];
+                self.with_data(|d| {
+                    model.frame_jacobian(d, values, frame, reference)?;
+                    copy_jacobian(d, &mut out);
+                    Ok(())
+                })
+                .py(py)?;
+                to_numpy(py, &[6, nv], out)
+            }
+            Some(n) => {
+                let mut out = vec![0.0; n * 6 * nv];
+                py.detach(|| model.jacobian_batch(values, frame, reference, &mut out)).py(py)?;
+                to_numpy(py, &[n, 6, nv], out)
+            }
+        }
+    }
+
+    /// Pose and Jacobian together: ((4, 4), (6, nv)) or ((N, 4, 4), (N, 6, nv)).
+    #[pyo3(signature = (q, frame=None, reference="world"))]
+    fn fk_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        frame: Option<&str>,
+        reference: &str,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let reference = self::reference(py, reference)?;
+        let frame = self.frame(py, frame)?;
+        let (a, batch) = self.configurations(q)?;
+        let values = slice(&a)?;
+        let nv = self.inner.nv();
+        let model = &self.inner;
+        let (n, shape_t, shape_j): (usize, Vec<usize>, Vec<usize>) = match batch {
+            None => {
+                model.check_configuration(values).py(py)?;
+                (1, vec![4, 4], vec![6, nv])
+            }
+            Some(n) => (n, vec![n, 4, 4], vec![n, 6, nv]),
+        };
+        let mut poses = vec![0.0; n * 16];
+        let mut jacs = vec![0.0; n * 6 * nv];
+        py.detach(|| model.fk_jacobian_batch(values, frame, reference, &mut poses, &mut jacs)).py(py)?;
+        Ok((to_numpy(py, &shape_t, poses)?, to_numpy(py, &shape_j, jacs)?))
+    }
+
+    /// Position rows of the world Jacobian, (3, nv).
+    #[pyo3(signature = (q, frame=None))]
+    fn position_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        frame: Option<&str>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let frame = self.frame(py, frame)?;
+        let a = f64_array(q, "q")?;
+        let values = slice(&a)?;
+        let nv = self.inner.nv();
+        let mut out = vec![0.0; 6 * nv];
+        self.with_data(|d| {
+            self.inner.frame_jacobian(d, values, frame, Reference::World)?;
+            copy_jacobian(d, &mut out);
+            Ok(())
+        })
+        .py(py)?;
+        out.truncate(3 * nv);
+        to_numpy(py, &[3, nv], out)
+    }
+
+    /// Analytical Jacobian for Euler-angle rates, (6, nv): rows [p_dot; a_dot]
+    /// with a the "zyz" or "rpy" angles of the frame. Raises SingularError
+    /// at gimbal lock.
+    #[pyo3(signature = (q, euler="zyz", frame=None))]
+    fn analytical_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        euler: &str,
+        frame: Option<&str>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let convention = EulerConvention::parse(euler).py(py)?;
+        let frame = self.frame(py, frame)?;
+        let a = f64_array(q, "q")?;
+        let values = slice(&a)?;
+        let nv = self.inner.nv();
+        let mut out = vec![0.0; 6 * nv];
+        self.with_data(|d| {
+            self.inner.analytical_jacobian(d, values, frame, convention)?;
+            copy_jacobian(d, &mut out);
+            Ok(())
+        })
+        .py(py)?;
+        to_numpy(py, &[6, nv], out)
+    }
+
+    /// A copy whose tip is the current tip followed by the fixed (4, 4) `tool`.
+    #[pyo3(signature = (tool, name="tool"))]
+    fn with_tool(&self, py: Python<'_>, tool: &Bound<'_, PyAny>, name: &str) -> PyResult<Self> {
+        let t = pose_from_numpy(tool, "tool")?;
+        self.inner.with_tool(name, t).py(py).map(Self::new)
+    }
+
+    /// A copy with another frame as its tip.
+    fn with_tip(&self, py: Python<'_>, frame: &str) -> PyResult<Self> {
+        self.inner.with_tip(frame).py(py).map(Self::new)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Model(name='{}', nq={}, base='{}', tip='{}')",
+            self.inner.name(),
+            self.inner.nq(),
+            self.base(),
+            self.tip()
+        )
+    }
+}

@@ -1,0 +1,64 @@
+"""diffik: Jacobian-based robot kinematics and Cartesian control.
+
+>>> import diffik as dk
+>>> robot = dk.robots.panda()
+>>> T = robot.fk(robot.neutral())        # (4, 4) pose of the tip in the base frame
+>>> J = robot.jacobian(robot.neutral())  # (6, 7), rows [v; w], base axes
+>>> T.shape, J.shape
+((4, 4), (6, 7))
+"""
+
+from __future__ import annotations
+
+from . import robots
+from ._diffik import Model, ModelBuilder, __version__
+from ._diffik import from_dh as _from_dh
+from ._diffik import from_screws as _from_screws
+from ._errors import (
+    DiffikError,
+    InvalidParameterError,
+    NonFiniteError,
+    ShapeError,
+    SingularError,
+    UnknownNameError,
+    UrdfError,
+)
+
+
+def from_dh(table, convention="standard", kinds=None, lower=None, upper=None, tool=None, name="dh") -> Model:
+    """A model from a Denavit-Hartenberg table.
+
+    ``table`` is (n, 4) with columns ``a`` (m), ``alpha`` (rad), ``d`` (m), ``theta`` (rad); the joint
+    variable adds to ``theta`` (revolute) or ``d`` (prismatic), so they double as offsets.
+    ``convention`` is ``"standard"`` or ``"modified"`` (Craig: row i holds a_{i-1}, alpha_{i-1}, d_i,
+    theta_i). ``kinds`` lists ``"revolute"``/``"prismatic"``/``"continuous"`` per row (default revolute,
+    limits [-pi, pi]). ``tool`` is an optional (4, 4) transform after the last frame.
+    """
+    return _from_dh(table, convention, kinds, lower, upper, tool, name)
+
+
+def from_screws(home, screws, body=False, name="screws") -> Model:
+    """A model from screw axes, as in Modern Robotics: ``screws`` is (n, 6), rows (omega, v) in the space
+    frame (or the tip frame with ``body=True``) at the home pose; ``home`` is the (4, 4) tip pose at q = 0.
+    """
+    return _from_screws(home, screws, body, name)
+
+
+Model.from_dh = staticmethod(from_dh)
+Model.from_screws = staticmethod(from_screws)
+
+__all__ = [
+    "DiffikError",
+    "InvalidParameterError",
+    "Model",
+    "ModelBuilder",
+    "NonFiniteError",
+    "ShapeError",
+    "SingularError",
+    "UnknownNameError",
+    "UrdfError",
+    "__version__",
+    "from_dh",
+    "from_screws",
+    "robots",
+]
