@@ -1,0 +1,112 @@
+"""The ``diffik`` command: built-in robots and their kinematics from the shell.
+
+Errors print one line on stderr and exit with status 2 (bad input) or 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from . import __version__, robots
+from ._errors import DiffikError
+
+
+def _load(name: str):
+    return robots.load(name)
+
+
+def _cmd_robots(args: argparse.Namespace) -> int:
+    rows = []
+    for name in robots.names():
+        r = _load(name)
+        rows.append({"name": name, "nq": r.nq, "base": r.base, "tip": r.tip, "joints": r.joint_names})
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    width = max(len(r["name"]) for r in rows)
+    print(f"{'robot':<{width}}  nq  base -> tip")
+    for r in rows:
+        print(f"{r['name']:<{width}}  {r['nq']:>2}  {r['base']} -> {r['tip']}")
+    return 0
+
+
+def _pose_fields(T: np.ndarray) -> dict:
+    from_matrix = _rpy_from_matrix(T[:3, :3])
+    return {
+        "position": T[:3, 3].tolist(),
+        "rpy": from_matrix,
+        "matrix": T.tolist(),
+    }
+
+
+def _rpy_from_matrix(R: np.ndarray) -> list[float]:
+    """Roll-pitch-yaw (R = Rz(yaw) Ry(pitch) Rx(roll)), radians."""
+    pitch = float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))
+    roll = float(np.arctan2(R[2, 1], R[2, 2]))
+    yaw = float(np.arctan2(R[1, 0], R[0, 0]))
+    return [roll, pitch, yaw]
+
+
+def _cmd_fk(args: argparse.Namespace) -> int:
+    robot = _load(args.robot)
+    q = np.array(args.q, dtype=float) if args.q else robot.neutral()
+    if args.degrees:
+        q = np.deg2rad(q)
+    T = robot.fk(q, frame=args.frame)
+    frame = args.frame or robot.tip
+    if args.json:
+        out = {"robot": args.robot, "frame": frame, "base": robot.base, "q": q.tolist(), **_pose_fields(T)}
+        print(json.dumps(out, indent=2))
+        return 0
+    np.set_printoptions(precision=6, suppress=True)
+    p = T[:3, 3]
+    rpy = _rpy_from_matrix(T[:3, :3])
+    print(f"{args.robot}: pose of '{frame}' in '{robot.base}' at q = {np.array2string(q, separator=', ')}")
+    print(f"position (m):   x={p[0]:.6f}  y={p[1]:.6f}  z={p[2]:.6f}")
+    print(f"rpy (rad):      roll={rpy[0]:.6f}  pitch={rpy[1]:.6f}  yaw={rpy[2]:.6f}")
+    print("homogeneous transform:")
+    print(T)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="diffik",
+        description="Jacobian-based robot kinematics on the built-in robots (nothing to download).",
+    )
+    parser.add_argument("--version", action="version", version=f"diffik {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("robots", help="list the built-in robots and their joint counts")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(run=_cmd_robots)
+
+    p = sub.add_parser("fk", help="forward kinematics: the pose of a frame at joint values q")
+    p.add_argument("robot", help="a built-in robot (see 'diffik robots')")
+    p.add_argument("q", nargs="*", type=float, help="joint values, rad or m (default: the neutral pose)")
+    p.add_argument("--frame", help="frame to report (default: the tip)")
+    p.add_argument("--degrees", action="store_true", help="read q in degrees")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(run=_cmd_fk)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "run", None):
+        parser.print_help()
+        return 0
+    try:
+        return args.run(args)
+    except DiffikError as e:
+        print(f"diffik: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
