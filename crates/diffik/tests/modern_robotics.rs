@@ -17,6 +17,9 @@ use nalgebra::{Matrix3, Matrix6, Matrix6xX, Vector3, Vector6};
 
 /// The published numbers have eight significant digits.
 const PUBLISHED: f64 = 1e-8;
+/// Up to seven chained products with entries of a few units, computed in
+/// two different orders: rounding reaches ~1e-12.
+const ROUNDING: f64 = 1e-11;
 
 fn screws(list: &[[f64; 6]]) -> Vec<ScrewAxis> {
     list.iter().map(|s| ScrewAxis::from_array(*s)).collect()
@@ -172,10 +175,10 @@ fn random_space_and_body_chains_are_products_of_exponentials() {
             prefix = prefix.mul(&exp6(s, theta[i]));
         }
         let t = prefix.mul(&home);
-        assert_pose_close(&space.fk(&mut data, &theta).unwrap(), &t, 1e-12, "space PoE");
-        assert_close(space.jacobian(&mut data, &theta, Reference::Space).unwrap(), &js, 1e-12, "J_s");
+        assert_pose_close(&space.fk(&mut data, &theta).unwrap(), &t, ROUNDING, "space PoE");
+        assert_close(space.jacobian(&mut data, &theta, Reference::Space).unwrap(), &js, ROUNDING, "J_s");
         let jb = adjoint(&t.inverse()) * &js;
-        assert_close(space.jacobian(&mut data, &theta, Reference::Body).unwrap(), &jb, 1e-12, "J_b = Ad(T^-1) J_s");
+        assert_close(space.jacobian(&mut data, &theta, Reference::Body).unwrap(), &jb, ROUNDING, "J_b = Ad(T^-1) J_s");
 
         // The same robot from its body screws B_i = Ad(M^-1) S_i.
         let blist: Vec<ScrewAxis> = slist
@@ -187,11 +190,11 @@ fn random_space_and_body_chains_are_products_of_exponentials() {
             .collect();
         let body = Model::from_body_screws("body", home, &blist).unwrap();
         let mut data = body.data();
-        assert_pose_close(&body.fk(&mut data, &theta).unwrap(), &t, 1e-12, "body PoE");
+        assert_pose_close(&body.fk(&mut data, &theta).unwrap(), &t, ROUNDING, "body PoE");
         // T = M e^[B1 t1] ... e^[Bn tn].
         let t_body = blist.iter().zip(&theta).fold(home, |acc, (b, &th)| acc.mul(&exp6(b, th)));
-        assert_pose_close(&t_body, &t, 1e-12, "M e^[B t] = e^[S t] M");
-        assert_close(body.jacobian(&mut data, &theta, Reference::Body).unwrap(), &jb, 1e-12, "J_b of the body model");
+        assert_pose_close(&t_body, &t, ROUNDING, "M e^[B t] = e^[S t] M");
+        assert_close(body.jacobian(&mut data, &theta, Reference::Body).unwrap(), &jb, ROUNDING, "J_b of the body model");
     }
 }
 
