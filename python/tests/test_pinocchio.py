@@ -97,4 +97,6 @@ def test_builtin_agrees_with_urdf(loaded):
     for q in robot.random_configurations(CASES, seed=SEED + 4):
         np.testing.assert_allclose(b.fk(q), robot.fk(q), atol=tol)
         for reference in ("world", "body", "space"):
-            np.testing.assert_allclose(b.jacobian(q, reference=reference), robot.jacobian(q, reference=reference), atol=tol)
+            np.testing.assert_allclose(
+                b.jacobian(q, reference=reference), robot.jacobian(q, reference=reference), atol=tol
+            )
