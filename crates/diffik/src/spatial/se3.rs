@@ -68,10 +68,7 @@ impl SE3 {
 
     /// From a 4x4 homogeneous matrix; the bottom row is not checked here.
     pub fn from_matrix(m: &Matrix4<f64>) -> SE3 {
-        SE3 {
-            rotation: m.fixed_view::<3, 3>(0, 0).into_owned(),
-            translation: m.fixed_view::<3, 1>(0, 3).into_owned(),
-        }
+        SE3 { rotation: m.fixed_view::<3, 3>(0, 0).into_owned(), translation: m.fixed_view::<3, 1>(0, 3).into_owned() }
     }
 
     /// Row-major 4x4, as numpy lays out a `(4, 4)` array.
