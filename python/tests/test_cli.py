@@ -1,0 +1,63 @@
+"""The diffik command: help, version, robots, fk, and one-line errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import diffik as dk
+from diffik.cli import main
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "diffik", *args], capture_output=True, text=True)
+
+
+def test_help_and_version():
+    r = run("--help")
+    assert r.returncode == 0 and "robots" in r.stdout and "fk" in r.stdout
+    r = run("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"diffik {dk.__version__}"
+
+
+def test_robots_lists_every_builtin_with_joint_count(capsys):
+    assert main(["robots", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {r["name"]: r["nq"] for r in rows} == {n: dk.robots.load(n).nq for n in dk.robots.names()}
+    assert main(["robots"]) == 0
+    assert "puma560" in capsys.readouterr().out
+
+
+def test_fk_json_matches_api(capsys):
+    q = [0.1, -0.7, 0.2, -2.0, 0.1, 1.5, 0.7]
+    assert main(["fk", "panda", *map(str, q), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    T = dk.robots.panda().fk(q)
+    np.testing.assert_allclose(out["matrix"], T, atol=1e-15)
+    np.testing.assert_allclose(out["position"], T[:3, 3], atol=1e-15)
+    assert out["frame"] == "panda_link8"
+
+
+def test_fk_degrees_and_frame(capsys):
+    assert main(["fk", "planar2", "90", "0", "--degrees", "--json", "--frame", "link1"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    np.testing.assert_allclose(out["position"], [0, 1, 0], atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["fk", "panda", "1", "2"], "expected 7 joint values, got 2"),
+        (["fk", "nope"], "unknown robot 'nope'; valid names: planar2"),
+        (["fk", "panda", "--frame", "hand"], "unknown frame 'hand'"),
+    ],
+)
+def test_errors_are_one_line_and_nonzero(args, message):
+    r = run(*args)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and lines[0].startswith("diffik: error:")
