@@ -183,14 +183,22 @@ impl ModelBuilder {
     }
 }
 
-/// A rotation taking the z axis onto the unit vector `a` (the smallest one).
+/// A rotation taking the z axis onto the unit vector `a`.
 fn z_to(a: &Vector3<f64>) -> Matrix3<f64> {
-    let c = a.z;
-    if c < -1.0 + 1e-12 {
-        // a = -z: half a turn about x.
-        return Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0);
+    if a.z < 0.0 {
+        // Half a turn about x (z -> -z), then the short rotation onto `a`
+        // from there: b = Rx(pi)^T a lies in the upper half, where the
+        // formula below is well conditioned.
+        let flip = Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0);
+        return flip * z_to_upper(&Vector3::new(a.x, -a.y, -a.z));
     }
+    z_to_upper(a)
+}
+
+/// The smallest rotation taking z onto the unit vector `a`, for `a.z >= 0`
+/// (so that `1 + a.z >= 1`).
+fn z_to_upper(a: &Vector3<f64>) -> Matrix3<f64> {
     let k = Vector3::new(-a.y, a.x, 0.0); // z x a
     let kx = k.cross_matrix();
-    Matrix3::identity() + kx + kx * kx / (1.0 + c)
+    Matrix3::identity() + kx + kx * kx / (1.0 + a.z)
 }
