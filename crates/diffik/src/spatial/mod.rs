@@ -7,6 +7,7 @@
 mod euler;
 mod exp_se3;
 mod motion;
+mod orientation_error;
 mod quaternion;
 mod se3;
 mod series;
@@ -18,6 +19,7 @@ pub use euler::{
 };
 pub use exp_se3::{exp_se3, log_se3};
 pub use motion::{Twist, Wrench};
+pub use orientation_error::{orientation_error, orientation_error_unchecked, ErrorAxes, OrientationErrorKind};
 pub use quaternion::{quaternion_error, Quaternion};
 pub use se3::{rpy_matrix, SE3};
 pub use so3::{
