@@ -59,7 +59,13 @@ impl Model {
     }
 
     /// Jacobians of `frame` for each configuration, into `jacobians` (`N * 6 * nv`).
-    pub fn jacobian_batch(&self, qs: &[f64], frame: FrameId, reference: Reference, jacobians: &mut [f64]) -> Result<()> {
+    pub fn jacobian_batch(
+        &self,
+        qs: &[f64],
+        frame: FrameId,
+        reference: Reference,
+        jacobians: &mut [f64],
+    ) -> Result<()> {
         let n = self.check_batch(qs)?;
         self.check_frame(frame)?;
         let size = 6 * self.nv();

@@ -14,6 +14,9 @@ pub struct Data {
     pub(crate) joint_poses: Vec<SE3>,
     /// The last Jacobian computed, `6 x nv`.
     pub(crate) jacobian: Matrix6xX<f64>,
+    /// `(sin q_i, cos q_i)` of the angular joints, computed ahead of the
+    /// pose products.
+    pub(crate) trig: Vec<(f64, f64)>,
 }
 
 impl Data {
@@ -21,6 +24,7 @@ impl Data {
         Self {
             joint_poses: vec![SE3::identity(); model.nq()],
             jacobian: Matrix6xX::zeros(model.nv()),
+            trig: vec![(0.0, 1.0); model.nq()],
         }
     }
 

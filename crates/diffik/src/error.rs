@@ -70,11 +70,7 @@ impl Error {
 /// Checks that `values` has `expected` entries, all finite.
 pub(crate) fn check_vector(what: &str, values: &[f64], expected: usize) -> Result<()> {
     if values.len() != expected {
-        return Err(Error::SizeMismatch {
-            what: what.to_string(),
-            expected,
-            got: values.len(),
-        });
+        return Err(Error::SizeMismatch { what: what.to_string(), expected, got: values.len() });
     }
     check_finite(what, values)
 }

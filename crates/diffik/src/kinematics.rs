@@ -9,11 +9,9 @@ impl Model {
     /// Checks that `q` has `nq` finite values.
     pub fn check_configuration(&self, q: &[f64]) -> Result<()> {
         check_vector("joint values", q, self.nq()).map_err(|e| match e {
-            Error::NonFinite { index, value, .. } => Error::NonFinite {
-                what: format!("q (joint '{}')", self.joints[index].name),
-                index,
-                value,
-            },
+            Error::NonFinite { index, value, .. } => {
+                Error::NonFinite { what: format!("q (joint '{}')", self.joints[index].name), index, value }
+            }
             other => other,
         })
     }
@@ -44,21 +42,32 @@ impl Model {
     }
 
     /// Poses of the first `count` joint frames into `data`; no checks.
+    ///
+    /// The sines and cosines are taken first, in one pass, so that the
+    /// chain of pose products runs without calls in between.
     #[inline]
     pub(crate) fn fk_joints(&self, data: &mut Data, q: &[f64], count: usize) {
+        let Data { joint_poses, trig, .. } = data;
+        for ((sc, joint), &qi) in trig.iter_mut().zip(&self.joints).zip(q).take(count) {
+            if joint.kind.is_angular() {
+                *sc = qi.sin_cos();
+            }
+        }
         let mut t = SE3::identity();
-        for i in 0..count {
-            t = if i == 0 { self.placements[0] } else { t.mul(&self.placements[i]) };
-            let qi = q[i];
-            match self.joints[i].kind {
-                JointKind::Revolute | JointKind::Continuous => rotate_z(&mut t, qi),
+        let links = self.placements.iter().zip(&self.joints).zip(q.iter().zip(trig.iter()));
+        for (i, (pose, ((placement, joint), (&qi, &(s, c))))) in
+            joint_poses.iter_mut().zip(links).take(count).enumerate()
+        {
+            t = if i == 0 { *placement } else { t.mul(placement) };
+            match joint.kind {
+                JointKind::Revolute | JointKind::Continuous => rotate_z(&mut t, s, c),
                 JointKind::Prismatic => translate_z(&mut t, qi),
                 JointKind::Helical { pitch } => {
                     translate_z(&mut t, pitch * qi);
-                    rotate_z(&mut t, qi);
+                    rotate_z(&mut t, s, c);
                 }
             }
-            data.joint_poses[i] = t;
+            *pose = t;
         }
     }
 
@@ -69,7 +78,7 @@ impl Model {
     }
 
     /// Pose of `frame` from the joint poses in `data`; no checks.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn frame_pose_unchecked(&self, data: &Data, frame: FrameId) -> SE3 {
         let f = &self.frames[frame.0];
         match f.parent_joint {
@@ -117,10 +126,9 @@ impl Model {
     }
 }
 
-/// t <- t * Rz(q)
+/// t <- t * Rz(q), given s = sin q and c = cos q.
 #[inline(always)]
-fn rotate_z(t: &mut SE3, q: f64) {
-    let (s, c) = q.sin_cos();
+fn rotate_z(t: &mut SE3, s: f64, c: f64) {
     let r = &mut t.rotation;
     for row in 0..3 {
         let a = r[(row, 0)];

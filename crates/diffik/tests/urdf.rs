@@ -36,6 +36,7 @@ struct J {
     mimic: Option<&'static str>,
 }
 
+#[allow(clippy::too_many_arguments)] // a table row, one argument per URDF attribute
 const fn j(
     name: &'static str,
     kind: Kind,

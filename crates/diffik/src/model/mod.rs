@@ -89,15 +89,11 @@ impl Model {
 
     /// Resolves a frame name; the error lists the names that exist.
     pub fn frame_id(&self, name: &str) -> Result<FrameId> {
-        self.frames
-            .iter()
-            .position(|f| f.name == name)
-            .map(FrameId)
-            .ok_or_else(|| Error::UnknownName {
-                kind: "frame",
-                name: name.to_string(),
-                available: self.frame_names(),
-            })
+        self.frames.iter().position(|f| f.name == name).map(FrameId).ok_or_else(|| Error::UnknownName {
+            kind: "frame",
+            name: name.to_string(),
+            available: self.frame_names(),
+        })
     }
 
     /// The frame behind an id.
@@ -170,11 +166,8 @@ impl Model {
             ));
         }
         let tip = &self.frames[self.tip.0];
-        let frame = Frame {
-            name: tool_name.to_string(),
-            parent_joint: tip.parent_joint,
-            offset: tip.offset.mul(&tool),
-        };
+        let frame =
+            Frame { name: tool_name.to_string(), parent_joint: tip.parent_joint, offset: tip.offset.mul(&tool) };
         let mut m = self.clone();
         m.frames.push(frame);
         m.tip = FrameId(m.frames.len() - 1);

@@ -8,7 +8,8 @@ use crate::error::{Error, Result};
 use crate::spatial::SE3;
 
 /// Names accepted by [`by_name`].
-pub const NAMES: [&str; 8] = ["planar2", "planar3", "three_link", "spherical_wrist", "puma560", "panda", "ur5", "iiwa14"];
+pub const NAMES: [&str; 8] =
+    ["planar2", "planar3", "three_link", "spherical_wrist", "puma560", "panda", "ur5", "iiwa14"];
 
 /// A built-in robot by name, with its default parameters; the error lists the names.
 pub fn by_name(name: &str) -> Result<Model> {
@@ -32,7 +33,10 @@ pub fn by_name(name: &str) -> Result<Model> {
 fn check_lengths(lengths: &[f64]) -> Result<()> {
     for (i, l) in lengths.iter().enumerate() {
         if !(l.is_finite() && *l > 0.0) {
-            return Err(Error::invalid("link length", format!("l{} = {l}; link lengths must be positive and finite", i + 1)));
+            return Err(Error::invalid(
+                "link length",
+                format!("l{} = {l}; link lengths must be positive and finite", i + 1),
+            ));
         }
     }
     Ok(())
@@ -160,9 +164,18 @@ pub fn ur5() -> Result<Model> {
     let mut b = ModelBuilder::new("ur5", "base_link");
     let h = FRAC_PI_2;
     let tau = 2.0 * PI;
-    let joints: [(&str, &str, [f64; 3], [f64; 3], [f64; 3], [f64; 3]); 6] = [
+    // (joint, child link, origin xyz, origin rpy, axis, [lower, upper, effort])
+    type Row<'a> = (&'a str, &'a str, [f64; 3], [f64; 3], [f64; 3], [f64; 3]);
+    let joints: [Row; 6] = [
         ("shoulder_pan_joint", "shoulder_link", [0.0, 0.0, 0.089159], [0.0; 3], [0.0, 0.0, 1.0], [-tau, tau, 150.0]),
-        ("shoulder_lift_joint", "upper_arm_link", [0.0, 0.13585, 0.0], [0.0, h, 0.0], [0.0, 1.0, 0.0], [-tau, tau, 150.0]),
+        (
+            "shoulder_lift_joint",
+            "upper_arm_link",
+            [0.0, 0.13585, 0.0],
+            [0.0, h, 0.0],
+            [0.0, 1.0, 0.0],
+            [-tau, tau, 150.0],
+        ),
         ("elbow_joint", "forearm_link", [0.0, -0.1197, 0.425], [0.0; 3], [0.0, 1.0, 0.0], [-PI, PI, 150.0]),
         ("wrist_1_joint", "wrist_1_link", [0.0, 0.0, 0.39225], [0.0, h, 0.0], [0.0, 1.0, 0.0], [-tau, tau, 28.0]),
         ("wrist_2_joint", "wrist_2_link", [0.0, 0.093, 0.0], [0.0; 3], [0.0, 0.0, 1.0], [-tau, tau, 28.0]),

@@ -24,8 +24,8 @@ impl Model {
     /// Loads the chain from `base` to `tip` of a URDF file.
     pub fn from_urdf_file(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<Model> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::Urdf(format!("cannot read '{}': {e}", path.display())))?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| Error::Urdf(format!("cannot read '{}': {e}", path.display())))?;
         Self::from_urdf_str(&text, options)
     }
 
@@ -74,7 +74,11 @@ impl<'a> Tree<'a> {
     }
 
     fn unknown(&self, kind: &'static str, name: &str) -> Error {
-        Error::UnknownName { kind, name: name.to_string(), available: self.links.iter().map(|s| s.to_string()).collect() }
+        Error::UnknownName {
+            kind,
+            name: name.to_string(),
+            available: self.links.iter().map(|s| s.to_string()).collect(),
+        }
     }
 
     fn root(&self) -> Result<&'a str> {
@@ -212,7 +216,8 @@ impl<'a> Tree<'a> {
             velocity: positive_or_inf(l.velocity),
             effort: positive_or_inf(l.effort),
         };
-        if kind != JointKind::Continuous && !(l.lower < l.upper) {
+        let ordered = l.lower.partial_cmp(&l.upper) == Some(std::cmp::Ordering::Less);
+        if kind != JointKind::Continuous && !ordered {
             return Err(Error::Urdf(format!(
                 "joint '{}' ({}) has <limit lower=\"{}\" upper=\"{}\">; a {} joint needs lower < upper \
                  (use type=\"continuous\" for a joint without limits)",
