@@ -1,2 +1,1160 @@
 //! Pseudo-inverses (SVD and closed forms), damped least squares with fixed,
 //! adaptive and selective damping, weighted inverses and null-space projection.
+//!
+//! Conventions: `J` is `m x n` (m task rows, n joints) and maps joint rates to
+//! task rates, `x_dot = J q_dot`. Every inverse returned here is `n x m`; every
+//! solve takes an m-vector `x_dot` and gives an n-vector `q_dot`. Units follow
+//! `J` (for a geometric Jacobian: m/s and rad/s for `[v; w]`, rad/s for joints).
+//! Any nalgebra matrix works as `J`: `DMatrix`, the `6 x n` `Matrix6xX` of
+//! [`Data::jacobian`](crate::Data::jacobian), views.
+//!
+//! Two layers:
+//! - allocating functions ([`pinv`], [`dls`], ...) that return the inverse as a
+//!   `DMatrix`, for convenience and batched calls;
+//! - [`LinalgWorkspace`], sized once for `m x n`, whose `solve_*` methods give
+//!   `q_dot` without forming the inverse and without allocating.
+//!
+//! The singular-value cutoff `rcond` is relative: singular values
+//! `sigma_i <= rcond * sigma_max` count as zero. Its default is
+//! [`DEFAULT_RCOND`] = 1e-10.
+//!
+//! ```
+//! use diffik::linalg::{self, LinalgWorkspace, DEFAULT_RCOND};
+//! use nalgebra::{DMatrix, DVector};
+//! let j = DMatrix::from_row_slice(2, 3, &[1.0, 0.0, 1.0, 0.0, 1.0, 1.0]);
+//! let x_dot = DVector::from_vec(vec![0.1, -0.2]);
+//! let j_pinv = linalg::pinv(&j, DEFAULT_RCOND)?; // 3 x 2
+//! let mut ws = LinalgWorkspace::new(2, 3);
+//! let mut q_dot = DVector::zeros(3);
+//! ws.solve_pinv(&j, &x_dot, DEFAULT_RCOND, &mut q_dot)?;
+//! assert!((&j_pinv * &x_dot - &q_dot).norm() < 1e-12);
+//! assert!((&j * &q_dot - &x_dot).norm() < 1e-12);
+//! # Ok::<(), diffik::Error>(())
+//! ```
+
+use nalgebra::{DMatrix, DVector, Dim, Matrix, RawStorage, RawStorageMut, U1};
+
+use crate::error::{check_vector, Error, Result};
+
+/// Default relative singular-value cutoff of [`pinv`] and the SVD solves:
+/// `sigma_i <= 1e-10 * sigma_max` counts as zero.
+pub const DEFAULT_RCOND: f64 = 1e-10;
+
+/// Default joint-step bound `gamma_max` of selectively damped least squares
+/// (pi/4 rad, the value of Buss & Kim).
+pub const DEFAULT_SDLS_GAMMA_MAX: f64 = std::f64::consts::FRAC_PI_4;
+
+/// [`right_inverse`] and [`left_inverse`] refuse `J` when
+/// `sigma_min <= NORMAL_EQUATIONS_RCOND * sigma_max` (about `sqrt(f64::EPSILON)`):
+/// below it `J J^T` (or `J^T J`), whose condition number is the square of
+/// `J`'s, is singular to working precision.
+pub const NORMAL_EQUATIONS_RCOND: f64 = 1.5e-8;
+
+/// Sweep budget of the workspace's Jacobi SVD; a few sweeps suffice for
+/// robot-sized matrices (convergence is quadratic).
+const JACOBI_MAX_SWEEPS: usize = 40;
+
+// ---------------------------------------------------------------------------
+// Input validation
+
+fn check_matrix<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(what: &str, j: &Matrix<f64, R, C, S>) -> Result<()> {
+    let (m, n) = j.shape();
+    match j.iter().position(|v| !v.is_finite()) {
+        Some(idx) => {
+            // iter() is column-major; report row/column and the row-major flat index
+            let (r, c) = (idx % m, idx / m);
+            Err(Error::NonFinite { what: format!("{what} entry ({r}, {c})"), index: r * n + c, value: j[(r, c)] })
+        }
+        None => Ok(()),
+    }
+}
+
+fn check_vec<D: Dim, S: RawStorage<f64, D>>(what: &str, v: &Matrix<f64, D, U1, S>, expected: usize) -> Result<()> {
+    if v.nrows() != expected {
+        return Err(Error::SizeMismatch { what: what.to_string(), expected, got: v.nrows() });
+    }
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(Error::NonFinite { what: what.to_string(), index, value: v[index] }),
+        None => Ok(()),
+    }
+}
+
+fn check_out<D: Dim, S: RawStorage<f64, D>>(what: &str, v: &Matrix<f64, D, U1, S>, expected: usize) -> Result<()> {
+    if v.nrows() != expected {
+        return Err(Error::SizeMismatch { what: what.to_string(), expected, got: v.nrows() });
+    }
+    Ok(())
+}
+
+fn check_rcond(rcond: f64) -> Result<()> {
+    if (0.0..1.0).contains(&rcond) {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            "rcond",
+            format!("expected a relative singular-value cutoff in [0, 1) (default {DEFAULT_RCOND:e}), got {rcond}"),
+        ))
+    }
+}
+
+fn check_damping(name: &str, lambda: f64) -> Result<()> {
+    if lambda.is_finite() && lambda >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            name,
+            format!("expected a finite damping factor >= 0 (units of J's singular values, typically 1e-3 to 1e-1), got {lambda}"),
+        ))
+    }
+}
+
+fn check_positive(name: &str, value: f64, meaning: &str) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, format!("expected a finite {meaning} > 0, got {value}")))
+    }
+}
+
+/// Checks a weight vector: `expected` finite entries, each `> 0` (or `>= 0` with `allow_zero`).
+fn check_weights(name: &str, w: &[f64], expected: usize, allow_zero: bool, meaning: &str) -> Result<()> {
+    check_vector(name, w, expected)?;
+    let bad = w.iter().position(|&v| if allow_zero { v < 0.0 } else { v <= 0.0 });
+    match bad {
+        Some(i) => {
+            let bound = if allow_zero { ">= 0" } else { "> 0" };
+            Err(Error::invalid(name, format!("{meaning} must be {bound}, got {} at index {i}", w[i])))
+        }
+        None => Ok(()),
+    }
+}
+
+fn not_finite_result(hint: &str) -> Error {
+    Error::Singular(format!("the result overflowed to a non-finite value; {hint}"))
+}
+
+fn check_result(values: &[f64], hint: &str) -> Result<()> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(not_finite_result(hint))
+    }
+}
+
+fn to_dmatrix<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>) -> DMatrix<f64> {
+    let (m, n) = j.shape();
+    DMatrix::from_iterator(m, n, j.iter().copied())
+}
+
+// ---------------------------------------------------------------------------
+// Dense kernels shared by both layers
+
+/// In-place Cholesky `G = L L^T` of a symmetric `k x k` matrix; only the lower
+/// triangle is read and overwritten with `L`. Returns `false` when a pivot is
+/// not above `k * eps * max(diag G)`, i.e. `G` is not positive definite to
+/// working precision.
+fn cholesky_in_place(g: &mut DMatrix<f64>) -> bool {
+    let k = g.nrows();
+    let mut max_diag = 0.0_f64;
+    for i in 0..k {
+        max_diag = max_diag.max(g[(i, i)]);
+    }
+    let tol = k as f64 * f64::EPSILON * max_diag;
+    for c in 0..k {
+        let mut d = g[(c, c)];
+        for l in 0..c {
+            d -= g[(c, l)] * g[(c, l)];
+        }
+        // written so that NaN also fails
+        if d.partial_cmp(&tol) != Some(std::cmp::Ordering::Greater) {
+            return false;
+        }
+        let dc = d.sqrt();
+        g[(c, c)] = dc;
+        for r in c + 1..k {
+            let mut s = g[(r, c)];
+            for l in 0..c {
+                s -= g[(r, l)] * g[(c, l)];
+            }
+            g[(r, c)] = s / dc;
+        }
+    }
+    true
+}
+
+/// Solves `L L^T y = b` in place, `L` from [`cholesky_in_place`], `b` of length k.
+fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
+    let k = l.nrows();
+    for c in 0..k {
+        let v = b[c] / l[(c, c)];
+        b[c] = v;
+        for r in c + 1..k {
+            b[r] -= l[(r, c)] * v;
+        }
+    }
+    for c in (0..k).rev() {
+        let mut s = b[c];
+        for r in c + 1..k {
+            s -= l[(r, c)] * b[r];
+        }
+        b[c] = s / l[(c, c)];
+    }
+}
+
+/// Lower triangle of `A^T A + lambda2 I` into `g` (`k x k`), `A` being `p x k`.
+fn gram_lower(a: &DMatrix<f64>, lambda2: f64, g: &mut DMatrix<f64>) {
+    let k = a.ncols();
+    for c in 0..k {
+        for r in c..k {
+            g[(r, c)] = a.column(r).dot(&a.column(c));
+        }
+        g[(c, c)] += lambda2;
+    }
+}
+
+/// Hestenes one-sided Jacobi SVD in place. `a` (`p x k`, `p >= k`) is rotated
+/// from the right until its columns are orthogonal: `A V = W`. On return the
+/// columns of `a` are the unit left singular vectors (zero columns for zero
+/// singular values), `rot` is `V` (`k x k`) and `sigma` the singular values,
+/// all sorted by descending singular value, so `A = a diag(sigma) rot^T`.
+///
+/// Chosen for the workspace because it runs in the given buffers without
+/// allocating and keeps small singular values accurate.
+fn jacobi_svd(a: &mut DMatrix<f64>, rot: &mut DMatrix<f64>, sigma: &mut DVector<f64>) {
+    let (p, k) = a.shape();
+    rot.fill_with_identity();
+    // scale to max |a_ij| = 1 so squared norms neither overflow nor underflow
+    let scale = a.amax();
+    if k == 0 || scale == 0.0 {
+        sigma.fill(0.0);
+        return;
+    }
+    a.scale_mut(1.0 / scale);
+    let tol = p as f64 * f64::EPSILON;
+    let data = a.as_mut_slice();
+    let vdata = rot.as_mut_slice();
+    for _ in 0..JACOBI_MAX_SWEEPS {
+        // fresh squared norms each sweep; the updates below drift slowly
+        for (s, col) in sigma.iter_mut().zip(data.chunks_exact(p)) {
+            *s = col.iter().map(|v| v * v).sum();
+        }
+        let mut rotated = false;
+        for j in 1..k {
+            for i in 0..j {
+                let (head, tail) = data.split_at_mut(j * p);
+                let ci = &mut head[i * p..(i + 1) * p];
+                let cj = &mut tail[..p];
+                let alpha = sigma[i];
+                let beta = sigma[j];
+                let gamma: f64 = ci.iter().zip(cj.iter()).map(|(x, y)| x * y).sum();
+                if gamma.abs() <= tol * (alpha * beta).sqrt() {
+                    continue;
+                }
+                rotated = true;
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = zeta.signum() / (zeta.abs() + 1.0_f64.hypot(zeta));
+                let c = 1.0 / (1.0 + t * t).sqrt();
+                let s = c * t;
+                for (x, y) in ci.iter_mut().zip(cj.iter_mut()) {
+                    let (xv, yv) = (*x, *y);
+                    *x = c * xv - s * yv;
+                    *y = s * xv + c * yv;
+                }
+                let (vhead, vtail) = vdata.split_at_mut(j * k);
+                let vi = &mut vhead[i * k..(i + 1) * k];
+                let vj = &mut vtail[..k];
+                for (x, y) in vi.iter_mut().zip(vj.iter_mut()) {
+                    let (xv, yv) = (*x, *y);
+                    *x = c * xv - s * yv;
+                    *y = s * xv + c * yv;
+                }
+                sigma[i] = alpha - t * gamma;
+                sigma[j] = beta + t * gamma;
+            }
+        }
+        if !rotated {
+            break;
+        }
+    }
+    for (s, col) in sigma.iter_mut().zip(data.chunks_exact_mut(p)) {
+        let norm = col.iter().map(|v| v * v).sum::<f64>().sqrt();
+        *s = norm * scale;
+        let inv = if norm > 0.0 { 1.0 / norm } else { 0.0 };
+        col.iter_mut().for_each(|v| *v *= inv);
+    }
+    // selection sort: k is small and each swap moves whole columns
+    for i in 0..k {
+        let mut best = i;
+        for c in i + 1..k {
+            if sigma[c] > sigma[best] {
+                best = c;
+            }
+        }
+        if best != i {
+            sigma.swap_rows(i, best);
+            a.swap_columns(i, best);
+            rot.swap_columns(i, best);
+        }
+    }
+}
+
+/// Thin SVD for the allocating functions: `u` is `m x k`, `s` has k
+/// descending entries, `v` is `n x k`, `k = min(m, n)`.
+///
+/// Computed by the workspace's Jacobi SVD rather than nalgebra's `SVD`, whose
+/// 0.35 release occasionally returns factors with `U S V^T != J` (errors of
+/// 1e-9 and worse on matrices with close singular values).
+struct ThinSvd {
+    u: DMatrix<f64>,
+    s: DVector<f64>,
+    v: DMatrix<f64>,
+}
+
+fn thin_svd<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>) -> ThinSvd {
+    let mut ws = LinalgWorkspace::new(j.nrows(), j.ncols());
+    ws.decompose(j);
+    let (u, v) = ws.uv();
+    ThinSvd { u: u.clone(), s: ws.sigma.clone(), v: v.clone() }
+}
+
+/// Number of leading singular values kept by the relative cutoff (values descend).
+fn kept(s: &DVector<f64>, rcond: f64) -> usize {
+    let cut = rcond * s.iter().copied().fold(0.0, f64::max);
+    s.iter().take_while(|&&v| v > cut).count()
+}
+
+/// `V_r diag(g) U_r^T` (`n x m`) over the first `r` singular triplets.
+fn svd_inverse(svd: &ThinSvd, r: usize, gain: impl Fn(f64) -> f64) -> DMatrix<f64> {
+    let mut vs = svd.v.columns(0, r).into_owned();
+    for (i, mut col) in vs.column_iter_mut().enumerate() {
+        col *= gain(svd.s[i]);
+    }
+    vs * svd.u.columns(0, r).transpose()
+}
+
+/// `J^T (J J^T + lambda2 I)^-1` for `m <= n`, else `(J^T J + lambda2 I)^-1 J^T`
+/// (equal for `lambda2 > 0`; the smaller Gram matrix is factored). `None` when
+/// the Gram matrix is not positive definite.
+fn normal_equations_inverse(j: &DMatrix<f64>, lambda2: f64) -> Option<DMatrix<f64>> {
+    let (m, n) = j.shape();
+    if m <= n {
+        let jt = j.transpose();
+        let mut g = DMatrix::zeros(m, m);
+        gram_lower(&jt, lambda2, &mut g);
+        if !cholesky_in_place(&mut g) {
+            return None;
+        }
+        // X = G^-1 J, column by column; the inverse is X^T
+        let mut x = j.clone();
+        if m > 0 {
+            x.as_mut_slice().chunks_exact_mut(m).for_each(|col| cholesky_solve(&g, col));
+        }
+        Some(x.transpose())
+    } else {
+        let mut g = DMatrix::zeros(n, n);
+        gram_lower(j, lambda2, &mut g);
+        if !cholesky_in_place(&mut g) {
+            return None;
+        }
+        let mut x = j.transpose();
+        if n > 0 {
+            x.as_mut_slice().chunks_exact_mut(n).for_each(|col| cholesky_solve(&g, col));
+        }
+        Some(x)
+    }
+}
+
+fn check_full_rank(j: &DMatrix<f64>, rcond: f64, form: &str) -> Result<()> {
+    let s = thin_svd(j).s;
+    let (Some(&smax), Some(&smin)) = (s.iter().next(), s.iter().next_back()) else {
+        return Ok(());
+    };
+    if smin > rcond * smax {
+        Ok(())
+    } else {
+        Err(Error::Singular(format!(
+            "J is rank-deficient or nearly so (smallest singular value {smin:e}, largest {smax:e}, ratio at or \
+             below {rcond:e}) and the {form} needs full rank; use pinv, or dls near a singularity"
+        )))
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Allocating functions
+
+/// Moore–Penrose pseudo-inverse `J^+` (`n x m`) of an `m x n` matrix of any
+/// shape and rank, through the SVD (one-sided Jacobi): `J^+ = V diag(1/sigma_i) U^T` over
+/// the singular values `sigma_i > rcond * sigma_max` (the others count as
+/// zero). Pass [`DEFAULT_RCOND`] (1e-10) unless you have a reason; `rcond` must
+/// be in `[0, 1)`. A zero matrix gives a zero inverse.
+///
+/// `J^+ x_dot` is the minimum-norm least-squares solution of `x_dot = J q_dot`.
+pub fn pinv<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>, rcond: f64) -> Result<DMatrix<f64>> {
+    check_rcond(rcond)?;
+    check_matrix("J", j)?;
+    let svd = thin_svd(j);
+    let r = kept(&svd.s, rcond);
+    let p = svd_inverse(&svd, r, |s| 1.0 / s);
+    check_result(p.as_slice(), "increase rcond")?;
+    Ok(p)
+}
+
+/// Singular values of `J` (`m x n`), `min(m, n)` of them, descending.
+pub fn singular_values<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>) -> Result<DVector<f64>> {
+    check_matrix("J", j)?;
+    Ok(thin_svd(j).s)
+}
+
+/// Right inverse `J^T (J J^T)^-1` (`n x m`), the closed form for `m <= n`
+/// (more columns than rows: redundant arm). Equals [`pinv`] when `J` has full
+/// row rank.
+///
+/// Errors: `InvalidParameter` for `m > n`; `Singular` when `J` is
+/// rank-deficient or nearly so (`sigma_min <= NORMAL_EQUATIONS_RCOND * sigma_max`).
+pub fn right_inverse<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>) -> Result<DMatrix<f64>> {
+    check_matrix("J", j)?;
+    let (m, n) = j.shape();
+    if m > n {
+        return Err(Error::invalid(
+            "J",
+            format!(
+                "the right inverse J^T (J J^T)^-1 needs at least as many columns as rows, got {m} x {n}; \
+                 use left_inverse for a tall J, or pinv / dls for any shape"
+            ),
+        ));
+    }
+    closed_form(j, NORMAL_EQUATIONS_RCOND, "right inverse J^T (J J^T)^-1")
+}
+
+/// Left inverse `(J^T J)^-1 J^T` (`n x m`), the closed form for `m >= n`
+/// (more rows than columns: over-constrained). Equals [`pinv`] when `J` has
+/// full column rank; `J_left x_dot` is then the least-squares solution.
+///
+/// Errors: `InvalidParameter` for `m < n`; `Singular` when `J` is
+/// rank-deficient or nearly so (`sigma_min <= NORMAL_EQUATIONS_RCOND * sigma_max`).
+pub fn left_inverse<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>) -> Result<DMatrix<f64>> {
+    check_matrix("J", j)?;
+    let (m, n) = j.shape();
+    if m < n {
+        return Err(Error::invalid(
+            "J",
+            format!(
+                "the left inverse (J^T J)^-1 J^T needs at least as many rows as columns, got {m} x {n}; \
+                 use right_inverse for a wide J, or pinv / dls for any shape"
+            ),
+        ));
+    }
+    closed_form(j, NORMAL_EQUATIONS_RCOND, "left inverse (J^T J)^-1 J^T")
+}
+
+fn closed_form<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    j: &Matrix<f64, R, C, S>,
+    rcond: f64,
+    form: &str,
+) -> Result<DMatrix<f64>> {
+    let jm = to_dmatrix(j);
+    check_full_rank(&jm, rcond, form)?;
+    let inv = normal_equations_inverse(&jm, 0.0).ok_or_else(|| {
+        Error::Singular(format!("the Gram matrix of the {form} is not positive definite; use pinv or dls"))
+    })?;
+    check_result(inv.as_slice(), "use pinv or dls")?;
+    Ok(inv)
+}
+
+/// Inverse `J^-1` of a square `n x n` matrix (LU with partial pivoting).
+///
+/// Errors: `InvalidParameter` when `J` is not square; `Singular` when
+/// `sigma_min <= DEFAULT_RCOND * sigma_max` (at or near a singularity).
+pub fn inverse<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>) -> Result<DMatrix<f64>> {
+    check_matrix("J", j)?;
+    let (m, n) = j.shape();
+    if m != n {
+        return Err(Error::invalid(
+            "J",
+            format!(
+                "J^-1 needs a square J, got {m} x {n}; use right_inverse / left_inverse, or pinv / dls for any shape"
+            ),
+        ));
+    }
+    let jm = to_dmatrix(j);
+    check_full_rank(&jm, DEFAULT_RCOND, "inverse J^-1")?;
+    let inv = jm.lu().try_inverse().ok_or_else(|| Error::Singular("J is singular; use pinv or dls".to_string()))?;
+    check_result(inv.as_slice(), "use pinv or dls")?;
+    Ok(inv)
+}
+
+/// Damped least-squares inverse `J^T (J J^T + lambda^2 I)^-1` (`n x m`).
+///
+/// The lecture notes write the damping term `gamma I`; here `gamma = lambda^2`
+/// and `damping` is `lambda` (units of J's singular values, `>= 0`). For
+/// `lambda > 0` the result exists for every `J` and
+/// `||J^# x_dot|| <= ||x_dot|| / (2 lambda)`: each singular direction gets the
+/// gain `sigma / (sigma^2 + lambda^2)` instead of `1 / sigma`. The smaller of
+/// `J J^T` and `J^T J` is factored (Cholesky); both give the same matrix.
+///
+/// Errors: `InvalidParameter` for negative or non-finite damping; `Singular`
+/// when `lambda = 0` (or negligible) and `J` is rank-deficient.
+pub fn dls<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>, damping: f64) -> Result<DMatrix<f64>> {
+    check_damping("damping", damping)?;
+    check_matrix("J", j)?;
+    let inv = normal_equations_inverse(&to_dmatrix(j), damping * damping).ok_or_else(|| dls_singular(damping))?;
+    check_result(inv.as_slice(), "increase the damping")?;
+    Ok(inv)
+}
+
+fn dls_singular(damping: f64) -> Error {
+    Error::Singular(format!(
+        "J J^T + lambda^2 I is not positive definite at lambda = {damping} (J is rank-deficient and the damping \
+         too small); use a damping > 0, e.g. 0.01, or pinv"
+    ))
+}
+
+/// Adaptive damping factor `lambda` that is zero away from singularities and
+/// grows to `lambda_max` at one (the scheme of KDL's weighted DLS solver):
+///
+/// `lambda^2 = (1 - (sigma_min / threshold)^2) lambda_max^2` when
+/// `sigma_min < threshold`, else `lambda = 0`.
+///
+/// `sigma_min` is the smallest of the `min(m, n)` singular values of `J`,
+/// `threshold` (`> 0`) the distance to the singularity at which damping starts,
+/// both in J's units. Errors: `InvalidParameter` for a negative or non-finite
+/// argument or a non-positive threshold.
+pub fn adaptive_damping(sigma_min: f64, threshold: f64, lambda_max: f64) -> Result<f64> {
+    if !(sigma_min.is_finite() && sigma_min >= 0.0) {
+        return Err(Error::invalid("sigma_min", format!("expected a finite singular value >= 0, got {sigma_min}")));
+    }
+    check_positive("threshold", threshold, "singular-value threshold (units of J)")?;
+    check_damping("lambda_max", lambda_max)?;
+    if sigma_min < threshold {
+        let r = sigma_min / threshold;
+        Ok(lambda_max * (1.0 - r * r).sqrt())
+    } else {
+        Ok(0.0)
+    }
+}
+
+/// DLS inverse (`n x m`) with the [`adaptive_damping`] of `J`'s smallest
+/// singular value; returns the inverse and the `lambda` used. With `lambda = 0`
+/// (far from a singularity) this is [`pinv`] with [`DEFAULT_RCOND`].
+///
+/// KDL takes `sigma_min = 0` when J has fewer than 6 columns; here it is always
+/// the smallest of the `min(m, n)` singular values.
+pub fn dls_adaptive<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    j: &Matrix<f64, R, C, S>,
+    threshold: f64,
+    lambda_max: f64,
+) -> Result<(DMatrix<f64>, f64)> {
+    check_positive("threshold", threshold, "singular-value threshold (units of J)")?;
+    check_damping("lambda_max", lambda_max)?;
+    check_matrix("J", j)?;
+    let s = thin_svd(j).s;
+    let sigma_min = s.iter().copied().fold(f64::INFINITY, f64::min);
+    if !sigma_min.is_finite() {
+        // no singular values: m or n is zero
+        return Ok((DMatrix::zeros(j.ncols(), j.nrows()), 0.0));
+    }
+    let lambda = adaptive_damping(sigma_min, threshold, lambda_max)?;
+    let inv = if lambda > 0.0 { dls(j, lambda)? } else { pinv(j, DEFAULT_RCOND)? };
+    Ok((inv, lambda))
+}
+
+/// Selectively damped least squares (Buss & Kim, 2005): the joint step
+/// (n-vector) for the task step `x_dot` (m-vector). See
+/// [`LinalgWorkspace::solve_sdls`] for the algorithm; this allocates a
+/// workspace per call.
+pub fn sdls<R: Dim, C: Dim, S: RawStorage<f64, R, C>, D: Dim, SX: RawStorage<f64, D>>(
+    j: &Matrix<f64, R, C, S>,
+    x_dot: &Matrix<f64, D, U1, SX>,
+    gamma_max: f64,
+) -> Result<DVector<f64>> {
+    let mut ws = LinalgWorkspace::new(j.nrows(), j.ncols());
+    let mut q = DVector::zeros(j.ncols());
+    ws.solve_sdls(j, x_dot, gamma_max, &mut q)?;
+    Ok(q)
+}
+
+/// Weighted pseudo-inverse (`n x m`) with diagonal joint weights `w_q` (n,
+/// each `> 0`) and task weights `w_x` (m, each `>= 0`):
+///
+/// `J_W^+ = W_q^(-1/2) (W_x^(1/2) J W_q^(-1/2))^+ W_x^(1/2)`, `W = diag(w)`.
+///
+/// `J_W^+ x_dot` minimizes `q_dot^T W_q q_dot` among the minimizers of
+/// `(J q_dot - x_dot)^T W_x (J q_dot - x_dot)`: a heavier joint moves less, a
+/// heavier task row is tracked first, a zero task weight ignores its row. At
+/// full row rank it is `W_q^-1 J^T (J W_q^-1 J^T)^-1` (no `W_x`); unit weights
+/// give [`pinv`]. `rcond` applies to the scaled matrix.
+pub fn weighted_pinv<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    j: &Matrix<f64, R, C, S>,
+    w_q: &[f64],
+    w_x: &[f64],
+    rcond: f64,
+) -> Result<DMatrix<f64>> {
+    check_rcond(rcond)?;
+    check_matrix("J", j)?;
+    let (m, n) = j.shape();
+    check_weights("w_q", w_q, n, false, "joint weights")?;
+    check_weights("w_x", w_x, m, true, "task weights")?;
+    let sx: Vec<f64> = w_x.iter().map(|w| w.sqrt()).collect();
+    let sq: Vec<f64> = w_q.iter().map(|w| 1.0 / w.sqrt()).collect();
+    let js = DMatrix::from_fn(m, n, |r, c| sx[r] * j[(r, c)] * sq[c]);
+    let svd = thin_svd(&js);
+    let r = kept(&svd.s, rcond);
+    let p = svd_inverse(&svd, r, |s| 1.0 / s);
+    let out = DMatrix::from_fn(n, m, |c, r| sq[c] * p[(c, r)] * sx[r]);
+    check_result(out.as_slice(), "increase rcond or use less extreme weights")?;
+    Ok(out)
+}
+
+/// Null-space projector `N = I - J^+ J` (`n x n`, symmetric, idempotent,
+/// `J N = 0`), with the [`pinv`] cutoff `rcond`. `N z` is the part of a joint
+/// velocity `z` that does not move the task.
+pub fn nullspace_projector<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    j: &Matrix<f64, R, C, S>,
+    rcond: f64,
+) -> Result<DMatrix<f64>> {
+    check_rcond(rcond)?;
+    check_matrix("J", j)?;
+    let n = j.ncols();
+    let svd = thin_svd(j);
+    let r = kept(&svd.s, rcond);
+    let vr = svd.v.columns(0, r);
+    Ok(DMatrix::identity(n, n) - vr * vr.transpose())
+}
+
+/// `q_dot = J^+ x_dot + (I - J^+ J) z` (n-vector): the minimum-norm solution
+/// plus a secondary joint velocity `z` (n-vector, e.g. a gradient that moves
+/// an elbow away from an obstacle) projected so that it leaves `x_dot`
+/// unchanged. `rcond` as in [`pinv`].
+pub fn solve_with_nullspace<R, C, S, D1, S1, D2, S2>(
+    j: &Matrix<f64, R, C, S>,
+    x_dot: &Matrix<f64, D1, U1, S1>,
+    z: &Matrix<f64, D2, U1, S2>,
+    rcond: f64,
+) -> Result<DVector<f64>>
+where
+    R: Dim,
+    C: Dim,
+    S: RawStorage<f64, R, C>,
+    D1: Dim,
+    S1: RawStorage<f64, D1>,
+    D2: Dim,
+    S2: RawStorage<f64, D2>,
+{
+    check_rcond(rcond)?;
+    check_matrix("J", j)?;
+    let (m, n) = j.shape();
+    check_vec("entries in x_dot (rows of J)", x_dot, m)?;
+    check_vec("entries in z (columns of J)", z, n)?;
+    let svd = thin_svd(j);
+    let r = kept(&svd.s, rcond);
+    let x = DVector::from_iterator(m, x_dot.iter().copied());
+    let zv = DVector::from_iterator(n, z.iter().copied());
+    let mut q = zv.clone();
+    for i in 0..r {
+        let v = svd.v.column(i);
+        let coef = svd.u.column(i).dot(&x) / svd.s[i] - v.dot(&zv);
+        q.axpy(coef, &v, 1.0);
+    }
+    check_result(q.as_slice(), "increase rcond")?;
+    Ok(q)
+}
+
+// ---------------------------------------------------------------------------
+// Workspace
+
+/// Preallocated buffers for `m x n` matrices; its `solve_*` methods compute
+/// `q_dot` (n) from `x_dot` (m) without forming an inverse and without
+/// allocating. Make one per thread and per shape (e.g. `LinalgWorkspace::new(6, 7)`
+/// for the Panda) and reuse it; a `J` of another shape is a `SizeMismatch`.
+///
+/// The SVD-based methods use an in-place one-sided Jacobi SVD; [`solve_dls`]
+/// uses a Cholesky factorization of the smaller of `J J^T + lambda^2 I` and
+/// `J^T J + lambda^2 I` (`6 x 6` for a `6 x n` Jacobian).
+///
+/// [`solve_dls`]: LinalgWorkspace::solve_dls
+#[derive(Debug, Clone)]
+pub struct LinalgWorkspace {
+    m: usize,
+    n: usize,
+    /// `J` when `m >= n`, else `J^T`: `p x k`, `p = max(m, n)`, `k = min(m, n)`;
+    /// after the SVD, the singular vectors of that side.
+    a: DMatrix<f64>,
+    /// `k x k` Jacobi rotations: the singular vectors of the other side.
+    rot: DMatrix<f64>,
+    sigma: DVector<f64>,
+    /// Copy of `J` / `J^T` (like `a`) for the Cholesky path, so that it leaves
+    /// the last SVD intact.
+    jbuf: DMatrix<f64>,
+    /// `k x k` Gram matrix and its Cholesky factor.
+    gram: DMatrix<f64>,
+    x: DVector<f64>,
+    y: DVector<f64>,
+    q: DVector<f64>,
+    /// n-vector scratch (joint scales, column norms, z).
+    wn: DVector<f64>,
+    /// m-vector scratch (task scales).
+    wm: DVector<f64>,
+}
+
+impl LinalgWorkspace {
+    /// A workspace for `m x n` matrices (m task rows, n joints).
+    pub fn new(m: usize, n: usize) -> Self {
+        let (p, k) = (m.max(n), m.min(n));
+        Self {
+            m,
+            n,
+            a: DMatrix::zeros(p, k),
+            rot: DMatrix::identity(k, k),
+            sigma: DVector::zeros(k),
+            jbuf: DMatrix::zeros(p, k),
+            gram: DMatrix::zeros(k, k),
+            x: DVector::zeros(m),
+            y: DVector::zeros(k),
+            q: DVector::zeros(n),
+            wn: DVector::zeros(n),
+            wm: DVector::zeros(m),
+        }
+    }
+
+    /// Number of rows `m` of the matrices this workspace takes.
+    pub fn nrows(&self) -> usize {
+        self.m
+    }
+
+    /// Number of columns `n` of the matrices this workspace takes.
+    pub fn ncols(&self) -> usize {
+        self.n
+    }
+
+    fn wide(&self) -> bool {
+        self.m < self.n
+    }
+
+    fn check_j<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(&self, j: &Matrix<f64, R, C, S>) -> Result<()> {
+        let (m, n) = j.shape();
+        for (what, expected, got) in [("rows", self.m, m), ("columns", self.n, n)] {
+            if expected != got {
+                return Err(Error::SizeMismatch {
+                    what: format!("{what} of J (this workspace is sized for {} x {})", self.m, self.n),
+                    expected,
+                    got,
+                });
+            }
+        }
+        check_matrix("J", j)
+    }
+
+    fn check_io<D1: Dim, S1: RawStorage<f64, D1>, D2: Dim, S2: RawStorage<f64, D2>>(
+        &self,
+        x_dot: &Matrix<f64, D1, U1, S1>,
+        q_dot: &Matrix<f64, D2, U1, S2>,
+    ) -> Result<()> {
+        check_vec("entries in x_dot (rows of J)", x_dot, self.m)?;
+        check_out("entries in q_dot (columns of J)", q_dot, self.n)
+    }
+
+    /// Loads `J` (or `J^T` when wide) into `dst`, scaled as `diag(rows) J diag(cols)` when given.
+    fn load<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+        dst: &mut DMatrix<f64>,
+        j: &Matrix<f64, R, C, S>,
+        wide: bool,
+        scales: Option<(&DVector<f64>, &DVector<f64>)>,
+    ) {
+        let n = j.ncols();
+        let out = dst.as_mut_slice();
+        for (c, col) in j.column_iter().enumerate() {
+            for (r, &v) in col.iter().enumerate() {
+                let v = match scales {
+                    Some((rows, cols)) => rows[r] * v * cols[c],
+                    None => v,
+                };
+                // column-major destination: (r, c) of J, or (c, r) of J^T
+                let idx = if wide { r * n + c } else { c * col.nrows() + r };
+                out[idx] = v;
+            }
+        }
+    }
+
+    fn decompose<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(&mut self, j: &Matrix<f64, R, C, S>) {
+        let wide = self.wide();
+        Self::load(&mut self.a, j, wide, None);
+        jacobi_svd(&mut self.a, &mut self.rot, &mut self.sigma);
+    }
+
+    /// Left singular vectors (`m x k`) and right singular vectors (`n x k`).
+    fn uv(&self) -> (&DMatrix<f64>, &DMatrix<f64>) {
+        if self.wide() {
+            (&self.rot, &self.a)
+        } else {
+            (&self.a, &self.rot)
+        }
+    }
+
+    /// Computes the thin SVD `J = U diag(sigma) V^T` (`J` is `m x n`,
+    /// `k = min(m, n)`) into the workspace; read it with
+    /// [`singular_values`](Self::singular_values),
+    /// [`left_singular_vectors`](Self::left_singular_vectors) and
+    /// [`right_singular_vectors`](Self::right_singular_vectors). The SVD-based
+    /// solves leave their decomposition there too.
+    pub fn svd<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(&mut self, j: &Matrix<f64, R, C, S>) -> Result<()> {
+        self.check_j(j)?;
+        self.decompose(j);
+        Ok(())
+    }
+
+    /// The k singular values of the last decomposed matrix, descending
+    /// (for [`solve_weighted`](Self::solve_weighted), of the scaled matrix).
+    pub fn singular_values(&self) -> &DVector<f64> {
+        &self.sigma
+    }
+
+    /// `U` (`m x k`) of the last SVD; columns of zero singular values are zero.
+    pub fn left_singular_vectors(&self) -> &DMatrix<f64> {
+        self.uv().0
+    }
+
+    /// `V` (`n x k`) of the last SVD; columns of zero singular values are zero.
+    pub fn right_singular_vectors(&self) -> &DMatrix<f64> {
+        self.uv().1
+    }
+
+    /// Number of leading singular values of the last SVD above `rcond * sigma_max`.
+    fn rank(&self, rcond: f64) -> usize {
+        kept(&self.sigma, rcond)
+    }
+
+    /// `q = V_r diag(gain_i) U_r^T x` into `self.q` over the first r triplets.
+    fn apply_svd(&mut self, r: usize, gain: impl Fn(usize, f64) -> f64) {
+        let (u, v) = if self.wide() { (&self.rot, &self.a) } else { (&self.a, &self.rot) };
+        self.q.fill(0.0);
+        for i in 0..r {
+            let coef = gain(i, self.sigma[i]) * u.column(i).dot(&self.x);
+            self.q.axpy(coef, &v.column(i), 1.0);
+        }
+    }
+
+    fn finish<D: Dim, S: RawStorageMut<f64, D>>(&self, q_dot: &mut Matrix<f64, D, U1, S>, hint: &str) -> Result<()> {
+        check_result(self.q.as_slice(), hint)?;
+        for (o, v) in q_dot.iter_mut().zip(self.q.iter()) {
+            *o = *v;
+        }
+        Ok(())
+    }
+
+    /// `q_dot = J^+ x_dot` (the minimum-norm least-squares solution) through
+    /// the SVD, with the relative cutoff `rcond` of [`pinv`] (default
+    /// [`DEFAULT_RCOND`]). `J` is `m x n`, `x_dot` an m-vector, `q_dot` an
+    /// n-vector (overwritten).
+    pub fn solve_pinv<R, C, S, D1, S1, D2, S2>(
+        &mut self,
+        j: &Matrix<f64, R, C, S>,
+        x_dot: &Matrix<f64, D1, U1, S1>,
+        rcond: f64,
+        q_dot: &mut Matrix<f64, D2, U1, S2>,
+    ) -> Result<()>
+    where
+        R: Dim,
+        C: Dim,
+        S: RawStorage<f64, R, C>,
+        D1: Dim,
+        S1: RawStorage<f64, D1>,
+        D2: Dim,
+        S2: RawStorageMut<f64, D2>,
+    {
+        check_rcond(rcond)?;
+        self.check_j(j)?;
+        self.check_io(x_dot, q_dot)?;
+        copy_in(&mut self.x, x_dot);
+        self.decompose(j);
+        let r = self.rank(rcond);
+        self.apply_svd(r, |_, s| 1.0 / s);
+        self.finish(q_dot, "increase rcond")
+    }
+
+    /// `q_dot = J^T (J J^T + lambda^2 I)^-1 x_dot` (damped least squares,
+    /// `damping = lambda >= 0`, see [`dls`]) by a Cholesky factorization of
+    /// the smaller Gram matrix; the inverse is never formed.
+    /// `||q_dot|| <= ||x_dot|| / (2 lambda)` for `lambda > 0`.
+    ///
+    /// Errors: `Singular` when `lambda` is zero or negligible and `J` is
+    /// rank-deficient.
+    pub fn solve_dls<R, C, S, D1, S1, D2, S2>(
+        &mut self,
+        j: &Matrix<f64, R, C, S>,
+        x_dot: &Matrix<f64, D1, U1, S1>,
+        damping: f64,
+        q_dot: &mut Matrix<f64, D2, U1, S2>,
+    ) -> Result<()>
+    where
+        R: Dim,
+        C: Dim,
+        S: RawStorage<f64, R, C>,
+        D1: Dim,
+        S1: RawStorage<f64, D1>,
+        D2: Dim,
+        S2: RawStorageMut<f64, D2>,
+    {
+        check_damping("damping", damping)?;
+        self.check_j(j)?;
+        self.check_io(x_dot, q_dot)?;
+        copy_in(&mut self.x, x_dot);
+        let wide = self.wide();
+        Self::load(&mut self.jbuf, j, wide, None);
+        gram_lower(&self.jbuf, damping * damping, &mut self.gram);
+        if !cholesky_in_place(&mut self.gram) {
+            return Err(dls_singular(damping));
+        }
+        if wide {
+            // (J J^T + l^2 I) y = x, q = J^T y; jbuf holds J^T
+            self.y.copy_from(&self.x);
+            cholesky_solve(&self.gram, self.y.as_mut_slice());
+            self.jbuf.mul_to(&self.y, &mut self.q);
+        } else {
+            // (J^T J + l^2 I) q = J^T x; jbuf holds J
+            self.jbuf.tr_mul_to(&self.x, &mut self.q);
+            cholesky_solve(&self.gram, self.q.as_mut_slice());
+        }
+        self.finish(q_dot, "increase the damping")
+    }
+
+    /// Damped least squares with [`adaptive_damping`]: `lambda` is zero while
+    /// the smallest singular value `sigma_min >= threshold` and grows to
+    /// `lambda_max` at a singularity,
+    /// `lambda^2 = (1 - (sigma_min / threshold)^2) lambda_max^2`. Through the
+    /// SVD: `q_dot = sum_i sigma_i / (sigma_i^2 + lambda^2) v_i u_i^T x_dot`
+    /// (with the [`DEFAULT_RCOND`] cutoff when `lambda = 0`). Returns `lambda`.
+    pub fn solve_dls_adaptive<R, C, S, D1, S1, D2, S2>(
+        &mut self,
+        j: &Matrix<f64, R, C, S>,
+        x_dot: &Matrix<f64, D1, U1, S1>,
+        threshold: f64,
+        lambda_max: f64,
+        q_dot: &mut Matrix<f64, D2, U1, S2>,
+    ) -> Result<f64>
+    where
+        R: Dim,
+        C: Dim,
+        S: RawStorage<f64, R, C>,
+        D1: Dim,
+        S1: RawStorage<f64, D1>,
+        D2: Dim,
+        S2: RawStorageMut<f64, D2>,
+    {
+        check_positive("threshold", threshold, "singular-value threshold (units of J)")?;
+        check_damping("lambda_max", lambda_max)?;
+        self.check_j(j)?;
+        self.check_io(x_dot, q_dot)?;
+        copy_in(&mut self.x, x_dot);
+        self.decompose(j);
+        let k = self.sigma.len();
+        let lambda = match k {
+            0 => 0.0,
+            _ => adaptive_damping(self.sigma[k - 1], threshold, lambda_max)?,
+        };
+        if lambda > 0.0 {
+            let l2 = lambda * lambda;
+            self.apply_svd(k, |_, s| s / (s * s + l2));
+        } else {
+            let r = self.rank(DEFAULT_RCOND);
+            self.apply_svd(r, |_, s| 1.0 / s);
+        }
+        self.finish(q_dot, "increase lambda_max")?;
+        Ok(lambda)
+    }
+
+    /// Selectively damped least squares (Buss & Kim, 2005, "Selectively
+    /// damped least squares for inverse kinematics"): each singular direction
+    /// gets its own bound on the joint step it may cause.
+    ///
+    /// `x_dot` (m) is the task step (the paper's `e`) and the result (n) the
+    /// joint step; `gamma_max > 0` bounds every joint's step (rad for revolute
+    /// joints; the paper and [`DEFAULT_SDLS_GAMMA_MAX`] use pi/4). With
+    /// `J = sum_i sigma_i u_i v_i^T` and the column norms `rho_j = ||J e_j||`
+    /// (all m rows are one end effector, so the paper's `N_i = ||u_i|| = 1`):
+    ///
+    /// - `M_i = (1 / sigma_i) sum_j |v_ji| rho_j`: how far the joints move per
+    ///   unit of end-effector motion along `u_i`;
+    /// - `gamma_i = min(1, 1 / M_i) gamma_max`;
+    /// - `phi_i = ClampMaxAbs((u_i^T x_dot / sigma_i) v_i, gamma_i)`;
+    /// - `q_dot = ClampMaxAbs(sum_i phi_i, gamma_max)`,
+    ///
+    /// where `ClampMaxAbs(w, d)` scales `w` down so that `max_j |w_j| <= d`.
+    /// Hence `max_j |q_dot_j| <= gamma_max` always, and far from a singularity
+    /// with small steps the result is `J^+ x_dot`. Singular values
+    /// `<= DEFAULT_RCOND * sigma_max` are skipped.
+    pub fn solve_sdls<R, C, S, D1, S1, D2, S2>(
+        &mut self,
+        j: &Matrix<f64, R, C, S>,
+        x_dot: &Matrix<f64, D1, U1, S1>,
+        gamma_max: f64,
+        q_dot: &mut Matrix<f64, D2, U1, S2>,
+    ) -> Result<()>
+    where
+        R: Dim,
+        C: Dim,
+        S: RawStorage<f64, R, C>,
+        D1: Dim,
+        S1: RawStorage<f64, D1>,
+        D2: Dim,
+        S2: RawStorageMut<f64, D2>,
+    {
+        check_positive("gamma_max", gamma_max, "joint step bound (rad, default pi/4)")?;
+        self.check_j(j)?;
+        self.check_io(x_dot, q_dot)?;
+        copy_in(&mut self.x, x_dot);
+        for (rho, col) in self.wn.iter_mut().zip(j.column_iter()) {
+            *rho = col.norm();
+        }
+        self.decompose(j);
+        let r = self.rank(DEFAULT_RCOND);
+        let (u, v) = if self.wide() { (&self.rot, &self.a) } else { (&self.a, &self.rot) };
+        self.q.fill(0.0);
+        for i in 0..r {
+            let s = self.sigma[i];
+            let vi = v.column(i);
+            let m_i = vi.iter().zip(self.wn.iter()).map(|(vj, rho)| vj.abs() * rho).sum::<f64>() / s;
+            let gamma_i = if m_i > 1.0 { gamma_max / m_i } else { gamma_max };
+            let mut coef = u.column(i).dot(&self.x) / s;
+            let max_abs = coef.abs() * vi.amax();
+            if max_abs > gamma_i {
+                coef *= gamma_i / max_abs;
+            }
+            self.q.axpy(coef, &vi, 1.0);
+        }
+        let max_abs = self.q.amax();
+        if max_abs > gamma_max {
+            self.q *= gamma_max / max_abs;
+        }
+        self.finish(q_dot, "check the scale of J and x_dot")
+    }
+
+    /// `q_dot = J_W^+ x_dot` with the weighted pseudo-inverse of
+    /// [`weighted_pinv`]: joint weights `w_q` (n, each `> 0`), task weights
+    /// `w_x` (m, each `>= 0`), cutoff `rcond` on the scaled matrix
+    /// `W_x^(1/2) J W_q^(-1/2)`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve_weighted<R, C, S, D1, S1, D2, S2>(
+        &mut self,
+        j: &Matrix<f64, R, C, S>,
+        x_dot: &Matrix<f64, D1, U1, S1>,
+        w_q: &[f64],
+        w_x: &[f64],
+        rcond: f64,
+        q_dot: &mut Matrix<f64, D2, U1, S2>,
+    ) -> Result<()>
+    where
+        R: Dim,
+        C: Dim,
+        S: RawStorage<f64, R, C>,
+        D1: Dim,
+        S1: RawStorage<f64, D1>,
+        D2: Dim,
+        S2: RawStorageMut<f64, D2>,
+    {
+        check_rcond(rcond)?;
+        self.check_j(j)?;
+        self.check_io(x_dot, q_dot)?;
+        check_weights("w_q", w_q, self.n, false, "joint weights")?;
+        check_weights("w_x", w_x, self.m, true, "task weights")?;
+        for (s, w) in self.wm.iter_mut().zip(w_x) {
+            *s = w.sqrt();
+        }
+        for (s, w) in self.wn.iter_mut().zip(w_q) {
+            *s = 1.0 / w.sqrt();
+        }
+        // x' = W_x^(1/2) x, q = W_q^(-1/2) (scaled J)^+ x'
+        for ((x, xi), s) in self.x.iter_mut().zip(x_dot.iter()).zip(self.wm.iter()) {
+            *x = xi * s;
+        }
+        let wide = self.wide();
+        Self::load(&mut self.a, j, wide, Some((&self.wm, &self.wn)));
+        jacobi_svd(&mut self.a, &mut self.rot, &mut self.sigma);
+        let r = self.rank(rcond);
+        self.apply_svd(r, |_, s| 1.0 / s);
+        self.q.component_mul_assign(&self.wn);
+        self.finish(q_dot, "increase rcond or use less extreme weights")
+    }
+
+    /// `q_dot = J^+ x_dot + (I - J^+ J) z`: the minimum-norm solution plus the
+    /// secondary joint velocity `z` (n-vector) projected onto the null space
+    /// of `J`, so that `J q_dot` is unchanged by `z`. `rcond` as in [`pinv`].
+    pub fn solve_nullspace<R, C, S, D1, S1, D2, S2, D3, S3>(
+        &mut self,
+        j: &Matrix<f64, R, C, S>,
+        x_dot: &Matrix<f64, D1, U1, S1>,
+        z: &Matrix<f64, D3, U1, S3>,
+        rcond: f64,
+        q_dot: &mut Matrix<f64, D2, U1, S2>,
+    ) -> Result<()>
+    where
+        R: Dim,
+        C: Dim,
+        S: RawStorage<f64, R, C>,
+        D1: Dim,
+        S1: RawStorage<f64, D1>,
+        D2: Dim,
+        S2: RawStorageMut<f64, D2>,
+        D3: Dim,
+        S3: RawStorage<f64, D3>,
+    {
+        check_rcond(rcond)?;
+        self.check_j(j)?;
+        self.check_io(x_dot, q_dot)?;
+        check_vec("entries in z (columns of J)", z, self.n)?;
+        copy_in(&mut self.x, x_dot);
+        copy_in(&mut self.wn, z);
+        self.decompose(j);
+        let r = self.rank(rcond);
+        self.nullspace_step(r, true);
+        self.finish(q_dot, "increase rcond")
+    }
+
+    /// `out = (I - J^+ J) z` (n-vector): the part of the joint velocity `z`
+    /// that does not move the task. `rcond` as in [`pinv`].
+    pub fn project_nullspace<R, C, S, D1, S1, D2, S2>(
+        &mut self,
+        j: &Matrix<f64, R, C, S>,
+        z: &Matrix<f64, D1, U1, S1>,
+        rcond: f64,
+        out: &mut Matrix<f64, D2, U1, S2>,
+    ) -> Result<()>
+    where
+        R: Dim,
+        C: Dim,
+        S: RawStorage<f64, R, C>,
+        D1: Dim,
+        S1: RawStorage<f64, D1>,
+        D2: Dim,
+        S2: RawStorageMut<f64, D2>,
+    {
+        check_rcond(rcond)?;
+        self.check_j(j)?;
+        check_vec("entries in z (columns of J)", z, self.n)?;
+        check_out("entries in the output (columns of J)", out, self.n)?;
+        copy_in(&mut self.wn, z);
+        self.decompose(j);
+        let r = self.rank(rcond);
+        self.nullspace_step(r, false);
+        self.finish(out, "increase rcond")
+    }
+
+    /// `q = [J^+ x] + z - V_r V_r^T z` with `z` in `self.wn`.
+    fn nullspace_step(&mut self, r: usize, with_task: bool) {
+        let (u, v) = if self.wide() { (&self.rot, &self.a) } else { (&self.a, &self.rot) };
+        self.q.copy_from(&self.wn);
+        for i in 0..r {
+            let vi = v.column(i);
+            let mut coef = -vi.dot(&self.wn);
+            if with_task {
+                coef += u.column(i).dot(&self.x) / self.sigma[i];
+            }
+            self.q.axpy(coef, &vi, 1.0);
+        }
+    }
+}
+
+fn copy_in<D: Dim, S: RawStorage<f64, D>>(dst: &mut DVector<f64>, src: &Matrix<f64, D, U1, S>) {
+    for (d, s) in dst.iter_mut().zip(src.iter()) {
+        *d = *s;
+    }
+}
