@@ -194,7 +194,12 @@ fn random_space_and_body_chains_are_products_of_exponentials() {
         // T = M e^[B1 t1] ... e^[Bn tn].
         let t_body = blist.iter().zip(&theta).fold(home, |acc, (b, &th)| acc.mul(&exp6(b, th)));
         assert_pose_close(&t_body, &t, ROUNDING, "M e^[B t] = e^[S t] M");
-        assert_close(body.jacobian(&mut data, &theta, Reference::Body).unwrap(), &jb, ROUNDING, "J_b of the body model");
+        assert_close(
+            body.jacobian(&mut data, &theta, Reference::Body).unwrap(),
+            &jb,
+            ROUNDING,
+            "J_b of the body model",
+        );
     }
 }
 
