@@ -21,6 +21,7 @@
 pub mod batch;
 mod data;
 pub mod error;
+pub mod ik;
 pub mod jacobian;
 pub mod kinematics;
 pub mod linalg;

@@ -1,0 +1,63 @@
+//! Many targets at once, spread over the cores with rayon.
+//!
+//! Item `i` restarts from the seed `options.seed + i` (wrapping), so each
+//! result equals the single solve [`Model::ik`] with that seed, whatever
+//! the number of threads.
+
+use rayon::prelude::*;
+
+use super::options::IkOptions;
+use super::result::IkResult;
+use super::solve::{Solver, Workspace};
+use super::target::check_target;
+use crate::error::{Error, Result};
+use crate::spatial::SE3;
+use crate::Model;
+
+/// Below this many targets the batch stays on the calling thread.
+const PARALLEL_MIN: usize = 8;
+
+impl Model {
+    /// Solves each of `targets`. `q0` is `None` (start at the neutral
+    /// configuration), `nq` values shared by every item, or `N * nq` values
+    /// row-major (one start per item). Every target and start is checked
+    /// before any solve; the error names the first bad item.
+    pub fn ik_batch(&self, targets: &[SE3], q0: Option<&[f64]>, options: &IkOptions) -> Result<Vec<IkResult>> {
+        let solver = Solver::new(self, options)?;
+        let n = targets.len();
+        let nq = self.nq();
+        let ws = Workspace::new(self);
+        let checked: Vec<SE3> = targets
+            .iter()
+            .enumerate()
+            .map(|(i, t)| check_target(t, &format!("targets[{i}]")))
+            .collect::<Result<_>>()?;
+        let starts: Vec<Vec<f64>> = match q0 {
+            None => vec![solver.start(&ws, None, "q0")?],
+            Some(q) if q.len() == nq => vec![solver.start(&ws, Some(q), "q0")?],
+            Some(q) if q.len() == n * nq => q
+                .chunks(nq.max(1))
+                .enumerate()
+                .map(|(i, row)| solver.start(&ws, Some(row), &format!("q0[{i}]")))
+                .collect::<Result<_>>()?,
+            Some(q) => {
+                return Err(Error::SizeMismatch {
+                    what: format!("q0 values for {n} targets of a {nq}-joint model ({nq} shared or {n} x {nq})"),
+                    expected: n * nq,
+                    got: q.len(),
+                })
+            }
+        };
+        let start = |i: usize| if starts.len() == 1 { &starts[0] } else { &starts[i] };
+        let seed = |i: usize| options.seed.wrapping_add(i as u64);
+        if n < PARALLEL_MIN {
+            let mut ws = ws;
+            return Ok(checked.iter().enumerate().map(|(i, t)| solver.solve(&mut ws, t, start(i), seed(i))).collect());
+        }
+        Ok(checked
+            .par_iter()
+            .enumerate()
+            .map_init(|| Workspace::new(self), |ws, (i, t)| solver.solve(ws, t, start(i), seed(i)))
+            .collect())
+    }
+}

@@ -1,0 +1,117 @@
+//! The pose error the solvers drive to zero: position difference and the
+//! SO(3) log of the rotation difference (never a difference of Euler
+//! angles), then rotated to the task axes, masked and weighted.
+
+use nalgebra::{Matrix3, Matrix6xX, Vector3, Vector6};
+
+use super::options::{IkOptions, TaskAxes};
+use crate::spatial::{rotation_error, SE3};
+
+/// The six-vector `dx = x "-" x0` of the notes, in base axes: `[p_d - p;
+/// log(R_d R^T)]` (m, rad). The rotation part `w` satisfies
+/// `exp(w) R = R_d`, so it pairs with the angular rows of the world Jacobian.
+pub fn pose_error(current: &SE3, target: &SE3) -> Vector6<f64> {
+    let p = target.translation - current.translation;
+    let w = rotation_error(&current.rotation, &target.rotation);
+    Vector6::new(p.x, p.y, p.z, w.x, w.y, w.z)
+}
+
+/// The error at one configuration, as the solvers see it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Evaluation {
+    /// `sqrt(W) A dx`: rotated to the task axes (`A`), weighted.
+    pub e: Vector6<f64>,
+    /// `e^T e / 2`, the energy that LM lowers and the best attempt minimises.
+    pub energy: f64,
+    /// Norm of the selected, unweighted position components (m).
+    pub position_error: f64,
+    /// Norm of the selected, unweighted rotation components (rad).
+    pub rotation_error: f64,
+}
+
+/// Target, axes, weights and tolerances of one solve.
+#[derive(Debug, Clone)]
+pub(crate) struct Task {
+    pub target: SE3,
+    /// `R_d^T` when the components are in the target's axes.
+    axes: Option<Matrix3<f64>>,
+    sqrt_w: [f64; 6],
+    selected: [bool; 6],
+    /// Number of selected components.
+    pub active: usize,
+    position_tolerance: f64,
+    rotation_tolerance: f64,
+}
+
+impl Task {
+    /// `target` must already be checked (finite, a rotation).
+    pub fn new(target: SE3, options: &IkOptions) -> Self {
+        let axes = match options.axes {
+            TaskAxes::Base => None,
+            TaskAxes::Target => Some(target.rotation.transpose()),
+        };
+        let sqrt_w = options.weights.map(f64::sqrt);
+        let selected = options.weights.map(|w| w > 0.0);
+        Self {
+            target,
+            axes,
+            sqrt_w,
+            selected,
+            active: selected.iter().filter(|s| **s).count(),
+            position_tolerance: options.position_tolerance,
+            rotation_tolerance: options.rotation_tolerance,
+        }
+    }
+
+    /// Whether component `i` is selected (weight > 0).
+    #[inline]
+    pub fn is_selected(&self, i: usize) -> bool {
+        self.selected[i]
+    }
+
+    #[inline]
+    pub fn evaluate(&self, pose: &SE3) -> Evaluation {
+        let mut p = self.target.translation - pose.translation;
+        let mut w = rotation_error(&pose.rotation, &self.target.rotation);
+        if let Some(a) = &self.axes {
+            p = a * p;
+            w = a * w;
+        }
+        let raw = [p.x, p.y, p.z, w.x, w.y, w.z];
+        let mut e = Vector6::zeros();
+        let (mut pos2, mut rot2) = (0.0, 0.0);
+        for i in 0..6 {
+            e[i] = self.sqrt_w[i] * raw[i];
+            if self.selected[i] {
+                if i < 3 {
+                    pos2 += raw[i] * raw[i];
+                } else {
+                    rot2 += raw[i] * raw[i];
+                }
+            }
+        }
+        Evaluation { e, energy: 0.5 * e.norm_squared(), position_error: pos2.sqrt(), rotation_error: rot2.sqrt() }
+    }
+
+    #[inline]
+    pub fn converged(&self, ev: &Evaluation) -> bool {
+        ev.position_error <= self.position_tolerance && ev.rotation_error <= self.rotation_tolerance
+    }
+
+    /// `out = sqrt(W) A J`, the Jacobian of `e` up to sign.
+    #[inline]
+    pub fn scale_jacobian(&self, j: &Matrix6xX<f64>, out: &mut Matrix6xX<f64>) {
+        for (src, mut dst) in j.column_iter().zip(out.column_iter_mut()) {
+            let mut v = Vector3::new(src[0], src[1], src[2]);
+            let mut w = Vector3::new(src[3], src[4], src[5]);
+            if let Some(a) = &self.axes {
+                v = a * v;
+                w = a * w;
+            }
+            let raw = [v.x, v.y, v.z, w.x, w.y, w.z];
+            for i in 0..6 {
+                dst[i] = self.sqrt_w[i] * raw[i];
+            }
+        }
+    }
+}

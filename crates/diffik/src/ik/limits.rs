@@ -1,0 +1,118 @@
+//! Joint limits during the search: every iterate is projected back inside
+//! them (clamped, or wrapped for continuous joints), and restarts draw
+//! uniformly inside them.
+
+use std::f64::consts::PI;
+
+use crate::error::{check_vector, Error, Result};
+use crate::model::{JointKind, Rng};
+use crate::Model;
+
+/// A `q0` outside the limits by at most this much (rad or m) is clamped, to
+/// forgive rounding; further out it is an error.
+pub const Q0_LIMIT_SLACK: f64 = 1e-9;
+
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Bound {
+    pub lower: f64,
+    pub upper: f64,
+    /// Continuous joint without limits: angles wrap to `[-pi, pi]`.
+    pub wraps: bool,
+    /// Interval that restarts sample.
+    sample: (f64, f64),
+}
+
+impl Bound {
+    #[inline(always)]
+    pub fn project(&self, v: f64) -> f64 {
+        if self.wraps {
+            wrap_angle(v)
+        } else {
+            v.clamp(self.lower, self.upper)
+        }
+    }
+
+    /// `b - a`, the short way round for a wrapping joint.
+    #[inline(always)]
+    pub fn difference(&self, a: f64, b: f64) -> f64 {
+        if self.wraps {
+            wrap_angle(b - a)
+        } else {
+            b - a
+        }
+    }
+}
+
+/// `v` wrapped to `[-pi, pi]`.
+#[inline(always)]
+pub(crate) fn wrap_angle(v: f64) -> f64 {
+    if (-PI..=PI).contains(&v) {
+        v
+    } else {
+        v - 2.0 * PI * (v / (2.0 * PI)).round()
+    }
+}
+
+pub(crate) fn bounds(model: &Model) -> Vec<Bound> {
+    model
+        .joints()
+        .iter()
+        .map(|j| {
+            let wraps = matches!(j.kind, JointKind::Continuous) && !j.lower.is_finite() && !j.upper.is_finite();
+            let default = if j.kind.is_angular() { PI } else { 1.0 };
+            let lo = if j.lower.is_finite() { j.lower } else { -default };
+            let hi = if j.upper.is_finite() { j.upper } else { default };
+            Bound { lower: j.lower, upper: j.upper, wraps, sample: (lo, hi) }
+        })
+        .collect()
+}
+
+/// A configuration drawn uniformly within the limits (unlimited angles in
+/// `[-pi, pi]`, unlimited prismatic joints in `[-1, 1]` m).
+#[inline]
+pub(crate) fn sample(bounds: &[Bound], rng: &mut Rng, q: &mut [f64]) {
+    for (b, v) in bounds.iter().zip(q.iter_mut()) {
+        let (lo, hi) = b.sample;
+        *v = b.project(lo + (hi - lo) * rng.next_f64());
+    }
+}
+
+/// Squared joint-space distance, the short way round for wrapping joints.
+#[inline]
+pub(crate) fn distance_squared(bounds: &[Bound], a: &[f64], b: &[f64]) -> f64 {
+    bounds.iter().zip(a.iter().zip(b)).map(|(bd, (x, y))| bd.difference(*x, *y).powi(2)).sum()
+}
+
+/// Largest joint difference, the short way round for wrapping joints.
+#[inline]
+pub(crate) fn distance_max(bounds: &[Bound], a: &[f64], b: &[f64]) -> f64 {
+    bounds.iter().zip(a.iter().zip(b)).map(|(bd, (x, y))| bd.difference(*x, *y).abs()).fold(0.0, f64::max)
+}
+
+/// Checks an initial guess: `nq` finite values within the limits (beyond
+/// [`Q0_LIMIT_SLACK`] it is an error naming the joint). Returns it
+/// projected: clamped within the slack, continuous joints wrapped.
+pub(crate) fn check_q0(model: &Model, bounds: &[Bound], q0: &[f64], what: &str) -> Result<Vec<f64>> {
+    check_vector(what, q0, model.nq()).map_err(|e| match e {
+        Error::NonFinite { index, value, .. } => {
+            Error::NonFinite { what: format!("{what} (joint '{}')", model.joints()[index].name), index, value }
+        }
+        other => other,
+    })?;
+    let mut out = Vec::with_capacity(q0.len());
+    for (i, (b, &v)) in bounds.iter().zip(q0).enumerate() {
+        if !b.wraps && (v < b.lower - Q0_LIMIT_SLACK || v > b.upper + Q0_LIMIT_SLACK) {
+            return Err(Error::invalid(
+                what,
+                format!(
+                    "joint {i} '{}' is {v}, outside its limits [{}, {}]; give an initial guess within the limits",
+                    model.joints()[i].name,
+                    b.lower,
+                    b.upper
+                ),
+            ));
+        }
+        out.push(b.project(v));
+    }
+    Ok(out)
+}
