@@ -25,6 +25,7 @@ pub mod ik;
 pub mod jacobian;
 pub mod kinematics;
 pub mod linalg;
+pub mod linalg_batch;
 pub mod model;
 pub mod spatial;
 

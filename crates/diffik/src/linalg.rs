@@ -86,7 +86,7 @@ fn check_out<D: Dim, S: RawStorage<f64, D>>(what: &str, v: &Matrix<f64, D, U1, S
     Ok(())
 }
 
-fn check_rcond(rcond: f64) -> Result<()> {
+pub(crate) fn check_rcond(rcond: f64) -> Result<()> {
     if (0.0..1.0).contains(&rcond) {
         Ok(())
     } else {
@@ -97,7 +97,7 @@ fn check_rcond(rcond: f64) -> Result<()> {
     }
 }
 
-fn check_damping(name: &str, lambda: f64) -> Result<()> {
+pub(crate) fn check_damping(name: &str, lambda: f64) -> Result<()> {
     if lambda.is_finite() && lambda >= 0.0 {
         Ok(())
     } else {
@@ -108,7 +108,7 @@ fn check_damping(name: &str, lambda: f64) -> Result<()> {
     }
 }
 
-fn check_positive(name: &str, value: f64, meaning: &str) -> Result<()> {
+pub(crate) fn check_positive(name: &str, value: f64, meaning: &str) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
@@ -117,7 +117,7 @@ fn check_positive(name: &str, value: f64, meaning: &str) -> Result<()> {
 }
 
 /// Checks a weight vector: `expected` finite entries, each `> 0` (or `>= 0` with `allow_zero`).
-fn check_weights(name: &str, w: &[f64], expected: usize, allow_zero: bool, meaning: &str) -> Result<()> {
+pub(crate) fn check_weights(name: &str, w: &[f64], expected: usize, allow_zero: bool, meaning: &str) -> Result<()> {
     check_vector(name, w, expected)?;
     let bad = w.iter().position(|&v| if allow_zero { v < 0.0 } else { v <= 0.0 });
     match bad {
@@ -153,7 +153,7 @@ fn to_dmatrix<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>
 /// triangle is read and overwritten with `L`. Returns `false` when a pivot is
 /// not above `k * eps * max(diag G)`, i.e. `G` is not positive definite to
 /// working precision.
-fn cholesky_in_place(g: &mut DMatrix<f64>) -> bool {
+pub(crate) fn cholesky_in_place(g: &mut DMatrix<f64>) -> bool {
     let k = g.nrows();
     let mut max_diag = 0.0_f64;
     for i in 0..k {
@@ -183,7 +183,7 @@ fn cholesky_in_place(g: &mut DMatrix<f64>) -> bool {
 }
 
 /// Solves `L L^T y = b` in place, `L` from [`cholesky_in_place`], `b` of length k.
-fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
+pub(crate) fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
     let k = l.nrows();
     for c in 0..k {
         let v = b[c] / l[(c, c)];
@@ -502,7 +502,7 @@ pub fn dls<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>, d
     Ok(inv)
 }
 
-fn dls_singular(damping: f64) -> Error {
+pub(crate) fn dls_singular(damping: f64) -> Error {
     Error::Singular(format!(
         "J J^T + lambda^2 I is not positive definite at lambda = {damping} (J is rank-deficient and the damping \
          too small); use a damping > 0, e.g. 0.01, or pinv"

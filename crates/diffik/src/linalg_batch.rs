@@ -1,0 +1,737 @@
+//! The [`linalg`](crate::linalg) operations on batches of matrices stored
+//! row-major, the layout numpy uses: `N` matrices `m x n` in one slice of
+//! `N * m * n` values, outputs likewise (`(N, n, m)` for an inverse,
+//! `(N, n, n)` for a projector, `(N, k)` singular values with
+//! `k = min(m, n)`, `(N, n)` joint rates).
+//!
+//! One call with `N = 1` is a single matrix; the Python bindings use these
+//! functions for single calls too, so a batch gives exactly the values of
+//! the single calls. Each thread keeps one workspace per shape: no allocation
+//! per matrix. Batches of [`PARALLEL_MIN`] matrices and more are spread over
+//! the cores with rayon.
+//!
+//! Per-item vectors (`x_dot`, `z`, weights) are given either once (`size`
+//! values, shared by every matrix) or per matrix (`N * size` values).
+//!
+//! All inputs are checked before any work: a non-finite entry is reported
+//! with its matrix index and (row, column); with `batch = true`, errors found
+//! while computing (a rank-deficient matrix for a closed form) name the
+//! first matrix, by index, that has the problem.
+//!
+//! ```
+//! use diffik::linalg_batch;
+//! // two 1 x 2 matrices: [1, 1] and [0, 2]
+//! let js = [1.0, 1.0, 0.0, 2.0];
+//! let mut out = [0.0; 4];
+//! linalg_batch::pinv(&js, 1, 2, 1e-10, true, &mut out)?;
+//! assert!((out[0] - 0.5).abs() < 1e-15 && (out[3] - 0.5).abs() < 1e-15);
+//! # Ok::<(), diffik::Error>(())
+//! ```
+
+use std::cell::RefCell;
+
+use nalgebra::{DMatrix, DVectorView, DVectorViewMut};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::linalg::{
+    adaptive_damping, check_damping, check_positive, check_rcond, check_weights, cholesky_in_place, cholesky_solve,
+    dls_singular, LinalgWorkspace, DEFAULT_RCOND, NORMAL_EQUATIONS_RCOND,
+};
+
+/// Below this many matrices a batch stays on the calling thread.
+pub const PARALLEL_MIN: usize = 64;
+
+/// Matrices per parallel task.
+const BLOCK: usize = 32;
+
+// ---------------------------------------------------------------------------
+// Per-thread kernel
+
+/// Buffers for one `m x n` shape.
+struct Kernel {
+    m: usize,
+    n: usize,
+    ws: LinalgWorkspace,
+    /// The current matrix (column-major), possibly scaled.
+    j: DMatrix<f64>,
+    /// `k x k` Gram matrix / Cholesky factor.
+    gram: DMatrix<f64>,
+    /// Right-hand side of a Cholesky solve (`max(m, n)`; the first k used).
+    rhs: Vec<f64>,
+    /// `n x n` Gauss-Jordan buffer (square matrices only).
+    lu: DMatrix<f64>,
+    /// Task and joint scales of the weighted inverse.
+    sx: Vec<f64>,
+    sq: Vec<f64>,
+}
+
+impl Kernel {
+    fn new(m: usize, n: usize) -> Self {
+        let k = m.min(n);
+        let sq_dim = if m == n { n } else { 0 };
+        Self {
+            m,
+            n,
+            ws: LinalgWorkspace::new(m, n),
+            j: DMatrix::zeros(m, n),
+            gram: DMatrix::zeros(k, k),
+            rhs: vec![0.0; m.max(n)],
+            lu: DMatrix::zeros(sq_dim, 2 * sq_dim),
+            sx: vec![0.0; m],
+            sq: vec![0.0; n],
+        }
+    }
+
+    /// Copies the row-major `item` (`m * n` values) into `self.j`.
+    fn load(&mut self, item: &[f64]) {
+        let n = self.n;
+        for (r, row) in item.chunks_exact(n).enumerate() {
+            for (c, v) in row.iter().enumerate() {
+                self.j[(r, c)] = *v;
+            }
+        }
+    }
+
+    fn svd(&mut self) -> Result<()> {
+        self.ws.svd(&self.j)
+    }
+
+    /// Number of singular values of the last SVD above `rcond * sigma_max`.
+    fn kept(&self, rcond: f64) -> usize {
+        let s = self.ws.singular_values();
+        let cut = rcond * s.iter().copied().fold(0.0, f64::max);
+        s.iter().take_while(|&&v| v > cut).count()
+    }
+
+    /// `out = V_r diag(gain(sigma_i)) U_r^T`, row-major `n x m`.
+    fn write_svd_inverse(&self, r: usize, gain: impl Fn(f64) -> f64, out: &mut [f64]) {
+        let m = self.m;
+        let u = self.ws.left_singular_vectors();
+        let v = self.ws.right_singular_vectors();
+        let s = self.ws.singular_values();
+        out.fill(0.0);
+        for i in 0..r {
+            let g = gain(s[i]);
+            let ui = u.column(i);
+            for (row, out_row) in v.column(i).iter().zip(out.chunks_exact_mut(m)) {
+                let a = row * g;
+                for (o, uc) in out_row.iter_mut().zip(ui.iter()) {
+                    *o += a * uc;
+                }
+            }
+        }
+    }
+
+    /// `J^T (J J^T + l2 I)^-1` (`m <= n`) or `(J^T J + l2 I)^-1 J^T`, row-major
+    /// `n x m`, by Cholesky; `false` when the Gram matrix is not positive definite.
+    fn write_normal_equations(&mut self, l2: f64, out: &mut [f64]) -> bool {
+        let (m, n) = (self.m, self.n);
+        let wide = m <= n;
+        let k = m.min(n);
+        for c in 0..k {
+            for r in c..k {
+                self.gram[(r, c)] =
+                    if wide { self.j.row(r).dot(&self.j.row(c)) } else { self.j.column(r).dot(&self.j.column(c)) };
+            }
+            self.gram[(c, c)] += l2;
+        }
+        if !cholesky_in_place(&mut self.gram) {
+            return false;
+        }
+        let rhs = &mut self.rhs[..k];
+        if wide {
+            // row r of the inverse is G^-1 J[:, r]
+            for (r, out_row) in out.chunks_exact_mut(m).enumerate() {
+                for (b, v) in rhs.iter_mut().zip(self.j.column(r).iter()) {
+                    *b = *v;
+                }
+                cholesky_solve(&self.gram, rhs);
+                out_row.copy_from_slice(rhs);
+            }
+        } else {
+            // column c of the inverse is G^-1 J[c, :]^T
+            for c in 0..m {
+                for (b, v) in rhs.iter_mut().zip(self.j.row(c).iter()) {
+                    *b = *v;
+                }
+                cholesky_solve(&self.gram, rhs);
+                for (r, b) in rhs.iter().enumerate() {
+                    out[r * m + c] = *b;
+                }
+            }
+        }
+        true
+    }
+
+    /// Refuses `J` when `sigma_min <= rcond * sigma_max` (needs `self.svd()` first).
+    fn check_full_rank(&self, rcond: f64, form: &str) -> Result<()> {
+        let s = self.ws.singular_values();
+        let (Some(&smax), Some(&smin)) = (s.iter().next(), s.iter().next_back()) else {
+            return Ok(());
+        };
+        if smin > rcond * smax {
+            Ok(())
+        } else {
+            Err(Error::Singular(format!(
+                "J is rank-deficient or nearly so (smallest singular value {smin:e}, largest {smax:e}, ratio at or \
+                 below {rcond:e}) and the {form} needs full rank; use pinv, or dls near a singularity"
+            )))
+        }
+    }
+
+    /// `J^-1` of a square `J` by Gauss-Jordan elimination with partial
+    /// pivoting, row-major into `out`; `false` on a zero pivot.
+    fn write_gauss_jordan(&mut self, out: &mut [f64]) -> bool {
+        let n = self.n;
+        // [J | I]
+        for r in 0..n {
+            for c in 0..n {
+                self.lu[(r, c)] = self.j[(r, c)];
+                self.lu[(r, n + c)] = if r == c { 1.0 } else { 0.0 };
+            }
+        }
+        for c in 0..n {
+            let mut best = c;
+            for r in c + 1..n {
+                if self.lu[(r, c)].abs() > self.lu[(best, c)].abs() {
+                    best = r;
+                }
+            }
+            let pivot = self.lu[(best, c)];
+            if pivot == 0.0 || !pivot.is_finite() {
+                return false;
+            }
+            if best != c {
+                self.lu.swap_rows(best, c);
+            }
+            let inv = 1.0 / pivot;
+            for cc in 0..2 * n {
+                self.lu[(c, cc)] *= inv;
+            }
+            for r in 0..n {
+                let f = self.lu[(r, c)];
+                if r != c && f != 0.0 {
+                    for cc in 0..2 * n {
+                        let v = self.lu[(c, cc)];
+                        self.lu[(r, cc)] -= f * v;
+                    }
+                }
+            }
+        }
+        for (r, out_row) in out.chunks_exact_mut(n).enumerate() {
+            for (c, o) in out_row.iter_mut().enumerate() {
+                *o = self.lu[(r, n + c)];
+            }
+        }
+        true
+    }
+}
+
+thread_local! {
+    static KERNEL: RefCell<Option<Kernel>> = const { RefCell::new(None) };
+}
+
+/// Runs `f` with this thread's kernel for `m x n`, made or remade as needed.
+fn with_kernel<T>(m: usize, n: usize, f: impl FnOnce(&mut Kernel) -> T) -> T {
+    KERNEL.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut slot) => {
+            if !matches!(&*slot, Some(k) if k.m == m && k.n == n) {
+                *slot = Some(Kernel::new(m, n));
+            }
+            match slot.as_mut() {
+                Some(kernel) => f(kernel),
+                None => f(&mut Kernel::new(m, n)),
+            }
+        }
+        // re-entered (cannot happen through this module): a fresh kernel
+        Err(_) => f(&mut Kernel::new(m, n)),
+    })
+}
+
+// ---------------------------------------------------------------------------
+// Validation and the driver
+
+/// Number of matrices in `js`, after checking the shape and that every entry is finite.
+fn check_batch(js: &[f64], m: usize, n: usize, batch: bool) -> Result<usize> {
+    if m == 0 || n == 0 {
+        return Err(Error::invalid(
+            "J",
+            format!("expected a matrix with at least one row and one column, got {m} x {n}"),
+        ));
+    }
+    let size = m * n;
+    if js.len() % size != 0 || (!batch && js.len() != size) {
+        let expected = if batch { (js.len() / size + 1) * size } else { size };
+        return Err(Error::SizeMismatch {
+            what: format!("values of {m} x {n} matrices (a multiple of {size})"),
+            expected,
+            got: js.len(),
+        });
+    }
+    if let Some(idx) = js.iter().position(|v| !v.is_finite()) {
+        let (i, e) = (idx / size, idx % size);
+        let (r, c) = (e / n, e % n);
+        let what = if batch { format!("J[{i}] entry ({r}, {c})") } else { format!("J entry ({r}, {c})") };
+        return Err(Error::NonFinite { what, index: e, value: js[idx] });
+    }
+    Ok(js.len() / size)
+}
+
+/// Checks a per-item vector: `size` values (shared) or `count * size`; finite.
+fn check_per_item(what: &str, values: &[f64], size: usize, count: usize) -> Result<()> {
+    if values.len() != size && values.len() != count * size {
+        return Err(Error::SizeMismatch {
+            what: format!("values in {what} ({size} shared by every matrix, or {size} per matrix)"),
+            expected: if count > 1 { count * size } else { size },
+            got: values.len(),
+        });
+    }
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(idx) => Err(Error::NonFinite {
+            what: if values.len() == size { what.to_string() } else { format!("{what}[{}]", idx / size) },
+            index: idx % size,
+            value: values[idx],
+        }),
+        None => Ok(()),
+    }
+}
+
+fn item(values: &[f64], size: usize, i: usize) -> &[f64] {
+    if values.len() == size {
+        values
+    } else {
+        values.get(i * size..(i + 1) * size).unwrap_or(&[])
+    }
+}
+
+fn check_out(out: &[f64], expected: usize) -> Result<()> {
+    if out.len() != expected {
+        return Err(Error::SizeMismatch { what: "output values".to_string(), expected, got: out.len() });
+    }
+    Ok(())
+}
+
+/// Names the matrix an error belongs to.
+fn in_item(i: usize, batch: bool, error: Error) -> Error {
+    if !batch {
+        return error;
+    }
+    match error {
+        Error::Singular(s) => Error::Singular(format!("J[{i}]: {s}")),
+        Error::InvalidParameter { name, reason } => {
+            Error::InvalidParameter { name, reason: format!("J[{i}]: {reason}") }
+        }
+        Error::NonFinite { what, index, value } => Error::NonFinite { what: format!("{what} (J[{i}])"), index, value },
+        other => other,
+    }
+}
+
+fn check_result(out: &[f64], hint: &str) -> Result<()> {
+    if out.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::Singular(format!("the result overflowed to a non-finite value; {hint}")))
+    }
+}
+
+/// Runs `f(kernel, i, out_i, aux_i)` for each of the `count` matrices, with
+/// `out_size` output values and `aux_size` auxiliary values per matrix
+/// (`aux` may be empty when `aux_size` is 0). Returns the error of the
+/// first failing matrix by index.
+#[allow(clippy::too_many_arguments)]
+fn drive<F>(
+    m: usize,
+    n: usize,
+    count: usize,
+    batch: bool,
+    out: &mut [f64],
+    out_size: usize,
+    aux: &mut [f64],
+    aux_size: usize,
+    f: F,
+) -> Result<()>
+where
+    F: Fn(&mut Kernel, usize, &mut [f64], &mut [f64]) -> Result<()> + Sync,
+{
+    check_out(out, count * out_size)?;
+    check_out(aux, count * aux_size)?;
+    if count == 0 {
+        return Ok(());
+    }
+    let run_block = |kernel: &mut Kernel, first: usize, outs: &mut [f64], auxs: &mut [f64]| -> Result<()> {
+        let items = outs.len() / out_size;
+        for k in 0..items {
+            let i = first + k;
+            let o = &mut outs[k * out_size..(k + 1) * out_size];
+            let a = match aux_size {
+                0 => &mut [][..],
+                s => &mut auxs[k * s..(k + 1) * s],
+            };
+            f(kernel, i, o, a).map_err(|e| in_item(i, batch, e))?;
+        }
+        Ok(())
+    };
+    if count < PARALLEL_MIN {
+        return with_kernel(m, n, |kernel| run_block(kernel, 0, out, aux));
+    }
+    let results: Vec<Result<()>> = if aux_size == 0 {
+        out.par_chunks_mut(out_size * BLOCK)
+            .enumerate()
+            .map(|(b, outs)| run_block(&mut Kernel::new(m, n), b * BLOCK, outs, &mut []))
+            .collect()
+    } else {
+        out.par_chunks_mut(out_size * BLOCK)
+            .zip(aux.par_chunks_mut(aux_size * BLOCK))
+            .enumerate()
+            .map(|(b, (outs, auxs))| run_block(&mut Kernel::new(m, n), b * BLOCK, outs, auxs))
+            .collect()
+    };
+    results.into_iter().collect()
+}
+
+fn jslice(js: &[f64], size: usize, i: usize) -> &[f64] {
+    js.get(i * size..(i + 1) * size).unwrap_or(&[])
+}
+
+// ---------------------------------------------------------------------------
+// Public operations
+
+/// Moore–Penrose pseudo-inverses (see [`linalg::pinv`](crate::linalg::pinv)):
+/// `js` holds `N` row-major `m x n` matrices, `out` receives `N` row-major
+/// `n x m` inverses. `batch = false` demands exactly one matrix and leaves
+/// the matrix index out of error messages.
+pub fn pinv(js: &[f64], m: usize, n: usize, rcond: f64, batch: bool, out: &mut [f64]) -> Result<()> {
+    check_rcond(rcond)?;
+    let count = check_batch(js, m, n, batch)?;
+    drive(m, n, count, batch, out, n * m, &mut [], 0, |k, i, o, _| {
+        k.load(jslice(js, m * n, i));
+        k.svd()?;
+        let r = k.kept(rcond);
+        k.write_svd_inverse(r, |s| 1.0 / s, o);
+        check_result(o, "increase rcond")
+    })
+}
+
+/// Singular values, `min(m, n)` per matrix, descending, into `out` (`N * k`).
+pub fn singular_values(js: &[f64], m: usize, n: usize, batch: bool, out: &mut [f64]) -> Result<()> {
+    let count = check_batch(js, m, n, batch)?;
+    drive(m, n, count, batch, out, m.min(n), &mut [], 0, |k, i, o, _| {
+        k.load(jslice(js, m * n, i));
+        k.svd()?;
+        o.copy_from_slice(k.ws.singular_values().as_slice());
+        Ok(())
+    })
+}
+
+/// Damped least-squares inverses `J^T (J J^T + lambda^2 I)^-1` (see
+/// [`linalg::dls`](crate::linalg::dls); `damping = lambda`, the notes'
+/// `gamma = lambda^2`), by Cholesky of the smaller Gram matrix; `out` is `N * n * m`.
+pub fn dls(js: &[f64], m: usize, n: usize, damping: f64, batch: bool, out: &mut [f64]) -> Result<()> {
+    check_damping("damping", damping)?;
+    let count = check_batch(js, m, n, batch)?;
+    drive(m, n, count, batch, out, n * m, &mut [], 0, |k, i, o, _| {
+        k.load(jslice(js, m * n, i));
+        if !k.write_normal_equations(damping * damping, o) {
+            return Err(dls_singular(damping));
+        }
+        check_result(o, "increase the damping")
+    })
+}
+
+/// DLS inverses with the adaptive damping of
+/// [`linalg::adaptive_damping`](crate::linalg::adaptive_damping) (KDL's
+/// weighted-DLS scheme): per matrix, `lambda^2 = (1 - (sigma_min /
+/// threshold)^2) lambda_max^2` when `sigma_min < threshold`, else 0. Through
+/// the SVD: `J^# = sum_i sigma_i / (sigma_i^2 + lambda^2) v_i u_i^T` (the
+/// [`DEFAULT_RCOND`] cutoff when `lambda = 0`). `out` is `N * n * m`,
+/// `lambdas` (`N`) receives the damping used.
+#[allow(clippy::too_many_arguments)]
+pub fn dls_adaptive(
+    js: &[f64],
+    m: usize,
+    n: usize,
+    threshold: f64,
+    lambda_max: f64,
+    batch: bool,
+    out: &mut [f64],
+    lambdas: &mut [f64],
+) -> Result<()> {
+    check_positive("threshold", threshold, "singular-value threshold (units of J)")?;
+    check_damping("lambda_max", lambda_max)?;
+    let count = check_batch(js, m, n, batch)?;
+    drive(m, n, count, batch, out, n * m, lambdas, 1, |k, i, o, lam| {
+        k.load(jslice(js, m * n, i));
+        k.svd()?;
+        let s = k.ws.singular_values();
+        let sigma_min = s.iter().copied().fold(f64::INFINITY, f64::min);
+        let lambda = adaptive_damping(sigma_min, threshold, lambda_max)?;
+        if lambda > 0.0 {
+            let l2 = lambda * lambda;
+            k.write_svd_inverse(s.len(), |s| s / (s * s + l2), o);
+        } else {
+            let r = k.kept(DEFAULT_RCOND);
+            k.write_svd_inverse(r, |s| 1.0 / s, o);
+        }
+        lam.fill(lambda);
+        check_result(o, "increase lambda_max")
+    })
+}
+
+/// Right inverses `J^T (J J^T)^-1` (`m <= n`), see
+/// [`linalg::right_inverse`](crate::linalg::right_inverse): refused with
+/// `Singular` when `sigma_min <= NORMAL_EQUATIONS_RCOND * sigma_max`.
+pub fn right_inverse(js: &[f64], m: usize, n: usize, batch: bool, out: &mut [f64]) -> Result<()> {
+    if m > n {
+        return Err(Error::invalid(
+            "J",
+            format!(
+                "the right inverse J^T (J J^T)^-1 needs at least as many columns as rows, got {m} x {n}; \
+                 use left_inverse for a tall J, or pinv / dls for any shape"
+            ),
+        ));
+    }
+    closed_form(js, m, n, batch, out, "right inverse J^T (J J^T)^-1")
+}
+
+/// Left inverses `(J^T J)^-1 J^T` (`m >= n`), see
+/// [`linalg::left_inverse`](crate::linalg::left_inverse).
+pub fn left_inverse(js: &[f64], m: usize, n: usize, batch: bool, out: &mut [f64]) -> Result<()> {
+    if m < n {
+        return Err(Error::invalid(
+            "J",
+            format!(
+                "the left inverse (J^T J)^-1 J^T needs at least as many rows as columns, got {m} x {n}; \
+                 use right_inverse for a wide J, or pinv / dls for any shape"
+            ),
+        ));
+    }
+    closed_form(js, m, n, batch, out, "left inverse (J^T J)^-1 J^T")
+}
+
+fn closed_form(js: &[f64], m: usize, n: usize, batch: bool, out: &mut [f64], form: &str) -> Result<()> {
+    let count = check_batch(js, m, n, batch)?;
+    drive(m, n, count, batch, out, n * m, &mut [], 0, |k, i, o, _| {
+        k.load(jslice(js, m * n, i));
+        k.svd()?;
+        k.check_full_rank(NORMAL_EQUATIONS_RCOND, form)?;
+        if !k.write_normal_equations(0.0, o) {
+            return Err(Error::Singular(format!(
+                "the Gram matrix of the {form} is not positive definite; use pinv or dls"
+            )));
+        }
+        check_result(o, "use pinv or dls")
+    })
+}
+
+/// Inverses `J^-1` of square matrices (Gauss-Jordan with partial pivoting),
+/// refused with `Singular` when `sigma_min <= DEFAULT_RCOND * sigma_max`.
+pub fn inverse(js: &[f64], m: usize, n: usize, batch: bool, out: &mut [f64]) -> Result<()> {
+    if m != n {
+        return Err(Error::invalid(
+            "J",
+            format!(
+                "J^-1 needs a square J, got {m} x {n}; use right_inverse / left_inverse, or pinv / dls for any shape"
+            ),
+        ));
+    }
+    let count = check_batch(js, m, n, batch)?;
+    drive(m, n, count, batch, out, n * n, &mut [], 0, |k, i, o, _| {
+        k.load(jslice(js, m * n, i));
+        k.svd()?;
+        k.check_full_rank(DEFAULT_RCOND, "inverse J^-1")?;
+        if !k.write_gauss_jordan(o) {
+            return Err(Error::Singular("J is singular; use pinv or dls".to_string()));
+        }
+        check_result(o, "use pinv or dls")
+    })
+}
+
+/// Weighted pseudo-inverses `W_q^(-1/2) (W_x^(1/2) J W_q^(-1/2))^+ W_x^(1/2)`
+/// (see [`linalg::weighted_pinv`](crate::linalg::weighted_pinv)); `w_q` holds
+/// `n` joint weights (each `> 0`) and `w_x` `m` task weights (each `>= 0`),
+/// shared or per matrix. `out` is `N * n * m`.
+#[allow(clippy::too_many_arguments)]
+pub fn weighted_pinv(
+    js: &[f64],
+    m: usize,
+    n: usize,
+    w_q: &[f64],
+    w_x: &[f64],
+    rcond: f64,
+    batch: bool,
+    out: &mut [f64],
+) -> Result<()> {
+    check_rcond(rcond)?;
+    let count = check_batch(js, m, n, batch)?;
+    check_per_item("joint weights", w_q, n, count)?;
+    check_per_item("task weights", w_x, m, count)?;
+    for w in w_q.chunks_exact(n) {
+        check_weights("joint_weights", w, n, false, "joint weights")?;
+    }
+    for w in w_x.chunks_exact(m) {
+        check_weights("task_weights", w, m, true, "task weights")?;
+    }
+    drive(m, n, count, batch, out, n * m, &mut [], 0, |k, i, o, _| {
+        for (s, w) in k.sx.iter_mut().zip(item(w_x, m, i)) {
+            *s = w.sqrt();
+        }
+        for (s, w) in k.sq.iter_mut().zip(item(w_q, n, i)) {
+            *s = 1.0 / w.sqrt();
+        }
+        let jm = jslice(js, m * n, i);
+        for (r, row) in jm.chunks_exact(n).enumerate() {
+            for (c, v) in row.iter().enumerate() {
+                k.j[(r, c)] = k.sx[r] * v * k.sq[c];
+            }
+        }
+        k.svd()?;
+        let r = k.kept(rcond);
+        k.write_svd_inverse(r, |s| 1.0 / s, o);
+        for (row, out_row) in o.chunks_exact_mut(m).enumerate() {
+            for (col, v) in out_row.iter_mut().enumerate() {
+                *v *= k.sq[row] * k.sx[col];
+            }
+        }
+        check_result(o, "increase rcond or use less extreme weights")
+    })
+}
+
+/// Null-space projectors `I - J^+ J` (row-major `n x n` each, `N * n * n`
+/// in all), with the [`pinv`] cutoff `rcond`.
+pub fn nullspace_projector(js: &[f64], m: usize, n: usize, rcond: f64, batch: bool, out: &mut [f64]) -> Result<()> {
+    check_rcond(rcond)?;
+    let count = check_batch(js, m, n, batch)?;
+    drive(m, n, count, batch, out, n * n, &mut [], 0, |k, i, o, _| {
+        k.load(jslice(js, m * n, i));
+        k.svd()?;
+        let r = k.kept(rcond);
+        let v = k.ws.right_singular_vectors();
+        for (a, out_row) in o.chunks_exact_mut(n).enumerate() {
+            for (b, val) in out_row.iter_mut().enumerate() {
+                let mut p = if a == b { 1.0 } else { 0.0 };
+                for c in 0..r {
+                    p -= v[(a, c)] * v[(b, c)];
+                }
+                *val = p;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Selectively damped least squares (Buss & Kim, 2005; see
+/// [`LinalgWorkspace::solve_sdls`]): joint steps (`N * n`) for the task
+/// steps `x_dot` (`m` shared, or `N * m`), each joint's step bounded by
+/// `gamma_max` (rad).
+pub fn sdls(js: &[f64], m: usize, n: usize, x_dot: &[f64], gamma_max: f64, batch: bool, out: &mut [f64]) -> Result<()> {
+    check_positive("gamma_max", gamma_max, "joint step bound (rad, default pi/4)")?;
+    let count = check_batch(js, m, n, batch)?;
+    check_per_item("x_dot", x_dot, m, count)?;
+    drive(m, n, count, batch, out, n, &mut [], 0, |k, i, o, _| {
+        k.load(jslice(js, m * n, i));
+        let x = DVectorView::from_slice(item(x_dot, m, i), m);
+        let mut q = DVectorViewMut::from_slice(o, n);
+        k.ws.solve_sdls(&k.j, &x, gamma_max, &mut q)
+    })
+}
+
+/// `q_dot = J^+ x_dot + (I - J^+ J) z` per matrix (`N * n`), `x_dot` (`m`
+/// or `N * m`) and `z` (`n` or `N * n`) shared or per matrix; see
+/// [`LinalgWorkspace::solve_nullspace`].
+#[allow(clippy::too_many_arguments)]
+pub fn solve_with_nullspace(
+    js: &[f64],
+    m: usize,
+    n: usize,
+    x_dot: &[f64],
+    z: &[f64],
+    rcond: f64,
+    batch: bool,
+    out: &mut [f64],
+) -> Result<()> {
+    check_rcond(rcond)?;
+    let count = check_batch(js, m, n, batch)?;
+    check_per_item("x_dot", x_dot, m, count)?;
+    check_per_item("q_dot0", z, n, count)?;
+    drive(m, n, count, batch, out, n, &mut [], 0, |k, i, o, _| {
+        k.load(jslice(js, m * n, i));
+        let x = DVectorView::from_slice(item(x_dot, m, i), m);
+        let zv = DVectorView::from_slice(item(z, n, i), n);
+        let mut q = DVectorViewMut::from_slice(o, n);
+        k.ws.solve_nullspace(&k.j, &x, &zv, rcond, &mut q)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::linalg;
+
+    fn sample(m: usize, n: usize, seed: u64) -> Vec<f64> {
+        let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        (0..m * n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            })
+            .collect()
+    }
+
+    #[test]
+    fn single_calls_match_the_allocating_functions() {
+        for (m, n) in [(2, 3), (6, 7), (6, 6), (7, 3), (1, 1)] {
+            let v = sample(m, n, (m * 10 + n) as u64);
+            let j = DMatrix::from_row_slice(m, n, &v);
+            let mut out = vec![0.0; n * m];
+            pinv(&v, m, n, 1e-10, false, &mut out).unwrap();
+            let p = linalg::pinv(&j, 1e-10).unwrap();
+            assert!((DMatrix::from_row_slice(n, m, &out) - &p).amax() < 1e-12);
+            dls(&v, m, n, 0.05, false, &mut out).unwrap();
+            let d = linalg::dls(&j, 0.05).unwrap();
+            assert!((DMatrix::from_row_slice(n, m, &out) - &d).amax() < 1e-12);
+            if m == n {
+                let mut o = vec![0.0; n * n];
+                inverse(&v, m, n, false, &mut o).unwrap();
+                let inv = linalg::inverse(&j).unwrap();
+                assert!((DMatrix::from_row_slice(n, n, &o) - inv).amax() < 1e-9);
+            }
+            let mut lam = [0.0];
+            dls_adaptive(&v, m, n, 10.0, 0.1, false, &mut out, &mut lam).unwrap();
+            let (a, l) = linalg::dls_adaptive(&j, 10.0, 0.1).unwrap();
+            assert!((lam[0] - l).abs() < 1e-12);
+            assert!((DMatrix::from_row_slice(n, m, &out) - a).amax() < 1e-10);
+        }
+    }
+
+    #[test]
+    fn parallel_batches_equal_serial_ones() {
+        let (m, n, count) = (6, 7, PARALLEL_MIN * 3 + 5);
+        let js: Vec<f64> = (0..count).flat_map(|i| sample(m, n, i as u64 + 1)).collect();
+        let mut big = vec![0.0; count * n * m];
+        pinv(&js, m, n, 1e-10, true, &mut big).unwrap();
+        for i in [0, 17, count - 1] {
+            let mut one = vec![0.0; n * m];
+            pinv(&js[i * m * n..(i + 1) * m * n], m, n, 1e-10, false, &mut one).unwrap();
+            assert_eq!(&big[i * n * m..(i + 1) * n * m], &one[..]);
+        }
+    }
+
+    #[test]
+    fn the_first_failing_matrix_is_named() {
+        let (m, n, count) = (2, 2, PARALLEL_MIN * 2);
+        let mut js: Vec<f64> = (0..count).flat_map(|i| [1.0 + i as f64, 0.0, 0.0, 1.0]).collect();
+        for bad in [70, 100] {
+            js[bad * 4 + 3] = 0.0;
+        }
+        let mut out = vec![0.0; count * 4];
+        let e = inverse(&js, m, n, true, &mut out).unwrap_err();
+        assert!(e.to_string().contains("J[70]"), "{e}");
+        js[5 * 4 + 1] = f64::NAN;
+        let e = pinv(&js, m, n, 1e-10, true, &mut out).unwrap_err();
+        assert!(e.to_string().contains("J[5] entry (0, 1)"), "{e}");
+    }
+}
