@@ -4,6 +4,7 @@
 mod constructors;
 mod convert;
 mod errors;
+mod ik;
 mod model;
 
 use pyo3::prelude::*;
@@ -17,5 +18,8 @@ fn _diffik(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(constructors::from_screws, m)?)?;
     m.add_function(wrap_pyfunction!(constructors::robot, m)?)?;
     m.add_function(wrap_pyfunction!(constructors::robot_names, m)?)?;
+    m.add_class::<ik::PyIkResult>()?;
+    m.add_function(wrap_pyfunction!(ik::ik, m)?)?;
+    m.add_function(wrap_pyfunction!(ik::ik_all, m)?)?;
     Ok(())
 }
