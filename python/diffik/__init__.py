@@ -10,10 +10,11 @@
 
 from __future__ import annotations
 
-from . import robots
+from . import linalg, robots
 from ._diffik import Model, ModelBuilder, __version__
 from ._diffik import from_dh as _from_dh
 from ._diffik import from_screws as _from_screws
+from ._diffik import orientation_error
 from ._errors import (
     DiffikError,
     InvalidParameterError,
@@ -60,5 +61,7 @@ __all__ = [
     "__version__",
     "from_dh",
     "from_screws",
+    "linalg",
+    "orientation_error",
     "robots",
 ]

@@ -5,7 +5,9 @@ mod constructors;
 mod convert;
 mod errors;
 mod ik;
+mod linalg;
 mod model;
+mod orientation;
 
 use pyo3::prelude::*;
 
@@ -21,5 +23,7 @@ fn _diffik(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ik::PyIkResult>()?;
     m.add_function(wrap_pyfunction!(ik::ik, m)?)?;
     m.add_function(wrap_pyfunction!(ik::ik_all, m)?)?;
+    linalg::register(m)?;
+    m.add_function(wrap_pyfunction!(orientation::orientation_error, m)?)?;
     Ok(())
 }
