@@ -1,7 +1,7 @@
 //! numpy <-> Rust conversion: any array-like in, C-contiguous float64 out.
 
 use numpy::ndarray::{Array, IxDyn};
-use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyReadwriteArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -31,6 +31,34 @@ pub(crate) fn f64_array<'py>(obj: &Bound<'py, PyAny>, what: &str) -> PyResult<Py
 /// The contiguous data of a readonly array (always available after `f64_array`).
 pub(crate) fn slice<'a>(a: &'a PyReadonlyArrayDyn<'_, f64>) -> PyResult<&'a [f64]> {
     a.as_slice().map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
+}
+
+/// The contiguous data of an array made by this crate.
+pub(crate) fn mut_slice<'a>(a: &'a mut PyReadwriteArrayDyn<'_, f64>) -> PyResult<&'a mut [f64]> {
+    a.as_slice_mut().map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
+}
+
+/// A new numpy array of `shape`, filled by `fill` with the GIL released.
+///
+/// The buffer comes from numpy's allocator, which asks the kernel for huge
+/// pages on large arrays: for a batch of 100,000 Jacobians that saves
+/// thousands of page faults over a `Vec` handed to numpy afterwards.
+pub(crate) fn filled_array<'py, E, F>(
+    py: Python<'py>,
+    shape: &[usize],
+    fill: F,
+) -> PyResult<Result<Bound<'py, PyAny>, E>>
+where
+    E: Send,
+    F: FnOnce(&mut [f64]) -> Result<(), E> + Send,
+{
+    let array = PyArrayDyn::<f64>::zeros(py, IxDyn(shape), false);
+    let outcome = {
+        let mut rw = array.try_readwrite()?;
+        let out = mut_slice(&mut rw)?;
+        py.detach(|| fill(out))
+    };
+    Ok(outcome.map(|()| array.into_any()))
 }
 
 /// A new numpy array of `shape` holding `values` (moved, not copied).

@@ -8,7 +8,10 @@ use nalgebra::Matrix4;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{copy_jacobian, f64_array, shape_of, shape_str, slice, to_numpy};
+use numpy::ndarray::IxDyn;
+use numpy::{PyArrayDyn, PyArrayMethods};
+
+use crate::convert::{copy_jacobian, f64_array, filled_array, mut_slice, shape_of, shape_str, slice, to_numpy};
 use crate::errors::{raise, IntoPyResult};
 
 /// A robot: an immutable serial chain with named frames.
@@ -213,10 +216,8 @@ impl PyModel {
                 pose_to_numpy(py, &pose)
             }
             Some(n) => {
-                let mut out = vec![0.0; n * 16];
                 let model = &self.inner;
-                py.detach(|| model.fk_batch(values, frame, &mut out)).py(py)?;
-                to_numpy(py, &[n, 4, 4], out)
+                filled_array(py, &[n, 4, 4], |out| model.fk_batch(values, frame, out))?.py(py)
             }
         }
     }
@@ -260,11 +261,7 @@ impl PyModel {
                 .py(py)?;
                 to_numpy(py, &[6, nv], out)
             }
-            Some(n) => {
-                let mut out = vec![0.0; n * 6 * nv];
-                py.detach(|| model.jacobian_batch(values, frame, reference, &mut out)).py(py)?;
-                to_numpy(py, &[n, 6, nv], out)
-            }
+            Some(n) => filled_array(py, &[n, 6, nv], |out| model.jacobian_batch(values, frame, reference, out))?.py(py),
         }
     }
 
@@ -283,17 +280,21 @@ impl PyModel {
         let values = slice(&a)?;
         let nv = self.inner.nv();
         let model = &self.inner;
-        let (n, shape_t, shape_j): (usize, Vec<usize>, Vec<usize>) = match batch {
+        let (shape_t, shape_j): (Vec<usize>, Vec<usize>) = match batch {
             None => {
                 model.check_configuration(values).py(py)?;
-                (1, vec![4, 4], vec![6, nv])
+                (vec![4, 4], vec![6, nv])
             }
-            Some(n) => (n, vec![n, 4, 4], vec![n, 6, nv]),
+            Some(n) => (vec![n, 4, 4], vec![n, 6, nv]),
         };
-        let mut poses = vec![0.0; n * 16];
-        let mut jacs = vec![0.0; n * 6 * nv];
-        py.detach(|| model.fk_jacobian_batch(values, frame, reference, &mut poses, &mut jacs)).py(py)?;
-        Ok((to_numpy(py, &shape_t, poses)?, to_numpy(py, &shape_j, jacs)?))
+        let poses = PyArrayDyn::<f64>::zeros(py, IxDyn(&shape_t), false);
+        let jacs = PyArrayDyn::<f64>::zeros(py, IxDyn(&shape_j), false);
+        {
+            let (mut p, mut j) = (poses.try_readwrite()?, jacs.try_readwrite()?);
+            let (p, j) = (mut_slice(&mut p)?, mut_slice(&mut j)?);
+            py.detach(|| model.fk_jacobian_batch(values, frame, reference, p, j)).py(py)?;
+        }
+        Ok((poses.into_any(), jacs.into_any()))
     }
 
     /// Position rows of the world Jacobian, (3, nv).

@@ -13,6 +13,10 @@ use crate::{Data, Model};
 /// Below this many items the work stays on the calling thread.
 const PARALLEL_MIN: usize = 256;
 
+/// Items per parallel task: large enough that the task overhead and the
+/// workspace per task vanish next to the work, small enough to balance.
+const BLOCK: usize = 256;
+
 impl Model {
     /// Number of configurations in a row-major `(N, nq)` buffer, after
     /// checking its size and that every value is finite.
@@ -50,11 +54,11 @@ impl Model {
         let n = self.check_batch(qs)?;
         self.check_frame(frame)?;
         Self::check_out("pose output values", poses, n * 16)?;
-        let run = |data: &mut Data, (q, out): (&[f64], &mut [f64])| {
+        let run = |data: &mut Data, q: &[f64], out: &mut [f64]| {
             self.fk_joints(data, q, self.joints_moving(frame));
             self.frame_pose_unchecked(data, frame).write_row_major(out);
         };
-        self.for_each(qs, poses.chunks_mut(16), n, run);
+        self.for_each(qs, poses, 16, n, run);
         Ok(())
     }
 
@@ -70,12 +74,12 @@ impl Model {
         self.check_frame(frame)?;
         let size = 6 * self.nv();
         Self::check_out("Jacobian output values", jacobians, n * size)?;
-        let run = |data: &mut Data, (q, out): (&[f64], &mut [f64])| {
+        let run = |data: &mut Data, q: &[f64], out: &mut [f64]| {
             self.fk_joints(data, q, self.joints_moving(frame));
             self.jacobian_from_poses(data, frame, reference);
             write_jacobian(data, out);
         };
-        self.for_each(qs, jacobians.chunks_mut(size), n, run);
+        self.for_each(qs, jacobians, size, n, run);
         Ok(())
     }
 
@@ -93,35 +97,46 @@ impl Model {
         let size = 6 * self.nv();
         Self::check_out("pose output values", poses, n * 16)?;
         Self::check_out("Jacobian output values", jacobians, n * size)?;
-        let outs = poses.chunks_mut(16).zip(jacobians.chunks_mut(size));
-        let run = |data: &mut Data, (q, (pose, jac)): (&[f64], (&mut [f64], &mut [f64]))| {
+        let nq = self.nq();
+        let run = |data: &mut Data, q: &[f64], pose: &mut [f64], jac: &mut [f64]| {
             self.fk_joints(data, q, self.joints_moving(frame));
             self.frame_pose_unchecked(data, frame).write_row_major(pose);
             self.jacobian_from_poses(data, frame, reference);
             write_jacobian(data, jac);
         };
-        if n < PARALLEL_MIN {
+        let block = |(qs, (poses, jacs)): (&[f64], (&mut [f64], &mut [f64]))| {
             let mut data = self.data();
-            qs.chunks(self.nq()).zip(outs).for_each(|item| run(&mut data, item));
+            for ((q, pose), jac) in qs.chunks(nq).zip(poses.chunks_mut(16)).zip(jacs.chunks_mut(size)) {
+                run(&mut data, q, pose, jac);
+            }
+        };
+        if n < PARALLEL_MIN {
+            block((qs, (poses, jacobians)));
         } else {
-            let outs: Vec<_> = outs.collect();
-            qs.par_chunks(self.nq()).zip(outs).for_each_init(|| self.data(), |d, item| run(d, item));
+            qs.par_chunks(nq * BLOCK)
+                .zip(poses.par_chunks_mut(16 * BLOCK).zip(jacobians.par_chunks_mut(size * BLOCK)))
+                .for_each(block);
         }
         Ok(())
     }
 
-    /// Runs `f` on each (configuration, output chunk), in parallel for large batches.
-    fn for_each<'a, I, F>(&self, qs: &'a [f64], outs: I, n: usize, f: F)
+    /// Runs `f` on each (configuration, output chunk of `width` values),
+    /// in blocks of [`BLOCK`] items spread over the cores for large batches.
+    fn for_each<F>(&self, qs: &[f64], outs: &mut [f64], width: usize, n: usize, f: F)
     where
-        I: Iterator<Item = &'a mut [f64]> + Send,
-        F: Fn(&mut Data, (&'a [f64], &'a mut [f64])) + Sync + Send,
+        F: Fn(&mut Data, &[f64], &mut [f64]) + Sync + Send,
     {
-        if n < PARALLEL_MIN {
+        let nq = self.nq();
+        let block = |(qs, outs): (&[f64], &mut [f64])| {
             let mut data = self.data();
-            qs.chunks(self.nq()).zip(outs).for_each(|item| f(&mut data, item));
+            for (q, out) in qs.chunks(nq).zip(outs.chunks_mut(width)) {
+                f(&mut data, q, out);
+            }
+        };
+        if n < PARALLEL_MIN {
+            block((qs, outs));
         } else {
-            let outs: Vec<&mut [f64]> = outs.collect();
-            qs.par_chunks(self.nq()).zip(outs).for_each_init(|| self.data(), |d, item| f(d, item));
+            qs.par_chunks(nq * BLOCK).zip(outs.par_chunks_mut(width * BLOCK)).for_each(block);
         }
     }
 }
