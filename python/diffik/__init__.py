@@ -24,6 +24,7 @@ from ._errors import (
     UnknownNameError,
     UrdfError,
 )
+from .ik import IkResult, ik, ik_all
 
 
 def from_dh(table, convention="standard", kinds=None, lower=None, upper=None, tool=None, name="dh") -> Model:
@@ -50,6 +51,7 @@ Model.from_screws = staticmethod(from_screws)
 
 __all__ = [
     "DiffikError",
+    "IkResult",
     "InvalidParameterError",
     "Model",
     "ModelBuilder",
@@ -63,5 +65,7 @@ __all__ = [
     "from_screws",
     "linalg",
     "orientation_error",
+    "ik",
+    "ik_all",
     "robots",
 ]

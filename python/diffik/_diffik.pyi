@@ -119,6 +119,92 @@ def from_screws(home: ArrayLike, screws: ArrayLike, body: bool = False, name: st
 def robot(name: str, lengths: Sequence[float] | None = None) -> Model: ...
 def robot_names() -> list[str]: ...
 
+class IkResult:
+    """Outcome of :func:`ik`. Single solve: ``q`` (n,), scalars otherwise. Batch of N: ``q`` (N, n),
+    ``success`` bool (N,), ``status`` list of N str, errors and ``elapsed`` float (N,), counts int64 (N,);
+    ``len(res)`` and ``res[i]`` (a single IkResult) work on batches."""
+
+    @property
+    def q(self) -> F64:
+        """Solution (or best configuration found), rad or m, within the limits; continuous joints in [-pi, pi]."""
+    @property
+    def success(self) -> bool | NDArray[np.bool_]:
+        """status == "converged"."""
+    @property
+    def status(self) -> str | list[str]:
+        """ "converged", "max_iterations", "stalled" or "timeout"."""
+    @property
+    def position_error(self) -> float | F64:
+        """Norm of the selected position error components at q, m."""
+    @property
+    def rotation_error(self) -> float | F64:
+        """Norm of the selected rotation error components at q, rad (the angle to the target for a full task)."""
+    @property
+    def iterations(self) -> int | NDArray[np.int64]: ...
+    @property
+    def restarts(self) -> int | NDArray[np.int64]: ...
+    @property
+    def elapsed(self) -> float | F64:
+        """Solve time in the core, s."""
+    @property
+    def batched(self) -> bool: ...
+    def __len__(self) -> int: ...
+    def __getitem__(self, i: int) -> IkResult: ...
+
+def ik(
+    robot: Model,
+    target: ArrayLike,
+    q0: ArrayLike | None = None,
+    *,
+    method: str = "lm",
+    frame: str | None = None,
+    task: str | Sequence[float] | None = None,
+    weights: Sequence[float] | None = None,
+    axes: str = "base",
+    tolerance: float | None = None,
+    position_tolerance: float | None = None,
+    rotation_tolerance: float | None = None,
+    step_tolerance: float | None = None,
+    max_iterations: int | None = None,
+    max_restarts: int | None = None,
+    max_time: float | None = 0.005,
+    seed: int | None = None,
+    prefer_nearest: bool = False,
+    max_step: float | None = None,
+    damping: float | None = None,
+    damping_bias: float | None = None,
+) -> IkResult:
+    """Joint values placing `frame` (default: tip) at `target`: (4, 4) base-frame pose (m), or (N, 4, 4) for
+    a batch (then q0 is (n,) shared or (N, n)). q0 must be within the limits (within 1e-9 it is clamped).
+    method: lm | newton | transpose; task: full | position | orientation | six flags; max_time in s or None."""
+
+def ik_all(
+    robot: Model,
+    target: ArrayLike,
+    q0: ArrayLike | None = None,
+    *,
+    merge_tolerance: float = 1e-3,
+    method: str = "lm",
+    frame: str | None = None,
+    task: str | Sequence[float] | None = None,
+    weights: Sequence[float] | None = None,
+    axes: str = "base",
+    tolerance: float | None = None,
+    position_tolerance: float | None = None,
+    rotation_tolerance: float | None = None,
+    step_tolerance: float | None = None,
+    max_iterations: int | None = None,
+    max_restarts: int | None = None,
+    max_time: float | None = 0.005,
+    seed: int | None = None,
+    max_step: float | None = None,
+    damping: float | None = None,
+    damping_bias: float | None = None,
+) -> list[IkResult]:
+    """Distinct solutions of one (4, 4) target from max_restarts + 1 searches, merged when every joint differs by
+    less than merge_tolerance (rad or m), sorted by distance from q0; [] when none converges."""
+
+
 # linalg (documented in diffik/linalg.py); J is (m, n) or (N, m, n)
 def _linalg_pinv(J: ArrayLike, rcond: float) -> F64: ...
 def _linalg_singular_values(J: ArrayLike) -> F64: ...

@@ -417,7 +417,24 @@ impl PyIkResult {
 }
 
 /// Inverse kinematics: joint values that place `frame` (default: the tip) at
-/// `target`, a (4, 4) pose in the base frame (m), or a batch (N, 4, 4).
+/// `target`, a (4, 4) homogeneous pose in the base frame (m).
+///
+/// `target` may also be a batch (N, 4, 4): it is solved over the cores with
+/// the GIL released, item i restarting from seed `seed + i`, and the one
+/// IkResult returned has array fields (`q` (N, n), `success` (N,), ...).
+/// `q0` is the start, (n,) rad or m (for a batch also (N, n)); it must lie
+/// within the joint limits (within 1e-9 it is clamped); default: the
+/// neutral configuration. The target's rotation must be orthonormal within
+/// 1e-6 (it is then made exact); NaN or inf raises NonFiniteError.
+///
+/// Options: method "lm" | "newton" | "transpose"; frame (a frame name);
+/// task "full" | "position" | "orientation" or six flags [x, y, z, rx, ry,
+/// rz]; weights (6,), >= 0; axes "base" | "target"; tolerance (both),
+/// position_tolerance (m), rotation_tolerance (rad), step_tolerance;
+/// max_iterations per attempt, max_restarts, max_time (s, or None for no
+/// limit), seed, prefer_nearest; max_step, damping, damping_bias (LM).
+/// Not converging is a status ("max_iterations", "stalled", "timeout"), never
+/// an exception; q is then the best configuration found, within the limits.
 #[pyfunction]
 #[pyo3(signature = (
     robot, target, q0=None, *, method="lm", frame=None, task=None, weights=None, axes="base",
@@ -485,8 +502,14 @@ pub(crate) fn ik(
     }
 }
 
-/// Distinct solutions for one (4, 4) target, sorted by distance from the
-/// start; an empty list when none is found.
+/// Distinct solutions for one (4, 4) target (base frame, m): a list of
+/// IkResult sorted by distance from the start, empty when none converges.
+///
+/// Runs `max_restarts + 1` searches (the first from `q0`, the others from
+/// random configurations drawn from `seed`) within the total `max_time`;
+/// converged configurations closer than `merge_tolerance` (rad or m) in
+/// every joint count once. Each result's `restarts` is the index of the
+/// search that found it. Options as for `ik`.
 #[pyfunction]
 #[pyo3(signature = (
     robot, target, q0=None, *, merge_tolerance=MERGE_TOLERANCE, method="lm", frame=None, task=None,

@@ -1,0 +1,149 @@
+"""Position inverse kinematics: joint values that place a frame at a target pose.
+
+:func:`ik` and :func:`ik_all` are the compiled functions themselves (no Python layer in between, so a
+single call costs the solve plus about a microsecond); this module adds target builders and the success
+check used by the benchmark and the CLI.
+
+>>> import numpy as np, diffik as dk
+>>> robot = dk.robots.panda()
+>>> target = robot.fk(robot.random_configurations(1, seed=3)[0])   # (4, 4), base frame, m
+>>> res = dk.ik(robot, target, seed=0)
+>>> bool(res.success), res.status, bool(robot.within_limits(res.q))
+(True, 'converged', True)
+>>> float(np.abs(robot.fk(res.q) - target).max()) < 1e-5
+True
+
+Options (keywords, all optional), mirroring the Rust ``IkOptions``:
+
+- ``method``: ``"lm"`` (Levenberg-Marquardt, error-scaled damping; default), ``"newton"``
+  (``dq = J^+ dx``, the lecture's loop) or ``"transpose"`` (``dq = alpha J^T e``, slow, for teaching).
+- ``frame``: the frame to place (default: the model's tip).
+- ``task``: ``"full"`` (default), ``"position"``, ``"orientation"``, or six flags
+  ``[x, y, z, rx, ry, rz]`` (non-zero selects the component); ``weights``: six non-negative weights of
+  the same components (1 m of position error counts as 1 rad); ``axes``: ``"base"`` (default) or
+  ``"target"``, the axes those components are taken in (``"target"`` with ``rz`` masked leaves the roll
+  about the tool's z axis free).
+- ``tolerance`` (sets both), ``position_tolerance`` (m, default 1e-6), ``rotation_tolerance`` (rad,
+  default 1e-6): success when the norms of the selected errors are within them.
+- ``step_tolerance``: an attempt stops when ``||dq||`` falls below it (default 1e-12).
+- ``max_iterations`` per attempt (method's default), ``max_restarts`` random restarts (default 100),
+  ``max_time`` seconds for the whole solve, or ``None`` for no limit (default 0.005), ``seed`` of the
+  restarts (default 0; a batch item ``i`` uses ``seed + i``).
+- ``prefer_nearest``: keep searching through the budget and return the solution nearest ``q0``.
+- ``max_step`` (largest joint step per iteration, rad or m), ``damping`` and ``damping_bias`` (LM).
+
+Statuses: ``"converged"`` (the only success), ``"max_iterations"``, ``"stalled"`` (the step became
+shorter than ``step_tolerance`` away from the target: a local minimum, a limit or an unreachable target)
+and ``"timeout"``. Not converging is a status, never an exception; bad input raises a
+:class:`~diffik.DiffikError` subclass.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._diffik import IkResult, ik, ik_all
+from ._errors import InvalidParameterError, ShapeError
+
+#: Every status an :class:`IkResult` can report; only "converged" is a success.
+STATUSES = ("converged", "max_iterations", "stalled", "timeout")
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Rotation (3, 3) from roll-pitch-yaw angles (rad): ``R = Rz(yaw) Ry(pitch) Rx(roll)``, the URDF convention."""
+    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def quaternion_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Rotation (3, 3) from a quaternion ``(x, y, z, w)`` (scipy's order); it is normalised first.
+
+    Raises :class:`~diffik.InvalidParameterError` for a zero or non-finite quaternion.
+    """
+    qv = np.array([x, y, z, w], dtype=float)
+    norm = float(np.linalg.norm(qv))
+    if not np.isfinite(norm) or norm < 1e-12:
+        raise InvalidParameterError(
+            f"invalid quaternion: got (x, y, z, w) = {tuple(qv.tolist())}; it must be finite and non-zero"
+        )
+    x, y, z, w = qv / norm
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def target_pose(xyz, rpy=None, quat=None) -> np.ndarray:
+    """A (4, 4) target pose from a position ``xyz`` (m, base frame) and at most one of ``rpy`` (roll,
+    pitch, yaw in rad, ``R = Rz Ry Rx``) or ``quat`` ``(x, y, z, w)``; identity rotation when neither.
+    """
+    p = np.asarray(xyz, dtype=float).reshape(-1)
+    if p.shape != (3,):
+        raise ShapeError(f"expected 3 position values (x, y, z), got {p.size}")
+    if rpy is not None and quat is not None:
+        raise InvalidParameterError("give the orientation as rpy or as quat, not both")
+    T = np.eye(4)
+    T[:3, 3] = p
+    if rpy is not None:
+        a = np.asarray(rpy, dtype=float).reshape(-1)
+        if a.shape != (3,):
+            raise ShapeError(f"expected 3 roll-pitch-yaw values, got {a.size}")
+        T[:3, :3] = rpy_matrix(*a)
+    elif quat is not None:
+        a = np.asarray(quat, dtype=float).reshape(-1)
+        if a.shape != (4,):
+            raise ShapeError(f"expected 4 quaternion values (x, y, z, w), got {a.size}")
+        T[:3, :3] = quaternion_matrix(*a)
+    return T
+
+
+def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
+    """Angle (rad) of the rotation between ``R_a`` and ``R_b``, (3, 3) or batches (N, 3, 3).
+
+    Computed as ``atan2(|vee(R - R^T)| / 2, (tr R - 1) / 2)`` of ``R = R_a^T R_b``, accurate near 0 and pi.
+    """
+    R = np.swapaxes(R_a, -1, -2) @ R_b
+    s = 0.5 * np.sqrt(
+        (R[..., 2, 1] - R[..., 1, 2]) ** 2 + (R[..., 0, 2] - R[..., 2, 0]) ** 2 + (R[..., 1, 0] - R[..., 0, 1]) ** 2
+    )
+    c = 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)
+    return np.arctan2(s, c)
+
+
+def solved(robot, q, targets, position_tolerance: float = 1e-5, rotation_tolerance: float = 1e-4, frame=None):
+    """The benchmark's success test, re-checked with diffik's FK: position error below
+    ``position_tolerance`` (m), rotation angle below ``rotation_tolerance`` (rad) and every joint within the
+    limits. ``q`` (n,) or (N, n) with ``targets`` (4, 4) or (N, 4, 4); returns a bool or a bool array (N,).
+    """
+    q = np.asarray(q, dtype=float)
+    targets = np.asarray(targets, dtype=float)
+    T = robot.fk(q, frame=frame)
+    dp = np.linalg.norm(T[..., :3, 3] - targets[..., :3, 3], axis=-1)
+    da = rotation_angle(T[..., :3, :3], targets[..., :3, :3])
+    inside = np.all((q >= robot.lower) & (q <= robot.upper), axis=-1)
+    ok = (dp < position_tolerance) & (da < rotation_tolerance) & inside
+    return bool(ok) if ok.ndim == 0 else ok
+
+
+__all__ = [
+    "STATUSES",
+    "IkResult",
+    "ik",
+    "ik_all",
+    "quaternion_matrix",
+    "rotation_angle",
+    "rpy_matrix",
+    "solved",
+    "target_pose",
+]
