@@ -93,8 +93,8 @@ def test_unknown_tip_and_base():
 
 
 def test_urdf_problems():
-    with pytest.raises(dk.UrdfError, match="cannot parse the XML"):
-        dk.Model.from_urdf_string("<robot name='x'><link name='a'></robot>")
+    with pytest.raises(dk.UrdfError, match=r"cannot parse the XML \(line 2, column \d+\)"):
+        dk.Model.from_urdf_string("<robot name='x'>\n<link name='a'></robot>")
     with pytest.raises(dk.UrdfError, match="cannot read"):
         dk.Model.from_urdf("/nonexistent/robot.urdf")
     zero_axis = TWO_ARMS.replace('<axis xyz="0 1 0"/><limit', '<axis xyz="0 0 0"/><limit', 1)

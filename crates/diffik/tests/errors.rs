@@ -219,8 +219,8 @@ fn batch_inputs_are_checked() {
 #[test]
 fn urdf_errors_are_urdf_errors() {
     let err = Model::from_urdf_str("<robot", &UrdfOptions::default()).unwrap_err();
-    assert!(matches!(&err, Error::Urdf(m) if m.starts_with("cannot parse the XML: ")), "{err}");
-    assert!(err.to_string().starts_with("URDF error: cannot parse the XML: "));
+    assert!(matches!(&err, Error::Urdf(m) if m.starts_with("cannot parse the XML (line 1, column ")), "{err}");
+    assert!(err.to_string().starts_with("URDF error: cannot parse the XML"));
 }
 
 #[test]

@@ -391,6 +391,23 @@ fn malformed_xml_gives_the_parsers_message() {
 }
 
 #[test]
+fn parse_errors_name_the_line() {
+    let unclosed = "<robot name=\"x\">\n<link name=\"a\">\n</robot>";
+    let err = load(unclosed, None, None).unwrap_err().to_string();
+    assert!(err.contains("(line 3, column "), "{err}");
+    let two = "<robot name=\"x\"><link name=\"a\"/><link name=\"b\"/>\n";
+    let kind = format!("{two}<joint name=\"j\" type=\"hinge\"><parent link=\"a\"/><child link=\"b\"/></joint></robot>");
+    let err = load(&kind, None, None).unwrap_err().to_string();
+    assert!(err.contains("(line 2)") && err.contains("hinge"), "{err}");
+    let xyz = format!(
+        "{two}\n\n<joint name=\"j\" type=\"fixed\"><origin xyz=\"1 2\"/><parent link=\"a\"/>\
+         <child link=\"b\"/></joint></robot>"
+    );
+    let err = load(&xyz, None, None).unwrap_err().to_string();
+    assert!(err.contains("(line 4)") && err.contains("expected 3"), "{err}");
+}
+
+#[test]
 fn broken_trees_are_errors() {
     let missing = "<robot name=\"x\"><link name=\"a\"/><joint name=\"j\" type=\"fixed\">\
                    <parent link=\"a\"/><child link=\"ghost\"/></joint></robot>";

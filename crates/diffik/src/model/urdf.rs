@@ -31,9 +31,38 @@ impl Model {
 
     /// Loads the chain from `base` to `tip` of URDF text.
     pub fn from_urdf_str(text: &str, options: &UrdfOptions) -> Result<Model> {
-        let robot = urdf_rs::read_from_string(text).map_err(|e| Error::Urdf(format!("cannot parse the XML: {e}")))?;
+        let robot = urdf_rs::read_from_string(text).map_err(|e| parse_error(text, &e.to_string()))?;
         Tree::new(&robot)?.chain(options)
     }
+}
+
+/// The URDF reader's message with the line it comes from: the XML reader's
+/// position for malformed XML, else the first line holding the value the
+/// message quotes (the URDF reader reports values, not positions).
+fn parse_error(text: &str, message: &str) -> Error {
+    use xml::common::Position;
+    let malformed = xml::reader::EventReader::new(text.as_bytes()).into_iter().find_map(|event| event.err());
+    let at = match malformed {
+        Some(e) => Some(format!("line {}, column {}", e.position().row + 1, e.position().column + 1)),
+        None => quoted_value(message)
+            .and_then(|v| text.lines().position(|l| l.contains(&format!("\"{v}\""))))
+            .map(|line| format!("line {}", line + 1)),
+    };
+    match at {
+        Some(at) => Error::Urdf(format!("cannot parse the XML ({at}): {message}")),
+        None => Error::Urdf(format!("cannot parse the XML: {message}")),
+    }
+}
+
+/// The value a URDF reader message quotes: `foo` in "unknown variant `foo`",
+/// `1 2` in "... found 2 for [1 2]".
+fn quoted_value(message: &str) -> Option<&str> {
+    let between = |open: char, close: char| {
+        let start = message.find(open)? + open.len_utf8();
+        let len = message[start..].find(close)?;
+        Some(&message[start..start + len])
+    };
+    between('`', '`').or_else(|| between('[', ']')).filter(|v| !v.is_empty())
 }
 
 struct Tree<'a> {
