@@ -73,6 +73,70 @@ def _cmd_fk(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_ik(args: argparse.Namespace) -> int:
+    from .ik import ik, target_pose
+
+    robot = _load(args.robot)
+    rpy = args.rpy
+    if rpy is not None and args.degrees:
+        rpy = np.deg2rad(rpy).tolist()
+    target = target_pose(args.xyz, rpy=rpy, quat=args.quat)
+    task = args.task or ("full" if (args.rpy is not None or args.quat is not None) else "position")
+    q0 = None
+    if args.q0 is not None:
+        q0 = np.array(args.q0, dtype=float)
+        if args.degrees:
+            q0 = np.deg2rad(q0)
+    res = ik(
+        robot,
+        target,
+        q0,
+        method=args.method,
+        frame=args.frame,
+        task=task,
+        tolerance=args.tolerance,
+        max_time=args.max_time if args.max_time > 0 else None,
+        seed=args.seed,
+    )
+    frame = args.frame or robot.tip
+    reached = robot.fk(res.q, frame=args.frame)
+    q_out = np.rad2deg(res.q) if args.degrees else res.q
+    if args.json:
+        out = {
+            "robot": args.robot,
+            "frame": frame,
+            "base": robot.base,
+            "task": task,
+            "target": target.tolist(),
+            "q": q_out.tolist(),
+            "degrees": bool(args.degrees),
+            "success": bool(res.success),
+            "status": res.status,
+            "position_error": res.position_error,
+            "rotation_error": res.rotation_error,
+            "iterations": res.iterations,
+            "restarts": res.restarts,
+            "elapsed": res.elapsed,
+            "reached": _pose_fields(reached),
+        }
+        print(json.dumps(out, indent=2))
+        return 0 if res.success else 1
+    np.set_printoptions(precision=6, suppress=True)
+    unit = "deg" if args.degrees else "rad or m"
+    p = reached[:3, 3]
+    rpy_r = _rpy_from_matrix(reached[:3, :3])
+    print(f"{args.robot}: IK of '{frame}' in '{robot.base}', task {task}: {res.status}")
+    print(f"q ({unit}): {np.array2string(q_out, separator=', ')}")
+    print(f"position error: {res.position_error:.3e} m   rotation error: {res.rotation_error:.3e} rad")
+    print(f"iterations: {res.iterations}   restarts: {res.restarts}   time: {res.elapsed * 1e6:.1f} us")
+    print(f"reached (m):    x={p[0]:.6f}  y={p[1]:.6f}  z={p[2]:.6f}")
+    print(f"reached (rad):  roll={rpy_r[0]:.6f}  pitch={rpy_r[1]:.6f}  yaw={rpy_r[2]:.6f}")
+    if not res.success:
+        print(f"diffik: not converged ({res.status}); q is the best configuration found", file=sys.stderr)
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="diffik",
@@ -92,6 +156,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--degrees", action="store_true", help="read q in degrees")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(run=_cmd_fk)
+
+    p = sub.add_parser(
+        "ik",
+        help="inverse kinematics: joint values that place the tip at a pose",
+        description="Joint values that place a frame at a target pose (base frame, m and rad). Without --rpy or "
+        "--quat only the position is solved. Exit status 0 when converged, 1 when not (the best q is printed), 2 "
+        "for bad input.",
+    )
+    p.add_argument("robot", help="a built-in robot (see 'diffik robots')")
+    p.add_argument("--xyz", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"), help="target position, m")
+    orient = p.add_mutually_exclusive_group()
+    orient.add_argument("--rpy", nargs=3, type=float, metavar=("R", "P", "Y"), help="roll, pitch, yaw (R = Rz Ry Rx)")
+    orient.add_argument("--quat", nargs=4, type=float, metavar=("X", "Y", "Z", "W"), help="quaternion (x, y, z, w)")
+    p.add_argument("--q0", nargs="+", type=float, metavar="Q", help="initial guess (default: the neutral pose)")
+    p.add_argument("--task", choices=["full", "position", "orientation"], help="components to solve")
+    p.add_argument("--method", default="lm", help="lm (default), newton or transpose")
+    p.add_argument("--frame", help="frame to place (default: the tip)")
+    p.add_argument("--tolerance", type=float, help="position (m) and rotation (rad) tolerance (default 1e-6)")
+    p.add_argument("--max-time", type=float, default=0.05, help="time budget, s; 0 for none (default 0.05)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random restarts (default 0)")
+    p.add_argument("--degrees", action="store_true", help="read --rpy and --q0 and print q in degrees")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(run=_cmd_ik)
     return parser
 
 
