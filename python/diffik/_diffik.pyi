@@ -218,9 +218,7 @@ def _linalg_weighted_pinv(
 def _linalg_nullspace_projector(J: ArrayLike, rcond: float) -> F64: ...
 def _linalg_sdls(J: ArrayLike, x_dot: ArrayLike, gamma_max: float) -> F64: ...
 def _linalg_solve_with_nullspace(J: ArrayLike, x_dot: ArrayLike, q_dot0: ArrayLike, rcond: float) -> F64: ...
-def orientation_error(
-    R_current: ArrayLike, R_desired: ArrayLike, kind: str = "axis_angle", frame: str = "base"
-) -> F64:
+def orientation_error(R_current: ArrayLike, R_desired: ArrayLike, kind: str = "axis_angle", frame: str = "base") -> F64:
     """Orientation error from R_current to R_desired, (3,) or (N, 3), rad. R_* are (3, 3) or (N, 3, 3); a single
     matrix broadcasts against a batch. kind: "axis_angle" (log(R_d R_c^T) for frame="base", log(R_c^T R_d) for
     frame="current"; exact near 0 and pi), "quaternion" (vector part sin(theta/2) k, short way round), "zyz" or
