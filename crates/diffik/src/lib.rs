@@ -18,6 +18,7 @@
 //!
 //! Units are SI (m, rad); twists are `[v; w]` and wrenches `[f; m]`.
 
+pub mod analysis;
 pub mod batch;
 mod data;
 pub mod error;
@@ -28,7 +29,9 @@ pub mod linalg;
 pub mod linalg_batch;
 pub mod model;
 pub mod spatial;
+pub mod statics;
 
+pub use analysis::{Report, SingularityKind, Task};
 pub use data::Data;
 pub use error::{Error, Result};
 pub use jacobian::Reference;

@@ -1,0 +1,848 @@
+//! Singularity analysis: singular values, rank, manipulability and
+//! conditioning of a task Jacobian, its velocity and force ellipsoids, the
+//! Cartesian directions and joint combinations lost at or near a
+//! singularity, boundary versus internal singularities, a plain-words
+//! explanation, a search of the configuration space for singular poses
+//! ([`find_singularities`]) and how a singularity is "felt" nearby
+//! ([`felt_singularity`]).
+//!
+//! # The task Jacobian
+//!
+//! A [`Task`] picks rows of the world Jacobian `J` (`6 x n`, rows
+//! `[vx, vy, vz, wx, wy, wz]`, tip origin, base axes; m/s and rad/s per unit
+//! joint rate). Rows that are zero at every configuration (the `z`, `wx`,
+//! `wy` rows of a planar arm, the position rows of a wrist whose tip is its
+//! centre) can never be moved and are dropped once, when the [`Analyzer`] is
+//! made (tested on sampled configurations); the analysed matrix `J_t` is
+//! `m x n` with the `m` remaining rows, `k = min(m, n)` singular values.
+//!
+//! # Thresholds
+//!
+//! - Rank: the number of singular values `sigma_i > rcond * sigma_max`,
+//!   `rcond` = [`DEFAULT_RCOND`] = 1e-10 by default, the cutoff
+//!   [`linalg::pinv`](crate::linalg::pinv) uses, so the rank is the number
+//!   of directions the pseudo-inverse inverts.
+//! - Generic rank: the largest rank over sampled configurations (usually
+//!   `k`); a pose whose rank is below it is singular.
+//! - Lost directions: the left singular vectors `u_i` (and joint combinations
+//!   `v_i`) of the singular values `sigma_i <= near * sigma_max`, among the
+//!   first `generic rank` ones; `near` = [`NEAR_SINGULAR_RCOND`] = 1e-2 by
+//!   default: there a unit tip velocity needs 100 times the joint rate of the
+//!   best direction. A pose with lost directions is `near_singular`; its
+//!   [`kind`](Report::kind) is that of the singularity it is at or near.
+//!
+//! # Boundary or internal
+//!
+//! The notes: a boundary singularity puts the tip on the boundary of the
+//! workspace, the arm stretched out or folded back, and the lost direction
+//! points out of the workspace; an internal one comes from joint axes that
+//! line up and become redundant. The test: when two of the joints whose
+//! motions have become dependent have (nearly) aligned axes (within 10
+//! degrees, lines within 5 % of the robot's size) the singularity is
+//! **internal**. Otherwise, on the most-lost direction `u`, it is
+//! **boundary** when (1) `u` is mainly a translation (its linear part
+//! `u_v` has `|u_v|^2 >= 1/2`) and (2) `u_v` is within
+//! [`BOUNDARY_ANGLE_DEG`] of the *reach* `rho`: the vector from the shoulder
+//! `s` to the tip, with its component along the second joint's axis removed
+//! (the plane the arm bends in), and `|rho|` more than `1e-6` times the
+//! robot's size. The shoulder `s` is the point of the first joint's axis
+//! nearest to the second joint's axis (their intersection on most arms), or
+//! the foot of the tip on the first axis when those axes are parallel
+//! (planar arms). Otherwise the singularity is **internal**. "Stretched" or
+//! "folded" tells whether some joint axis lies beyond the tip along `rho`.
+//!
+//! So the planar 2-link arm at theta2 = 0 (stretched) and at theta2 = pi with
+//! `l1 != l2` (folded) is at a boundary singularity; with `l1 = l2` the
+//! folded tip is on the base, inside the disc it can reach, and the test
+//! calls it internal. The spherical wrist at theta5 = 0 and the PUMA's wrist
+//! (rotational loss) and shoulder singularity (the lost direction is along
+//! the joint-2 axis, across the reach) are internal; its elbow singularity
+//! (the lost direction along the reach) is boundary. Strictly, the PUMA's
+//! shoulder offset `d3` keeps its wrist centre at least `d3` from the
+//! axis of joint 1, so its shoulder singularity lies on that inner cylinder;
+//! the test follows the usual classification, which counts it internal.
+
+mod explain;
+mod felt;
+mod search;
+
+use std::sync::Arc;
+
+use nalgebra::{DMatrix, DVector, Vector3};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::linalg::{LinalgWorkspace, DEFAULT_RCOND};
+use crate::model::JointKind;
+use crate::statics::{Ellipsoid, NEAR_SINGULAR_RCOND};
+use crate::{Data, Model, Reference};
+
+pub use felt::{felt_singularity, FeltOptions, FeltSingularity};
+pub use search::{find_singularities, SearchOptions};
+
+/// Angular tolerance (degrees) of the boundary test: the lost translation
+/// must be within this angle of the arm's reach.
+pub const BOUNDARY_ANGLE_DEG: f64 = 10.0;
+
+/// Row names of the world Jacobian, in order.
+pub const ROW_NAMES: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
+
+/// Configurations sampled when an [`Analyzer`] is made, to find the rows a
+/// robot can never move and the generic rank.
+const GENERIC_SAMPLES: usize = 8;
+const GENERIC_SEED: u64 = 0x5EED_A11A;
+
+/// Which rows of the world Jacobian `[v; w]` are analysed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Task {
+    /// All six rows `[v; w]`.
+    #[default]
+    Full,
+    /// The three rows of the tip origin's velocity `v`.
+    Position,
+    /// The three rows of the angular velocity `w`.
+    Orientation,
+    /// The rows marked true, in order `[vx, vy, vz, wx, wy, wz]`.
+    Mask([bool; 6]),
+}
+
+impl Task {
+    /// Parses "full", "position" or "orientation"; the error lists them.
+    pub fn parse(name: &str) -> Result<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "full" | "pose" => Ok(Self::Full),
+            "position" | "translation" => Ok(Self::Position),
+            "orientation" | "rotation" => Ok(Self::Orientation),
+            _ => Err(Error::UnknownName {
+                kind: "task",
+                name: name.to_string(),
+                available: vec!["full".into(), "position".into(), "orientation".into(), "a 6-entry row mask".into()],
+            }),
+        }
+    }
+
+    /// A mask from six flags `[vx, vy, vz, wx, wy, wz]`.
+    pub fn from_mask(mask: &[bool]) -> Result<Self> {
+        let m: [bool; 6] = mask.try_into().map_err(|_| Error::SizeMismatch {
+            what: "task mask entries ([vx, vy, vz, wx, wy, wz])".into(),
+            expected: 6,
+            got: mask.len(),
+        })?;
+        if !m.iter().any(|&b| b) {
+            return Err(Error::invalid(
+                "task mask",
+                "it selects no rows; mark at least one of [vx, vy, vz, wx, wy, wz]",
+            ));
+        }
+        Ok(Self::Mask(m))
+    }
+
+    /// The six flags of this task.
+    pub fn mask(&self) -> [bool; 6] {
+        match self {
+            Self::Full => [true; 6],
+            Self::Position => [true, true, true, false, false, false],
+            Self::Orientation => [false, false, false, true, true, true],
+            Self::Mask(m) => *m,
+        }
+    }
+
+    /// Indices (0..6) of the rows of this task.
+    pub fn rows(&self) -> Vec<usize> {
+        self.mask().iter().enumerate().filter(|(_, &b)| b).map(|(i, _)| i).collect()
+    }
+
+    /// "full", "position", "orientation" or the mask's row names.
+    pub fn label(&self) -> String {
+        match self {
+            Self::Full => "full".into(),
+            Self::Position => "position".into(),
+            Self::Orientation => "orientation".into(),
+            Self::Mask(_) => {
+                let names: Vec<&str> = self.rows().iter().filter_map(|&r| ROW_NAMES.get(r).copied()).collect();
+                format!("rows [{}]", names.join(", "))
+            }
+        }
+    }
+}
+
+/// Thresholds of the analysis (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnalysisOptions {
+    /// Relative rank cutoff: `sigma_i > rcond * sigma_max` counts; in `[0, 1)`.
+    pub rcond: f64,
+    /// Relative threshold of lost directions: `sigma_i <= near * sigma_max`;
+    /// in `(0, 1)`.
+    pub near: f64,
+}
+
+impl Default for AnalysisOptions {
+    fn default() -> Self {
+        Self { rcond: DEFAULT_RCOND, near: NEAR_SINGULAR_RCOND }
+    }
+}
+
+impl AnalysisOptions {
+    fn check(&self) -> Result<()> {
+        if !(0.0..1.0).contains(&self.rcond) {
+            return Err(Error::invalid(
+                "rcond",
+                format!(
+                    "expected a relative singular-value cutoff in [0, 1) (default {DEFAULT_RCOND:e}), got {}",
+                    self.rcond
+                ),
+            ));
+        }
+        if !(self.near > 0.0 && self.near < 1.0) {
+            return Err(Error::invalid(
+                "near",
+                format!(
+                    "expected a relative threshold in (0, 1) for lost directions (default {NEAR_SINGULAR_RCOND}), got {}",
+                    self.near
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Regular, or the kind of singularity a pose is at or near.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SingularityKind {
+    /// No lost direction: every singular value above `near * sigma_max`.
+    Regular,
+    /// The tip is on the workspace boundary, the arm stretched or folded.
+    Boundary,
+    /// Inside the workspace: joint axes lined up, degrees of freedom redundant.
+    Internal,
+}
+
+impl SingularityKind {
+    /// "regular", "boundary" or "internal".
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::Regular => "regular",
+            Self::Boundary => "boundary",
+            Self::Internal => "internal",
+        }
+    }
+}
+
+/// Whether a boundary singularity has the arm stretched out or folded back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Posture {
+    /// Every joint axis lies between the shoulder and the tip along the reach.
+    Stretched,
+    /// Some joint axis lies beyond the tip: the arm folds back on itself.
+    Folded,
+}
+
+/// Singular values and their summaries of one part (translation or
+/// rotation) of the task Jacobian.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PartReport {
+    /// Rows of the world Jacobian in this part (indices into [`ROW_NAMES`]).
+    pub rows: Vec<usize>,
+    /// Singular values, descending (m/s or rad/s per rad/s).
+    pub singular_values: DVector<f64>,
+    /// Number above `rcond * sigma_max`.
+    pub rank: usize,
+    /// Product of the singular values, `sqrt(det(J_p J_p^T))` (rows <= n).
+    pub manipulability: f64,
+    /// `sigma_max / sigma_min`; infinite when rank-deficient.
+    pub condition_number: f64,
+}
+
+/// Two joints whose axes are (nearly) collinear at the analysed pose, among
+/// the joints whose motions have become dependent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AlignedAxes {
+    /// Index of the first joint (0-based).
+    pub first: usize,
+    /// Index of the second joint (0-based).
+    pub second: usize,
+    /// Angle between the axes, rad.
+    pub angle: f64,
+    /// Distance of the second axis' origin from the first axis' line, m.
+    pub distance: f64,
+}
+
+/// The result of [`Model::analyze`] at one configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Report {
+    /// The configuration analysed (rad or m).
+    pub q: DVector<f64>,
+    /// The task.
+    pub task: Task,
+    /// Rows of the world Jacobian analysed (the task's rows the robot can
+    /// move, indices into [`ROW_NAMES`]): `m` of them.
+    pub rows: Vec<usize>,
+    /// The `k = min(m, n)` singular values of `J_t`, descending.
+    pub singular_values: DVector<f64>,
+    /// Numerical rank: singular values above `rcond * sigma_max`.
+    pub rank: usize,
+    /// The rank at a generic configuration of this robot and task.
+    pub generic_rank: usize,
+    /// `sqrt(det(J_t J_t^T))`, the product of the singular values (for
+    /// `m > n`: `sqrt(det(J_t^T J_t))`). Units of J to the power m.
+    pub manipulability: f64,
+    /// `sigma_max / sigma_min`; `f64::INFINITY` when rank < k.
+    pub condition_number: f64,
+    /// The translational rows of the task alone (None without any).
+    pub translational: Option<PartReport>,
+    /// The rotational rows of the task alone (None without any).
+    pub rotational: Option<PartReport>,
+    /// `{J_t q_dot : |q_dot| <= 1}`: axes (`m_task x k`, unit columns in the
+    /// task's rows) and semi-axes `sigma_i`.
+    pub velocity_ellipsoid: Ellipsoid,
+    /// `{w : |J_t^T w| <= 1}`: the same axes, semi-axes `1 / sigma_i`
+    /// (infinite for `sigma_i = 0`).
+    pub force_ellipsoid: Ellipsoid,
+    /// Unit directions (columns, in the task's rows: `[v; w]` for the full
+    /// task) along which the tip cannot move, or barely: `m_task x d`.
+    pub lost_directions: DMatrix<f64>,
+    /// Their singular values (d entries, ascending: the most-lost first).
+    pub lost_singular_values: DVector<f64>,
+    /// Unit joint-rate combinations (columns, `n x d`) that give (almost)
+    /// no tip motion, the right singular vectors paired with the lost
+    /// directions: the joints whose motions have become dependent.
+    pub dependent_joints: DMatrix<f64>,
+    /// Rank below the generic rank (singular to working precision).
+    pub singular: bool,
+    /// At least one lost direction (`sigma_i <= near * sigma_max`).
+    pub near_singular: bool,
+    /// Regular, or the kind of the singularity the pose is at or near.
+    pub kind: SingularityKind,
+    /// Stretched or folded, for boundary singularities.
+    pub posture: Option<Posture>,
+    /// A recognised name: "wrist" (two of the last three joint axes
+    /// aligned), "elbow" (boundary: stretched or folded), "shoulder" (the
+    /// tip in the plane through the first joint's axis parallel to the
+    /// second's), or None.
+    pub name: Option<&'static str>,
+    /// Dependent joints whose axes are (nearly) aligned.
+    pub aligned: Vec<AlignedAxes>,
+    /// The thresholds used.
+    pub options: AnalysisOptions,
+    pub(crate) robot: Arc<str>,
+    pub(crate) joint_names: Arc<[String]>,
+    /// Angle (rad) between the lost translation and the reach, when defined.
+    pub(crate) reach_angle: Option<f64>,
+}
+
+/// Joint axes and the geometry of the arm at one pose, from `Data`.
+struct Geometry {
+    tip: Vector3<f64>,
+    shoulder: Vector3<f64>,
+    reach: Vector3<f64>,
+    size: f64,
+    /// Unit normal of the plane through the first axis parallel to the
+    /// second (None when they are parallel or n < 2).
+    shoulder_normal: Option<Vector3<f64>>,
+}
+
+/// Reusable analysis of one model and task: holds the workspaces, the rows
+/// the robot can move and the generic rank, found once on sampled
+/// configurations. [`Analyzer::analyze`] allocates only the report.
+#[derive(Debug, Clone)]
+pub struct Analyzer {
+    task: Task,
+    options: AnalysisOptions,
+    /// Analysed rows (indices 0..6).
+    rows: Vec<usize>,
+    /// Task rows (indices 0..6), the coordinates of the reported directions.
+    task_rows: Vec<usize>,
+    /// For each analysed row, its index among the task rows.
+    row_in_task: Vec<usize>,
+    generic_rank: usize,
+    n: usize,
+    jt: DMatrix<f64>,
+    ws: LinalgWorkspace,
+    lin: Option<Part>,
+    ang: Option<Part>,
+    robot: Arc<str>,
+    joint_names: Arc<[String]>,
+    nq: usize,
+}
+
+#[derive(Debug, Clone)]
+struct Part {
+    /// Indices into the analysed rows.
+    idx: Vec<usize>,
+    rows: Vec<usize>,
+    j: DMatrix<f64>,
+    ws: LinalgWorkspace,
+}
+
+impl Part {
+    fn new(rows: &[usize], pick: impl Fn(usize) -> bool, n: usize) -> Option<Self> {
+        let idx: Vec<usize> = (0..rows.len()).filter(|&i| pick(rows[i])).collect();
+        if idx.is_empty() {
+            return None;
+        }
+        let part_rows = idx.iter().map(|&i| rows[i]).collect();
+        let m = idx.len();
+        Some(Self { idx, rows: part_rows, j: DMatrix::zeros(m, n), ws: LinalgWorkspace::new(m, n) })
+    }
+
+    fn report(&mut self, jt: &DMatrix<f64>, rcond: f64) -> Result<PartReport> {
+        for (r, &i) in self.idx.iter().enumerate() {
+            self.j.row_mut(r).copy_from(&jt.row(i));
+        }
+        self.ws.svd(&self.j)?;
+        let s = self.ws.singular_values().clone();
+        let (rank, manipulability, condition_number) = summarise(&s, rcond);
+        Ok(PartReport { rows: self.rows.clone(), singular_values: s, rank, manipulability, condition_number })
+    }
+}
+
+/// (rank, product, condition number) of descending singular values.
+fn summarise(s: &DVector<f64>, rcond: f64) -> (usize, f64, f64) {
+    let smax = s.iter().copied().fold(0.0, f64::max);
+    let rank = if smax > 0.0 { s.iter().filter(|&&x| x > rcond * smax).count() } else { 0 };
+    let manipulability = s.iter().product();
+    let cond = match s.iter().copied().reduce(f64::min) {
+        Some(smin) if rank == s.len() && smin > 0.0 => smax / smin,
+        Some(_) => f64::INFINITY,
+        None => 1.0,
+    };
+    (rank, manipulability, cond)
+}
+
+/// Fills the zero columns of `u` (`m x k`, the others orthonormal) with unit
+/// vectors orthogonal to every other column, and re-orthogonalises columns
+/// that are not unit: the singular vectors of zero singular values, which a
+/// one-sided SVD leaves at zero. Needs `k <= m`.
+pub fn complete_orthonormal(u: &mut DMatrix<f64>) {
+    let (m, k) = u.shape();
+    let good: Vec<bool> = (0..k).map(|c| (u.column(c).norm() - 1.0).abs() < 1e-6).collect();
+    for c in 0..k {
+        if good.get(c).copied().unwrap_or(false) {
+            continue;
+        }
+        // Gram-Schmidt of the canonical vector that keeps the most after
+        // projection on the columns accepted so far.
+        let mut best: Option<DVector<f64>> = None;
+        let mut best_norm = 0.0;
+        for e in 0..m {
+            let mut x = DVector::zeros(m);
+            x[e] = 1.0;
+            for _ in 0..2 {
+                for o in 0..k {
+                    if o != c && (good.get(o).copied().unwrap_or(false) || o < c) {
+                        let d = u.column(o).dot(&x);
+                        x.axpy(-d, &u.column(o), 1.0);
+                    }
+                }
+            }
+            let nx = x.norm();
+            if nx > best_norm {
+                best_norm = nx;
+                best = Some(x);
+            }
+        }
+        if let Some(x) = best {
+            if best_norm > 1e-12 {
+                u.column_mut(c).copy_from(&(x / best_norm));
+            }
+        }
+    }
+}
+
+impl Analyzer {
+    /// An analyzer of `task` on `model`, with `options`. Samples a few
+    /// configurations (fixed seed) to find the task rows the robot can move
+    /// and the generic rank; the error says when it can move none.
+    pub fn new(model: &Model, task: Task, options: AnalysisOptions) -> Result<Self> {
+        options.check()?;
+        let task_rows = task.rows();
+        if task_rows.is_empty() {
+            return Err(Error::invalid("task", "it selects no rows of [vx, vy, vz, wx, wy, wz]"));
+        }
+        let n = model.nv();
+        if n == 0 {
+            return Err(Error::invalid("model", "it has no joints, so there is no Jacobian to analyse"));
+        }
+        let nq = model.nq();
+        let mut data = model.data();
+        let mut samples = model.random_configurations(GENERIC_SAMPLES, GENERIC_SEED);
+        samples.extend(model.neutral());
+        let mut row_max = [0.0_f64; 6];
+        let mut jacobians = Vec::with_capacity(GENERIC_SAMPLES + 1);
+        for q in samples.chunks(nq) {
+            let j = model.jacobian(&mut data, q, Reference::World)?;
+            for (r, m) in row_max.iter_mut().enumerate() {
+                *m = j.row(r).iter().fold(*m, |a, &x| a.max(x.abs()));
+            }
+            jacobians.push(j.clone());
+        }
+        let overall = row_max.iter().copied().fold(0.0, f64::max);
+        let rows: Vec<usize> =
+            task_rows.iter().copied().filter(|&r| row_max.get(r).copied().unwrap_or(0.0) > 1e-12 * overall).collect();
+        if rows.is_empty() {
+            let names: Vec<&str> = task_rows.iter().filter_map(|&r| ROW_NAMES.get(r).copied()).collect();
+            return Err(Error::invalid(
+                "task",
+                format!(
+                    "{} cannot move its tip in any row of the task {} ([{}] are zero at every configuration); choose other rows",
+                    model.name(),
+                    task.label(),
+                    names.join(", ")
+                ),
+            ));
+        }
+        let row_in_task = rows.iter().filter_map(|r| task_rows.iter().position(|t| t == r)).collect();
+        let m = rows.len();
+        let mut jt = DMatrix::zeros(m, n);
+        let mut ws = LinalgWorkspace::new(m, n);
+        let mut generic_rank = 0;
+        for j in &jacobians {
+            for (i, &r) in rows.iter().enumerate() {
+                jt.row_mut(i).copy_from(&j.row(r));
+            }
+            ws.svd(&jt)?;
+            let (rank, _, _) = summarise(ws.singular_values(), 1e-8);
+            generic_rank = generic_rank.max(rank);
+        }
+        let lin = Part::new(&rows, |r| r < 3, n);
+        let ang = Part::new(&rows, |r| r >= 3, n);
+        Ok(Self {
+            task,
+            options,
+            rows,
+            task_rows,
+            row_in_task,
+            generic_rank,
+            n,
+            jt,
+            ws,
+            lin,
+            ang,
+            robot: Arc::from(model.name()),
+            joint_names: Arc::from(model.joint_names()),
+            nq,
+        })
+    }
+
+    /// The task.
+    pub fn task(&self) -> Task {
+        self.task
+    }
+
+    /// The rank of the task Jacobian at a generic configuration.
+    pub fn generic_rank(&self) -> usize {
+        self.generic_rank
+    }
+
+    /// The analysed rows (the task rows the robot can move).
+    pub fn rows(&self) -> &[usize] {
+        &self.rows
+    }
+
+    /// Loads `J_t(q)` into the workspace and decomposes it; `data` then holds
+    /// the joint poses at `q`.
+    fn decompose(&mut self, model: &Model, data: &mut Data, q: &[f64]) -> Result<()> {
+        if model.nq() != self.nq || model.name() != &*self.robot {
+            return Err(Error::invalid(
+                "model",
+                format!(
+                    "this analyzer was made for {} ({} joints); make one for {}",
+                    self.robot,
+                    self.nq,
+                    model.name()
+                ),
+            ));
+        }
+        let j = model.jacobian(data, q, Reference::World)?;
+        for (i, &r) in self.rows.iter().enumerate() {
+            self.jt.row_mut(i).copy_from(&j.row(r));
+        }
+        self.ws.svd(&self.jt)
+    }
+
+    /// The smallest singular value of the task Jacobian at `q` among the
+    /// first `generic rank` ones, with its singular vectors (analysed rows,
+    /// joints); used by the search.
+    pub(crate) fn weakest(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        q: &[f64],
+    ) -> Result<(f64, f64, DVector<f64>, DVector<f64>)> {
+        self.decompose(model, data, q)?;
+        let i = self.generic_rank.max(1) - 1;
+        let s = self.ws.singular_values();
+        let smax = s.iter().copied().fold(0.0, f64::max);
+        let sigma = s.get(i).copied().unwrap_or(0.0);
+        let mut u = self.ws.left_singular_vectors().clone();
+        let mut v = self.ws.right_singular_vectors().clone();
+        complete_orthonormal(&mut u);
+        complete_orthonormal(&mut v);
+        Ok((sigma, smax, u.column(i).into_owned(), v.column(i).into_owned()))
+    }
+
+    /// The task Jacobian rows at `q` (analysed rows x n), as `DMatrix`.
+    pub(crate) fn task_jacobian(&mut self, model: &Model, data: &mut Data, q: &[f64]) -> Result<&DMatrix<f64>> {
+        let j = model.jacobian(data, q, Reference::World)?;
+        for (i, &r) in self.rows.iter().enumerate() {
+            self.jt.row_mut(i).copy_from(&j.row(r));
+        }
+        Ok(&self.jt)
+    }
+
+    /// Analyses the task Jacobian of `model` at `q` (nq values, rad or m).
+    pub fn analyze(&mut self, model: &Model, data: &mut Data, q: &[f64]) -> Result<Report> {
+        self.decompose(model, data, q)?;
+        let (m_task, n) = (self.task_rows.len(), self.n);
+        let rcond = self.options.rcond;
+        let s = self.ws.singular_values().clone();
+        let k = s.len();
+        let (rank, manipulability, condition_number) = summarise(&s, rcond);
+        let smax = s.iter().copied().fold(0.0, f64::max);
+        let mut u = self.ws.left_singular_vectors().clone();
+        let mut v = self.ws.right_singular_vectors().clone();
+        complete_orthonormal(&mut u);
+        complete_orthonormal(&mut v);
+
+        // axes in the task's rows
+        let mut axes = DMatrix::zeros(m_task, k);
+        for (i, &t) in self.row_in_task.iter().enumerate() {
+            for c in 0..k {
+                axes[(t, c)] = u[(i, c)];
+            }
+        }
+        let velocity_ellipsoid = Ellipsoid { axes: axes.clone(), lengths: s.clone() };
+        let force_ellipsoid =
+            Ellipsoid { axes: axes.clone(), lengths: s.map(|x| if x > 0.0 { 1.0 / x } else { f64::INFINITY }) };
+
+        let g = self.generic_rank.min(k);
+        let lost: Vec<usize> = (0..g).rev().filter(|&i| smax == 0.0 || s[i] <= self.options.near * smax).collect();
+        let d = lost.len();
+        let mut lost_directions = DMatrix::zeros(m_task, d);
+        let mut dependent_joints = DMatrix::zeros(n, d);
+        let mut lost_singular_values = DVector::zeros(d);
+        for (c, &i) in lost.iter().enumerate() {
+            lost_directions.column_mut(c).copy_from(&axes.column(i));
+            dependent_joints.column_mut(c).copy_from(&v.column(i));
+            lost_singular_values[c] = s[i];
+        }
+
+        let translational = match self.lin.as_mut() {
+            Some(p) => Some(p.report(&self.jt, rcond)?),
+            None => None,
+        };
+        let rotational = match self.ang.as_mut() {
+            Some(p) => Some(p.report(&self.jt, rcond)?),
+            None => None,
+        };
+
+        let geo = geometry(model, data);
+        let aligned = if d == 0 { Vec::new() } else { aligned_axes(model, data, &dependent_joints, geo.size) };
+        let (kind, posture, reach_angle) = if d == 0 {
+            (SingularityKind::Regular, None, None)
+        } else if !aligned.is_empty() {
+            // joint axes lined up: redundant degrees of freedom
+            (SingularityKind::Internal, None, None)
+        } else {
+            let uv = linear_part(&self.task_rows, &lost_directions.column(0).into_owned());
+            classify(model, data, &geo, &uv)
+        };
+        let name = if d == 0 {
+            None
+        } else {
+            let uv = linear_part(&self.task_rows, &lost_directions.column(0).into_owned());
+            recognise(n, kind, &aligned, &geo, &uv)
+        };
+
+        Ok(Report {
+            q: DVector::from_column_slice(q),
+            task: self.task,
+            rows: self.rows.clone(),
+            singular_values: s,
+            rank,
+            generic_rank: self.generic_rank,
+            manipulability,
+            condition_number,
+            translational,
+            rotational,
+            velocity_ellipsoid,
+            force_ellipsoid,
+            lost_directions,
+            lost_singular_values,
+            dependent_joints,
+            singular: rank < self.generic_rank,
+            near_singular: d > 0,
+            kind,
+            posture,
+            name,
+            aligned,
+            options: self.options,
+            robot: self.robot.clone(),
+            joint_names: self.joint_names.clone(),
+            reach_angle,
+        })
+    }
+}
+
+/// The linear part (3-vector, base axes) of a direction in the task's rows.
+fn linear_part(task_rows: &[usize], u: &DVector<f64>) -> Vector3<f64> {
+    let mut v = Vector3::zeros();
+    for (i, &r) in task_rows.iter().enumerate() {
+        if r < 3 {
+            v[r] = u[i];
+        }
+    }
+    v
+}
+
+fn axis_of(data: &Data, i: usize) -> (Vector3<f64>, Vector3<f64>) {
+    match data.joint_poses.get(i) {
+        Some(t) => (Vector3::new(t.rotation[(0, 2)], t.rotation[(1, 2)], t.rotation[(2, 2)]), t.translation),
+        None => (Vector3::z(), Vector3::zeros()),
+    }
+}
+
+fn geometry(model: &Model, data: &Data) -> Geometry {
+    let tip = model.frame_pose_unchecked(data, model.tip()).translation;
+    let n = model.nq().min(data.joint_poses.len());
+    let mut size = 0.0;
+    for i in 0..n {
+        let (_, o) = axis_of(data, i);
+        let next = if i + 1 < n { axis_of(data, i + 1).1 } else { tip };
+        size += (next - o).norm();
+    }
+    let size = if size > 0.0 { size } else { 1.0 };
+    let (z1, o1) = axis_of(data, 0);
+    let foot = |p: &Vector3<f64>| o1 + z1 * z1.dot(&(p - o1));
+    let (shoulder, normal, reach) = if n >= 2 {
+        let (z2, o2) = axis_of(data, 1);
+        let cross = z1.cross(&z2);
+        let cn = cross.norm();
+        let shoulder = if cn > 1e-9 {
+            // point of axis 1 nearest to axis 2
+            let w0 = o1 - o2;
+            let (b, dd, e) = (z1.dot(&z2), z1.dot(&w0), z2.dot(&w0));
+            let denom = 1.0 - b * b;
+            let t = (b * e - dd) / denom;
+            o1 + z1 * t
+        } else {
+            foot(&tip)
+        };
+        let r = tip - shoulder;
+        let reach = r - z2 * z2.dot(&r);
+        (shoulder, if cn > 1e-9 { Some(cross / cn) } else { None }, reach)
+    } else {
+        let s = foot(&tip);
+        (s, None, tip - s)
+    };
+    Geometry { tip, shoulder, reach, size, shoulder_normal: normal }
+}
+
+fn classify(
+    model: &Model,
+    data: &Data,
+    geo: &Geometry,
+    uv: &Vector3<f64>,
+) -> (SingularityKind, Option<Posture>, Option<f64>) {
+    let un = uv.norm();
+    let rn = geo.reach.norm();
+    if rn <= 1e-6 * geo.size || un <= 1e-12 {
+        return (SingularityKind::Internal, None, None);
+    }
+    let cos = (uv.dot(&geo.reach) / (un * rn)).abs().min(1.0);
+    let angle = cos.acos();
+    if un * un < 0.5 || angle > BOUNDARY_ANGLE_DEG.to_radians() {
+        return (SingularityKind::Internal, None, Some(angle));
+    }
+    let dir = geo.reach / rn;
+    let n = model.nq().min(data.joint_poses.len());
+    let beyond = (1..n).any(|i| {
+        let (_, o) = axis_of(data, i);
+        (o - geo.shoulder).dot(&dir) > rn + 1e-6 * geo.size
+    });
+    let posture = if beyond { Posture::Folded } else { Posture::Stretched };
+    (SingularityKind::Boundary, Some(posture), Some(angle))
+}
+
+/// Pairs of revolute joints that take part in a dependent combination
+/// (component at least a quarter of the largest) with axes within 10 degrees
+/// of each other and lines within 5 % of the robot's size.
+fn aligned_axes(model: &Model, data: &Data, dep: &DMatrix<f64>, size: f64) -> Vec<AlignedAxes> {
+    let mut out = Vec::new();
+    let n = model.nq().min(dep.nrows());
+    for c in 0..dep.ncols() {
+        let col = dep.column(c);
+        let big = col.amax();
+        let involved: Vec<usize> = (0..n)
+            .filter(|&i| {
+                col[i].abs() >= 0.25 * big && model.joints.get(i).is_some_and(|j| j.kind != JointKind::Prismatic)
+            })
+            .collect();
+        for (a_i, &a) in involved.iter().enumerate() {
+            for &b in involved.iter().skip(a_i + 1) {
+                let (za, oa) = axis_of(data, a);
+                let (zb, ob) = axis_of(data, b);
+                let angle = za.cross(&zb).norm().atan2(za.dot(&zb).abs());
+                let w = ob - oa;
+                let distance = (w - za * za.dot(&w)).norm();
+                if angle <= 10f64.to_radians()
+                    && distance <= 0.05 * size
+                    && !out.iter().any(|x: &AlignedAxes| x.first == a && x.second == b)
+                {
+                    out.push(AlignedAxes { first: a, second: b, angle, distance });
+                }
+            }
+        }
+    }
+    out
+}
+
+fn recognise(
+    n: usize,
+    kind: SingularityKind,
+    aligned: &[AlignedAxes],
+    geo: &Geometry,
+    uv: &Vector3<f64>,
+) -> Option<&'static str> {
+    let wrist_start = n.saturating_sub(3);
+    if aligned.iter().any(|a| a.first >= wrist_start && a.second >= wrist_start) {
+        return Some("wrist");
+    }
+    if kind == SingularityKind::Boundary {
+        return Some("elbow");
+    }
+    if let Some(normal) = geo.shoulder_normal {
+        let off = (geo.tip - geo.shoulder).dot(&normal).abs();
+        if uv.norm_squared() >= 0.5 && off <= 1e-2 * geo.size {
+            return Some("shoulder");
+        }
+    }
+    None
+}
+
+impl Model {
+    /// Singularity analysis of `task` at `q` (nq values), with the default
+    /// thresholds (see [`crate::analysis`]). Makes an [`Analyzer`] (which
+    /// samples a few configurations); to analyse many poses, make one
+    /// [`Analyzer`] and call [`Analyzer::analyze`].
+    pub fn analyze(&self, data: &mut Data, q: &[f64], task: Task) -> Result<Report> {
+        self.check_configuration(q)?;
+        Analyzer::new(self, task, AnalysisOptions::default())?.analyze(self, data, q)
+    }
+
+    /// [`Model::analyze`] of each row of a row-major `(N, nq)` batch, spread
+    /// over the cores; one report per configuration, in order.
+    pub fn analyze_batch(&self, qs: &[f64], task: Task, options: AnalysisOptions) -> Result<Vec<Report>> {
+        let count = self.check_batch(qs)?;
+        let analyzer = Analyzer::new(self, task, options)?;
+        let nq = self.nq();
+        if count < 64 {
+            let mut a = analyzer;
+            let mut data = self.data();
+            return qs.chunks(nq).map(|q| a.analyze(self, &mut data, q)).collect();
+        }
+        qs.par_chunks(nq)
+            .map_init(|| (analyzer.clone(), self.data()), |(a, data), q| a.analyze(self, data, q))
+            .collect()
+    }
+}
