@@ -91,7 +91,9 @@ def dls_adaptive(
 
     and ``J^# = sum_i sigma_i / (sigma_i^2 + lambda^2) v_i u_i^T`` through the SVD. ``threshold`` (``> 0``) is
     the distance from the singularity, in J's units, at which damping starts; ``lambda_max`` (``>= 0``) the
-    damping at the singularity itself.
+    damping at the singularity itself. The largest gain over all ``sigma`` is
+    ``1 / (2 lambda_max sqrt(1 - (lambda_max / threshold)^2))`` for ``lambda_max <= threshold / sqrt(2)``, else
+    ``1 / threshold``: ``||J^# x_dot||`` is at most ``||x_dot||`` times that.
 
     J: ``(m, n)`` or ``(N, m, n)``. Returns ``(n, m)`` or ``(N, n, m)``; with ``return_damping=True`` also the
     ``lambda`` used (a float, or ``(N,)``).

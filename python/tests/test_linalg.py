@@ -363,3 +363,15 @@ def test_no_nan_at_extreme_scales():
         J = scale * np.array([[1.0, 2.0, 0.5], [0.0, 1.0, 3.0]])
         assert np.all(np.isfinite(la.pinv(J)))
         assert np.allclose(la.pinv(J) * scale, la.pinv(J / scale), rtol=1e-10)
+
+
+@pytest.mark.parametrize("lam_max", [0.01, 0.05, 0.07, 0.09, 0.3])
+def test_dls_adaptive_gain_bound(lam_max):
+    eps = 0.1
+    bound = 1 / (2 * lam_max * np.sqrt(1 - (lam_max / eps) ** 2)) if lam_max <= eps / np.sqrt(2) else 1 / eps
+    gains = []
+    for smin in np.linspace(0.0, 0.2, 401):
+        inv = la.dls_adaptive(np.diag([1.0, smin]), eps, lam_max)
+        gains.append(inv[1, 1])
+    assert max(gains) <= bound * (1 + 1e-12)
+    assert max(gains) >= 0.98 * bound  # and it is reached

@@ -85,10 +85,11 @@ impl Kernel {
 
     /// Copies the row-major `item` (`m * n` values) into `self.j`.
     fn load(&mut self, item: &[f64]) {
-        let n = self.n;
+        let (m, n) = (self.m, self.n);
+        let dst = self.j.as_mut_slice();
         for (r, row) in item.chunks_exact(n).enumerate() {
             for (c, v) in row.iter().enumerate() {
-                self.j[(r, c)] = *v;
+                dst[c * m + r] = *v;
             }
         }
     }
@@ -124,15 +125,20 @@ impl Kernel {
     }
 
     /// `J^T (J J^T + l2 I)^-1` (`m <= n`) or `(J^T J + l2 I)^-1 J^T`, row-major
-    /// `n x m`, by Cholesky; `false` when the Gram matrix is not positive definite.
-    fn write_normal_equations(&mut self, l2: f64, out: &mut [f64]) -> bool {
+    /// `n x m`, by Cholesky; `false` when the Gram matrix is not positive
+    /// definite. `item` is the row-major `J` already loaded into `self.j`:
+    /// the rows of J are contiguous in `item`, its columns in `self.j`.
+    fn write_normal_equations(&mut self, item: &[f64], l2: f64, out: &mut [f64]) -> bool {
         let (m, n) = (self.m, self.n);
         let wide = m <= n;
-        let k = m.min(n);
+        let (k, len) = if wide { (m, n) } else { (n, m) };
+        // the k vectors whose Gram matrix is needed: rows (wide) or columns (tall) of J
+        let vectors: &[f64] = if wide { item } else { self.j.as_slice() };
         for c in 0..k {
+            let vc = &vectors[c * len..(c + 1) * len];
             for r in c..k {
-                self.gram[(r, c)] =
-                    if wide { self.j.row(r).dot(&self.j.row(c)) } else { self.j.column(r).dot(&self.j.column(c)) };
+                let vr = &vectors[r * len..(r + 1) * len];
+                self.gram[(r, c)] = vr.iter().zip(vc).map(|(a, b)| a * b).sum();
             }
             self.gram[(c, c)] += l2;
         }
@@ -140,24 +146,17 @@ impl Kernel {
             return false;
         }
         let rhs = &mut self.rhs[..k];
-        if wide {
-            // row r of the inverse is G^-1 J[:, r]
-            for (r, out_row) in out.chunks_exact_mut(m).enumerate() {
-                for (b, v) in rhs.iter_mut().zip(self.j.column(r).iter()) {
-                    *b = *v;
-                }
-                cholesky_solve(&self.gram, rhs);
-                out_row.copy_from_slice(rhs);
-            }
-        } else {
-            // column c of the inverse is G^-1 J[c, :]^T
-            for c in 0..m {
-                for (b, v) in rhs.iter_mut().zip(self.j.row(c).iter()) {
-                    *b = *v;
-                }
-                cholesky_solve(&self.gram, rhs);
-                for (r, b) in rhs.iter().enumerate() {
-                    out[r * m + c] = *b;
+        // the other side: columns (wide) or rows (tall) of J, each giving a row
+        // (wide) or column (tall) of the inverse
+        let others: &[f64] = if wide { self.j.as_slice() } else { item };
+        for (c, other) in others.chunks_exact(k).enumerate() {
+            rhs.copy_from_slice(other);
+            cholesky_solve(&self.gram, rhs);
+            if wide {
+                out[c * m..(c + 1) * m].copy_from_slice(rhs);
+            } else {
+                for (r, v) in rhs.iter().enumerate() {
+                    out[r * m + c] = *v;
                 }
             }
         }
@@ -431,8 +430,9 @@ pub fn dls(js: &[f64], m: usize, n: usize, damping: f64, batch: bool, out: &mut 
     check_damping("damping", damping)?;
     let count = check_batch(js, m, n, batch)?;
     drive(m, n, count, batch, out, n * m, &mut [], 0, |k, i, o, _| {
-        k.load(jslice(js, m * n, i));
-        if !k.write_normal_equations(damping * damping, o) {
+        let jm = jslice(js, m * n, i);
+        k.load(jm);
+        if !k.write_normal_equations(jm, damping * damping, o) {
             return Err(dls_singular(damping));
         }
         check_result(o, "increase the damping")
@@ -512,10 +512,11 @@ pub fn left_inverse(js: &[f64], m: usize, n: usize, batch: bool, out: &mut [f64]
 fn closed_form(js: &[f64], m: usize, n: usize, batch: bool, out: &mut [f64], form: &str) -> Result<()> {
     let count = check_batch(js, m, n, batch)?;
     drive(m, n, count, batch, out, n * m, &mut [], 0, |k, i, o, _| {
-        k.load(jslice(js, m * n, i));
+        let jm = jslice(js, m * n, i);
+        k.load(jm);
         k.svd()?;
         k.check_full_rank(NORMAL_EQUATIONS_RCOND, form)?;
-        if !k.write_normal_equations(0.0, o) {
+        if !k.write_normal_equations(jm, 0.0, o) {
             return Err(Error::Singular(format!(
                 "the Gram matrix of the {form} is not positive definite; use pinv or dls"
             )));
