@@ -1,0 +1,218 @@
+"""Position IK benchmark: diffik against its peers under TRAC-IK's protocol, in one process.
+
+Run:  python benchmarks/ik.py [--n 10000] [--quick] [--robots panda,ur5,...] [--json out.json]
+
+Per robot (Panda and UR5 of example-robot-data, the KUKA iiwa of pybullet_data, and diffik's built-ins):
+N targets from FK of configurations drawn uniformly within the limits; initial guesses from a separate
+uniform draw, and a second run from the mid-limit configuration. Success = position error < 1e-5 m and
+rotation angle < 1e-4 rad and every joint within the limits, re-checked with an independent FK
+(Pinocchio on the URDF robots; diffik's own FK on the built-ins, which have no URDF). Times are per single
+Python call, failures included; the batch is one ``dk.ik(robot, targets, q0s)`` call.
+
+Peers on the URDF robots: the Robotics Toolbox's ``ik_LM`` (C++, tol 1e-12), KDL's NR_JL and LMA with
+random restarts (python3-pykdl), and Pinocchio's documented DLS loop (on a subset, ``--pin-n``: it is
+a Python loop). ``speed-up`` is peer time / diffik time (> 1: diffik is faster).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+
+import diffik as dk
+
+sys.path.insert(0, os.path.dirname(__file__))
+import _peers  # noqa: E402
+
+try:
+    from tqdm import tqdm
+except ImportError:  # progress bars are optional
+
+    def tqdm(it, **_kw):
+        return it
+
+
+def cpu_name() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def time_calls(solve, targets, starts, label, quiet):
+    """Each call timed alone (perf_counter_ns); returns (answers (N, n) with NaN rows for None, seconds (N,))."""
+    n = len(targets)
+    nq = starts.shape[1]
+    Q = np.full((n, nq), np.nan)
+    times = np.empty(n)
+    clock = time.perf_counter_ns
+    for i in tqdm(range(n), desc=label, leave=False, disable=quiet, mininterval=0.5):
+        t, q0 = targets[i], starts[i]
+        t0 = clock()
+        q = solve(t, q0)
+        t1 = clock()
+        times[i] = (t1 - t0) * 1e-9
+        if q is not None:
+            Q[i] = q
+    return Q, times
+
+
+def stats(ok, times, reached=None) -> dict:
+    return {
+        "solved": float(np.mean(ok)) if len(ok) else float("nan"),
+        "reached": float(np.mean(reached if reached is not None else ok)) if len(ok) else float("nan"),
+        "n": int(len(ok)),
+        "median_us": float(np.median(times) * 1e6),
+        "mean_us": float(np.mean(times) * 1e6),
+        "p95_us": float(np.percentile(times, 95) * 1e6),
+        "max_us": float(np.max(times) * 1e6),
+    }
+
+
+def row(name, s, ref=None) -> str:
+    ratio = ""
+    if ref is not None:
+        ratio = f"{s['median_us'] / ref['median_us']:9.1f}x {s['mean_us'] / ref['mean_us']:8.1f}x"
+    return (
+        f"  {name:<34} {100 * s['solved']:8.2f}% {100 * s['reached']:8.2f}% {s['n']:>6} {s['median_us']:9.1f} {s['mean_us']:9.1f} "
+        f"{s['p95_us']:9.1f} {s['max_us']:9.0f} {ratio}"
+    )
+
+
+HEADER = (
+    f"  {'solver':<34} {'solved':>9} {'pose ok':>9} {'N':>6} {'median':>9} {'mean':>9} {'p95':>9} {'max':>9} "
+    f"{'speed-up':>10} {'(mean)':>9}\n  {'':<34} {'':>9} {'':>9} {'':>6} {'us':>9} {'us':>9} {'us':>9} {'us':>9} "
+    f"{'median':>10}"
+)
+
+
+def bench_robot(name, robot, fk_many, lower, upper, args, peers, rng) -> dict:
+    """One robot: targets, two start sets, diffik single and batch, then each peer."""
+    n = args.n
+    Qt = _peers.uniform(lower, upper, n, rng)
+    targets = fk_many(Qt)
+    starts = {
+        "random": _peers.uniform(lower, upper, n, rng),
+        "mid-limit": np.tile(_peers.mid_limits(lower, upper), (n, 1)),
+    }
+    out = {"robot": name, "nq": robot.nq, "runs": {}}
+    quiet = args.no_progress
+    print(f"\n{name} (nq={robot.nq}), {n} targets; check: {args.check_label[name]}")
+    for start_name, Q0 in starts.items():
+        print(f" start {start_name}")
+        print(HEADER)
+        run = {}
+
+        def ours(t, q0):
+            return dk.ik(robot, t, q0).q
+
+        # Warm up (page in, caches), then the timed loop.
+        for i in range(min(50, n)):
+            dk.ik(robot, targets[i], Q0[i])
+        Q, times = time_calls(ours, targets, Q0, f"{name} diffik", quiet)
+        ok = _peers.check(fk_many, lower, upper, Q, targets)
+        ref = stats(ok, times)
+        run["diffik"] = ref
+        print(row("diffik ik (single calls)", ref))
+        t0 = time.perf_counter()
+        res = dk.ik(robot, targets, Q0)
+        t_batch = time.perf_counter() - t0
+        ok_b = _peers.check(fk_many, lower, upper, res.q, targets)
+        run["diffik_batch"] = {"solved": float(np.mean(ok_b)), "n": n, "seconds": t_batch, "per_s": n / t_batch}
+        run["diffik_reported_success"] = float(np.mean(res.success))
+        print(
+            f"  {'diffik ik (one batch call)':<34} {100 * np.mean(ok_b):8.2f}% {'':>9} {n:>6}   "
+            f"{t_batch * 1e3:.1f} ms = {n / t_batch:,.0f} solves/s"
+        )
+        for label, solve, peer_n in peers:
+            m = min(n, peer_n)
+            Qp, tp = time_calls(solve, targets[:m], Q0[:m], f"{name} {label[:20]}", quiet)
+            okp = _peers.check(fk_many, lower, upper, Qp, targets[:m])
+            # The pose reached whatever the limits: shows solvers that leave them.
+            reached = _peers.check(fk_many, np.full_like(lower, -np.inf), np.full_like(upper, np.inf), Qp, targets[:m])
+            s = stats(okp, tp, reached)
+            # Speed-up against diffik on the same targets.
+            sub = stats(ok[:m], times[:m])
+            run[label] = s
+            print(row(label.split(" (")[0] + ("" if m == n else f" [first {m}]"), s, sub))
+        out["runs"][start_name] = run
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=10_000, help="targets per robot (default 10000)")
+    ap.add_argument("--quick", action="store_true", help="200 targets, 50 for the Pinocchio loop")
+    ap.add_argument("--robots", default=None, help="comma-separated subset: panda,ur5,iiwa and built-in names")
+    ap.add_argument("--pin-n", type=int, default=500, help="targets for the Pinocchio Python loop (default 500)")
+    ap.add_argument("--kdl-budget", type=float, default=0.005, help="KDL restart budget per call, s (default 5 ms)")
+    ap.add_argument("--no-peers", action="store_true", help="diffik only")
+    ap.add_argument("--no-builtins", action="store_true", help="only the URDF robots")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bars")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", help="also write the results to this JSON file")
+    args = ap.parse_args()
+    if args.quick:
+        args.n = min(args.n, 200)
+        args.pin_n = min(args.pin_n, 50)
+    wanted = set(args.robots.split(",")) if args.robots else None
+    args.check_label = {}
+
+    print(f"machine: {cpu_name()}, {os.cpu_count()} cores; python {platform.python_version()}; diffik {dk.__version__}")
+    print(f"date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; command: python {' '.join(sys.argv)}")
+    print("success: position error < 1e-5 m, rotation angle < 1e-4 rad, every joint within limits")
+    results = []
+    rng = np.random.default_rng(args.seed)
+
+    for ref in _peers.reference_robots():
+        if wanted and ref.name not in wanted:
+            continue
+        robot = dk.Model.from_urdf(ref.path, base=ref.base, tip=ref.tip)
+        try:
+            pfk = _peers.PinocchioFK(ref, robot.joint_names)
+        except ImportError:
+            print(f"# {ref.name}: pinocchio is not installed (pip install pin); skipped")
+            continue
+        lower, upper = pfk.lower, pfk.upper
+        if not (np.allclose(lower, robot.lower) and np.allclose(upper, robot.upper)):
+            print(f"# {ref.name}: limits differ between diffik and Pinocchio")
+        name = f"{ref.name} (URDF)"
+        args.check_label[name] = f"Pinocchio {pfk.pin.__version__} FK of {os.path.basename(ref.path)}"
+        peers = []
+        if not args.no_peers:
+            r = _peers.rtb_solver(ref, robot.joint_names, pfk.fk)
+            if r:
+                peers.append((r[1], r[0], args.n))
+            for solve, label in _peers.kdl_solvers(ref, robot.joint_names, pfk.fk, args.kdl_budget):
+                peers.append((label, solve, args.n))
+            solve, label = _peers.pinocchio_dls(pfk)
+            peers.append((label, solve, args.pin_n))
+            for label, _, _ in peers:
+                print(f"# peer: {label}")
+        results.append(bench_robot(name, robot, pfk.fk_many, lower, upper, args, peers, rng))
+
+    if not args.no_builtins:
+        for bname in dk.robots.names():
+            if wanted and bname not in wanted:
+                continue
+            robot = dk.robots.load(bname)
+            args.check_label[bname] = "diffik FK (built-in, no URDF)"
+            results.append(bench_robot(bname, robot, robot.fk, robot.lower, robot.upper, args, [], rng))
+
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"machine": cpu_name(), "argv": sys.argv, "results": results}, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
