@@ -31,7 +31,7 @@ pub mod model;
 pub mod spatial;
 pub mod statics;
 
-pub use analysis::{Report, SingularityKind, Task};
+pub use analysis::{Report, SingularityKind};
 pub use data::Data;
 pub use error::{Error, Result};
 pub use jacobian::Reference;

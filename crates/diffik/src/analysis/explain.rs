@@ -156,12 +156,12 @@ impl Report {
             let exact = if a.angle < 1e-6 { "aligned" } else { "nearly aligned" };
             let _ = writeln!(
                 out,
-                "The axes of {} and {} (the {} and {} joint axes) are {exact} (angle {:.3} deg): the two joints \
-                 turn the tip about the same line, so they have become redundant.",
-                self.joint_label(a.first),
-                self.joint_label(a.second),
+                "The {} and {} joint axes, of {} and {}, are {exact} (angle {:.3} deg): the two joints turn the \
+                 tip about the same line, so they have become redundant.",
                 ordinal(a.first),
                 ordinal(a.second),
+                self.joint_label(a.first),
+                self.joint_label(a.second),
                 a.angle.to_degrees()
             );
         }

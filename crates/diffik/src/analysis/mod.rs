@@ -56,8 +56,12 @@
 //! folded tip is on the base, inside the disc it can reach, and the test
 //! calls it internal. The spherical wrist at theta5 = 0 and the PUMA's wrist
 //! (rotational loss) and shoulder singularity (the lost direction is along
-//! the joint-2 axis, across the reach) are internal; its elbow singularity
-//! (the lost direction along the reach) is boundary. Strictly, the PUMA's
+//! the joint-2 axis, across the reach) are internal; its stretched elbow
+//! singularity (the lost direction along the reach) is boundary. Its folded
+//! elbow nearly coincides with the shoulder singularity (`a2` is within
+//! 0.5 mm of `sqrt(a3^2 + d4^2)`, so the folded wrist centre is next to the
+//! shoulder): there joint 1 moves the tip along the arm and the lost
+//! direction is across it, so it counts as internal. Strictly, the PUMA's
 //! shoulder offset `d3` keeps its wrist centre at least `d3` from the
 //! axis of joint 1, so its shoulder singularity lies on that inner cylinder;
 //! the test follows the usual classification, which counts it internal.
@@ -81,8 +85,11 @@ pub use felt::{felt_singularity, FeltOptions, FeltSingularity};
 pub use search::{find_singularities, SearchOptions};
 
 /// Angular tolerance (degrees) of the boundary test: the lost translation
-/// must be within this angle of the arm's reach.
-pub const BOUNDARY_ANGLE_DEG: f64 = 10.0;
+/// must be within this angle of the arm's reach. A shoulder offset `d`
+/// (along the second joint's axis) tilts the lost direction of a stretched
+/// arm by `atan(d / reach)` off the arm, since the first joint then moves the
+/// tip slightly along the arm: 9.9 degrees on the PUMA 560.
+pub const BOUNDARY_ANGLE_DEG: f64 = 20.0;
 
 /// Row names of the world Jacobian, in order.
 pub const ROW_NAMES: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
@@ -818,6 +825,14 @@ fn recognise(
         }
     }
     None
+}
+
+impl Report {
+    /// Angle (rad) between the most-lost translation and the arm's reach,
+    /// the quantity of the boundary test, when both are defined.
+    pub fn reach_angle(&self) -> Option<f64> {
+        self.reach_angle
+    }
 }
 
 impl Model {
