@@ -16,6 +16,9 @@ pub fn pose_error(current: &SE3, target: &SE3) -> Vector6<f64> {
     Vector6::new(p.x, p.y, p.z, w.x, w.y, w.z)
 }
 
+/// See [`Task::near`].
+const NEAR_FACTOR: f64 = 100.0;
+
 /// The error at one configuration, as the solvers see it.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Evaluation {
@@ -36,7 +39,8 @@ pub(crate) struct Task {
     /// `R_d^T` when the components are in the target's axes.
     axes: Option<Matrix3<f64>>,
     sqrt_w: [f64; 6],
-    selected: [bool; 6],
+    /// Components with a weight > 0.
+    pub selected: [bool; 6],
     /// Number of selected components.
     pub active: usize,
     position_tolerance: f64,
@@ -63,12 +67,6 @@ impl Task {
         }
     }
 
-    /// Whether component `i` is selected (weight > 0).
-    #[inline]
-    pub fn is_selected(&self, i: usize) -> bool {
-        self.selected[i]
-    }
-
     #[inline]
     pub fn evaluate(&self, pose: &SE3) -> Evaluation {
         let mut p = self.target.translation - pose.translation;
@@ -91,6 +89,14 @@ impl Task {
             }
         }
         Evaluation { e, energy: 0.5 * e.norm_squared(), position_error: pos2.sqrt(), rotation_error: rot2.sqrt() }
+    }
+
+    /// Within [`NEAR_FACTOR`] times the tolerances: close enough that a
+    /// slow (near-singular) convergence is worth following to the end.
+    #[inline]
+    pub fn near(&self, ev: &Evaluation) -> bool {
+        ev.position_error <= NEAR_FACTOR * self.position_tolerance
+            && ev.rotation_error <= NEAR_FACTOR * self.rotation_tolerance
     }
 
     #[inline]

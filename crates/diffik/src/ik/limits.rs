@@ -1,8 +1,10 @@
 //! Joint limits during the search: every iterate is projected back inside
-//! them (clamped, or wrapped for continuous joints), and restarts draw
-//! uniformly inside them.
+//! them, and restarts draw uniformly inside them. Continuous joints wrap to
+//! `[-pi, pi]`; a limited angular joint whose range spans at least a full
+//! turn (UR5's +-2 pi) is shifted by whole turns into its range, which is the
+//! same pose and never blocks the search; any other joint is clamped.
 
-use std::f64::consts::PI;
+use std::f64::consts::{PI, TAU};
 
 use crate::error::{check_vector, Error, Result};
 use crate::model::{JointKind, Rng};
@@ -18,6 +20,9 @@ pub(crate) struct Bound {
     pub upper: f64,
     /// Continuous joint without limits: angles wrap to `[-pi, pi]`.
     pub wraps: bool,
+    /// Limited angular joint with `upper - lower >= 2 pi`: values outside
+    /// are shifted by whole turns into the range.
+    pub periodic: bool,
     /// Interval that restarts sample.
     sample: (f64, f64),
 }
@@ -27,9 +32,20 @@ impl Bound {
     pub fn project(&self, v: f64) -> f64 {
         if self.wraps {
             wrap_angle(v)
+        } else if v >= self.lower && v <= self.upper {
+            v
+        } else if self.periodic && v.is_finite() {
+            let turns = if v < self.lower { ((self.lower - v) / TAU).ceil() } else { -((v - self.upper) / TAU).ceil() };
+            (v + turns * TAU).clamp(self.lower, self.upper)
         } else {
             v.clamp(self.lower, self.upper)
         }
+    }
+
+    /// True when the joint can stop the search: it has limits that a step can run into.
+    #[inline(always)]
+    pub fn blocks(&self) -> bool {
+        !(self.wraps || self.periodic)
     }
 
     /// `b - a`, the short way round for a wrapping joint.
@@ -62,7 +78,8 @@ pub(crate) fn bounds(model: &Model) -> Vec<Bound> {
             let default = if j.kind.is_angular() { PI } else { 1.0 };
             let lo = if j.lower.is_finite() { j.lower } else { -default };
             let hi = if j.upper.is_finite() { j.upper } else { default };
-            Bound { lower: j.lower, upper: j.upper, wraps, sample: (lo, hi) }
+            let periodic = !wraps && j.kind.is_angular() && j.upper - j.lower >= TAU;
+            Bound { lower: j.lower, upper: j.upper, wraps, periodic, sample: (lo, hi) }
         })
         .collect()
 }

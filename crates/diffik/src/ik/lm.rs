@@ -24,6 +24,13 @@ pub(crate) const MU_MAX: f64 = 1e12;
 
 /// The damped step for damping `lambda`.
 #[inline]
-pub(crate) fn lm_step(task: &Task, j: &Matrix6xX<f64>, e: &Vector6<f64>, lambda: f64, dq: &mut DVector<f64>) {
-    row_space_step(j, e, lambda, |i| task.is_selected(i), dq);
+pub(crate) fn lm_step(
+    task: &Task,
+    j: &Matrix6xX<f64>,
+    e: &Vector6<f64>,
+    lambda: f64,
+    secondary: Option<&DVector<f64>>,
+    dq: &mut DVector<f64>,
+) {
+    row_space_step(j, e, lambda, &task.selected, secondary, dq);
 }

@@ -126,6 +126,29 @@ pub struct IkOptions {
     /// Levenberg-Marquardt: the floor of the damping, so that steps stay
     /// bounded at singular configurations where `E` is small. Default 1e-6.
     pub damping_bias: f64,
+    /// Stall detection: an attempt ends (status stalled, then a restart)
+    /// when the error energy after an accepted step is above `stall_ratio`
+    /// times the energy `stall_window` accepted steps earlier, or after five
+    /// rejected steps in a row. Converging attempts shrink the energy by
+    /// orders of magnitude per step; attempts caught at a joint limit or in
+    /// a local minimum plateau, and restarting them early is the cheapest
+    /// way to a solution. 0 turns it off. At most 8. Default 2 (0 for the
+    /// transpose, which converges linearly).
+    pub stall_window: usize,
+    /// See `stall_window`; in (0, 1]. Default 0.7.
+    pub stall_ratio: f64,
+    /// After convergence, take one more step and keep it if it lowers the
+    /// error, so that a solution at the tolerance comes out near rounding.
+    /// Default true.
+    pub polish: bool,
+    /// Gain of a secondary motion, in the task's null space, that pulls
+    /// limited joints away from their limits (`z_i = -gain h u |u|` with
+    /// `u` the offset from the middle of the range in half-ranges `h`).
+    /// Used only where there is a null space (more joints than selected
+    /// task components) and not by the transpose; it fades out with the
+    /// error, so the last steps are pure task steps. 0 turns it off.
+    /// Default 0.3.
+    pub limit_avoidance: f64,
 }
 
 impl Default for IkOptions {
@@ -138,10 +161,10 @@ impl IkOptions {
     /// Defaults for `method`: 60 iterations per attempt for LM, 100 for
     /// Newton, 2000 for the transpose; 100 restarts; 5 ms; seed 0.
     pub fn for_method(method: IkMethod) -> Self {
-        let (max_iterations, max_step) = match method {
-            IkMethod::LevenbergMarquardt => (60, f64::INFINITY),
-            IkMethod::Newton => (100, f64::INFINITY),
-            IkMethod::Transpose => (2000, 0.5),
+        let (max_iterations, max_step, stall_window) = match method {
+            IkMethod::LevenbergMarquardt => (60, f64::INFINITY, 2),
+            IkMethod::Newton => (100, f64::INFINITY, 2),
+            IkMethod::Transpose => (2000, 0.5, 0),
         };
         Self {
             method,
@@ -159,6 +182,10 @@ impl IkOptions {
             max_step,
             damping: 1.0,
             damping_bias: 1e-6,
+            stall_window,
+            stall_ratio: 0.7,
+            polish: true,
+            limit_avoidance: 0.3,
         }
     }
 
@@ -188,6 +215,20 @@ impl IkOptions {
         positive("max_step", self.max_step, false)?;
         positive("damping", self.damping, false)?;
         positive("damping_bias", self.damping_bias, true)?;
+        positive("limit_avoidance", self.limit_avoidance, true)?;
+        if self.stall_window > super::solve::STALL_WINDOW_MAX {
+            return Err(Error::invalid(
+                "stall_window",
+                format!(
+                    "got {}; must be at most {} (0 turns stall detection off)",
+                    self.stall_window,
+                    super::solve::STALL_WINDOW_MAX
+                ),
+            ));
+        }
+        if !(self.stall_ratio > 0.0 && self.stall_ratio <= 1.0) {
+            return Err(Error::invalid("stall_ratio", format!("got {}; must be in (0, 1]", self.stall_ratio)));
+        }
         if self.max_iterations == 0 {
             return Err(Error::invalid("max_iterations", "must be at least 1"));
         }
@@ -209,7 +250,7 @@ impl IkOptions {
 /// allowed for tolerances and `max_step` (no limit), not for the others.
 fn positive(name: &str, value: f64, zero_ok: bool) -> Result<()> {
     let ok = if zero_ok { value >= 0.0 } else { value > 0.0 };
-    let finite_needed = matches!(name, "damping" | "damping_bias" | "step_tolerance");
+    let finite_needed = matches!(name, "damping" | "damping_bias" | "step_tolerance" | "limit_avoidance");
     if !ok || value.is_nan() || (finite_needed && !value.is_finite()) {
         let bound = if zero_ok { ">= 0" } else { "> 0" };
         let finite = if finite_needed { "finite and " } else { "" };

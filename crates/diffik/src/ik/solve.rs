@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use nalgebra::{DVector, Matrix6xX};
+use nalgebra::{DVector, Matrix6xX, Vector6};
 
 use super::error::{Evaluation, Task};
 use super::limits::{self, Bound};
@@ -22,6 +22,24 @@ use crate::{Data, Model};
 /// Iterations between clock reads (a read costs about a tenth of an iteration).
 const CLOCK_EVERY: usize = 4;
 
+/// Longest stall window (see [`IkOptions::stall_window`]).
+pub(crate) const STALL_WINDOW_MAX: usize = 8;
+
+/// Stall detection ends only the first this many attempts of a solve; the
+/// later ones run to `max_iterations`, for targets (near a singularity, say)
+/// that every start reaches only slowly.
+const STALL_ATTEMPTS: usize = 20;
+
+/// Most polishing steps after convergence.
+const POLISH_STEPS: usize = 2;
+
+/// Polishing stops below this error energy (an error near 1e-12).
+const POLISHED_ENERGY: f64 = 1e-24;
+
+/// With stall detection on, this many rejected Levenberg-Marquardt steps in
+/// a row (the damping grown by `8^5`) end the attempt as stalled.
+const MAX_REJECTIONS: usize = 5;
+
 /// Everything one solve touches, allocated once and reused by the attempts
 /// (and by the items of a batch on one thread).
 pub(crate) struct Workspace {
@@ -34,6 +52,10 @@ pub(crate) struct Workspace {
     q: Vec<f64>,
     q_new: Vec<f64>,
     dq: DVector<f64>,
+    /// Secondary joint motion (limit avoidance).
+    z: DVector<f64>,
+    /// Steps of the joints fixed at a limit in the active-set step.
+    fixed: Vec<Option<f64>>,
     best_q: Vec<f64>,
     best: Option<Evaluation>,
     nearest_q: Vec<f64>,
@@ -50,6 +72,8 @@ impl Workspace {
             q: vec![0.0; n],
             q_new: vec![0.0; n],
             dq: DVector::zeros(n),
+            z: DVector::zeros(n),
+            fixed: vec![None; n],
             best_q: vec![0.0; n],
             best: None,
             nearest_q: vec![0.0; n],
@@ -70,23 +94,16 @@ pub(crate) struct Solver<'a> {
     pub frame: FrameId,
     pub options: &'a IkOptions,
     moving: usize,
-    acc: f64,
-    rej: f64,
+    /// Whether any joint has limits that a step can run into.
+    blocking: bool,
 }
 
 impl<'a> Solver<'a> {
     pub fn new(model: &'a Model, options: &'a IkOptions) -> Result<Self> {
         options.validate(model)?;
         let frame = options.target_frame(model);
-        let env = |k: &str, d: f64| std::env::var(k).ok().and_then(|s| s.parse().ok()).unwrap_or(d);
-        Ok(Self {
-            model,
-            frame,
-            options,
-            moving: model.joints_moving(frame),
-            acc: env("IK_ACC", lm::ACCEPT_FACTOR),
-            rej: env("IK_REJ", lm::REJECT_FACTOR),
-        })
+        let blocking = limits::bounds(model).iter().any(Bound::blocks);
+        Ok(Self { model, frame, options, moving: model.joints_moving(frame), blocking })
     }
 
     /// The checked start of the search: `q0`, or the neutral configuration.
@@ -97,6 +114,7 @@ impl<'a> Solver<'a> {
         }
     }
 
+    /// Forward kinematics of `ws.q` (or `ws.q_new`) and the error there.
     #[inline]
     fn evaluate(&self, ws: &mut Workspace, task: &Task, use_new: bool) -> Evaluation {
         let q = if use_new { &ws.q_new } else { &ws.q };
@@ -111,6 +129,7 @@ impl<'a> Solver<'a> {
         task.scale_jacobian(&ws.data.jacobian, &mut ws.jac);
     }
 
+    #[inline]
     fn remember_best(ws: &mut Workspace, ev: &Evaluation) {
         if ws.best.is_none_or(|b| ev.energy < b.energy) {
             ws.best = Some(*ev);
@@ -121,48 +140,120 @@ impl<'a> Solver<'a> {
     /// The method's step into `ws.dq`. Joints at a limit whose step points
     /// out of it are held (their Jacobian columns zeroed) and the step is
     /// solved again for the others, so the projected step stays a descent
-    /// direction instead of stalling against the limit.
+    /// direction instead of stalling against the limit (an active set).
     #[inline]
     fn step(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation, lambda: f64) {
-        self.raw_step(&ws.jac, task, ev, lambda, &mut ws.dq);
-        if !self.pushes_out(ws) {
+        let secondary = self.centring(ws, task, ev);
+        self.raw_step(&ws.jac, task, &ev.e, lambda, secondary.then_some(&ws.z), &mut ws.dq);
+        if !self.blocking || !crosses(ws) {
             return;
         }
+        // Active set: a joint whose step would cross a limit is fixed at the
+        // limit, its motion moved to the right-hand side, and the step solved
+        // again for the others, so that they make up for it in the same step.
         ws.jac_held.copy_from(&ws.jac);
+        ws.fixed.fill(None);
+        let mut e = ev.e;
         for _ in 0..ws.bounds.len() {
+            let mut changed = false;
             for (i, b) in ws.bounds.iter().enumerate() {
-                let d = ws.dq[i];
-                if !b.wraps && ((ws.q[i] <= b.lower && d < 0.0) || (ws.q[i] >= b.upper && d > 0.0)) {
-                    ws.jac_held.column_mut(i).fill(0.0);
+                if !b.blocks() || ws.fixed[i].is_some() {
+                    continue;
+                }
+                let target = ws.q[i] + ws.dq[i];
+                if target < b.lower || target > b.upper {
+                    let d = target.clamp(b.lower, b.upper) - ws.q[i];
+                    ws.fixed[i] = Some(d);
+                    let mut col = ws.jac_held.column_mut(i);
+                    e -= &col * d;
+                    col.fill(0.0);
+                    ws.z[i] = 0.0;
+                    changed = true;
                 }
             }
-            self.raw_step(&ws.jac_held, task, ev, lambda, &mut ws.dq);
-            if !self.pushes_out(ws) {
-                return;
+            if !changed {
+                break;
+            }
+            self.raw_step(&ws.jac_held, task, &e, lambda, secondary.then_some(&ws.z), &mut ws.dq);
+            for (d, f) in ws.dq.iter_mut().zip(&ws.fixed) {
+                if let Some(v) = f {
+                    *d = *v;
+                }
             }
         }
     }
 
+    /// The secondary motion `ws.z` that pulls limited joints towards the
+    /// middle of their range (in the task's null space), when there is a
+    /// null space and `limit_avoidance > 0`.
     #[inline]
-    fn pushes_out(&self, ws: &Workspace) -> bool {
-        ws.bounds.iter().enumerate().any(|(i, b)| {
-            let d = ws.dq[i];
-            !b.wraps && ((ws.q[i] <= b.lower && d < 0.0) || (ws.q[i] >= b.upper && d > 0.0))
-        })
+    fn centring(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation) -> bool {
+        // Fades out with the error, so that the last steps are pure task steps.
+        let gain = self.options.limit_avoidance * (2.0 * ev.energy).sqrt().min(1.0);
+        if gain <= 0.0 || !self.blocking || self.moving <= task.active || self.options.method == IkMethod::Transpose {
+            return false;
+        }
+        for ((b, &q), z) in ws.bounds.iter().zip(&ws.q).zip(ws.z.iter_mut()) {
+            *z = if b.blocks() && b.lower.is_finite() && b.upper.is_finite() {
+                let mid = 0.5 * (b.lower + b.upper);
+                let half = 0.5 * (b.upper - b.lower);
+                // Quadratic in the distance from the middle: weak in the
+                // middle of the range, strong near the limits.
+                let u = (q - mid) / half;
+                -gain * half * u * u.abs()
+            } else {
+                0.0
+            };
+        }
+        true
     }
 
     #[inline]
-    fn raw_step(&self, jac: &Matrix6xX<f64>, task: &Task, ev: &Evaluation, lambda: f64, dq: &mut DVector<f64>) {
+    fn raw_step(
+        &self,
+        jac: &Matrix6xX<f64>,
+        task: &Task,
+        e: &Vector6<f64>,
+        lambda: f64,
+        secondary: Option<&DVector<f64>>,
+        dq: &mut DVector<f64>,
+    ) {
         match self.options.method {
-            IkMethod::LevenbergMarquardt => lm_step(task, jac, &ev.e, lambda, dq),
-            IkMethod::Newton => newton_step(task, jac, &ev.e, dq),
-            IkMethod::Transpose => transpose_step(jac, &ev.e, dq),
+            IkMethod::LevenbergMarquardt => lm_step(task, jac, e, lambda, secondary, dq),
+            IkMethod::Newton => newton_step(task, jac, e, secondary, dq),
+            IkMethod::Transpose => transpose_step(jac, e, dq),
         }
+    }
+
+    /// `ws.q_new` = `ws.q + scale dq` projected into the limits. Returns the
+    /// length of the move actually made (the wrap of a continuous joint
+    /// counts as its step), or `None` when the step is not finite.
+    #[inline]
+    fn take_step(ws: &mut Workspace, max_step: f64) -> Option<f64> {
+        let mut scale = 1.0;
+        if max_step.is_finite() {
+            let longest = ws.dq.amax();
+            if longest > max_step {
+                scale = max_step / longest;
+            }
+        }
+        let mut step2 = 0.0;
+        let mut finite = true;
+        for ((b, (&q, q_new)), &d) in ws.bounds.iter().zip(ws.q.iter().zip(ws.q_new.iter_mut())).zip(ws.dq.iter()) {
+            let d = d * scale;
+            finite &= d.is_finite();
+            let target = q + d;
+            let moved = if b.blocks() { target.clamp(b.lower, b.upper) - q } else { d };
+            step2 += moved * moved;
+            *q_new = b.project(target);
+        }
+        finite.then(|| step2.sqrt())
     }
 
     /// One attempt from `ws.q` (within the limits).
-    fn attempt(&self, ws: &mut Workspace, task: &Task, deadline: Option<Instant>) -> Attempt {
+    fn attempt(&self, ws: &mut Workspace, task: &Task, deadline: Option<Instant>, detect_stalls: bool) -> Attempt {
         let o = self.options;
+        let lm = o.method == IkMethod::LevenbergMarquardt;
         let mut ev = self.evaluate(ws, task, false);
         Self::remember_best(ws, &ev);
         if task.converged(&ev) {
@@ -170,60 +261,90 @@ impl<'a> Solver<'a> {
         }
         self.jacobian(ws, task);
         let mut mu = o.damping;
+        // Energies after the last `stall_window` iterations, a ring.
+        let window = if detect_stalls { o.stall_window.min(STALL_WINDOW_MAX) } else { 0 };
+        let mut history = [ev.energy; STALL_WINDOW_MAX];
+        let (mut accepts, mut rejections) = (0usize, 0usize);
         for it in 1..=o.max_iterations {
             let lambda = mu * ev.energy + o.damping_bias;
             self.step(ws, task, &ev, lambda);
-            let mut scale = 1.0;
-            if o.max_step.is_finite() {
-                let longest = ws.dq.amax();
-                if longest > o.max_step {
-                    scale = o.max_step / longest;
-                }
-            }
-            // Projected step: clamp to the limits; the step length is the move actually made.
-            let mut step2 = 0.0;
-            let mut finite = true;
-            for (i, b) in ws.bounds.iter().enumerate() {
-                let d = ws.dq[i] * scale;
-                finite &= d.is_finite();
-                let target = ws.q[i] + d;
-                let moved = if b.wraps { d } else { target.clamp(b.lower, b.upper) - ws.q[i] };
-                step2 += moved * moved;
-                ws.q_new[i] = b.project(target);
-            }
-            if !finite {
+            let Some(moved) = Self::take_step(ws, o.max_step) else {
                 return Attempt { status: IkStatus::Stalled, iterations: it, evaluation: ev };
-            }
-            let short = step2.sqrt() < o.step_tolerance;
+            };
+            let short = moved < o.step_tolerance;
             let ev_new = self.evaluate(ws, task, true);
-            if o.method == IkMethod::LevenbergMarquardt {
-                if ev_new.energy < ev.energy {
-                    mu = (mu * self.acc).max(lm::MU_MIN);
+            let accepted = !lm || ev_new.energy < ev.energy;
+            if lm {
+                mu = if accepted {
+                    (mu * lm::ACCEPT_FACTOR).max(lm::MU_MIN)
                 } else {
-                    mu = (mu * self.rej).min(lm::MU_MAX);
-                    if short {
-                        return Attempt { status: IkStatus::Stalled, iterations: it, evaluation: ev };
-                    }
-                    continue;
-                }
+                    (mu * lm::REJECT_FACTOR).min(lm::MU_MAX)
+                };
             }
-            std::mem::swap(&mut ws.q, &mut ws.q_new);
-            ev = ev_new;
-            Self::remember_best(ws, &ev);
-            if task.converged(&ev) {
-                return Attempt { status: IkStatus::Converged, iterations: it, evaluation: ev };
+            if accepted {
+                std::mem::swap(&mut ws.q, &mut ws.q_new);
+                ev = ev_new;
+                Self::remember_best(ws, &ev);
+                if task.converged(&ev) {
+                    if o.polish {
+                        self.polish(ws, task, &mut ev);
+                    }
+                    return Attempt { status: IkStatus::Converged, iterations: it, evaluation: ev };
+                }
             }
             if short {
                 return Attempt { status: IkStatus::Stalled, iterations: it, evaluation: ev };
+            }
+            if accepted {
+                rejections = 0;
+                accepts += 1;
+                if window > 0 {
+                    let slot = &mut history[accepts % window];
+                    if accepts >= window && ev.energy > o.stall_ratio * *slot && !task.near(&ev) {
+                        return Attempt { status: IkStatus::Stalled, iterations: it, evaluation: ev };
+                    }
+                    *slot = ev.energy;
+                }
+            } else {
+                rejections += 1;
+                if window > 0 && rejections > MAX_REJECTIONS {
+                    return Attempt { status: IkStatus::Stalled, iterations: it, evaluation: ev };
+                }
             }
             if let Some(d) = deadline {
                 if it % CLOCK_EVERY == 0 && Instant::now() >= d {
                     return Attempt { status: IkStatus::Timeout, iterations: it, evaluation: ev };
                 }
             }
-            self.jacobian(ws, task);
+            if accepted {
+                self.jacobian(ws, task);
+            }
         }
         Attempt { status: IkStatus::MaxIterations, iterations: o.max_iterations, evaluation: ev }
+    }
+
+    /// Up to [`POLISH_STEPS`] undamped steps from a converged `ws.q`, each
+    /// kept when it lowers the error: near the solution the iteration
+    /// converges quadratically, so this takes an error at the tolerance
+    /// down towards rounding for an evaluation or two.
+    fn polish(&self, ws: &mut Workspace, task: &Task, ev: &mut Evaluation) {
+        for _ in 0..POLISH_STEPS {
+            self.jacobian(ws, task);
+            self.step(ws, task, ev, 0.0);
+            if Self::take_step(ws, self.options.max_step).is_none() {
+                return;
+            }
+            let ev_new = self.evaluate(ws, task, true);
+            if !(ev_new.energy < 0.5 * ev.energy && task.converged(&ev_new)) {
+                return;
+            }
+            std::mem::swap(&mut ws.q, &mut ws.q_new);
+            *ev = ev_new;
+            Self::remember_best(ws, ev);
+            if ev.energy < POLISHED_ENERGY {
+                return;
+            }
+        }
     }
 
     /// The whole search for one target from a checked `start`, restarts
@@ -246,7 +367,7 @@ impl<'a> Solver<'a> {
                 limits::sample(&ws.bounds, &mut rng, &mut ws.q);
             }
             attempts = attempt + 1;
-            let a = self.attempt(ws, &task, deadline);
+            let a = self.attempt(ws, &task, deadline, attempt < STALL_ATTEMPTS);
             iterations += a.iterations;
             status = a.status;
             if a.status == IkStatus::Converged {
@@ -297,6 +418,15 @@ impl<'a> Solver<'a> {
             elapsed: t0.elapsed(),
         }
     }
+}
+
+/// Some joint's step would leave its limits.
+#[inline]
+fn crosses(ws: &Workspace) -> bool {
+    ws.bounds
+        .iter()
+        .zip(ws.q.iter().zip(ws.dq.iter()))
+        .any(|(b, (&q, &d))| b.blocks() && !(b.lower..=b.upper).contains(&(q + d)))
 }
 
 impl Model {
