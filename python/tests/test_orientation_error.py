@@ -142,6 +142,8 @@ def test_inputs_and_errors():
         dk.orientation_error(r, r, frame="tool")
     with pytest.raises(dk.InvalidParameterError, match="frame='base'"):
         dk.orientation_error(r, r, kind="zyz", frame="current")
+    with pytest.raises(dk.InvalidParameterError, match=r"invalid frame: Euler-angle differences"):
+        dk.orientation_error(rotations(3, 0), r, kind="rpy", frame="current")
     with pytest.raises(dk.ShapeError, match=r"expected R_desired of shape \(3, 3\) or \(N, 3, 3\), got shape \(4, 4\)"):
         dk.orientation_error(r, np.eye(4))
     with pytest.raises(dk.ShapeError, match="same batch size, got 2 and 3"):

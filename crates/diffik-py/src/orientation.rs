@@ -30,7 +30,9 @@ fn in_item(i: usize, error: diffik::Error) -> diffik::Error {
     use diffik::Error as E;
     match error {
         E::NonFinite { what, index, value } => E::NonFinite { what: format!("{what}[{i}]"), index, value },
-        E::InvalidParameter { name, reason } => E::InvalidParameter { name: format!("{name}[{i}]"), reason },
+        E::InvalidParameter { name, reason } if name.starts_with("R_") => {
+            E::InvalidParameter { name: format!("{name}[{i}]"), reason }
+        }
         other => other,
     }
 }
