@@ -149,7 +149,8 @@ def uniform(lower: np.ndarray, upper: np.ndarray, n: int, rng: np.random.Generat
 
 
 def mid_limits(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    return np.where(np.isfinite(lower) & np.isfinite(upper), 0.5 * (lower + upper), 0.0)
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    return np.where(finite, 0.5 * (np.where(finite, lower, 0.0) + np.where(finite, upper, 0.0)), 0.0)
 
 
 def _into_limits(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:

@@ -143,6 +143,7 @@ def bench_robot(name, robot, fk_many, lower, upper, args, peers, rng) -> dict:
             s = stats(okp, tp, reached)
             # Speed-up against diffik on the same targets.
             sub = stats(ok[:m], times[:m])
+            s["diffik_median_us_same_targets"] = sub["median_us"]
             run[label] = s
             print(row(label.split(" (")[0] + ("" if m == n else f" [first {m}]"), s, sub))
         out["runs"][start_name] = run
@@ -161,6 +162,7 @@ def main() -> None:
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", help="also write the results to this JSON file")
+    ap.add_argument("--markdown", help="also write the results as a markdown table to this file")
     args = ap.parse_args()
     if args.quick:
         args.n = min(args.n, 200)
@@ -212,6 +214,38 @@ def main() -> None:
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"machine": cpu_name(), "argv": sys.argv, "results": results}, f, indent=1)
+    if args.markdown:
+        with open(args.markdown, "w") as f:
+            f.write(markdown(results))
+
+
+def markdown(results) -> str:
+    """The results as markdown tables: one row per robot, start and solver."""
+    lines = [
+        "| robot | start | solver | solved | median us | mean us | p95 us | max us | peer / diffik (median) |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in results:
+        for start, run in r["runs"].items():
+            ref = run["diffik"]
+            for label, s in run.items():
+                if label in ("diffik_batch", "diffik_reported_success"):
+                    continue
+                name = "diffik" if label == "diffik" else label.split(" (")[0]
+                if s["n"] != ref["n"]:
+                    name += f" (first {s['n']})"
+                base = s.get("diffik_median_us_same_targets", ref["median_us"])
+                ratio = "" if label == "diffik" else f"{s['median_us'] / base:.1f}x"
+                lines.append(
+                    f"| {r['robot']} | {start} | {name} | {100 * s['solved']:.2f} % | {s['median_us']:.1f} | "
+                    f"{s['mean_us']:.1f} | {s['p95_us']:.1f} | {s['max_us']:.0f} | {ratio} |"
+                )
+            b = run["diffik_batch"]
+            lines.append(
+                f"| {r['robot']} | {start} | diffik batch | {100 * b['solved']:.2f} % | "
+                f"{b['per_s']:,.0f} solves/s | | | | |"
+            )
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":
