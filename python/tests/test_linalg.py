@@ -358,11 +358,19 @@ def test_bad_inputs():
         la.inverse(singular)
 
 
-def test_no_nan_at_extreme_scales():
-    for scale in (1e-150, 1e150):
-        J = scale * np.array([[1.0, 2.0, 0.5], [0.0, 1.0, 3.0]])
-        assert np.all(np.isfinite(la.pinv(J)))
-        assert np.allclose(la.pinv(J) * scale, la.pinv(J / scale), rtol=1e-10)
+@pytest.mark.parametrize("scale", [1e-300, 1e-150, 1e150, 1e300])
+def test_no_overflow_or_nan_at_extreme_scales(scale):
+    J0 = np.array([[1.0, 2.0, 0.5], [0.0, 1.0, 3.0]])
+    J = scale * J0
+    ref = np.linalg.pinv(J0)
+    for inverse in (la.pinv, la.right_inverse, lambda J: la.dls(J, 0.0)):
+        out = inverse(J)
+        assert np.all(np.isfinite(out))
+        assert np.allclose(out * scale, ref, rtol=1e-12, atol=1e-12)
+    assert np.allclose(la.left_inverse(J.T) * scale, ref.T, rtol=1e-12, atol=1e-12)
+    damped = la.dls(J, 0.1)  # J^T / lambda^2 when J is tiny, J^+ when J is huge
+    expected = J.T / 0.01 if scale < 1 else ref / scale
+    assert np.allclose(damped / np.abs(expected).max(), expected / np.abs(expected).max(), atol=1e-12)
 
 
 @pytest.mark.parametrize("lam_max", [0.01, 0.05, 0.07, 0.09, 0.3])

@@ -55,6 +55,8 @@ struct Kernel {
     ws: LinalgWorkspace,
     /// The current matrix (column-major), possibly scaled.
     j: DMatrix<f64>,
+    /// The same, row-major, for the normal equations.
+    jr: Vec<f64>,
     /// `k x k` Gram matrix / Cholesky factor.
     gram: DMatrix<f64>,
     /// Right-hand side of a Cholesky solve (`max(m, n)`; the first k used).
@@ -75,6 +77,7 @@ impl Kernel {
             n,
             ws: LinalgWorkspace::new(m, n),
             j: DMatrix::zeros(m, n),
+            jr: vec![0.0; m * n],
             gram: DMatrix::zeros(k, k),
             rhs: vec![0.0; m.max(n)],
             lu: DMatrix::zeros(sq_dim, 2 * sq_dim),
@@ -124,23 +127,54 @@ impl Kernel {
         }
     }
 
+    /// Loads `J / s` into `self.j` and `self.jr`, `s` the power of two
+    /// nearest `max |J_ij|` (exact scaling), so that the Gram matrix neither
+    /// overflows nor underflows; returns `s`.
+    fn load_scaled(&mut self, item: &[f64]) -> f64 {
+        let (m, n) = (self.m, self.n);
+        let amax = item.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let scale = if amax > 0.0 { amax.log2().round().clamp(-1000.0, 1000.0).exp2() } else { 1.0 };
+        let inv = 1.0 / scale;
+        let dst = self.j.as_mut_slice();
+        for ((r, row), out_row) in item.chunks_exact(n).enumerate().zip(self.jr.chunks_exact_mut(n)) {
+            for ((c, v), o) in row.iter().enumerate().zip(out_row.iter_mut()) {
+                let x = v * inv;
+                dst[c * m + r] = x;
+                *o = x;
+            }
+        }
+        scale
+    }
+
     /// `J^T (J J^T + l2 I)^-1` (`m <= n`) or `(J^T J + l2 I)^-1 J^T`, row-major
-    /// `n x m`, by Cholesky; `false` when the Gram matrix is not positive
-    /// definite. `item` is the row-major `J` already loaded into `self.j`:
-    /// the rows of J are contiguous in `item`, its columns in `self.j`.
+    /// `n x m`, by Cholesky of the Gram matrix of `J / s` (see
+    /// [`load_scaled`](Self::load_scaled)) with `l2 / s^2`; `false` when that
+    /// is not positive definite. `item` is the row-major `J`.
     fn write_normal_equations(&mut self, item: &[f64], l2: f64, out: &mut [f64]) -> bool {
         let (m, n) = (self.m, self.n);
+        let scale = self.load_scaled(item);
+        let inv = 1.0 / scale;
+        let l2s = l2 * inv * inv; // inf (not NaN) when 1/s^2 overflows
+        if !l2s.is_finite() {
+            // J J^T is negligible next to l2: the inverse is J^T / l2
+            for (r, out_row) in out.chunks_exact_mut(m).enumerate() {
+                for (c, o) in out_row.iter_mut().enumerate() {
+                    *o = item[c * n + r] / l2;
+                }
+            }
+            return true;
+        }
         let wide = m <= n;
         let (k, len) = if wide { (m, n) } else { (n, m) };
         // the k vectors whose Gram matrix is needed: rows (wide) or columns (tall) of J
-        let vectors: &[f64] = if wide { item } else { self.j.as_slice() };
+        let vectors: &[f64] = if wide { &self.jr } else { self.j.as_slice() };
         for c in 0..k {
             let vc = &vectors[c * len..(c + 1) * len];
             for r in c..k {
                 let vr = &vectors[r * len..(r + 1) * len];
                 self.gram[(r, c)] = vr.iter().zip(vc).map(|(a, b)| a * b).sum();
             }
-            self.gram[(c, c)] += l2;
+            self.gram[(c, c)] += l2s;
         }
         if !cholesky_in_place(&mut self.gram) {
             return false;
@@ -148,15 +182,17 @@ impl Kernel {
         let rhs = &mut self.rhs[..k];
         // the other side: columns (wide) or rows (tall) of J, each giving a row
         // (wide) or column (tall) of the inverse
-        let others: &[f64] = if wide { self.j.as_slice() } else { item };
+        let others: &[f64] = if wide { self.j.as_slice() } else { &self.jr };
         for (c, other) in others.chunks_exact(k).enumerate() {
             rhs.copy_from_slice(other);
             cholesky_solve(&self.gram, rhs);
             if wide {
-                out[c * m..(c + 1) * m].copy_from_slice(rhs);
+                for (o, v) in out[c * m..(c + 1) * m].iter_mut().zip(rhs.iter()) {
+                    *o = v * inv;
+                }
             } else {
                 for (r, v) in rhs.iter().enumerate() {
-                    out[r * m + c] = *v;
+                    out[r * m + c] = v * inv;
                 }
             }
         }
@@ -430,9 +466,7 @@ pub fn dls(js: &[f64], m: usize, n: usize, damping: f64, batch: bool, out: &mut 
     check_damping("damping", damping)?;
     let count = check_batch(js, m, n, batch)?;
     drive(m, n, count, batch, out, n * m, &mut [], 0, |k, i, o, _| {
-        let jm = jslice(js, m * n, i);
-        k.load(jm);
-        if !k.write_normal_equations(jm, damping * damping, o) {
+        if !k.write_normal_equations(jslice(js, m * n, i), damping * damping, o) {
             return Err(dls_singular(damping));
         }
         check_result(o, "increase the damping")
@@ -585,6 +619,12 @@ pub fn weighted_pinv(
             for (c, v) in row.iter().enumerate() {
                 k.j[(r, c)] = k.sx[r] * v * k.sq[c];
             }
+        }
+        if k.j.iter().any(|v| !v.is_finite()) {
+            return Err(Error::invalid(
+                "joint_weights",
+                "W_x^(1/2) J W_q^(-1/2) overflowed; use weights closer to 1 (or rescale J)",
+            ));
         }
         k.svd()?;
         let r = k.kept(rcond);
