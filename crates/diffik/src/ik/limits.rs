@@ -110,7 +110,7 @@ pub(crate) fn distance_max(bounds: &[Bound], a: &[f64], b: &[f64]) -> f64 {
 /// [`Q0_LIMIT_SLACK`] it is an error naming the joint). Returns it
 /// projected: clamped within the slack, continuous joints wrapped.
 pub(crate) fn check_q0(model: &Model, bounds: &[Bound], q0: &[f64], what: &str) -> Result<Vec<f64>> {
-    check_vector(what, q0, model.nq()).map_err(|e| match e {
+    check_vector(&format!("joint values in {what}"), q0, model.nq()).map_err(|e| match e {
         Error::NonFinite { index, value, .. } => {
             Error::NonFinite { what: format!("{what} (joint '{}')", model.joints()[index].name), index, value }
         }
