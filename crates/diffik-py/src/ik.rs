@@ -9,7 +9,7 @@ use diffik::ik::{
     POSITION_ONLY,
 };
 use diffik::{Error, SE3};
-use numpy::PyArray1;
+use numpy::{PyArray1, PyReadonlyArrayDyn};
 use pyo3::exceptions::{PyIndexError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -155,7 +155,7 @@ fn build_options(py: Python<'_>, robot: &PyModel, a: &OptionArgs<'_, '_>) -> PyR
     if let Some(d) = a.damping_bias {
         o.damping_bias = d;
     }
-    o.validate(&robot.inner).py(py)?;
+    // The core validates the options (against the model) at the start of every solve.
     Ok(o)
 }
 
@@ -187,7 +187,12 @@ fn targets(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Targets> {
 }
 
 /// `q0` as a flat vector: (nq,) or, for a batch of `n`, also (n, nq).
-fn start(py: Python<'_>, q0: Option<&Bound<'_, PyAny>>, nq: usize, batch: Option<usize>) -> PyResult<Option<Vec<f64>>> {
+fn start<'py>(
+    py: Python<'py>,
+    q0: Option<&Bound<'py, PyAny>>,
+    nq: usize,
+    batch: Option<usize>,
+) -> PyResult<Option<PyReadonlyArrayDyn<'py, f64>>> {
     let Some(q0) = q0 else { return Ok(None) };
     let a = f64_array(q0, "q0")?;
     let shape = shape_of(&a);
@@ -207,7 +212,7 @@ fn start(py: Python<'_>, q0: Option<&Bound<'_, PyAny>>, nq: usize, batch: Option
         };
         return Err(raise(py, "ShapeError", message));
     }
-    Ok(Some(slice(&a)?.to_vec()))
+    Ok(Some(a))
 }
 
 /// The result of `diffik.ik`: one solve, or a batch whose fields are arrays.
@@ -491,12 +496,14 @@ pub(crate) fn ik(
     match targets(py, target)? {
         Targets::One(t) => {
             let start = start(py, q0, nq, None)?;
-            let r = py.detach(|| model.ik(&t, start.as_deref(), &options)).py(py)?;
+            let q0 = start.as_ref().map(slice).transpose()?;
+            let r = py.detach(|| model.ik(&t, q0, &options)).py(py)?;
             Ok(PyIkResult::new(vec![r], nq, false))
         }
         Targets::Many(ts) => {
             let start = start(py, q0, nq, Some(ts.len()))?;
-            let rs = py.detach(|| model.ik_batch(&ts, start.as_deref(), &options)).py(py)?;
+            let q0 = start.as_ref().map(slice).transpose()?;
+            let rs = py.detach(|| model.ik_batch(&ts, q0, &options)).py(py)?;
             Ok(PyIkResult::new(rs, nq, true))
         }
     }
@@ -567,6 +574,7 @@ pub(crate) fn ik_all(
         return Err(raise(py, "ShapeError", "ik_all takes one target of shape (4, 4), not a batch".to_string()));
     };
     let start = start(py, q0, nq, None)?;
-    let all = py.detach(|| model.ik_all(&t, start.as_deref(), &options, merge_tolerance)).py(py)?;
+    let q0 = start.as_ref().map(slice).transpose()?;
+    let all = py.detach(|| model.ik_all(&t, q0, &options, merge_tolerance)).py(py)?;
     Ok(all.into_iter().map(|r| PyIkResult::new(vec![r], nq, false)).collect())
 }
