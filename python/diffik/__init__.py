@@ -11,10 +11,9 @@
 from __future__ import annotations
 
 from . import linalg, robots
-from ._diffik import Model, ModelBuilder, __version__
+from ._diffik import Model, ModelBuilder, __version__, orientation_error
 from ._diffik import from_dh as _from_dh
 from ._diffik import from_screws as _from_screws
-from ._diffik import orientation_error
 from ._errors import (
     DiffikError,
     InvalidParameterError,
