@@ -1,0 +1,71 @@
+//! Position IK under TRAC-IK's protocol: targets from forward kinematics of
+//! configurations drawn uniformly within the limits, initial guesses from a
+//! separate uniform draw. Single solves cycle through a fixed set of 1000
+//! targets (so a sample is the mean over that set, failures and restarts
+//! included); the batch solves the whole set on all cores.
+//!
+//! `cargo bench -p diffik --bench ik -- --warm-up-time 1 --measurement-time 5`
+
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use diffik::ik::IkOptions;
+use diffik::{robots, Model, SE3};
+
+const SET: usize = 1000;
+
+struct Problems {
+    model: Model,
+    targets: Vec<SE3>,
+    guesses: Vec<f64>,
+}
+
+fn problems(model: Model) -> Problems {
+    let mut data = model.data();
+    let nq = model.nq();
+    let targets = model.random_configurations(SET, 1).chunks(nq).map(|q| model.fk(&mut data, q).unwrap()).collect();
+    let guesses = model.random_configurations(SET, 2);
+    Problems { model, targets, guesses }
+}
+
+fn single(c: &mut Criterion) {
+    let options = IkOptions::default();
+    let mut group = c.benchmark_group("ik");
+    for (name, model) in [("panda", robots::panda()), ("ur5", robots::ur5()), ("iiwa14", robots::iiwa14())] {
+        let p = problems(model.unwrap());
+        let nq = p.model.nq();
+        let mut i = 0;
+        group.bench_function(format!("{name}_single_random_q0"), |b| {
+            b.iter(|| {
+                i = (i + 1) % SET;
+                let q0 = &p.guesses[i * nq..(i + 1) * nq];
+                p.model.ik(black_box(&p.targets[i]), Some(q0), &options).unwrap().success
+            })
+        });
+        let mut i = 0;
+        group.bench_function(format!("{name}_single_neutral_q0"), |b| {
+            b.iter(|| {
+                i = (i + 1) % SET;
+                p.model.ik(black_box(&p.targets[i]), None, &options).unwrap().success
+            })
+        });
+    }
+    group.finish();
+}
+
+fn batch(c: &mut Criterion) {
+    let options = IkOptions::default();
+    let p = problems(robots::panda().unwrap());
+    let mut group = c.benchmark_group("ik");
+    group.throughput(Throughput::Elements(SET as u64));
+    group.sample_size(20);
+    group.bench_function("panda_batch_1000", |b| {
+        b.iter(|| p.model.ik_batch(black_box(&p.targets), Some(&p.guesses), &options).unwrap().len())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, single, batch);
+criterion_main!(benches);
