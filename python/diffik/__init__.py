@@ -10,7 +10,7 @@
 
 from __future__ import annotations
 
-from . import linalg, robots
+from . import linalg, robots, statics
 from ._diffik import Model, ModelBuilder, __version__, orientation_error
 from ._diffik import from_dh as _from_dh
 from ._diffik import from_screws as _from_screws
@@ -23,6 +23,7 @@ from ._errors import (
     UnknownNameError,
     UrdfError,
 )
+from .analysis import BatchReport, FeltSingularity, Report, analyze, felt_singularity, find_singularities
 from .ik import IkResult, ik, ik_all
 
 
@@ -49,6 +50,13 @@ Model.from_dh = staticmethod(from_dh)
 Model.from_screws = staticmethod(from_screws)
 
 __all__ = [
+    "BatchReport",
+    "FeltSingularity",
+    "Report",
+    "analyze",
+    "felt_singularity",
+    "find_singularities",
+    "statics",
     "DiffikError",
     "IkResult",
     "InvalidParameterError",

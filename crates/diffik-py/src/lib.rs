@@ -1,6 +1,7 @@
 //! Python bindings of diffik: conversion, GIL release and error mapping
 //! only; all kinematics lives in the `diffik` crate.
 
+mod analysis;
 mod constructors;
 mod convert;
 mod errors;
@@ -8,6 +9,7 @@ mod ik;
 mod linalg;
 mod model;
 mod orientation;
+mod statics;
 
 use pyo3::prelude::*;
 
@@ -24,6 +26,8 @@ fn _diffik(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(ik::ik, m)?)?;
     m.add_function(wrap_pyfunction!(ik::ik_all, m)?)?;
     linalg::register(m)?;
+    analysis::register(m)?;
+    statics::register(m)?;
     m.add_function(wrap_pyfunction!(orientation::orientation_error, m)?)?;
     Ok(())
 }

@@ -118,11 +118,15 @@ impl Report {
             let sigma = self.lost_singular_values[c];
             let ratio = if smax > 0.0 { sigma / smax } else { 0.0 };
             let can = if self.singular { "cannot" } else { "can barely" };
-            let rate = if sigma > 0.0 { format!("{:.3e}", 1.0 / sigma) } else { "an infinite".into() };
+            let rate = if sigma > 0.0 {
+                format!("a joint-rate norm of {:.3e}", 1.0 / sigma)
+            } else {
+                "infinite joint rates".into()
+            };
             let _ = writeln!(
                 out,
-                "- The tip {can} {} (sigma = {:.3e}, {:.2e} of sigma_max): a unit tip velocity that way needs a \
-                 joint-rate norm of {rate} through the pseudo-inverse, and a small joint torque can balance a huge \
+                "- The tip {can} {} (sigma = {:.3e}, {:.2e} of sigma_max): a unit tip velocity that way needs \
+                 {rate} through the pseudo-inverse, and a small joint torque can balance a huge \
                  force there. Joint rates {} move the tip (almost) not at all.",
                 self.direction_words(c),
                 sigma,
