@@ -396,10 +396,55 @@ impl Part {
         for (r, &i) in self.idx.iter().enumerate() {
             self.j.row_mut(r).copy_from(&jt.row(i));
         }
-        self.ws.svd(&self.j)?;
-        let s = self.ws.singular_values().clone();
+        let s = match gram_singular_values(&self.j) {
+            Some(s) => s,
+            None => {
+                self.ws.svd(&self.j)?;
+                self.ws.singular_values().clone()
+            }
+        };
         let (rank, manipulability, condition_number) = summarise(&s, rcond);
         Ok(PartReport { rows: self.rows.clone(), singular_values: s, rank, manipulability, condition_number })
+    }
+}
+
+/// Singular values of a `3 x n` matrix (`n >= 3`) from the eigenvalues of
+/// its `3 x 3` Gram matrix, by the closed form for symmetric 3x3 matrices
+/// (O. K. Smith, "Eigenvalues of a symmetric 3 x 3 matrix", Comm. ACM 4(4),
+/// 1961). Squaring loses the small singular values below about
+/// `sqrt(eps) sigma_max`, so this returns None (use the SVD) unless
+/// `sigma_min >= 1e-4 sigma_max`.
+fn gram_singular_values(j: &DMatrix<f64>) -> Option<DVector<f64>> {
+    if j.nrows() != 3 || j.ncols() < 3 {
+        return None;
+    }
+    let g = |a: usize, b: usize| j.row(a).dot(&j.row(b));
+    let (a00, a11, a22, a01, a02, a12) = (g(0, 0), g(1, 1), g(2, 2), g(0, 1), g(0, 2), g(1, 2));
+    let p1 = a01 * a01 + a02 * a02 + a12 * a12;
+    let mut e = if p1 == 0.0 {
+        [a00, a11, a22]
+    } else {
+        let q = (a00 + a11 + a22) / 3.0;
+        let p2 = (a00 - q).powi(2) + (a11 - q).powi(2) + (a22 - q).powi(2) + 2.0 * p1;
+        let p = (p2 / 6.0).sqrt();
+        if p == 0.0 {
+            [q, q, q]
+        } else {
+            let (b00, b11, b22) = ((a00 - q) / p, (a11 - q) / p, (a22 - q) / p);
+            let (b01, b02, b12) = (a01 / p, a02 / p, a12 / p);
+            let det = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02);
+            let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+            let e1 = q + 2.0 * p * phi.cos();
+            let e3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
+            [e1, 3.0 * q - e1 - e3, e3]
+        }
+    };
+    e.sort_by(|a, b| b.total_cmp(a));
+    let s = DVector::from_iterator(3, e.iter().map(|&x| x.max(0.0).sqrt()));
+    if s[2] >= 1e-4 * s[0] && s[0] > 0.0 {
+        Some(s)
+    } else {
+        None
     }
 }
 
@@ -422,6 +467,9 @@ fn summarise(s: &DVector<f64>, rcond: f64) -> (usize, f64, f64) {
 /// one-sided SVD leaves at zero. Needs `k <= m`.
 pub fn complete_orthonormal(u: &mut DMatrix<f64>) {
     let (m, k) = u.shape();
+    if (0..k).all(|c| (u.column(c).norm() - 1.0).abs() < 1e-6) {
+        return;
+    }
     let good: Vec<bool> = (0..k).map(|c| (u.column(c).norm() - 1.0).abs() < 1e-6).collect();
     for c in 0..k {
         if good.get(c).copied().unwrap_or(false) {
