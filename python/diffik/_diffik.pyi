@@ -173,6 +173,10 @@ def ik(
     max_step: float | None = None,
     damping: float | None = None,
     damping_bias: float | None = None,
+    stall_window: int | None = None,
+    stall_ratio: float | None = None,
+    polish: bool | None = None,
+    limit_avoidance: float | None = None,
 ) -> IkResult:
     """Joint values placing `frame` (default: tip) at `target`: (4, 4) base-frame pose (m), or (N, 4, 4) for
     a batch (then q0 is (n,) shared or (N, n)). q0 must be within the limits (within 1e-9 it is clamped).
@@ -200,6 +204,10 @@ def ik_all(
     max_step: float | None = None,
     damping: float | None = None,
     damping_bias: float | None = None,
+    stall_window: int | None = None,
+    stall_ratio: float | None = None,
+    polish: bool | None = None,
+    limit_avoidance: float | None = None,
 ) -> list[IkResult]:
     """Distinct solutions of one (4, 4) target from max_restarts + 1 searches, merged when every joint differs by
     less than merge_tolerance (rad or m), sorted by distance from q0; [] when none converges."""
@@ -218,6 +226,11 @@ def _linalg_weighted_pinv(
 def _linalg_nullspace_projector(J: ArrayLike, rcond: float) -> F64: ...
 def _linalg_sdls(J: ArrayLike, x_dot: ArrayLike, gamma_max: float) -> F64: ...
 def _linalg_solve_with_nullspace(J: ArrayLike, x_dot: ArrayLike, q_dot0: ArrayLike, rcond: float) -> F64: ...
+def _linalg_solve_pinv(J: ArrayLike, x_dot: ArrayLike, rcond: float) -> F64: ...
+def _linalg_solve_dls(J: ArrayLike, x_dot: ArrayLike, damping: float) -> F64: ...
+def _linalg_solve_dls_adaptive(
+    J: ArrayLike, x_dot: ArrayLike, threshold: float, lambda_max: float
+) -> tuple[F64, F64]: ...
 def orientation_error(R_current: ArrayLike, R_desired: ArrayLike, kind: str = "axis_angle", frame: str = "base") -> F64:
     """Orientation error from R_current to R_desired, (3,) or (N, 3), rad. R_* are (3, 3) or (N, 3, 3); a single
     matrix broadcasts against a batch. kind: "axis_angle" (log(R_d R_c^T) for frame="base", log(R_c^T R_d) for

@@ -31,6 +31,11 @@ Options (keywords, all optional), mirroring the Rust ``IkOptions``:
   restarts (default 0; a batch item ``i`` uses ``seed + i``).
 - ``prefer_nearest``: keep searching through the budget and return the solution nearest ``q0``.
 - ``max_step`` (largest joint step per iteration, rad or m), ``damping`` and ``damping_bias`` (LM).
+- ``stall_window`` (default 2; 0 turns it off) and ``stall_ratio`` (default 0.7): an attempt whose error
+  energy has not fallen below ``stall_ratio`` times its value ``stall_window`` accepted steps earlier
+  ends as stalled and the search restarts; ``polish`` (default True): one more step after convergence;
+  ``limit_avoidance`` (default 0.3; 0 off): a null-space pull of limited joints away from their limits,
+  used only when there are more joints than selected task components.
 
 Statuses: ``"converged"`` (the only success), ``"max_iterations"``, ``"stalled"`` (the step became
 shorter than ``step_tolerance`` away from the target: a local minimum, a limit or an unreachable target)

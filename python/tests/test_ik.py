@@ -294,6 +294,20 @@ def test_weights_and_tolerance():
     assert np.all(loose.position_error <= 1e-2) and np.all(loose.rotation_error <= 1e-1)
 
 
+def test_search_options_are_passed():
+    robot = dk.robots.panda()
+    _, T = _targets(robot, 6, SEED + 77)
+    Q0 = robot.random_configurations(6, seed=SEED + 78)
+    base = dk.ik(robot, T, Q0, max_time=None)
+    plain = dk.ik(robot, T, Q0, stall_window=0, polish=False, limit_avoidance=0.0, max_time=None)
+    assert plain.success.all() and base.success.all()
+    # Switching the search aids off changes the path on at least one of these targets.
+    assert not np.array_equal(base.iterations, plain.iterations)
+    one = dk.ik(robot, T, Q0, max_iterations=1, max_restarts=0, max_time=None)
+    assert np.all(one.iterations == 1) and not one.success.any()
+    assert set(one.status) == {"max_iterations"}
+
+
 def test_frame_option():
     robot = dk.robots.panda()
     q = robot.random_configurations(1, seed=SEED + 75)[0]
@@ -500,6 +514,10 @@ def test_invalid_options():
         dk.ik(robot, T, max_iterations=0)
     with pytest.raises(dk.InvalidParameterError, match="invalid position_tolerance"):
         dk.ik(robot, T, position_tolerance=-1e-3)
+    with pytest.raises(dk.InvalidParameterError, match="invalid stall_window: got 99; must be at most 8"):
+        dk.ik(robot, T, stall_window=99)
+    with pytest.raises(dk.InvalidParameterError, match="invalid stall_ratio"):
+        dk.ik(robot, T, stall_ratio=0.0)
     with pytest.raises(dk.InvalidParameterError, match="invalid merge_tolerance"):
         dk.ik_all(robot, T, merge_tolerance=0.0)
     with pytest.raises(dk.InvalidParameterError, match="target must be an array of numbers"):

@@ -46,6 +46,10 @@ struct OptionArgs<'a, 'py> {
     max_step: Option<f64>,
     damping: Option<f64>,
     damping_bias: Option<f64>,
+    stall_window: Option<usize>,
+    stall_ratio: Option<f64>,
+    polish: Option<bool>,
+    limit_avoidance: Option<f64>,
 }
 
 /// `task=`: a name, or six flags (non-zero selects a component).
@@ -154,6 +158,18 @@ fn build_options(py: Python<'_>, robot: &PyModel, a: &OptionArgs<'_, '_>) -> PyR
     }
     if let Some(d) = a.damping_bias {
         o.damping_bias = d;
+    }
+    if let Some(w) = a.stall_window {
+        o.stall_window = w;
+    }
+    if let Some(r) = a.stall_ratio {
+        o.stall_ratio = r;
+    }
+    if let Some(p) = a.polish {
+        o.polish = p;
+    }
+    if let Some(g) = a.limit_avoidance {
+        o.limit_avoidance = g;
     }
     // The core validates the options (against the model) at the start of every solve.
     Ok(o)
@@ -437,7 +453,11 @@ impl PyIkResult {
 /// rz]; weights (6,), >= 0; axes "base" | "target"; tolerance (both),
 /// position_tolerance (m), rotation_tolerance (rad), step_tolerance;
 /// max_iterations per attempt, max_restarts, max_time (s, or None for no
-/// limit), seed, prefer_nearest; max_step, damping, damping_bias (LM).
+/// limit), seed, prefer_nearest; max_step, damping, damping_bias (LM);
+/// stall_window, stall_ratio (early restart of attempts that plateau),
+/// polish (one more step after convergence), limit_avoidance (null-space
+/// pull away from the joint limits, redundant tasks only). None keeps the
+/// method's default.
 /// Not converging is a status ("max_iterations", "stalled", "timeout"), never
 /// an exception; q is then the best configuration found, within the limits.
 #[pyfunction]
@@ -445,7 +465,8 @@ impl PyIkResult {
     robot, target, q0=None, *, method="lm", frame=None, task=None, weights=None, axes="base",
     tolerance=None, position_tolerance=None, rotation_tolerance=None, step_tolerance=None,
     max_iterations=None, max_restarts=None, max_time=default_max_time(), seed=None,
-    prefer_nearest=false, max_step=None, damping=None, damping_bias=None
+    prefer_nearest=false, max_step=None, damping=None, damping_bias=None, stall_window=None, stall_ratio=None, polish=None,
+    limit_avoidance=None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn ik(
@@ -470,6 +491,10 @@ pub(crate) fn ik(
     max_step: Option<f64>,
     damping: Option<f64>,
     damping_bias: Option<f64>,
+    stall_window: Option<usize>,
+    stall_ratio: Option<f64>,
+    polish: Option<bool>,
+    limit_avoidance: Option<f64>,
 ) -> PyResult<PyIkResult> {
     let args = OptionArgs {
         method,
@@ -489,6 +514,10 @@ pub(crate) fn ik(
         max_step,
         damping,
         damping_bias,
+        stall_window,
+        stall_ratio,
+        polish,
+        limit_avoidance,
     };
     let options = build_options(py, robot, &args)?;
     let model = &robot.inner;
@@ -522,7 +551,8 @@ pub(crate) fn ik(
     robot, target, q0=None, *, merge_tolerance=MERGE_TOLERANCE, method="lm", frame=None, task=None,
     weights=None, axes="base", tolerance=None, position_tolerance=None, rotation_tolerance=None,
     step_tolerance=None, max_iterations=None, max_restarts=None, max_time=default_max_time(), seed=None,
-    max_step=None, damping=None, damping_bias=None
+    max_step=None, damping=None, damping_bias=None, stall_window=None, stall_ratio=None, polish=None,
+    limit_avoidance=None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn ik_all(
@@ -547,6 +577,10 @@ pub(crate) fn ik_all(
     max_step: Option<f64>,
     damping: Option<f64>,
     damping_bias: Option<f64>,
+    stall_window: Option<usize>,
+    stall_ratio: Option<f64>,
+    polish: Option<bool>,
+    limit_avoidance: Option<f64>,
 ) -> PyResult<Vec<PyIkResult>> {
     let args = OptionArgs {
         method,
@@ -566,6 +600,10 @@ pub(crate) fn ik_all(
         max_step,
         damping,
         damping_bias,
+        stall_window,
+        stall_ratio,
+        polish,
+        limit_avoidance,
     };
     let options = build_options(py, robot, &args)?;
     let model = &robot.inner;
