@@ -76,10 +76,24 @@ def jacobians(count: int, seed: int) -> np.ndarray:
     return robot.jacobian(robot.random_configurations(count, seed=seed))
 
 
+def solves():
+    """name -> (diffik function of (J, x), numpy function of (J, x))."""
+    return {
+        "solve_pinv": (la.solve_pinv, lambda J, x: np.linalg.pinv(J) @ x),
+        "solve_dls": (lambda J, x: la.solve_dls(J, x, LAMBDA), numpy_dls_solve),
+        "dls(J) @ x": (lambda J, x: la.dls(J, LAMBDA) @ x, numpy_dls_solve),
+    }
+
+
 def core_costs(batch: int, repeat: int) -> dict[str, float]:
     """Seconds per matrix of each operation in one batch call on one thread (run in this process)."""
     Js = jacobians(batch, 1)
-    return {name: once(lambda f=f: f(Js), repeat) / batch for name, (f, _) in operations().items()}
+    xs = np.random.default_rng(3).normal(size=(batch, 6))
+    costs = {name: once(lambda f=f: f(Js), repeat) / batch for name, (f, _) in operations().items()}
+    for name in ("solve_pinv", "solve_dls"):
+        f = solves()[name][0]
+        costs[name] = once(lambda f=f: f(Js, xs), repeat) / batch
+    return costs
 
 
 def cpu_name() -> str:
@@ -128,9 +142,12 @@ def main() -> None:
         rtxt = f"{tn / t:6.1f}x" if tn else "     -"
         print(f"{name:<22} {t * 1e6:7.2f}us {c * 1e6:7.2f}us {(t - c) * 1e6:7.2f}us {ntxt} {rtxt}")
     pairs = list(zip(Js, xs, strict=True))
-    t = per_call(lambda a: la.dls(a[0], LAMBDA) @ a[1], pairs, args.repeat)
-    tn = per_call(lambda a: numpy_dls_solve(a[0], a[1]), pairs, args.repeat)
-    print(f"{'dls @ x (6-vector)':<22} {t * 1e6:7.2f}us {'':>9} {'':>9} {tn * 1e6:7.2f}us {tn / t:6.1f}x")
+    for name, (f, ref) in solves().items():
+        t = per_call(lambda a, f=f: f(a[0], a[1]), pairs, args.repeat)
+        tn = per_call(lambda a, ref=ref: ref(a[0], a[1]), pairs, args.repeat)
+        c = core.get(name)
+        ctxt = f"{c * 1e6:7.2f}us {(t - c) * 1e6:7.2f}us" if c else f"{'':>9} {'':>9}"
+        print(f"{name:<22} {t * 1e6:7.2f}us {ctxt} {tn * 1e6:7.2f}us {tn / t:6.1f}x")
 
     JB = jacobians(args.batch, 1)
     print(f"batched, {args.batch} matrices, every core:")

@@ -36,6 +36,9 @@ __all__ = [
     "right_inverse",
     "sdls",
     "singular_values",
+    "solve_dls",
+    "solve_dls_adaptive",
+    "solve_pinv",
     "solve_with_nullspace",
     "weighted_pinv",
 ]
@@ -192,3 +195,35 @@ def solve_with_nullspace(J: ArrayLike, x_dot: ArrayLike, q_dot0: ArrayLike, rcon
     Returns ``(n,)`` or ``(N, n)``.
     """
     return _diffik._linalg_solve_with_nullspace(J, x_dot, q_dot0, rcond)
+
+
+def solve_pinv(J: ArrayLike, x_dot: ArrayLike, rcond: float = DEFAULT_RCOND) -> F64:
+    """``q_dot = J^+ x_dot`` (the minimum-norm least-squares joint rates) without forming ``J^+``.
+
+    Same values as ``pinv(J, rcond) @ x_dot``, in one call. J: ``(m, n)`` or ``(N, m, n)``; x_dot: ``(m,)`` or
+    ``(N, m)``. Returns ``(n,)`` or ``(N, n)``.
+    """
+    return _diffik._linalg_solve_pinv(J, x_dot, rcond)
+
+
+def solve_dls(J: ArrayLike, x_dot: ArrayLike, damping: float) -> F64:
+    """``q_dot = J^T (J J^T + lambda^2 I)^-1 x_dot`` (``damping = lambda``, see :func:`dls`) by a Cholesky solve,
+    without forming the inverse: the fastest way to damped joint rates. ``||q_dot|| <= ||x_dot|| / (2 lambda)``.
+
+    J: ``(m, n)`` or ``(N, m, n)``; x_dot: ``(m,)`` or ``(N, m)``. Returns ``(n,)`` or ``(N, n)``.
+    """
+    return _diffik._linalg_solve_dls(J, x_dot, damping)
+
+
+def solve_dls_adaptive(
+    J: ArrayLike, x_dot: ArrayLike, threshold: float, lambda_max: float, return_damping: bool = False
+) -> F64 | tuple[F64, F64]:
+    """Joint rates with the adaptive damping of :func:`dls_adaptive`, without forming the inverse.
+
+    J: ``(m, n)`` or ``(N, m, n)``; x_dot: ``(m,)`` or ``(N, m)``. Returns ``(n,)`` or ``(N, n)``; with
+    ``return_damping=True`` also the ``lambda`` used (a float, or ``(N,)``).
+    """
+    q, lam = _diffik._linalg_solve_dls_adaptive(J, x_dot, threshold, lambda_max)
+    if return_damping:
+        return q, (float(lam) if lam.ndim == 0 else lam)
+    return q

@@ -383,3 +383,27 @@ def test_dls_adaptive_gain_bound(lam_max):
         gains.append(inv[1, 1])
     assert max(gains) <= bound * (1 + 1e-12)
     assert max(gains) >= 0.98 * bound  # and it is reached
+
+
+def test_solves_equal_inverse_times_vector():
+    rng = np.random.default_rng(SEED + 15)
+    for J, m, _n, _ in cases(16):
+        x = rng.normal(size=m)
+        assert np.allclose(la.solve_pinv(J, x), la.pinv(J) @ x, atol=1e-10)
+        assert np.allclose(la.solve_dls(J, x, 0.1), la.dls(J, 0.1) @ x, atol=1e-10)
+        q, lam = la.solve_dls_adaptive(J, x, 0.5, 0.1, return_damping=True)
+        inv, lam2 = la.dls_adaptive(J, 0.5, 0.1, return_damping=True)
+        assert lam == lam2
+        assert np.allclose(q, inv @ x, atol=1e-10)
+    Js = rng.normal(size=(100, 6, 7))
+    xs = rng.normal(size=(100, 6))
+    q = la.solve_dls(Js, xs, 0.05)
+    assert q.shape == (100, 7)
+    assert np.array_equal(q[42], la.solve_dls(Js[42], xs[42], 0.05))
+    q, lams = la.solve_dls_adaptive(Js, xs, 0.5, 0.1, return_damping=True)
+    assert q.shape == (100, 7) and lams.shape == (100,)
+    assert np.array_equal(la.solve_pinv(Js, xs[0])[3], la.solve_pinv(Js[3], xs[0]))
+    with pytest.raises(dk.InvalidParameterError, match="damping"):
+        la.solve_dls(Js[0], xs[0], -1.0)
+    with pytest.raises(dk.ShapeError, match=r"expected x_dot of shape \(6,\) or \(100, 6\)"):
+        la.solve_pinv(Js, xs[:, :5])

@@ -249,6 +249,60 @@ pub(crate) fn _linalg_solve_with_nullspace<'py>(
     run(j.py(), &mats, n, mats.shape(n, None), |v, m, n, b, o| lb::solve_with_nullspace(v, m, n, xs, zs, rcond, b, o))
 }
 
+#[pyfunction]
+pub(crate) fn _linalg_solve_pinv<'py>(
+    j: &Bound<'py, PyAny>,
+    x_dot: &Bound<'py, PyAny>,
+    rcond: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let mats = matrices(j)?;
+    let (m, n) = (mats.m, mats.n);
+    let x = vectors(x_dot, "x_dot", m, "one value per row of J", &mats)?;
+    let xs = slice(&x)?;
+    run(j.py(), &mats, n, mats.shape(n, None), |v, m, n, b, o| lb::solve_pinv(v, m, n, xs, rcond, b, o))
+}
+
+#[pyfunction]
+pub(crate) fn _linalg_solve_dls<'py>(
+    j: &Bound<'py, PyAny>,
+    x_dot: &Bound<'py, PyAny>,
+    damping: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let mats = matrices(j)?;
+    let (m, n) = (mats.m, mats.n);
+    let x = vectors(x_dot, "x_dot", m, "one value per row of J", &mats)?;
+    let xs = slice(&x)?;
+    run(j.py(), &mats, n, mats.shape(n, None), |v, m, n, b, o| lb::solve_dls(v, m, n, xs, damping, b, o))
+}
+
+#[pyfunction]
+pub(crate) fn _linalg_solve_dls_adaptive<'py>(
+    j: &Bound<'py, PyAny>,
+    x_dot: &Bound<'py, PyAny>,
+    threshold: f64,
+    lambda_max: f64,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let py = j.py();
+    let mats = matrices(j)?;
+    let (m, n, count) = (mats.m, mats.n, mats.count());
+    let x = vectors(x_dot, "x_dot", m, "one value per row of J", &mats)?;
+    let (values, xs) = (slice(&mats.array)?, slice(&x)?);
+    let mut out = vec![0.0; count * n];
+    let mut lambdas = vec![0.0; count];
+    let batch = mats.batch.is_some();
+    let mut f = || lb::solve_dls_adaptive(values, m, n, xs, threshold, lambda_max, batch, &mut out, &mut lambdas);
+    if batch {
+        py.detach(f).py(py)?;
+    } else {
+        f().py(py)?;
+    }
+    let lambda_shape = match mats.batch {
+        Some(b) => vec![b],
+        None => vec![],
+    };
+    Ok((to_numpy(py, &mats.shape(n, None), out)?, to_numpy(py, &lambda_shape, lambdas)?))
+}
+
 /// Registers the functions in the extension module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_linalg_pinv, m)?)?;
@@ -262,5 +316,8 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_linalg_nullspace_projector, m)?)?;
     m.add_function(wrap_pyfunction!(_linalg_sdls, m)?)?;
     m.add_function(wrap_pyfunction!(_linalg_solve_with_nullspace, m)?)?;
+    m.add_function(wrap_pyfunction!(_linalg_solve_pinv, m)?)?;
+    m.add_function(wrap_pyfunction!(_linalg_solve_dls, m)?)?;
+    m.add_function(wrap_pyfunction!(_linalg_solve_dls_adaptive, m)?)?;
     Ok(())
 }

@@ -661,6 +661,80 @@ pub fn nullspace_projector(js: &[f64], m: usize, n: usize, rcond: f64, batch: bo
     })
 }
 
+/// `q_dot = J^+ x_dot` per matrix (`N * n`) without forming the inverse
+/// ([`LinalgWorkspace::solve_pinv`]); `x_dot` is `m` values (shared) or `N * m`.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_pinv(
+    js: &[f64],
+    m: usize,
+    n: usize,
+    x_dot: &[f64],
+    rcond: f64,
+    batch: bool,
+    out: &mut [f64],
+) -> Result<()> {
+    check_rcond(rcond)?;
+    let count = check_batch(js, m, n, batch)?;
+    check_per_item("x_dot", x_dot, m, count)?;
+    drive(m, n, count, batch, out, n, &mut [], 0, |k, i, o, _| {
+        k.load(jslice(js, m * n, i));
+        let x = DVectorView::from_slice(item(x_dot, m, i), m);
+        let mut q = DVectorViewMut::from_slice(o, n);
+        k.ws.solve_pinv(&k.j, &x, rcond, &mut q)
+    })
+}
+
+/// `q_dot = J^T (J J^T + lambda^2 I)^-1 x_dot` per matrix (`N * n`) by
+/// Cholesky, without forming the inverse ([`LinalgWorkspace::solve_dls`]).
+#[allow(clippy::too_many_arguments)]
+pub fn solve_dls(
+    js: &[f64],
+    m: usize,
+    n: usize,
+    x_dot: &[f64],
+    damping: f64,
+    batch: bool,
+    out: &mut [f64],
+) -> Result<()> {
+    check_damping("damping", damping)?;
+    let count = check_batch(js, m, n, batch)?;
+    check_per_item("x_dot", x_dot, m, count)?;
+    drive(m, n, count, batch, out, n, &mut [], 0, |k, i, o, _| {
+        k.load(jslice(js, m * n, i));
+        let x = DVectorView::from_slice(item(x_dot, m, i), m);
+        let mut q = DVectorViewMut::from_slice(o, n);
+        k.ws.solve_dls(&k.j, &x, damping, &mut q)
+    })
+}
+
+/// Adaptive-damping DLS solves ([`LinalgWorkspace::solve_dls_adaptive`]):
+/// `q_dot` into `out` (`N * n`) and the damping used into `lambdas` (`N`).
+#[allow(clippy::too_many_arguments)]
+pub fn solve_dls_adaptive(
+    js: &[f64],
+    m: usize,
+    n: usize,
+    x_dot: &[f64],
+    threshold: f64,
+    lambda_max: f64,
+    batch: bool,
+    out: &mut [f64],
+    lambdas: &mut [f64],
+) -> Result<()> {
+    check_positive("threshold", threshold, "singular-value threshold (units of J)")?;
+    check_damping("lambda_max", lambda_max)?;
+    let count = check_batch(js, m, n, batch)?;
+    check_per_item("x_dot", x_dot, m, count)?;
+    drive(m, n, count, batch, out, n, lambdas, 1, |k, i, o, lam| {
+        k.load(jslice(js, m * n, i));
+        let x = DVectorView::from_slice(item(x_dot, m, i), m);
+        let mut q = DVectorViewMut::from_slice(o, n);
+        let lambda = k.ws.solve_dls_adaptive(&k.j, &x, threshold, lambda_max, &mut q)?;
+        lam.fill(lambda);
+        Ok(())
+    })
+}
+
 /// Selectively damped least squares (Buss & Kim, 2005; see
 /// [`LinalgWorkspace::solve_sdls`]): joint steps (`N * n`) for the task
 /// steps `x_dot` (`m` shared, or `N * m`), each joint's step bounded by
@@ -858,5 +932,35 @@ mod tests {
         // a rank-deficient J with no damping
         let e = dls(&[1.0, 2.0, 2.0, 4.0], 2, 2, 0.0, false, &mut out[..4]).unwrap_err();
         assert!(matches!(e, Error::Singular(_)), "{e}");
+    }
+
+    #[test]
+    fn solves_equal_inverse_times_vector() {
+        let (m, n, count) = (6, 7, 80);
+        let js: Vec<f64> = (0..count).flat_map(|i| sample(m, n, 40 + i as u64)).collect();
+        let xs: Vec<f64> = sample(count, m, 3);
+        let mut q = vec![0.0; count * n];
+        let mut inv = vec![0.0; count * n * m];
+        let mut lam = vec![0.0; count];
+        let mut lam2 = vec![0.0; count];
+        let check = |q: &[f64], inv: &[f64]| {
+            for i in 0..count {
+                let p = DMatrix::from_row_slice(n, m, &inv[i * n * m..(i + 1) * n * m]);
+                let x = nalgebra::DVector::from_row_slice(&xs[i * m..(i + 1) * m]);
+                let want = p * x;
+                let got = nalgebra::DVector::from_row_slice(&q[i * n..(i + 1) * n]);
+                assert!((got - want).amax() < 1e-10, "matrix {i}");
+            }
+        };
+        solve_pinv(&js, m, n, &xs, 1e-10, true, &mut q).unwrap();
+        pinv(&js, m, n, 1e-10, true, &mut inv).unwrap();
+        check(&q, &inv);
+        solve_dls(&js, m, n, &xs, 0.05, true, &mut q).unwrap();
+        dls(&js, m, n, 0.05, true, &mut inv).unwrap();
+        check(&q, &inv);
+        solve_dls_adaptive(&js, m, n, &xs, 0.3, 0.1, true, &mut q, &mut lam).unwrap();
+        dls_adaptive(&js, m, n, 0.3, 0.1, true, &mut inv, &mut lam2).unwrap();
+        check(&q, &inv);
+        assert_eq!(lam, lam2);
     }
 }
