@@ -16,7 +16,7 @@ fn bench_analysis(c: &mut Criterion) {
     let Ok(mut analyzer) = Analyzer::new(&panda, Task::Full, AnalysisOptions::default()) else { return };
     c.bench_function("analyze_panda", |b| b.iter(|| analyzer.analyze(&panda, &mut data, black_box(&q))));
     c.bench_function("analyze_panda_new_analyzer", |b| b.iter(|| panda.analyze(&mut data, black_box(&q), Task::Full)));
-    let Ok(j) = panda.jacobian(&mut data, &q, Reference::World).map(|j| j.clone()) else { return };
+    let Ok(j) = panda.jacobian(&mut data, &q, Reference::World).cloned() else { return };
     let w = [1.0, -2.0, 3.0, 0.1, 0.2, -0.3];
     let mut tau = [0.0; 7];
     c.bench_function("joint_torques_panda", |b| b.iter(|| statics::joint_torques(black_box(&j), &w, &mut tau)));
