@@ -7,7 +7,7 @@
 use std::f64::consts::{PI, TAU};
 
 use crate::error::{check_vector, Error, Result};
-use crate::model::{JointKind, Rng};
+use crate::model::{Joint, JointKind, Rng};
 use crate::Model;
 
 /// A `q0` outside the limits by at most this much (rad or m) is clamped, to
@@ -69,19 +69,18 @@ pub(crate) fn wrap_angle(v: f64) -> f64 {
     }
 }
 
+/// The search bounds of `joint`.
+pub(crate) fn bound(j: &Joint) -> Bound {
+    let wraps = matches!(j.kind, JointKind::Continuous) && !j.lower.is_finite() && !j.upper.is_finite();
+    let default = if j.kind.is_angular() { PI } else { 1.0 };
+    let lo = if j.lower.is_finite() { j.lower } else { -default };
+    let hi = if j.upper.is_finite() { j.upper } else { default };
+    let periodic = !wraps && j.kind.is_angular() && j.upper - j.lower >= TAU;
+    Bound { lower: j.lower, upper: j.upper, wraps, periodic, sample: (lo, hi) }
+}
+
 pub(crate) fn bounds(model: &Model) -> Vec<Bound> {
-    model
-        .joints()
-        .iter()
-        .map(|j| {
-            let wraps = matches!(j.kind, JointKind::Continuous) && !j.lower.is_finite() && !j.upper.is_finite();
-            let default = if j.kind.is_angular() { PI } else { 1.0 };
-            let lo = if j.lower.is_finite() { j.lower } else { -default };
-            let hi = if j.upper.is_finite() { j.upper } else { default };
-            let periodic = !wraps && j.kind.is_angular() && j.upper - j.lower >= TAU;
-            Bound { lower: j.lower, upper: j.upper, wraps, periodic, sample: (lo, hi) }
-        })
-        .collect()
+    model.joints().iter().map(bound).collect()
 }
 
 /// A configuration drawn uniformly within the limits (unlimited angles in

@@ -1,6 +1,7 @@
 //! The search: attempts of the chosen iteration from `q0` and then from
 //! random configurations, within the iteration, restart and time budget.
 
+use std::cell::RefCell;
 use std::time::Instant;
 
 use nalgebra::{DVector, Matrix6xX, Vector6};
@@ -62,6 +63,37 @@ pub(crate) struct Workspace {
 }
 
 impl Workspace {
+    /// A workspace for `model`: the one this thread used last when it fits
+    /// (same joint count; its bounds are refreshed), else a new one. Give it
+    /// back with [`Workspace::recycle`], so single solves do not allocate.
+    pub fn for_model(model: &Model) -> Self {
+        let cached = CACHE.with(|c| c.borrow_mut().take());
+        match cached {
+            Some(mut ws) if ws.fits(model) => {
+                for (b, j) in ws.bounds.iter_mut().zip(model.joints()) {
+                    *b = limits::bound(j);
+                }
+                ws
+            }
+            _ => Self::new(model),
+        }
+    }
+
+    /// Keeps this workspace for the next solve on this thread.
+    pub fn recycle(self) {
+        CACHE.with(|c| *c.borrow_mut() = Some(self));
+    }
+
+    fn fits(&self, model: &Model) -> bool {
+        let n = model.nq();
+        self.q.len() == n
+            && self.bounds.len() == n
+            && self.data.joint_poses.len() == n
+            && self.data.trig.len() == n
+            && self.data.jacobian.ncols() == model.nv()
+            && self.jac.ncols() == n
+    }
+
     pub fn new(model: &Model) -> Self {
         let n = model.nq();
         Self {
@@ -79,6 +111,11 @@ impl Workspace {
             nearest_q: vec![0.0; n],
         }
     }
+}
+
+thread_local! {
+    /// The last single-solve workspace of this thread.
+    static CACHE: RefCell<Option<Workspace>> = const { RefCell::new(None) };
 }
 
 /// How one attempt ended.
@@ -102,7 +139,7 @@ impl<'a> Solver<'a> {
     pub fn new(model: &'a Model, options: &'a IkOptions) -> Result<Self> {
         options.validate(model)?;
         let frame = options.target_frame(model);
-        let blocking = limits::bounds(model).iter().any(Bound::blocks);
+        let blocking = model.joints().iter().any(|j| limits::bound(j).blocks());
         Ok(Self { model, frame, options, moving: model.joints_moving(frame), blocking })
     }
 
@@ -458,8 +495,10 @@ impl Model {
     pub fn ik(&self, target: &SE3, q0: Option<&[f64]>, options: &IkOptions) -> Result<IkResult> {
         let solver = Solver::new(self, options)?;
         let target = check_target(target, "target")?;
-        let mut ws = Workspace::new(self);
-        let start = solver.start(&ws, q0, "q0")?;
-        Ok(solver.solve(&mut ws, &target, &start, options.seed))
+        let mut ws = Workspace::for_model(self);
+        let start = solver.start(&ws, q0, "q0");
+        let result = start.map(|s| solver.solve(&mut ws, &target, &s, options.seed));
+        ws.recycle();
+        result
     }
 }
