@@ -162,6 +162,39 @@ impl Searcher<'_> {
     }
 }
 
+impl Searcher<'_> {
+    /// Number of lost directions (`sigma <= near * sigma_max`) at `q`.
+    fn lost_count(&mut self, q: &[f64]) -> Result<usize> {
+        Ok(self.analyzer.analyze(self.model, &mut self.data, q)?.lost_singular_values.len())
+    }
+
+    /// Moves a singular pose to a tidier point of its singular set: joint by
+    /// joint, the value is set to 0 and the pose pulled back by Newton
+    /// steps; kept when the pose stays on the same singular set (see
+    /// [`Searcher::connected`]) with no more lost directions and that joint
+    /// stays within 1e-9 of 0.
+    fn settle(&mut self, q: &[f64]) -> Result<Vec<f64>> {
+        let mut q = q.to_vec();
+        let lost = self.lost_count(&q)?;
+        for j in 0..q.len() {
+            if q.get(j).is_none_or(|x| x.abs() < 1e-12) {
+                continue;
+            }
+            let mut trial = q.clone();
+            trial[j] = 0.0;
+            let (end, ok) = self.descend(&trial, 8, 1e-12, false)?;
+            if ok
+                && end.get(j).is_some_and(|x| x.abs() < 1e-9)
+                && self.lost_count(&end)? <= lost
+                && self.connected(&q, &end)?
+            {
+                q = end;
+            }
+        }
+        Ok(q.iter().zip(&self.angular).map(|(&x, &ang)| if ang { wrap(x) } else { x }).collect())
+    }
+}
+
 /// Step of [`Searcher::walk`] (rad or m) and its budget.
 const WALK_STEP: f64 = 0.2;
 const WALK_MAX_STEPS: usize = 200;
@@ -186,7 +219,9 @@ fn wrap(x: f64) -> f64 {
 /// wrapped to (-pi, pi]. Converged poses are merged when the segment between
 /// them (wrapped) stays singular, which gathers a whole singular set (e.g.
 /// theta2 = 0 of the planar arm, for every theta1) into one result; each
-/// result is reported at its member with the smallest wrapped `|q|`.
+/// result is reported at its member with the smallest wrapped `|q|`, moved
+/// along its singular set to zero as many joints as it can (without losing
+/// more directions), e.g. q = (0, 0) for the stretched planar arm.
 ///
 /// Returns one [`Report`] per distinct singularity (most starts first), each
 /// with its `q` and, where recognisable, a `name` ("wrist", "elbow",
@@ -245,7 +280,7 @@ pub fn find_singularities(model: &Model, options: &SearchOptions) -> Result<Vec<
             .copied()
             .min_by(|&a, &b| s.distance(&zero, &found[a]).total_cmp(&s.distance(&zero, &found[b])));
         if let Some(b) = best {
-            let q = found[b].clone();
+            let q = s.settle(&found[b])?;
             let report = s.analyzer.analyze(model, &mut s.data, &q)?;
             reps.push((members, report));
         }
