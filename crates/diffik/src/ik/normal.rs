@@ -17,25 +17,12 @@ const EIGEN_RCOND: f64 = 1e-12;
 /// diagonal entry send the system to the eigen fallback.
 const PIVOT_RCOND: f64 = 1e-14;
 
-type Sym6 = [[f64; 6]; 6];
+/// A symmetric 6 x 6 matrix by its lower triangle (`a[r][s]`, `s <= r`).
+pub(crate) type Sym6 = [[f64; 6]; 6];
 
-/// `dq = J^T (J J^T + lambda I)^-1 e`; rows that `selected` excludes are
-/// zero in `J` and `e` and get a unit diagonal so the system stays regular.
-/// With `lambda = 0` this is `J^+ e` for a full-row-rank `J`; a singular
-/// system falls back to the eigen pseudo-inverse.
-///
-/// With a secondary joint motion `z`, its projection on the (damped) null
-/// space is added: `dq += z - J^T (J J^T + lambda I)^-1 J z`, which leaves
-/// the task motion `J dq` unchanged when `lambda = 0`.
+/// The lower triangle of `J J^T`.
 #[inline]
-pub(crate) fn row_space_step(
-    j: &Matrix6xX<f64>,
-    e: &Vector6<f64>,
-    lambda: f64,
-    selected: &[bool; 6],
-    secondary: Option<&DVector<f64>>,
-    dq: &mut DVector<f64>,
-) {
+pub(crate) fn gram(j: &Matrix6xX<f64>) -> Sym6 {
     let mut a: Sym6 = [[0.0; 6]; 6];
     for col in j.as_slice().chunks_exact(6) {
         for r in 0..6 {
@@ -45,19 +32,36 @@ pub(crate) fn row_space_step(
             }
         }
     }
-    for (r, row) in a.iter_mut().enumerate() {
-        row[r] += if selected[r] { lambda } else { 1.0 };
-    }
-    let mut b = [e[0], e[1], e[2], e[3], e[4], e[5]];
-    if let Some(z) = secondary {
-        // Solve for e - J z at once: dq = J^T A^-1 (e - J z) + z.
-        for (col, zi) in j.as_slice().chunks_exact(6).zip(z.iter()) {
-            for r in 0..6 {
-                b[r] -= col[r] * zi;
-            }
+    a
+}
+
+/// `a -= c c^T`: the Gram matrix without the joint of column `c`.
+#[inline]
+pub(crate) fn downdate(a: &mut Sym6, c: &[f64; 6]) {
+    for r in 0..6 {
+        for s in 0..=r {
+            a[r][s] -= c[r] * c[s];
         }
     }
-    let y = solve_psd(&a, &b);
+}
+
+/// `dq = J^T (A + D)^-1 b`, plus `z` when given, where `A` is (a part of)
+/// `J J^T` and `D` puts `lambda` on the selected rows and 1 on the others.
+#[inline]
+pub(crate) fn solve_row_space(
+    a: &Sym6,
+    lambda: f64,
+    selected: &[bool; 6],
+    j: &Matrix6xX<f64>,
+    b: &[f64; 6],
+    secondary: Option<&DVector<f64>>,
+    dq: &mut DVector<f64>,
+) {
+    let mut m = *a;
+    for (r, row) in m.iter_mut().enumerate() {
+        row[r] += if selected[r] { lambda } else { 1.0 };
+    }
+    let y = solve_psd(&m, b);
     for (d, col) in dq.iter_mut().zip(j.as_slice().chunks_exact(6)) {
         *d = col[0] * y[0] + col[1] * y[1] + col[2] * y[2] + col[3] * y[3] + col[4] * y[4] + col[5] * y[5];
     }
@@ -66,6 +70,42 @@ pub(crate) fn row_space_step(
             *d += zi;
         }
     }
+}
+
+/// The right-hand side `e - J z` of a step with secondary motion `z`.
+#[inline]
+pub(crate) fn rhs(j: &Matrix6xX<f64>, e: &Vector6<f64>, secondary: Option<&DVector<f64>>) -> [f64; 6] {
+    let mut b = [e[0], e[1], e[2], e[3], e[4], e[5]];
+    if let Some(z) = secondary {
+        for (col, zi) in j.as_slice().chunks_exact(6).zip(z.iter()) {
+            for r in 0..6 {
+                b[r] -= col[r] * zi;
+            }
+        }
+    }
+    b
+}
+
+/// `dq = J^T (J J^T + lambda I)^-1 e`; rows that `selected` excludes are
+/// zero in `J` and `e` and get a unit diagonal so the system stays regular.
+/// With `lambda = 0` this is `J^+ e` for a full-row-rank `J`; a singular
+/// system falls back to the eigen pseudo-inverse.
+///
+/// With a secondary joint motion `z`, its projection on the (damped) null
+/// space is added: `dq = J^T A^-1 (e - J z) + z`, which leaves the task
+/// motion `J dq` unchanged when `lambda = 0`.
+#[inline]
+pub(crate) fn row_space_step(
+    j: &Matrix6xX<f64>,
+    e: &Vector6<f64>,
+    lambda: f64,
+    selected: &[bool; 6],
+    secondary: Option<&DVector<f64>>,
+    dq: &mut DVector<f64>,
+) {
+    let a = gram(j);
+    let b = rhs(j, e, secondary);
+    solve_row_space(&a, lambda, selected, j, &b, secondary, dq);
 }
 
 /// `dq = (J^T J)^+ J^T e` for `n < 6` joints, the least-squares step when

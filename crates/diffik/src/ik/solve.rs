@@ -10,6 +10,7 @@ use super::error::{Evaluation, Task};
 use super::limits::{self, Bound};
 use super::lm::{self, lm_step};
 use super::newton::newton_step;
+use super::normal::{downdate, gram, rhs, solve_row_space, Sym6};
 use super::options::{IkMethod, IkOptions};
 use super::result::{IkResult, IkStatus};
 use super::target::check_target;
@@ -55,6 +56,8 @@ pub(crate) struct Workspace {
     dq: DVector<f64>,
     /// Secondary joint motion (limit avoidance).
     z: DVector<f64>,
+    /// Lower triangle of `jac jac^T`.
+    gram: Sym6,
     /// Steps of the joints fixed at a limit in the active-set step.
     fixed: Vec<Option<f64>>,
     best_q: Vec<f64>,
@@ -106,6 +109,7 @@ impl Workspace {
             dq: DVector::zeros(n),
             z: DVector::zeros(n),
             fixed: vec![None; n],
+            gram: [[0.0; 6]; 6],
             best_q: vec![0.0; n],
             best: None,
             nearest_q: vec![0.0; n],
@@ -164,6 +168,9 @@ impl<'a> Solver<'a> {
     fn jacobian(&self, ws: &mut Workspace, task: &Task) {
         self.model.jacobian_from_poses(&mut ws.data, self.frame, Reference::World);
         task.scale_jacobian(&ws.data.jacobian, &mut ws.jac);
+        if self.row_space(task) {
+            ws.gram = gram(&ws.jac);
+        }
     }
 
     #[inline]
@@ -174,20 +181,76 @@ impl<'a> Solver<'a> {
         }
     }
 
-    /// The method's step into `ws.dq`. Joints at a limit whose step points
-    /// out of it are held (their Jacobian columns zeroed) and the step is
-    /// solved again for the others, so the projected step stays a descent
-    /// direction instead of stalling against the limit (an active set).
+    /// The method's step into `ws.dq`. A joint whose step would cross a
+    /// limit is fixed at the limit, its motion moved to the right-hand side,
+    /// and the step solved again for the others, so that they make up for it
+    /// in the same step (an active set) instead of stalling against it.
     #[inline]
     fn step(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation, lambda: f64) {
         let secondary = self.centring(ws, task, ev);
+        if !self.row_space(task) {
+            return self.generic_step(ws, task, ev, lambda, secondary);
+        }
+        // Levenberg-Marquardt and Newton: the Gram matrix of this Jacobian is
+        // kept, so rejected steps and re-solves only change its diagonal or
+        // take out a column.
+        let mut a = ws.gram;
+        let mut b = rhs(&ws.jac, &ev.e, secondary.then_some(&ws.z));
+        solve_row_space(&a, lambda, &task.selected, &ws.jac, &b, secondary.then_some(&ws.z), &mut ws.dq);
+        if !self.blocking || !crosses(ws) {
+            return;
+        }
+        ws.fixed.fill(None);
+        for _ in 0..ws.bounds.len() {
+            let mut changed = false;
+            for (i, (bound, col)) in ws.bounds.iter().zip(ws.jac.as_slice().chunks_exact(6)).enumerate() {
+                if !bound.blocks() || ws.fixed[i].is_some() {
+                    continue;
+                }
+                let target = ws.q[i] + ws.dq[i];
+                if target < bound.lower || target > bound.upper {
+                    let d = target.clamp(bound.lower, bound.upper) - ws.q[i];
+                    ws.fixed[i] = Some(d);
+                    let c = [col[0], col[1], col[2], col[3], col[4], col[5]];
+                    downdate(&mut a, &c);
+                    // Its motion is given, and no longer its secondary motion.
+                    let shift = d - if secondary { ws.z[i] } else { 0.0 };
+                    for (br, cr) in b.iter_mut().zip(c) {
+                        *br -= cr * shift;
+                    }
+                    ws.z[i] = 0.0;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+            solve_row_space(&a, lambda, &task.selected, &ws.jac, &b, secondary.then_some(&ws.z), &mut ws.dq);
+            for (d, f) in ws.dq.iter_mut().zip(&ws.fixed) {
+                if let Some(v) = f {
+                    *d = *v;
+                }
+            }
+        }
+    }
+
+    /// Whether the method's step goes through `J J^T` (Levenberg-Marquardt,
+    /// and Newton with at least as many joints as selected task components).
+    #[inline]
+    fn row_space(&self, task: &Task) -> bool {
+        match self.options.method {
+            IkMethod::LevenbergMarquardt => true,
+            IkMethod::Newton => self.moving >= task.active,
+            IkMethod::Transpose => false,
+        }
+    }
+
+    /// [`Solver::step`] for the other methods: columns of fixed joints are zeroed.
+    fn generic_step(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation, lambda: f64, secondary: bool) {
         self.raw_step(&ws.jac, task, &ev.e, lambda, secondary.then_some(&ws.z), &mut ws.dq);
         if !self.blocking || !crosses(ws) {
             return;
         }
-        // Active set: a joint whose step would cross a limit is fixed at the
-        // limit, its motion moved to the right-hand side, and the step solved
-        // again for the others, so that they make up for it in the same step.
         ws.jac_held.copy_from(&ws.jac);
         ws.fixed.fill(None);
         let mut e = ev.e;
