@@ -54,7 +54,11 @@ fn fk_ik_round_trips_on_every_built_in_robot() {
             let (dp, dr) = errors(model, &r.q, &target);
             assert!((dp - r.position_error).abs() < 1e-9 && (dr - r.rotation_error).abs() < 1e-9);
             if r.success {
-                assert!(dp <= 1e-6 && dr <= 1e-6, "{}: case {case} claims success at {dp:e} m, {dr:e} rad", model.name());
+                assert!(
+                    dp <= 1e-6 && dr <= 1e-6,
+                    "{}: case {case} claims success at {dp:e} m, {dr:e} rad",
+                    model.name()
+                );
             } else {
                 failures.push((case, r.status, dp, dr));
             }
@@ -228,8 +232,11 @@ fn prefer_nearest_returns_the_converged_solution_closest_to_q0() {
     for case in 0..cases().min(10) {
         let q_true = random_q(&model, &mut rng);
         let target = model.fk(&mut data, &q_true).unwrap();
-        let q0: Vec<f64> =
-            q_true.iter().zip(model.joints()).map(|(v, j)| (v + rng.uniform(-0.05, 0.05)).clamp(j.lower, j.upper)).collect();
+        let q0: Vec<f64> = q_true
+            .iter()
+            .zip(model.joints())
+            .map(|(v, j)| (v + rng.uniform(-0.05, 0.05)).clamp(j.lower, j.upper))
+            .collect();
         let opts = IkOptions { prefer_nearest: true, max_restarts: 20, ..options() };
         let r = model.ik(&target, Some(&q0), &opts).unwrap();
         assert!(r.success);
@@ -244,12 +251,41 @@ fn prefer_nearest_returns_the_converged_solution_closest_to_q0() {
     let improved = (0..cases().max(10)).any(|_| {
         let target = model.fk(&mut data, &random_q(&model, &mut rng)).unwrap();
         let q0 = random_q(&model, &mut rng);
-        let near = model.ik(&target, Some(&q0), &IkOptions { prefer_nearest: true, max_restarts: 30, ..options() }).unwrap();
+        let near =
+            model.ik(&target, Some(&q0), &IkOptions { prefer_nearest: true, max_restarts: 30, ..options() }).unwrap();
         let first = model.ik(&target, Some(&q0), &IkOptions { max_restarts: 30, ..options() }).unwrap();
         assert!(d(&near.q, &q0) <= d(&first.q, &q0) + 1e-12);
         d(&near.q, &q0) < d(&first.q, &q0) - 1e-6
     });
     assert!(improved);
+}
+
+#[test]
+fn prefer_nearest_pulls_a_redundant_arm_towards_q0() {
+    // Panda: a continuum of solutions; with prefer_nearest the null space
+    // pulls towards q0, so the answer is nearer q0 than the first found
+    // without it and about as near as the configuration the target came from.
+    let model = robots::panda().unwrap();
+    let mut rng = Rng::new(SEED);
+    let mut data = model.data();
+    let d = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>();
+    for case in 0..cases().min(10) {
+        let q_true = random_q(&model, &mut rng);
+        let target = model.fk(&mut data, &q_true).unwrap();
+        let q0: Vec<f64> = q_true
+            .iter()
+            .zip(model.joints())
+            .map(|(v, j)| (v + rng.uniform(-0.2, 0.2)).clamp(j.lower, j.upper))
+            .collect();
+        let near =
+            model.ik(&target, Some(&q0), &IkOptions { prefer_nearest: true, max_restarts: 5, ..options() }).unwrap();
+        let first = model.ik(&target, Some(&q0), &options()).unwrap();
+        assert!(near.success && first.success);
+        assert!(d(&near.q, &q0) <= d(&first.q, &q0) + 1e-12, "case {case}");
+        // The pull fades with the error, so the end is not exactly the
+        // nearest point of the self-motion manifold: within 10 % of q_true's.
+        assert!(d(&near.q, &q0) <= 1.1 * d(&q_true, &q0), "case {case}: {} > {}", d(&near.q, &q0), d(&q_true, &q0));
+    }
 }
 
 /// Lynch & Park, "Modern Robotics" (2017), Example 6.1 / the IKinBody

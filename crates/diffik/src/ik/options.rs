@@ -115,7 +115,9 @@ pub struct IkOptions {
     /// alone, unless `max_time` runs out.
     pub seed: u64,
     /// Keep searching after a solution is found, through all restarts within
-    /// the budget, and return the converged solution nearest to `q0`.
+    /// the budget, and return the converged solution nearest to `q0`. On a
+    /// redundant arm the null-space motion of `limit_avoidance` then pulls
+    /// towards `q0` instead of the middle of the ranges.
     pub prefer_nearest: bool,
     /// Largest joint step per iteration (infinity norm, rad or m); a longer
     /// step is scaled down. Default: infinite for LM and Newton.

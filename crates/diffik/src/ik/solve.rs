@@ -56,6 +56,8 @@ pub(crate) struct Workspace {
     dq: DVector<f64>,
     /// Secondary joint motion (limit avoidance).
     z: DVector<f64>,
+    /// The start of the search (the pull of `prefer_nearest`).
+    anchor: Vec<f64>,
     /// Lower triangle of `jac jac^T`.
     gram: Sym6,
     /// Steps of the joints fixed at a limit in the active-set step.
@@ -110,6 +112,7 @@ impl Workspace {
             z: DVector::zeros(n),
             fixed: vec![None; n],
             gram: [[0.0; 6]; 6],
+            anchor: vec![0.0; n],
             best_q: vec![0.0; n],
             best: None,
             nearest_q: vec![0.0; n],
@@ -283,14 +286,25 @@ impl<'a> Solver<'a> {
         }
     }
 
-    /// The secondary motion `ws.z` that pulls limited joints towards the
-    /// middle of their range (in the task's null space), when there is a
-    /// null space and `limit_avoidance > 0`.
+    /// The secondary motion `ws.z`, in the task's null space: with
+    /// `prefer_nearest`, towards the start of the search (so that a redundant
+    /// arm converges near it); otherwise it pulls limited joints towards the
+    /// middle of their range. Only where there is a null space, and
+    /// `limit_avoidance > 0`.
     #[inline]
     fn centring(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation) -> bool {
         // Fades out with the error, so that the last steps are pure task steps.
         let gain = self.options.limit_avoidance * (2.0 * ev.energy).sqrt().min(1.0);
-        if gain <= 0.0 || !self.blocking || self.moving <= task.active || self.options.method == IkMethod::Transpose {
+        if gain <= 0.0 || self.moving <= task.active || self.options.method == IkMethod::Transpose {
+            return false;
+        }
+        if self.options.prefer_nearest {
+            for ((b, (&q, &a)), z) in ws.bounds.iter().zip(ws.q.iter().zip(&ws.anchor)).zip(ws.z.iter_mut()) {
+                *z = gain * b.difference(q, a);
+            }
+            return true;
+        }
+        if !self.blocking {
             return false;
         }
         for ((b, &q), z) in ws.bounds.iter().zip(&ws.q).zip(ws.z.iter_mut()) {
@@ -456,6 +470,7 @@ impl<'a> Solver<'a> {
         let task = Task::new(*target, o);
         let mut rng = Rng::new(seed);
         ws.best = None;
+        ws.anchor.copy_from_slice(start);
         let mut iterations = 0;
         let mut status = IkStatus::MaxIterations;
         let mut nearest: Option<(f64, Evaluation)> = None;
