@@ -129,7 +129,7 @@ def bench_robot(name, robot, fk_many, lower, upper, args, peers, rng) -> dict:
         t_batch = time.perf_counter() - t0
         ok_b = _peers.check(fk_many, lower, upper, res.q, targets)
         run["diffik_batch"] = {"solved": float(np.mean(ok_b)), "n": n, "seconds": t_batch, "per_s": n / t_batch}
-        run["diffik_reported_success"] = float(np.mean(res.success))
+        run["diffik_batch_reported_success"] = float(np.mean(res.success))
         print(
             f"  {'diffik ik (one batch call)':<34} {100 * np.mean(ok_b):8.2f}% {'':>9} {n:>6}   "
             f"{t_batch * 1e3:.1f} ms = {n / t_batch:,.0f} solves/s"
@@ -229,7 +229,7 @@ def markdown(results) -> str:
         for start, run in r["runs"].items():
             ref = run["diffik"]
             for label, s in run.items():
-                if label in ("diffik_batch", "diffik_reported_success"):
+                if label in ("diffik_batch", "diffik_batch_reported_success"):
                     continue
                 name = "diffik" if label == "diffik" else label.split(" (")[0]
                 if s["n"] != ref["n"]:
