@@ -95,7 +95,7 @@ def _cmd_ik(args: argparse.Namespace) -> int:
         frame=args.frame,
         task=task,
         tolerance=args.tolerance,
-        max_time=args.max_time if args.max_time > 0 else None,
+        max_time=None if args.max_time == 0 else args.max_time,
         seed=args.seed,
     )
     frame = args.frame or robot.tip

@@ -97,6 +97,7 @@ def test_ik_unreachable_exits_1_with_best_q(capsys):
         (["ik", "panda", "--xyz", "0.4", "0", "0.5", "--quat", "0", "0", "0", "0"], "invalid quaternion"),
         (["ik", "panda", "--xyz", "0.4", "0", "0.5", "--method", "bfgs"], "unknown IK method 'bfgs'"),
         (["ik", "panda", "--xyz", "0.4", "0", "0.5", "--frame", "hand"], "unknown frame 'hand'"),
+        (["ik", "panda", "--xyz", "0.4", "0", "0.5", "--max-time", "-1"], "invalid max_time: got -1"),
         (
             ["ik", "panda", "--xyz", "0.4", "0", "0.5", "--q0", "0", "0", "0", "1.5", "0", "0", "0"],
             "outside its limits",

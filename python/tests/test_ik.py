@@ -397,6 +397,35 @@ def test_ik_all_puma560_distinct_solutions():
             assert np.max(np.abs(s.q - t.q)) >= 1e-3
 
 
+def test_ik_all_puma560_eight_solutions_with_one_turn_limits():
+    """The Robotics Toolbox's standard-DH PUMA 560 with every joint limited to [-pi, pi] (from_dh's
+    default), where a generic pose has all eight arm / elbow / wrist solutions."""
+    table = np.array(
+        [
+            [0.0, np.pi / 2, 0.67183, 0.0],
+            [0.4318, 0.0, 0.0, 0.0],
+            [0.0203, -np.pi / 2, 0.15005, 0.0],
+            [0.0, np.pi / 2, 0.4318, 0.0],
+            [0.0, -np.pi / 2, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 0.0],
+        ]
+    )
+    robot = dk.from_dh(table)
+    q = np.array([0.3, 0.4, -0.6, 0.5, 0.7, 0.2])
+    target = robot.fk(q)
+    sols = dk.ik_all(robot, target, q, max_restarts=300, max_time=None)
+    assert len(sols) == 8
+    np.testing.assert_allclose(sols[0].q, q, atol=1e-6)
+    for s in sols:
+        _check_solution(robot, s.q, target, pos_tol=1e-6, rot_tol=1e-6)
+    # Wrist flip pairs them: (q4 + pi, -q5, q6 + pi).
+    for s in sols:
+        f = s.q.copy()
+        f[3], f[4], f[5] = f[3] + np.pi, -f[4], f[5] + np.pi
+        gaps = [np.max(np.abs((t.q - f + np.pi) % (2 * np.pi) - np.pi)) for t in sols]
+        assert min(gaps) < 1e-5
+
+
 def test_ik_all_unreachable_is_empty():
     robot = dk.robots.planar2()
     target = np.eye(4)
