@@ -468,6 +468,10 @@ impl PyIkResult {
     prefer_nearest=false, max_step=None, damping=None, damping_bias=None, stall_window=None, stall_ratio=None, polish=None,
     limit_avoidance=None
 ))]
+#[pyo3(text_signature = "(robot, target, q0=None, *, method='lm', frame=None, task=None, weights=None, axes='base', \
+    tolerance=None, position_tolerance=None, rotation_tolerance=None, step_tolerance=None, max_iterations=None, \
+    max_restarts=None, max_time=0.005, seed=None, prefer_nearest=False, max_step=None, damping=None, \
+    damping_bias=None, stall_window=None, stall_ratio=None, polish=None, limit_avoidance=None)")]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn ik(
     py: Python<'_>,
@@ -554,6 +558,10 @@ pub(crate) fn ik(
     max_step=None, damping=None, damping_bias=None, stall_window=None, stall_ratio=None, polish=None,
     limit_avoidance=None
 ))]
+#[pyo3(text_signature = "(robot, target, q0=None, *, merge_tolerance=0.001, method='lm', frame=None, task=None, \
+    weights=None, axes='base', tolerance=None, position_tolerance=None, rotation_tolerance=None, step_tolerance=None, \
+    max_iterations=None, max_restarts=None, max_time=0.005, seed=None, max_step=None, damping=None, \
+    damping_bias=None, stall_window=None, stall_ratio=None, polish=None, limit_avoidance=None)")]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn ik_all(
     py: Python<'_>,
