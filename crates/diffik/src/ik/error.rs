@@ -5,7 +5,7 @@
 use nalgebra::{Matrix3, Matrix6xX, Vector3, Vector6};
 
 use super::options::{IkOptions, TaskAxes};
-use crate::spatial::{rotation_error, SE3};
+use crate::spatial::{hat, rotation_error, SE3};
 
 /// The six-vector `dx = x "-" x0` of the notes, in base axes: `[p_d - p;
 /// log(R_d R^T)]` (m, rad). The rotation part `w` satisfies
@@ -30,6 +30,8 @@ pub(crate) struct Evaluation {
     pub position_error: f64,
     /// Norm of the selected, unweighted rotation components (rad).
     pub rotation_error: f64,
+    /// The rotation error `log(R_d R^T)` in base axes (rad).
+    pub phi: Vector3<f64>,
 }
 
 /// Target, axes, weights and tolerances of one solve.
@@ -45,6 +47,9 @@ pub(crate) struct Task {
     pub active: usize,
     position_tolerance: f64,
     rotation_tolerance: f64,
+    /// Whether the angular rows use the exact derivative of the log error
+    /// (when the rotation components are not all selected with one weight).
+    exact_rotation: bool,
 }
 
 impl Task {
@@ -64,13 +69,18 @@ impl Task {
             active: selected.iter().filter(|s| **s).count(),
             position_tolerance: options.position_tolerance,
             rotation_tolerance: options.rotation_tolerance,
+            exact_rotation: {
+                let w = &options.weights;
+                w[3] != w[4] || w[4] != w[5]
+            },
         }
     }
 
     #[inline]
     pub fn evaluate(&self, pose: &SE3) -> Evaluation {
         let mut p = self.target.translation - pose.translation;
-        let mut w = rotation_error(&pose.rotation, &self.target.rotation);
+        let phi = rotation_error(&pose.rotation, &self.target.rotation);
+        let mut w = phi;
         if let Some(a) = &self.axes {
             p = a * p;
             w = a * w;
@@ -88,7 +98,7 @@ impl Task {
                 }
             }
         }
-        Evaluation { e, energy: 0.5 * e.norm_squared(), position_error: pos2.sqrt(), rotation_error: rot2.sqrt() }
+        Evaluation { e, energy: 0.5 * e.norm_squared(), position_error: pos2.sqrt(), rotation_error: rot2.sqrt(), phi }
     }
 
     /// Within [`NEAR_FACTOR`] times the tolerances: close enough that a
@@ -104,12 +114,24 @@ impl Task {
         ev.position_error <= self.position_tolerance && ev.rotation_error <= self.rotation_tolerance
     }
 
-    /// `out = sqrt(W) A J`, the Jacobian of `e` up to sign.
+    /// `out = sqrt(W) A J'`, the Jacobian of `-e` at the evaluation `ev`.
+    ///
+    /// `J'` is the world Jacobian, with its angular rows multiplied by the
+    /// inverse right Jacobian of SO(3) at the error `phi` when the rotation
+    /// components are masked or unequally weighted: then the solution can
+    /// keep a large rotation error (a free tool roll), where `d phi / dt =
+    /// -J_r^-1(phi) omega` differs from `-omega`. With all three selected
+    /// alike the solution has `phi = 0`, where the two agree, and the cheaper
+    /// `J` is used.
     #[inline]
-    pub fn scale_jacobian(&self, j: &Matrix6xX<f64>, out: &mut Matrix6xX<f64>) {
+    pub fn scale_jacobian(&self, j: &Matrix6xX<f64>, ev: &Evaluation, out: &mut Matrix6xX<f64>) {
+        let correction = self.exact_rotation.then(|| right_jacobian_inverse(&ev.phi));
         for (src, mut dst) in j.column_iter().zip(out.column_iter_mut()) {
             let mut v = Vector3::new(src[0], src[1], src[2]);
             let mut w = Vector3::new(src[3], src[4], src[5]);
+            if let Some(c) = &correction {
+                w = c * w;
+            }
             if let Some(a) = &self.axes {
                 v = a * v;
                 w = a * w;
@@ -118,6 +140,48 @@ impl Task {
             for i in 0..6 {
                 dst[i] = self.sqrt_w[i] * raw[i];
             }
+        }
+    }
+}
+
+/// The inverse right Jacobian of SO(3), `J_r^-1(phi) = I + [phi]/2 +
+/// (1/t^2 - cot(t/2) / (2 t)) [phi]^2` with `t = |phi|` (Sola, Deray &
+/// Atchuthan, "A micro Lie theory for state estimation in robotics", 2018,
+/// eq. 144; the coefficient written with `cot(t/2) = (1 + cos t) / sin t`,
+/// which stays finite up to `t = pi`), with its series `1/12 + t^2/720`
+/// near 0.
+pub(crate) fn right_jacobian_inverse(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let t2 = phi.norm_squared();
+    let t = t2.sqrt();
+    let c = if t < 1e-4 {
+        1.0 / 12.0 + t2 / 720.0
+    } else {
+        let half = 0.5 * t;
+        1.0 / t2 - half.cos() / (2.0 * t * half.sin())
+    };
+    let k = hat(phi);
+    Matrix3::identity() + k * 0.5 + k * k * c
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+    use super::*;
+    use crate::spatial::exp_so3;
+
+    #[test]
+    fn right_jacobian_inverse_is_the_derivative_of_the_log() {
+        // phi(t) = log(E exp(-[w] t)): d phi / dt at 0 = -J_r^-1(phi) w.
+        let w = Vector3::new(0.3, -0.7, 0.2);
+        for phi in [Vector3::new(1e-6, 2e-6, -1e-6), Vector3::new(0.4, -0.2, 0.9), Vector3::new(2.0, 1.0, -1.5)] {
+            let e = exp_so3(&phi);
+            let h = 1e-6;
+            let plus = crate::spatial::log_so3(&(e * exp_so3(&(-w * h))));
+            let minus = crate::spatial::log_so3(&(e * exp_so3(&(w * h))));
+            let fd = (plus - minus) / (2.0 * h);
+            let analytic = -right_jacobian_inverse(&phi) * w;
+            assert!((fd - analytic).amax() < 1e-7, "{phi}: {fd} vs {analytic}");
         }
     }
 }

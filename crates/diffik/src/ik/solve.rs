@@ -168,9 +168,9 @@ impl<'a> Solver<'a> {
 
     /// Jacobian at the configuration whose poses are in `ws.data`.
     #[inline]
-    fn jacobian(&self, ws: &mut Workspace, task: &Task) {
+    fn jacobian(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation) {
         self.model.jacobian_from_poses(&mut ws.data, self.frame, Reference::World);
-        task.scale_jacobian(&ws.data.jacobian, &mut ws.jac);
+        task.scale_jacobian(&ws.data.jacobian, ev, &mut ws.jac);
         if self.row_space(task) {
             ws.gram = gram(&ws.jac);
         }
@@ -373,7 +373,7 @@ impl<'a> Solver<'a> {
         if task.converged(&ev) {
             return Attempt { status: IkStatus::Converged, iterations: 0, evaluation: ev };
         }
-        self.jacobian(ws, task);
+        self.jacobian(ws, task, &ev);
         let mut mu = o.damping;
         // Energies after the last `stall_window` iterations, a ring.
         let window = if detect_stalls { o.stall_window.min(STALL_WINDOW_MAX) } else { 0 };
@@ -431,7 +431,7 @@ impl<'a> Solver<'a> {
                 }
             }
             if accepted {
-                self.jacobian(ws, task);
+                self.jacobian(ws, task, &ev);
             }
         }
         Attempt { status: IkStatus::MaxIterations, iterations: o.max_iterations, evaluation: ev }
@@ -443,7 +443,7 @@ impl<'a> Solver<'a> {
     /// down towards rounding for an evaluation or two.
     fn polish(&self, ws: &mut Workspace, task: &Task, ev: &mut Evaluation) {
         for _ in 0..POLISH_STEPS {
-            self.jacobian(ws, task);
+            self.jacobian(ws, task, ev);
             self.step(ws, task, ev, 0.0);
             if Self::take_step(ws, self.options.max_step).is_none() {
                 return;
