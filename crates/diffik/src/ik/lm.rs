@@ -3,11 +3,15 @@
 //! The step solves `(J^T J + lambda I) dq = J^T e` (J and e already scaled
 //! by the weights), as `dq = J^T (J J^T + lambda I)^-1 e`, a 6 x 6 system
 //! whatever the number of joints. The damping is
-//! `lambda = mu * E + bias` with `E = e^T e / 2`: Sugihara's (2011) choice
-//! `lambda = E + bias` makes steps short far from the target and
-//! Gauss-Newton-fast near it; the factor `mu` is Marquardt's adaptation: a
-//! step that lowers `E` is accepted and `mu` shrinks, one that does not is
-//! rejected and `mu` grows.
+//! `lambda = mu * E + bias` with `E = e^T e / 2`: Sugihara's choice
+//! `lambda = E + bias` (T. Sugihara, "Solvability-unconcerned inverse
+//! kinematics by the Levenberg-Marquardt method", IEEE Transactions on
+//! Robotics 27(5):984-991, 2011) makes steps short far from the target and
+//! Gauss-Newton-fast near it; the factor `mu` is Marquardt's adaptation
+//! (D. W. Marquardt, SIAM J. Appl. Math. 11(2), 1963): a step that lowers
+//! `E` is accepted and `mu` shrinks, one that does not is rejected and `mu`
+//! grows. The factors below were chosen on the Panda benchmark of
+//! `examples/05_ik.rs` (iterations per solve, over a grid of factors).
 
 use nalgebra::{DVector, Matrix6xX, Vector6};
 

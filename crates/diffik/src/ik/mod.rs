@@ -1,16 +1,43 @@
 //! Position inverse kinematics: find `q` with `fk(q) = target`.
 //!
 //! Three iterations share one loop ([`IkMethod`]): Levenberg-Marquardt with
-//! error-scaled adaptive damping (the default), the notes' Newton-Raphson
+//! error-scaled, adaptive damping (the default), the notes' Newton-Raphson
 //! `dq = J^+ dx`, and the Jacobian transpose. Each iteration evaluates the
 //! pose error `dx = x "-" x0` ([`pose_error`]: position difference and the
-//! SO(3) log of the rotation difference), optionally rotated to the
-//! target's axes, masked and weighted ([`IkOptions::weights`]), takes a
-//! step, and projects it back inside the joint limits (continuous joints
-//! wrap). An attempt stops when the errors are within the tolerances, when
-//! `||dq|| < step_tolerance`, or after `max_iterations`; then the search
-//! restarts from a random configuration, within `max_restarts` and
-//! `max_time`. Restarts are deterministic in `options.seed`.
+//! SO(3) log of the rotation difference, never a difference of Euler
+//! angles), optionally rotated to the target's axes, masked and weighted
+//! ([`IkOptions::weights`]), and takes a step:
+//!
+//! - **Levenberg-Marquardt**: `dq = J^T (J J^T + lambda I)^-1 e` with
+//!   `lambda = mu E + bias`, `E = |e|^2 / 2`. Scaling the damping by the
+//!   error is Sugihara's rule (T. Sugihara, "Solvability-unconcerned inverse
+//!   kinematics by the Levenberg-Marquardt method", IEEE T-RO 27(5), 2011);
+//!   `mu` adapts as in Marquardt's method: a step that lowers `E` is
+//!   accepted and `mu` halves, one that does not is rejected and `mu` grows
+//!   eightfold.
+//! - **Newton-Raphson**: `dq = J^+ e`, every step taken, as in the notes.
+//! - **Transpose**: `dq = alpha J^T e`, gradient descent (teaching).
+//!
+//! Joint limits are an active set: a joint whose step would cross its limit
+//! is fixed there and the step is solved again for the others, so a
+//! returned configuration never leaves the limits. Continuous joints wrap
+//! to `[-pi, pi]`; joints with a full turn of range (UR5's +-2 pi) shift by
+//! whole turns instead of stopping. On a redundant arm a null-space motion
+//! pulls joints away from their limits ([`IkOptions::limit_avoidance`]).
+//!
+//! An attempt stops converged when the errors are within the tolerances
+//! (then one or two undamped polishing steps take the error towards
+//! rounding), stalled when `||dq|| < step_tolerance` (the notes' epsilon) or
+//! when the error stops falling ([`IkOptions::stall_window`]: attempts
+//! caught at a limit or in a local minimum plateau, and an early restart is
+//! the cheapest way on), or after `max_iterations`. The search then restarts
+//! from a configuration drawn uniformly within the limits, within
+//! `max_restarts` and `max_time`; restarts are deterministic in
+//! `options.seed`.
+//!
+//! Every 6 x 6 system is solved on the stack (Cholesky of `J J^T + D`,
+//! an eigen pseudo-inverse when singular), and single solves reuse the
+//! thread's last workspace: nothing allocates per iteration.
 //!
 //! Entry points: [`Model::ik`], [`Model::ik_batch`] (rayon; per-item
 //! seeds, so results do not depend on the thread count) and

@@ -153,7 +153,8 @@ fn cholesky_solve(a: &Sym6, b: &[f64; 6]) -> Option<[f64; 6]> {
     let m = Matrix6::from_fn(|r, c| if c <= r { a[r][c] } else { a[c][r] });
     let chol = Cholesky::new(m)?;
     let floor = PIVOT_RCOND * scale;
-    if (0..6).any(|i| !(chol.l_dirty()[(i, i)] * chol.l_dirty()[(i, i)] > floor)) {
+    // A NaN pivot fails the test too.
+    if !(0..6).all(|i| chol.l_dirty()[(i, i)] * chol.l_dirty()[(i, i)] > floor) {
         return None;
     }
     let x = chol.solve(&Vector6::from_column_slice(b));
