@@ -547,6 +547,16 @@ def test_invalid_options():
         dk.ik(robot, T, stall_window=99)
     with pytest.raises(dk.InvalidParameterError, match="invalid stall_ratio"):
         dk.ik(robot, T, stall_ratio=0.0)
+    with pytest.raises(dk.InvalidParameterError, match="invalid seed: got -1; must be >= 0"):
+        dk.ik(robot, T, seed=-1)
+    with pytest.raises(
+        dk.InvalidParameterError, match="invalid max_restarts: got 1180591620717411303424; is too large"
+    ):
+        dk.ik(robot, T, max_restarts=2**70)
+    with pytest.raises(dk.InvalidParameterError, match="invalid max_time: got 1e300"):
+        dk.ik(robot, T, max_time=1e300)
+    assert dk.ik(robot, T, seed=2**64 - 1, max_time=None).success  # the largest seed; a batch wraps past it
+    assert dk.ik(robot, np.stack([T, T]), seed=2**64 - 1, max_time=None).success.all()
     with pytest.raises(dk.InvalidParameterError, match="invalid merge_tolerance"):
         dk.ik_all(robot, T, merge_tolerance=0.0)
     with pytest.raises(dk.InvalidParameterError, match="target must be an array of numbers"):

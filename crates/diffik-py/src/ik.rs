@@ -38,15 +38,15 @@ struct OptionArgs<'a, 'py> {
     position_tolerance: Option<f64>,
     rotation_tolerance: Option<f64>,
     step_tolerance: Option<f64>,
-    max_iterations: Option<usize>,
-    max_restarts: Option<usize>,
+    max_iterations: Option<i128>,
+    max_restarts: Option<i128>,
     max_time: Option<f64>,
-    seed: Option<u64>,
+    seed: Option<i128>,
     prefer_nearest: bool,
     max_step: Option<f64>,
     damping: Option<f64>,
     damping_bias: Option<f64>,
-    stall_window: Option<usize>,
+    stall_window: Option<i128>,
     stall_ratio: Option<f64>,
     polish: Option<bool>,
     limit_avoidance: Option<f64>,
@@ -100,6 +100,14 @@ fn six(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 6]>
     Ok(out)
 }
 
+/// A non-negative integer option that fits `T` (counts, the seed); the error names it.
+fn integer<T: TryFrom<i128>>(py: Python<'_>, name: &str, value: i128) -> PyResult<T> {
+    T::try_from(value).map_err(|_| {
+        let bound = if value < 0 { "must be >= 0" } else { "is too large" };
+        to_py(py, Error::InvalidParameter { name: name.to_string(), reason: format!("got {value}; {bound}") })
+    })
+}
+
 fn build_options(py: Python<'_>, robot: &PyModel, a: &OptionArgs<'_, '_>) -> PyResult<IkOptions> {
     let method = IkMethod::parse(a.method).py(py)?;
     let mut o = IkOptions::for_method(method);
@@ -129,10 +137,10 @@ fn build_options(py: Python<'_>, robot: &PyModel, a: &OptionArgs<'_, '_>) -> PyR
         o.step_tolerance = t;
     }
     if let Some(n) = a.max_iterations {
-        o.max_iterations = n;
+        o.max_iterations = integer(py, "max_iterations", n)?;
     }
     if let Some(n) = a.max_restarts {
-        o.max_restarts = n;
+        o.max_restarts = integer(py, "max_restarts", n)?;
     }
     o.max_time = match a.max_time {
         None => None,
@@ -141,13 +149,13 @@ fn build_options(py: Python<'_>, robot: &PyModel, a: &OptionArgs<'_, '_>) -> PyR
                 py,
                 Error::InvalidParameter {
                     name: "max_time".into(),
-                    reason: format!("got {s}; must be a positive number of seconds, or None for no time limit"),
+                    reason: format!("got {s:?}; must be a positive number of seconds, or None for no time limit"),
                 },
             )
         })?),
     };
     if let Some(s) = a.seed {
-        o.seed = s;
+        o.seed = integer(py, "seed", s)?;
     }
     o.prefer_nearest = a.prefer_nearest;
     if let Some(s) = a.max_step {
@@ -160,7 +168,7 @@ fn build_options(py: Python<'_>, robot: &PyModel, a: &OptionArgs<'_, '_>) -> PyR
         o.damping_bias = d;
     }
     if let Some(w) = a.stall_window {
-        o.stall_window = w;
+        o.stall_window = integer(py, "stall_window", w)?;
     }
     if let Some(r) = a.stall_ratio {
         o.stall_ratio = r;
@@ -427,7 +435,7 @@ impl PyIkResult {
             }
         }
         let statuses: Vec<String> = counts.iter().map(|(s, c)| format!("'{s}': {c}")).collect();
-        let total: f64 = self.items.iter().map(|r| r.elapsed.as_secs_f64()).sum();
+        let total = self.items.iter().fold(0.0, |t, r| t + r.elapsed.as_secs_f64());
         format!(
             "IkResult(batch of {n}, nq={}, success {ok}/{n} ({rate:.2} %), status {{{}}}, total solve time {:.3} ms)",
             self.nq,
@@ -487,15 +495,15 @@ pub(crate) fn ik(
     position_tolerance: Option<f64>,
     rotation_tolerance: Option<f64>,
     step_tolerance: Option<f64>,
-    max_iterations: Option<usize>,
-    max_restarts: Option<usize>,
+    max_iterations: Option<i128>,
+    max_restarts: Option<i128>,
     max_time: Option<f64>,
-    seed: Option<u64>,
+    seed: Option<i128>,
     prefer_nearest: bool,
     max_step: Option<f64>,
     damping: Option<f64>,
     damping_bias: Option<f64>,
-    stall_window: Option<usize>,
+    stall_window: Option<i128>,
     stall_ratio: Option<f64>,
     polish: Option<bool>,
     limit_avoidance: Option<f64>,
@@ -578,14 +586,14 @@ pub(crate) fn ik_all(
     position_tolerance: Option<f64>,
     rotation_tolerance: Option<f64>,
     step_tolerance: Option<f64>,
-    max_iterations: Option<usize>,
-    max_restarts: Option<usize>,
+    max_iterations: Option<i128>,
+    max_restarts: Option<i128>,
     max_time: Option<f64>,
-    seed: Option<u64>,
+    seed: Option<i128>,
     max_step: Option<f64>,
     damping: Option<f64>,
     damping_bias: Option<f64>,
-    stall_window: Option<usize>,
+    stall_window: Option<i128>,
     stall_ratio: Option<f64>,
     polish: Option<bool>,
     limit_avoidance: Option<f64>,
