@@ -252,7 +252,11 @@ fn jacobi_svd(a: &mut DMatrix<f64>, rot: &mut DMatrix<f64>, sigma: &mut DVector<
                 }
                 rotated = true;
                 let zeta = (beta - alpha) / (2.0 * gamma);
-                let t = zeta.signum() / (zeta.abs() + 1.0_f64.hypot(zeta));
+                // sqrt(1 + zeta^2) without hypot (a fifth of the SVD's time); no
+                // overflow below 1e150, and above it the root is |zeta| to rounding
+                let za = zeta.abs();
+                let root = if za < 1e150 { (1.0 + za * za).sqrt() } else { za };
+                let t = zeta.signum() / (za + root);
                 let c = 1.0 / (1.0 + t * t).sqrt();
                 let s = c * t;
                 for (x, y) in ci.iter_mut().zip(cj.iter_mut()) {
