@@ -47,6 +47,11 @@ def reference_robots() -> list[Reference]:
     return out
 
 
+def builtin_of(ref: Reference) -> str:
+    """The name of diffik's built-in model of the same robot ("panda", "ur5", "iiwa14")."""
+    return REFERENCE_ROBOTS[ref.name][3]
+
+
 def stripped_urdf(path: str) -> str:
     """A copy of the URDF without visual and collision elements (their meshes name ROS packages that the
     Robotics Toolbox's loader cannot resolve here; kinematics are untouched). Returns the copy's path."""

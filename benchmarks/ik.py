@@ -6,7 +6,8 @@ Per robot (Panda and UR5 of example-robot-data, the KUKA iiwa of pybullet_data, 
 N targets from FK of configurations drawn uniformly within the limits; initial guesses from a separate
 uniform draw, and a second run from the mid-limit configuration. Success = position error < 1e-5 m and
 rotation angle < 1e-4 rad and every joint within the limits, re-checked with an independent FK
-(Pinocchio on the URDF robots; diffik's own FK on the built-ins, which have no URDF). Times are per single
+(Pinocchio on the URDF robots, and on the same URDFs for the built-in Panda, UR5 and iiwa14; diffik's
+own FK on the other built-ins, which have no URDF). Times are per single
 Python call, failures included; the batch is one ``dk.ik(robot, targets, q0s)`` call.
 
 Peers on the URDF robots: the Robotics Toolbox's ``ik_LM`` (C++, tol 1e-12), KDL's NR_JL and LMA with
@@ -204,12 +205,23 @@ def main() -> None:
         results.append(bench_robot(name, robot, pfk.fk_many, lower, upper, args, peers, rng))
 
     if not args.no_builtins:
+        # Built-ins written from the same robots' parameters are checked with Pinocchio on that URDF.
+        urdf_of = {builtin: ref for ref in _peers.reference_robots() for builtin in [_peers.builtin_of(ref)]}
         for bname in dk.robots.names():
             if wanted and bname not in wanted:
                 continue
             robot = dk.robots.load(bname)
-            args.check_label[bname] = "diffik FK (built-in, no URDF)"
-            results.append(bench_robot(bname, robot, robot.fk, robot.lower, robot.upper, args, [], rng))
+            fk_many, label = robot.fk, "diffik FK (built-in, no URDF)"
+            ref = urdf_of.get(bname)
+            if ref is not None:
+                try:
+                    pfk = _peers.PinocchioFK(ref, robot.joint_names)
+                    fk_many = pfk.fk_many
+                    label = f"Pinocchio {pfk.pin.__version__} FK of {os.path.basename(ref.path)} (same robot)"
+                except (ImportError, ValueError) as e:
+                    print(f"# {bname}: checked with diffik's FK ({e})")
+            args.check_label[bname] = label
+            results.append(bench_robot(bname, robot, fk_many, robot.lower, robot.upper, args, [], rng))
 
     if args.json:
         with open(args.json, "w") as f:
