@@ -238,6 +238,24 @@ fn jacobi_svd(a: &mut DMatrix<f64>, rot: &mut DMatrix<f64>, sigma: &mut DVector<
         for (s, col) in sigma.iter_mut().zip(data.chunks_exact(p)) {
             *s = col.iter().map(|v| v * v).sum();
         }
+        // columns in descending norm order: about one sweep fewer to converge
+        for i in 0..k {
+            let mut best = i;
+            for c in i + 1..k {
+                if sigma[c] > sigma[best] {
+                    best = c;
+                }
+            }
+            if best != i {
+                sigma.swap_rows(i, best);
+                for r in 0..p {
+                    data.swap(i * p + r, best * p + r);
+                }
+                for r in 0..k {
+                    vdata.swap(i * k + r, best * k + r);
+                }
+            }
+        }
         let mut rotated = false;
         for j in 1..k {
             for i in 0..j {
