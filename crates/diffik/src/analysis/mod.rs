@@ -68,6 +68,7 @@
 
 mod explain;
 mod felt;
+mod gram;
 mod search;
 
 use std::sync::Arc;
@@ -80,6 +81,7 @@ use crate::linalg::{LinalgWorkspace, DEFAULT_RCOND};
 use crate::model::JointKind;
 use crate::statics::{Ellipsoid, NEAR_SINGULAR_RCOND};
 use crate::{Data, Model, Reference};
+use gram::GramSvd;
 
 pub use felt::{felt_singularity, FeltOptions, FeltSingularity};
 pub use search::{find_singularities, SearchOptions};
@@ -365,6 +367,11 @@ pub struct Analyzer {
     n: usize,
     jt: DMatrix<f64>,
     ws: LinalgWorkspace,
+    gram: GramSvd,
+    /// The last decomposition of [`Analyzer::analyze`]: k values, `m x k`, `n x k`.
+    sig: DVector<f64>,
+    uu: DMatrix<f64>,
+    vv: DMatrix<f64>,
     lin: Option<Part>,
     ang: Option<Part>,
     robot: Arc<str>,
@@ -392,7 +399,25 @@ impl Part {
         Some(Self { idx, rows: part_rows, j: DMatrix::zeros(m, n), ws: LinalgWorkspace::new(m, n) })
     }
 
-    fn report(&mut self, jt: &DMatrix<f64>, rcond: f64) -> Result<PartReport> {
+    fn report(&mut self, jt: &DMatrix<f64>, gram: &GramSvd, rcond: f64) -> Result<PartReport> {
+        // a 3-row part of a wide J: its Gram matrix is a block of J J^T
+        if let [a, b, c] = self.idx[..] {
+            let g = |x: usize, y: usize| gram.row_gram(x, y);
+            if let (Some(g00), Some(g11), Some(g22), Some(g01), Some(g02), Some(g12)) =
+                (g(a, a), g(b, b), g(c, c), g(a, b), g(a, c), g(b, c))
+            {
+                if let Some(s) = sym3_singular_values([g00, g11, g22, g01, g02, g12]) {
+                    let (rank, manipulability, condition_number) = summarise(&s, rcond);
+                    return Ok(PartReport {
+                        rows: self.rows.clone(),
+                        singular_values: s,
+                        rank,
+                        manipulability,
+                        condition_number,
+                    });
+                }
+            }
+        }
         for (r, &i) in self.idx.iter().enumerate() {
             self.j.row_mut(r).copy_from(&jt.row(i));
         }
@@ -419,7 +444,14 @@ fn gram_singular_values(j: &DMatrix<f64>) -> Option<DVector<f64>> {
         return None;
     }
     let g = |a: usize, b: usize| j.row(a).dot(&j.row(b));
-    let (a00, a11, a22, a01, a02, a12) = (g(0, 0), g(1, 1), g(2, 2), g(0, 1), g(0, 2), g(1, 2));
+    sym3_singular_values([g(0, 0), g(1, 1), g(2, 2), g(0, 1), g(0, 2), g(1, 2)])
+}
+
+/// Square roots of the eigenvalues of the symmetric 3x3 Gram matrix
+/// `[a00, a11, a22, a01, a02, a12]`, descending; None when
+/// `sigma_min < 1e-4 sigma_max` (see [`gram_singular_values`]).
+fn sym3_singular_values(gram: [f64; 6]) -> Option<DVector<f64>> {
+    let [a00, a11, a22, a01, a02, a12] = gram;
     let p1 = a01 * a01 + a02 * a02 + a12 * a12;
     let mut e = if p1 == 0.0 {
         [a00, a11, a22]
@@ -559,6 +591,8 @@ impl Analyzer {
             let (rank, _, _) = summarise(ws.singular_values(), 1e-8);
             generic_rank = generic_rank.max(rank);
         }
+        let k = m.min(n);
+        let (gram, sig, uu, vv) = (GramSvd::new(m, n), DVector::zeros(k), DMatrix::zeros(m, k), DMatrix::zeros(n, k));
         let lin = Part::new(&rows, |r| r < 3, n);
         let ang = Part::new(&rows, |r| r >= 3, n);
         Ok(Self {
@@ -571,6 +605,10 @@ impl Analyzer {
             n,
             jt,
             ws,
+            gram,
+            sig,
+            uu,
+            vv,
             lin,
             ang,
             robot: Arc::from(model.name()),
@@ -645,19 +683,47 @@ impl Analyzer {
         Ok(&self.jt)
     }
 
+    /// Decomposes `J_t(q)` into `sig`, `uu`, `vv`: through the Gram matrix
+    /// when well conditioned, else the one-sided Jacobi SVD (completed to
+    /// orthonormal singular vectors).
+    fn decompose_report(&mut self, model: &Model, data: &mut Data, q: &[f64]) -> Result<()> {
+        if model.nq() != self.nq || model.name() != &*self.robot {
+            return Err(Error::invalid(
+                "model",
+                format!(
+                    "this analyzer was made for {} ({} joints); make one for {}",
+                    self.robot,
+                    self.nq,
+                    model.name()
+                ),
+            ));
+        }
+        let j = model.jacobian(data, q, Reference::World)?;
+        for (i, &r) in self.rows.iter().enumerate() {
+            self.jt.row_mut(i).copy_from(&j.row(r));
+        }
+        if self.gram.svd(&self.jt, &mut self.sig, &mut self.uu, &mut self.vv) {
+            return Ok(());
+        }
+        self.ws.svd(&self.jt)?;
+        self.sig.copy_from(self.ws.singular_values());
+        self.uu.copy_from(self.ws.left_singular_vectors());
+        self.vv.copy_from(self.ws.right_singular_vectors());
+        complete_orthonormal(&mut self.uu);
+        complete_orthonormal(&mut self.vv);
+        Ok(())
+    }
+
     /// Analyses the task Jacobian of `model` at `q` (nq values, rad or m).
     pub fn analyze(&mut self, model: &Model, data: &mut Data, q: &[f64]) -> Result<Report> {
-        self.decompose(model, data, q)?;
+        self.decompose_report(model, data, q)?;
         let (m_task, n) = (self.task_rows.len(), self.n);
         let rcond = self.options.rcond;
-        let s = self.ws.singular_values().clone();
+        let s = self.sig.clone();
         let k = s.len();
         let (rank, manipulability, condition_number) = summarise(&s, rcond);
         let smax = s.iter().copied().fold(0.0, f64::max);
-        let mut u = self.ws.left_singular_vectors().clone();
-        let mut v = self.ws.right_singular_vectors().clone();
-        complete_orthonormal(&mut u);
-        complete_orthonormal(&mut v);
+        let (u, v) = (&self.uu, &self.vv);
 
         // axes in the task's rows
         let mut axes = DMatrix::zeros(m_task, k);
@@ -683,11 +749,11 @@ impl Analyzer {
         }
 
         let translational = match self.lin.as_mut() {
-            Some(p) => Some(p.report(&self.jt, rcond)?),
+            Some(p) => Some(p.report(&self.jt, &self.gram, rcond)?),
             None => None,
         };
         let rotational = match self.ang.as_mut() {
-            Some(p) => Some(p.report(&self.jt, rcond)?),
+            Some(p) => Some(p.report(&self.jt, &self.gram, rcond)?),
             None => None,
         };
 
