@@ -85,7 +85,7 @@ impl GramSvd {
         self.order[..k].sort_by(|&x, &y| a[y * k + y].total_cmp(&a[x * k + x]));
         let lmax = a[self.order[0] * k + self.order[0]];
         let lmin = a[self.order[k - 1] * k + self.order[k - 1]];
-        if !(lmax > 0.0) || lmin < GRAM_MIN_RATIO * GRAM_MIN_RATIO * lmax {
+        if lmax.is_nan() || lmax <= 0.0 || lmin < GRAM_MIN_RATIO * GRAM_MIN_RATIO * lmax {
             return false;
         }
         self.rows_gram = wide;
