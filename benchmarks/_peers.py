@@ -345,6 +345,74 @@ def kdl_solvers(ref: Reference, joint_names: list[str], fk_check, budget: float,
     ]
 
 
+# --- ikpy ----------------------------------------------------------------------------------------
+
+
+def chain_urdf(ref: Reference) -> tuple[str, str]:
+    """A URDF holding only the chain base -> tip (its links without geometry and its joints), so that a
+    loader that follows the first child at each link (ikpy) builds exactly this chain. Returns
+    (path of the temporary file, root link)."""
+    joints = chain_joints(ref.path, ref.base, ref.tip)
+    root = ET.Element("robot", name="chain")
+    links = [joints[0].find("parent").get("link")] + [j.find("child").get("link") for j in joints]
+    for name in links:
+        ET.SubElement(root, "link", name=name)
+    for j in joints:
+        root.append(j)
+    fd, out = tempfile.mkstemp(suffix=".urdf", prefix="diffik_bench_chain_")
+    with os.fdopen(fd, "w") as f:
+        f.write(ET.tostring(root, encoding="unicode"))
+    return out, links[0]
+
+
+def ikpy_solver(ref: Reference, joint_names: list[str], fk_check):
+    """ikpy's ``Chain.inverse_kinematics_frame`` (scipy least squares within the joint bounds, its
+    defaults, full orientation), one attempt per call. Returns (solve, label) or None."""
+    try:
+        import warnings
+
+        import ikpy
+        import ikpy.chain
+    except ImportError:
+        print("# ikpy is not installed (pip install ikpy); skipped")
+        return None
+    path, root = chain_urdf(ref)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        probe = ikpy.chain.Chain.from_urdf_file(path, base_elements=[root])
+        mask = [link.joint_type in ("revolute", "prismatic", "continuous") for link in probe.links]
+        chain = ikpy.chain.Chain.from_urdf_file(path, base_elements=[root], active_links_mask=mask)
+    os.unlink(path)
+    names = [link.name for link, m in zip(chain.links, mask, strict=True) if m]
+    if names != list(joint_names):
+        print(f"# ikpy chain joints {names} differ from diffik's {joint_names}; skipped")
+        return None
+    idx = np.flatnonzero(mask)
+    full = np.zeros(len(chain.links))
+
+    def expand(q):
+        f = full.copy()
+        f[idx] = q
+        return f
+
+    rng = np.random.default_rng(99)
+    worst = max(
+        float(np.abs(chain.forward_kinematics(expand(q)) - fk_check(q)).max())
+        for q in uniform(np.full(len(idx), -np.pi), np.full(len(idx), np.pi), 20, rng)
+    )
+    if worst > 1e-9:
+        print(f"# ikpy FK differs from Pinocchio's by {worst:.2e} on {ref.name}; skipped")
+        return None
+
+    def solve(target: np.ndarray, q0: np.ndarray):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sol = chain.inverse_kinematics_frame(target, initial_position=expand(q0), orientation_mode="all")
+        return np.asarray(sol, dtype=float)[idx]
+
+    return solve, f"ikpy {ikpy.__version__} (scipy least squares, one attempt), FK agrees to {worst:.0e}"
+
+
 # --- Pinocchio: the documented CLIK/DLS loop ---------------------------------------------------
 
 

@@ -11,8 +11,8 @@ own FK on the other built-ins, which have no URDF). Times are per single
 Python call, failures included; the batch is one ``dk.ik(robot, targets, q0s)`` call.
 
 Peers on the URDF robots: the Robotics Toolbox's ``ik_LM`` (C++, tol 1e-12), KDL's NR_JL and LMA with
-random restarts (python3-pykdl), and Pinocchio's documented DLS loop (on a subset, ``--pin-n``: it is
-a Python loop). ``speed-up`` is peer time / diffik time (> 1: diffik is faster).
+random restarts (python3-pykdl), Pinocchio's documented DLS loop and ikpy (each on a subset,
+``--pin-n`` and ``--ikpy-n``: they are Python loops). ``speed-up`` is peer time / diffik time (> 1: diffik is faster).
 """
 
 from __future__ import annotations
@@ -157,6 +157,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="200 targets, 50 for the Pinocchio loop")
     ap.add_argument("--robots", default=None, help="comma-separated subset: panda,ur5,iiwa and built-in names")
     ap.add_argument("--pin-n", type=int, default=500, help="targets for the Pinocchio Python loop (default 500)")
+    ap.add_argument("--ikpy-n", type=int, default=300, help="targets for ikpy, a Python solver (default 300)")
     ap.add_argument("--kdl-budget", type=float, default=0.005, help="KDL restart budget per call, s (default 5 ms)")
     ap.add_argument("--no-peers", action="store_true", help="diffik only")
     ap.add_argument("--no-builtins", action="store_true", help="only the URDF robots")
@@ -168,6 +169,7 @@ def main() -> None:
     if args.quick:
         args.n = min(args.n, 200)
         args.pin_n = min(args.pin_n, 50)
+        args.ikpy_n = min(args.ikpy_n, 50)
     wanted = set(args.robots.split(",")) if args.robots else None
     args.check_label = {}
 
@@ -200,6 +202,9 @@ def main() -> None:
                 peers.append((label, solve, args.n))
             solve, label = _peers.pinocchio_dls(pfk)
             peers.append((label, solve, args.pin_n))
+            r = _peers.ikpy_solver(ref, robot.joint_names, pfk.fk)
+            if r:
+                peers.append((r[1], r[0], args.ikpy_n))
             for label, _, _ in peers:
                 print(f"# peer: {label}")
         results.append(bench_robot(name, robot, pfk.fk_many, lower, upper, args, peers, rng))
