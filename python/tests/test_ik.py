@@ -200,6 +200,38 @@ def test_batch_independent_of_thread_count():
     assert outs[0] == outs[1] and len(outs[0]) == 64 * 7 * 16
 
 
+@pytest.mark.parametrize("batched", [False, True])
+def test_gil_is_released_during_solves(batched):
+    """Another Python thread runs while a solve is in Rust. The switch interval is raised so that,
+    were the GIL held, the main thread could not run at all during the call (a C loop that holds the
+    GIL, ``sum(range(3_000_000))``, gives 0 here; a solve about a million)."""
+    import threading
+
+    robot = dk.robots.planar2()
+    far = np.eye(4)
+    far[0, 3] = 5.0  # unreachable: the solve runs until max_time
+    target = np.stack([far, far]) if batched else far
+    counter = [0]
+    seen = {}
+
+    def work():
+        before = counter[0]
+        dk.ik(robot, target, task="position", max_restarts=10**9, max_time=0.05)
+        seen["during"] = counter[0] - before
+
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(0.5)
+    try:
+        t = threading.Thread(target=work)
+        t.start()
+        while t.is_alive():
+            counter[0] += 1
+        t.join()
+    finally:
+        sys.setswitchinterval(old)
+    assert seen["during"] > 1000
+
+
 def test_empty_batch():
     robot = dk.robots.panda()
     res = dk.ik(robot, np.zeros((0, 4, 4)))
