@@ -35,8 +35,10 @@ const STALL_ATTEMPTS: usize = 20;
 /// Most polishing steps after convergence.
 const POLISH_STEPS: usize = 2;
 
-/// Polishing stops below this error energy (an error near 1e-12).
-const POLISHED_ENERGY: f64 = 1e-24;
+/// Polishing stops below this error energy (an error near 1e-9, a
+/// thousandth of the default tolerances; one step from the tolerance gets
+/// there nearly always).
+const POLISHED_ENERGY: f64 = 1e-18;
 
 /// With stall detection on, this many rejected Levenberg-Marquardt steps in
 /// a row (the damping grown by `8^5`) end the attempt as stalled.
