@@ -222,6 +222,28 @@ fn batches_equal_single_solves_whatever_the_thread_count() {
 }
 
 #[test]
+fn alternating_models_on_one_thread_give_the_results_of_a_fresh_thread() {
+    // Single solves reuse the thread's workspace across models of the same size.
+    let panda = robots::panda().unwrap();
+    let iiwa = robots::iiwa14().unwrap();
+    let mut rng = Rng::new(SEED);
+    let mut problems = Vec::new();
+    for model in [&panda, &iiwa, &panda, &iiwa] {
+        let mut data = model.data();
+        let target = model.fk(&mut data, &random_q(model, &mut rng)).unwrap();
+        problems.push((target, random_q(model, &mut rng)));
+    }
+    let models = [&panda, &iiwa, &panda, &iiwa];
+    let here: Vec<IkResult> =
+        models.iter().zip(&problems).map(|(m, (t, q0))| m.ik(t, Some(q0), &options()).unwrap()).collect();
+    for (i, (m, (t, q0))) in models.iter().zip(&problems).enumerate() {
+        let fresh = std::thread::scope(|s| s.spawn(|| m.ik(t, Some(q0), &options()).unwrap()).join().unwrap());
+        assert!(same(&here[i], &fresh), "problem {i}");
+        assert!(fresh.success);
+    }
+}
+
+#[test]
 fn prefer_nearest_returns_the_converged_solution_closest_to_q0() {
     // UR5: isolated solutions (up to eight, and whole-turn shifts of the
     // joints with +-2 pi ranges), so the nearest one is well defined.
