@@ -536,10 +536,48 @@ pub fn complete_orthonormal(u: &mut DMatrix<f64>) {
     }
 }
 
+/// A hash of everything the world Jacobian of the tip depends on: joint
+/// kinds, axes and placements, and the tip frame.
+fn fingerprint(model: &Model) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    let mut put = |x: f64| x.to_bits().hash(&mut h);
+    let pose = |t: &crate::SE3, put: &mut dyn FnMut(f64)| {
+        t.rotation.iter().chain(t.translation.iter()).for_each(|&x| put(x));
+    };
+    for (j, p) in model.joints.iter().zip(&model.placements) {
+        match j.kind {
+            JointKind::Revolute => put(1.0),
+            JointKind::Continuous => put(2.0),
+            JointKind::Prismatic => put(3.0),
+            JointKind::Helical { pitch } => {
+                put(4.0);
+                put(pitch);
+            }
+        }
+        pose(p, &mut put);
+    }
+    let tip = model.frame(model.tip());
+    put(tip.parent_joint.map_or(-1.0, |j| j as f64));
+    pose(&tip.offset, &mut put);
+    drop(put);
+    model.nq().hash(&mut h);
+    h.finish()
+}
+
+/// Rows and generic rank per (model fingerprint, task mask), so that making
+/// an analyzer again for the same robot and task skips the sampling.
+type StructureEntry = (u64, [bool; 6], Vec<usize>, usize);
+static STRUCTURE: std::sync::Mutex<Vec<StructureEntry>> = std::sync::Mutex::new(Vec::new());
+const STRUCTURE_CAPACITY: usize = 64;
+
 impl Analyzer {
     /// An analyzer of `task` on `model`, with `options`. Samples a few
     /// configurations (fixed seed) to find the task rows the robot can move
-    /// and the generic rank; the error says when it can move none.
+    /// and the generic rank — once per robot and task: the result is kept in
+    /// a small process-wide table keyed by a hash of the kinematics — and
+    /// makes the workspaces. The error says when the robot can move none of
+    /// the task's rows.
     pub fn new(model: &Model, task: Task, options: AnalysisOptions) -> Result<Self> {
         options.check()?;
         let task_rows = task.rows();
@@ -550,7 +588,29 @@ impl Analyzer {
         if n == 0 {
             return Err(Error::invalid("model", "it has no joints, so there is no Jacobian to analyse"));
         }
-        let nq = model.nq();
+        let key = (fingerprint(model), task.mask());
+        let known =
+            STRUCTURE.lock().ok().and_then(|t| t.iter().find(|e| (e.0, e.1) == key).map(|e| (e.2.clone(), e.3)));
+        let (rows, generic_rank) = match known {
+            Some(found) => found,
+            None => {
+                let found = Self::structure(model, task, &task_rows)?;
+                if let Ok(mut t) = STRUCTURE.lock() {
+                    if t.len() >= STRUCTURE_CAPACITY {
+                        t.remove(0);
+                    }
+                    t.push((key.0, key.1, found.0.clone(), found.1));
+                }
+                found
+            }
+        };
+        Ok(Self::with_structure(model, task, options, task_rows, rows, generic_rank))
+    }
+
+    /// The task rows `model` can move (zero rows at every sampled
+    /// configuration dropped) and the generic rank.
+    fn structure(model: &Model, task: Task, task_rows: &[usize]) -> Result<(Vec<usize>, usize)> {
+        let (n, nq) = (model.nv(), model.nq());
         let mut data = model.data();
         let mut samples = model.random_configurations(GENERIC_SAMPLES, GENERIC_SEED);
         samples.extend(model.neutral());
@@ -578,7 +638,6 @@ impl Analyzer {
                 ),
             ));
         }
-        let row_in_task = rows.iter().filter_map(|r| task_rows.iter().position(|t| t == r)).collect();
         let m = rows.len();
         let mut jt = DMatrix::zeros(m, n);
         let mut ws = LinalgWorkspace::new(m, n);
@@ -591,11 +650,26 @@ impl Analyzer {
             let (rank, _, _) = summarise(ws.singular_values(), 1e-8);
             generic_rank = generic_rank.max(rank);
         }
+        Ok((rows, generic_rank))
+    }
+
+    fn with_structure(
+        model: &Model,
+        task: Task,
+        options: AnalysisOptions,
+        task_rows: Vec<usize>,
+        rows: Vec<usize>,
+        generic_rank: usize,
+    ) -> Self {
+        let (n, nq) = (model.nv(), model.nq());
+        let row_in_task = rows.iter().filter_map(|r| task_rows.iter().position(|t| t == r)).collect();
+        let m = rows.len();
+        let (jt, ws) = (DMatrix::zeros(m, n), LinalgWorkspace::new(m, n));
         let k = m.min(n);
         let (gram, sig, uu, vv) = (GramSvd::new(m, n), DVector::zeros(k), DMatrix::zeros(m, k), DMatrix::zeros(n, k));
         let lin = Part::new(&rows, |r| r < 3, n);
         let ang = Part::new(&rows, |r| r >= 3, n);
-        Ok(Self {
+        Self {
             task,
             options,
             rows,
@@ -614,7 +688,7 @@ impl Analyzer {
             robot: Arc::from(model.name()),
             joint_names: Arc::from(model.joint_names()),
             nq,
-        })
+        }
     }
 
     /// The task.
