@@ -541,26 +541,23 @@ pub fn complete_orthonormal(u: &mut DMatrix<f64>) {
 fn fingerprint(model: &Model) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
-    let mut put = |x: f64| x.to_bits().hash(&mut h);
-    let pose = |t: &crate::SE3, put: &mut dyn FnMut(f64)| {
-        t.rotation.iter().chain(t.translation.iter()).for_each(|&x| put(x));
+    let mut bits: Vec<u64> = Vec::with_capacity(14 * (model.nq() + 1) + 2);
+    let pose = |t: &crate::SE3, bits: &mut Vec<u64>| {
+        bits.extend(t.rotation.iter().chain(t.translation.iter()).map(|x| x.to_bits()));
     };
     for (j, p) in model.joints.iter().zip(&model.placements) {
         match j.kind {
-            JointKind::Revolute => put(1.0),
-            JointKind::Continuous => put(2.0),
-            JointKind::Prismatic => put(3.0),
-            JointKind::Helical { pitch } => {
-                put(4.0);
-                put(pitch);
-            }
+            JointKind::Revolute => bits.push(1),
+            JointKind::Continuous => bits.push(2),
+            JointKind::Prismatic => bits.push(3),
+            JointKind::Helical { pitch } => bits.extend([4, pitch.to_bits()]),
         }
-        pose(p, &mut put);
+        pose(p, &mut bits);
     }
     let tip = model.frame(model.tip());
-    put(tip.parent_joint.map_or(-1.0, |j| j as f64));
-    pose(&tip.offset, &mut put);
-    drop(put);
+    bits.push(tip.parent_joint.map_or(u64::MAX, |j| j as u64));
+    pose(&tip.offset, &mut bits);
+    bits.hash(&mut h);
     model.nq().hash(&mut h);
     h.finish()
 }
