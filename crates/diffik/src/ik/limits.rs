@@ -75,7 +75,9 @@ pub(crate) fn bound(j: &Joint) -> Bound {
     let default = if j.kind.is_angular() { PI } else { 1.0 };
     let lo = if j.lower.is_finite() { j.lower } else { -default };
     let hi = if j.upper.is_finite() { j.upper } else { default };
-    let periodic = !wraps && j.kind.is_angular() && j.upper - j.lower >= TAU;
+    // Not a helical joint: a whole turn of it moves the tip along its axis.
+    let rotates = matches!(j.kind, JointKind::Revolute | JointKind::Continuous);
+    let periodic = !wraps && rotates && j.upper - j.lower >= TAU;
     Bound { lower: j.lower, upper: j.upper, wraps, periodic, sample: (lo, hi) }
 }
 
@@ -131,4 +133,61 @@ pub(crate) fn check_q0(model: &Model, bounds: &[Bound], q0: &[f64], what: &str) 
         out.push(b.project(v));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+    use super::*;
+
+    fn joint(kind: JointKind, lower: f64, upper: f64) -> Joint {
+        Joint {
+            name: "j".into(),
+            child_link: "l".into(),
+            kind,
+            axis: nalgebra::Vector3::z(),
+            lower,
+            upper,
+            velocity: f64::INFINITY,
+            effort: f64::INFINITY,
+        }
+    }
+
+    #[test]
+    fn projection_clamps_wraps_and_shifts_whole_turns() {
+        let clamp = bound(&joint(JointKind::Revolute, -1.0, 2.0));
+        assert!(clamp.blocks());
+        assert_eq!((clamp.project(-3.0), clamp.project(0.5), clamp.project(9.0)), (-1.0, 0.5, 2.0));
+        let wrap = bound(&joint(JointKind::Continuous, f64::NEG_INFINITY, f64::INFINITY));
+        assert!(wrap.wraps && !wrap.blocks());
+        assert!((wrap.project(7.0) - (7.0 - TAU)).abs() < 1e-15);
+        assert!((wrap.project(-4.0) - (-4.0 + TAU)).abs() < 1e-15);
+        let turn = bound(&joint(JointKind::Revolute, -TAU, TAU));
+        assert!(turn.periodic && !turn.blocks());
+        for v in [7.0, 20.0, -7.0, -20.0] {
+            let p = turn.project(v);
+            assert!((-TAU..=TAU).contains(&p), "{v} -> {p}");
+            let turns = (p - v) / TAU;
+            assert!((turns - turns.round()).abs() < 1e-12, "{v} -> {p} is not a whole-turn shift");
+        }
+        // A helical joint's whole turn is not the same pose: clamped.
+        let screw = bound(&joint(JointKind::Helical { pitch: 0.1 }, -10.0, 10.0));
+        assert!(!screw.periodic && screw.blocks());
+        assert_eq!(screw.project(12.0), 10.0);
+        // Unlimited prismatic joints never block; restarts sample [-1, 1].
+        let slide = bound(&joint(JointKind::Prismatic, f64::NEG_INFINITY, f64::INFINITY));
+        assert_eq!(slide.project(123.0), 123.0);
+        assert_eq!(slide.sample, (-1.0, 1.0));
+    }
+
+    #[test]
+    fn wrap_angle_is_within_minus_pi_pi() {
+        for k in -50..50 {
+            let v = 0.37 * k as f64;
+            let w = wrap_angle(v);
+            assert!((-PI..=PI).contains(&w));
+            assert!(((w - v) / TAU - ((w - v) / TAU).round()).abs() < 1e-12);
+        }
+    }
 }
