@@ -191,12 +191,17 @@ fn not_converging_is_a_status_not_an_error() {
     assert_eq!(r.restarts, 3);
     assert!(r.q.iter().all(|v| v.is_finite()) && model.within_limits(&r.q));
     assert!(r.position_error > 1.0 && r.position_error.is_finite());
+    // Absurdly far: still a status, with finite numbers.
+    let absurd = SE3::from_translation(Vector3::new(1e200, -1e200, 1e200));
+    for method in [IkMethod::LevenbergMarquardt, IkMethod::Newton, IkMethod::Transpose] {
+        let o = IkOptions { max_restarts: 1, max_time: None, max_iterations: 50, ..IkOptions::for_method(method) };
+        let r = model.ik(&absurd, None, &o).unwrap();
+        assert!(!r.success && r.q.iter().all(|v| v.is_finite()) && model.within_limits(&r.q), "{r:?}");
+        assert!(r.position_error.is_finite() && r.rotation_error.is_finite(), "{r:?}");
+    }
     // A time budget that runs out is a status too.
-    let hurried = IkOptions {
-        max_time: Some(std::time::Duration::from_nanos(1)),
-        max_restarts: 1000,
-        ..IkOptions::default()
-    };
+    let hurried =
+        IkOptions { max_time: Some(std::time::Duration::from_nanos(1)), max_restarts: 1000, ..IkOptions::default() };
     let r = model.ik(&far, None, &hurried).unwrap();
     assert_eq!(r.status, IkStatus::Timeout);
     assert!(r.restarts < 1000);

@@ -98,7 +98,14 @@ impl Task {
                 }
             }
         }
-        Evaluation { e, energy: 0.5 * e.norm_squared(), position_error: pos2.sqrt(), rotation_error: rot2.sqrt(), phi }
+        let position_error = if pos2.is_finite() {
+            pos2.sqrt()
+        } else {
+            // Squares beyond the range of f64: the norm, scaled (targets ~1e200 m away).
+            let mask = [self.selected[0], self.selected[1], self.selected[2]];
+            scaled_norm(&[p.x, p.y, p.z], &mask)
+        };
+        Evaluation { e, energy: 0.5 * e.norm_squared(), position_error, rotation_error: rot2.sqrt(), phi }
     }
 
     /// Within [`NEAR_FACTOR`] times the tolerances: close enough that a
@@ -142,6 +149,15 @@ impl Task {
             }
         }
     }
+}
+
+/// Norm of the selected components without overflow: `m |x / m|`, `m = max |x_i|`.
+fn scaled_norm(x: &[f64; 3], selected: &[bool; 3]) -> f64 {
+    let m = x.iter().zip(selected).filter(|(_, s)| **s).fold(0.0_f64, |m, (v, _)| m.max(v.abs()));
+    if m == 0.0 || !m.is_finite() {
+        return m;
+    }
+    m * x.iter().zip(selected).filter(|(_, s)| **s).map(|(v, _)| (v / m).powi(2)).sum::<f64>().sqrt()
 }
 
 /// The inverse right Jacobian of SO(3), `J_r^-1(phi) = I + [phi]/2 +
