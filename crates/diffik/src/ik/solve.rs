@@ -373,6 +373,9 @@ impl<'a> Solver<'a> {
         let mut ev = self.evaluate(ws, task, false);
         Self::remember_best(ws, &ev);
         if task.converged(&ev) {
+            if o.polish {
+                self.polish(ws, task, &mut ev);
+            }
             return Attempt { status: IkStatus::Converged, iterations: 0, evaluation: ev };
         }
         self.jacobian(ws, task, &ev);
