@@ -289,7 +289,7 @@ class Report:
 
 def _analysis_analyze(
     model: Model, q: ArrayLike, task: str | ArrayLike | None, rcond: float | None, near: float | None
-) -> Report | list[Report]: ...
+) -> Report | dict: ...
 def _analysis_find_singularities(
     model: Model,
     task: str | ArrayLike | None = None,

@@ -58,30 +58,50 @@ class BatchReport:
     Arrays: ``q`` (N, n), ``singular_values`` (N, k), ``rank``, ``generic_rank``, ``manipulability``,
     ``condition_number``, ``singular``, ``near_singular`` (N,). Lists of N: ``kind``, ``name``,
     ``posture``, ``lost_directions`` ((m_task, d_i) arrays), ``lost_singular_values``,
-    ``dependent_joints`` ((n, d_i) arrays), ``translational``, ``rotational``. ``reports`` holds the
-    single :class:`Report` objects; ``explain()`` gives one text per configuration.
+    ``dependent_joints`` ((n, d_i) arrays), ``translational``, ``rotational`` (the lists whose items vary
+    in size are built on first access). ``reports`` holds the single :class:`Report` objects;
+    ``explain()`` gives one text per configuration.
     """
 
-    def __init__(self, reports: list[Report], nq: int):
-        self.reports = reports
-        n = len(reports)
-        self.q = np.array([r.q for r in reports]).reshape(n, nq)
-        k = len(reports[0].singular_values) if reports else 0
-        self.singular_values = np.array([r.singular_values for r in reports]).reshape(n, k)
-        self.rank = np.array([r.rank for r in reports], dtype=np.int64)
-        self.generic_rank = np.array([r.generic_rank for r in reports], dtype=np.int64)
-        self.manipulability = np.array([r.manipulability for r in reports], dtype=np.float64)
-        self.condition_number = np.array([r.condition_number for r in reports], dtype=np.float64)
-        self.singular = np.array([r.singular for r in reports], dtype=bool)
-        self.near_singular = np.array([r.near_singular for r in reports], dtype=bool)
-        self.kind = [r.kind for r in reports]
-        self.name = [r.name for r in reports]
-        self.posture = [r.posture for r in reports]
-        self.lost_directions = [r.lost_directions for r in reports]
-        self.lost_singular_values = [r.lost_singular_values for r in reports]
-        self.dependent_joints = [r.dependent_joints for r in reports]
-        self.translational = [r.translational for r in reports]
-        self.rotational = [r.rotational for r in reports]
+    def __init__(self, fields: dict):
+        self.reports: list[Report] = fields["reports"]
+        self.q = fields["q"]
+        self.singular_values = fields["singular_values"]
+        self.rank = np.asarray(fields["rank"], dtype=np.int64)
+        self.generic_rank = np.asarray(fields["generic_rank"], dtype=np.int64)
+        self.manipulability = fields["manipulability"]
+        self.condition_number = fields["condition_number"]
+        self.singular = np.asarray(fields["singular"], dtype=bool)
+        self.near_singular = np.asarray(fields["near_singular"], dtype=bool)
+        self.kind: list[str] = fields["kind"]
+        self.name: list[str | None] = fields["name"]
+
+    def _each(self, attr: str) -> list:
+        return [getattr(r, attr) for r in self.reports]
+
+    @property
+    def posture(self) -> list[str | None]:
+        return self._each("posture")
+
+    @property
+    def lost_directions(self) -> list[np.ndarray]:
+        return self._each("lost_directions")
+
+    @property
+    def lost_singular_values(self) -> list[np.ndarray]:
+        return self._each("lost_singular_values")
+
+    @property
+    def dependent_joints(self) -> list[np.ndarray]:
+        return self._each("dependent_joints")
+
+    @property
+    def translational(self) -> list[dict | None]:
+        return self._each("translational")
+
+    @property
+    def rotational(self) -> list[dict | None]:
+        return self._each("rotational")
 
     def __len__(self) -> int:
         return len(self.reports)
@@ -107,8 +127,8 @@ def analyze(robot, q, task="full", rcond: float | None = None, near: float | Non
     over the cores with the GIL released. Bad input raises a :class:`~diffik.DiffikError` subclass.
     """
     out = _analyze(robot, q, task, rcond, near)
-    if isinstance(out, list):
-        return BatchReport(out, robot.nq)
+    if isinstance(out, dict):
+        return BatchReport(out)
     return out
 
 

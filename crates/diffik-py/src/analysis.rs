@@ -8,7 +8,9 @@ use diffik::analysis::{
     SearchOptions, Task,
 };
 use diffik::statics::Ellipsoid;
-use diffik::{Error, Report};
+use std::sync::{Arc, Mutex};
+
+use diffik::{Error, Model, Report};
 use nalgebra::{DMatrix, DVector};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -226,17 +228,68 @@ pub(crate) fn analyze<'py>(
     match batch {
         None => {
             robot.check_configuration(&qs).py(py)?;
-            let report = model.with_data(|data| {
-                py.detach(|| Analyzer::new(&robot, task, opts).and_then(|mut a| a.analyze(&robot, data, &qs)))
-            });
+            let report = model.with_data(|data| py.detach(|| analyze_one(&robot, task, opts, data, &qs)));
             Ok(Py::new(py, PyReport { inner: report.py(py)? })?.into_any())
         }
-        Some(_) => {
+        Some(count) => {
             let reports = py.detach(|| robot.analyze_batch(&qs, task, opts)).py(py)?;
+            let out = stacked(py, &reports, count, robot.nq())?;
             let list: Vec<PyReport> = reports.into_iter().map(|inner| PyReport { inner }).collect();
-            Ok(list.into_pyobject(py)?.into_any().unbind())
+            out.set_item("reports", list)?;
+            Ok(out.into_any().unbind())
         }
     }
+}
+
+/// The analyzer of the last single call, reused when the next one has the
+/// same model, task and options (a single call then costs the analysis).
+type LastAnalyzer = (Arc<Model>, Task, AnalysisOptions, Analyzer);
+static LAST: Mutex<Option<LastAnalyzer>> = Mutex::new(None);
+
+fn analyze_one(
+    robot: &Arc<Model>,
+    task: Task,
+    opts: AnalysisOptions,
+    data: &mut diffik::Data,
+    q: &[f64],
+) -> diffik::Result<Report> {
+    if let Ok(mut last) = LAST.try_lock() {
+        match last.as_mut() {
+            Some((m, t, o, a)) if Arc::ptr_eq(m, robot) && *t == task && *o == opts => a.analyze(robot, data, q),
+            _ => {
+                let mut a = Analyzer::new(robot, task, opts)?;
+                let report = a.analyze(robot, data, q);
+                *last = Some((robot.clone(), task, opts, a));
+                report
+            }
+        }
+    } else {
+        Analyzer::new(robot, task, opts)?.analyze(robot, data, q)
+    }
+}
+
+/// The fixed-size fields of a batch, stacked: arrays with a leading N.
+fn stacked<'py>(py: Python<'py>, reports: &[Report], count: usize, nq: usize) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let k = reports.first().map_or(0, |r| r.singular_values.len());
+    let mut q = Vec::with_capacity(count * nq);
+    let mut s = Vec::with_capacity(count * k);
+    for r in reports {
+        q.extend_from_slice(r.q.as_slice());
+        s.extend_from_slice(r.singular_values.as_slice());
+    }
+    d.set_item("q", to_numpy(py, &[count, nq], q)?)?;
+    d.set_item("singular_values", to_numpy(py, &[count, k], s)?)?;
+    let f = |g: &dyn Fn(&Report) -> f64| reports.iter().map(g).collect::<Vec<f64>>();
+    d.set_item("manipulability", to_numpy(py, &[count], f(&|r| r.manipulability))?)?;
+    d.set_item("condition_number", to_numpy(py, &[count], f(&|r| r.condition_number))?)?;
+    d.set_item("rank", reports.iter().map(|r| r.rank).collect::<Vec<usize>>())?;
+    d.set_item("generic_rank", reports.iter().map(|r| r.generic_rank).collect::<Vec<usize>>())?;
+    d.set_item("singular", reports.iter().map(|r| r.singular).collect::<Vec<bool>>())?;
+    d.set_item("near_singular", reports.iter().map(|r| r.near_singular).collect::<Vec<bool>>())?;
+    d.set_item("kind", reports.iter().map(|r| r.kind.as_str()).collect::<Vec<&str>>())?;
+    d.set_item("name", reports.iter().map(|r| r.name).collect::<Vec<Option<&str>>>())?;
+    Ok(d)
 }
 
 /// Distinct singular poses: a list of reports, each with `.q` and `.name`.

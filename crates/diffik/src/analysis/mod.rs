@@ -101,6 +101,10 @@ pub const ROW_NAMES: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
 const GENERIC_SAMPLES: usize = 8;
 const GENERIC_SEED: u64 = 0x5EED_A11A;
 
+/// Configurations per parallel task of [`Model::analyze_batch`], so that
+/// each task's workspace (a cloned analyzer) is made rarely.
+const BATCH_BLOCK: usize = 128;
+
 /// Which rows of the world Jacobian `[v; w]` are analysed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Task {
@@ -1042,6 +1046,7 @@ impl Model {
             return qs.chunks(nq).map(|q| a.analyze(self, &mut data, q)).collect();
         }
         qs.par_chunks(nq)
+            .with_min_len(BATCH_BLOCK)
             .map_init(|| (analyzer.clone(), self.data()), |(a, data), q| a.analyze(self, data, q))
             .collect()
     }
