@@ -118,16 +118,44 @@ pub fn tip_wrench<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
     near_rcond: f64,
 ) -> Result<TipWrench> {
     let (m, n) = j.shape();
+    let mut ws = LinalgWorkspace::new(m, n);
+    let mut out = TipWrench {
+        wrench: DVector::zeros(m),
+        residual: DVector::zeros(n),
+        singular_values: DVector::zeros(m.min(n)),
+        force_gain: 0.0,
+        near_singular: false,
+    };
+    tip_wrench_into(&mut ws, j, tau, solver, near_rcond, &mut out)?;
+    Ok(out)
+}
+
+/// [`tip_wrench`] without allocating: `ws` is a workspace for `m x n`
+/// matrices and `out` a result whose vectors have `m`, `n` and `min(m, n)`
+/// entries (e.g. from a previous call); both are overwritten.
+pub fn tip_wrench_into<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    ws: &mut LinalgWorkspace,
+    j: &Matrix<f64, R, C, S>,
+    tau: &[f64],
+    solver: WrenchSolver,
+    near_rcond: f64,
+    out: &mut TipWrench,
+) -> Result<()> {
+    let (m, n) = j.shape();
     check_matrix("J", j)?;
     check_vector("torque entries (columns of J)", tau, n)?;
     check_near(near_rcond)?;
-    let mut ws = LinalgWorkspace::new(m, n);
-    ws.svd(j)?;
-    let s = ws.singular_values().clone();
-    let (u, v) = (ws.left_singular_vectors(), ws.right_singular_vectors());
-    let smax = s.iter().copied().fold(0.0, f64::max);
-    let smin = s.iter().copied().fold(f64::INFINITY, f64::min);
-    let gain: Box<dyn Fn(f64) -> f64> = match solver {
+    for (what, expected, got) in [
+        ("wrench entries of the output (rows of J)", m, out.wrench.len()),
+        ("residual entries of the output (columns of J)", n, out.residual.len()),
+        ("singular values of the output (min(m, n))", m.min(n), out.singular_values.len()),
+    ] {
+        if expected != got {
+            return Err(Error::SizeMismatch { what: what.into(), expected, got });
+        }
+    }
+    // (cut, lambda^2): singular values <= cut are dropped; lambda^2 > 0 damps
+    let (cut_rel, l2) = match solver {
         WrenchSolver::Pinv { rcond } => {
             if !(0.0..1.0).contains(&rcond) {
                 return Err(Error::invalid(
@@ -137,8 +165,7 @@ pub fn tip_wrench<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
                     ),
                 ));
             }
-            let cut = rcond * smax;
-            Box::new(move |x| if x > cut { 1.0 / x } else { 0.0 })
+            (rcond, 0.0)
         }
         WrenchSolver::Dls { damping } => {
             if !(damping.is_finite() && damping >= 0.0) {
@@ -147,39 +174,46 @@ pub fn tip_wrench<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
                     format!("expected a finite damping factor >= 0 (units of J's singular values), got {damping}"),
                 ));
             }
-            let l2 = damping * damping;
-            let cut = DEFAULT_RCOND * smax;
-            Box::new(move |x| {
-                if l2 > 0.0 {
-                    x / (x * x + l2)
-                } else if x > cut {
-                    1.0 / x
-                } else {
-                    0.0
-                }
-            })
+            (DEFAULT_RCOND, damping * damping)
         }
     };
-    let tau_v = DVector::from_column_slice(tau);
-    let mut w = DVector::zeros(m);
-    let mut force_gain = 0.0_f64;
+    ws.svd(j)?;
+    let s = ws.singular_values();
+    let (u, v) = (ws.left_singular_vectors(), ws.right_singular_vectors());
+    let smax = s.iter().copied().fold(0.0, f64::max);
+    let smin = s.iter().copied().fold(f64::INFINITY, f64::min);
+    let cut = cut_rel * smax;
+    let gain = |x: f64| {
+        if l2 > 0.0 {
+            x / (x * x + l2)
+        } else if x > cut {
+            1.0 / x
+        } else {
+            0.0
+        }
+    };
+    out.wrench.fill(0.0);
+    out.force_gain = 0.0;
     for i in 0..s.len() {
         let g = gain(s[i]);
-        force_gain = force_gain.max(g);
+        out.force_gain = out.force_gain.max(g);
         if g != 0.0 {
-            w.axpy(g * v.column(i).dot(&tau_v), &u.column(i), 1.0);
+            let coef = g * v.column(i).iter().zip(tau).map(|(a, b)| a * b).sum::<f64>();
+            out.wrench.axpy(coef, &u.column(i), 1.0);
         }
     }
-    if w.iter().any(|x| !x.is_finite()) {
+    if out.wrench.iter().any(|x| !x.is_finite()) {
         return Err(Error::Singular(
             "the tip wrench overflowed: J is singular to working precision; use a damping > 0 or increase rcond".into(),
         ));
     }
-    let mut jtw = vec![0.0; n];
-    joint_torques(j, w.as_slice(), &mut jtw)?;
-    let residual = DVector::from_iterator(n, tau.iter().zip(&jtw).map(|(a, b)| a - b));
-    let near_singular = s.is_empty() || smin <= near_rcond * smax;
-    Ok(TipWrench { wrench: w, residual, singular_values: s, force_gain, near_singular })
+    out.singular_values.copy_from(s);
+    joint_torques(j, out.wrench.as_slice(), out.residual.as_mut_slice())?;
+    for (r, t) in out.residual.iter_mut().zip(tau) {
+        *r = t - *r;
+    }
+    out.near_singular = s.is_empty() || smin <= near_rcond * smax;
+    Ok(())
 }
 
 fn check_near(near_rcond: f64) -> Result<()> {

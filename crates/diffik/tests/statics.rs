@@ -198,3 +198,32 @@ fn load_cell_on_link_two_gives_the_end_effector_wrench() {
         );
     }
 }
+
+#[test]
+fn tip_wrench_into_reuses_buffers_and_matches() {
+    let robot = robots::panda().unwrap();
+    let mut data = robot.data();
+    let mut ws = diffik::linalg::LinalgWorkspace::new(6, 7);
+    let mut out =
+        statics::tip_wrench(&DMatrix::<f64>::identity(6, 7), &[0.0; 7], WrenchSolver::default(), 0.01).unwrap();
+    let mut rng = Rng::new(SEED ^ 9);
+    for _ in 0..cases() {
+        let q = rng.vec(7, -2.0, 2.0);
+        let j = robot.jacobian(&mut data, &q, Reference::World).unwrap().clone();
+        let tau = rng.vec(7, -5.0, 5.0);
+        for solver in [WrenchSolver::default(), WrenchSolver::Dls { damping: 0.1 }] {
+            statics::tip_wrench_into(&mut ws, &j, &tau, solver, NEAR_SINGULAR_RCOND, &mut out).unwrap();
+            let fresh = statics::tip_wrench(&j, &tau, solver, NEAR_SINGULAR_RCOND).unwrap();
+            assert_eq!(out, fresh);
+            // least squares: the residual is orthogonal to the range of J^T
+            if solver == WrenchSolver::default() {
+                assert!((&j * &out.residual).norm() < 1e-9 * (1.0 + out.wrench.norm()));
+            }
+        }
+    }
+    let mut small =
+        statics::tip_wrench(&DMatrix::<f64>::identity(2, 2), &[0.0; 2], WrenchSolver::default(), 0.01).unwrap();
+    let j = robot.jacobian(&mut data, &robot.neutral(), Reference::World).unwrap().clone();
+    let e = statics::tip_wrench_into(&mut ws, &j, &[0.0; 7], WrenchSolver::default(), 0.01, &mut small).unwrap_err();
+    assert!(matches!(e, Error::SizeMismatch { expected: 6, got: 2, .. }), "{e}");
+}
