@@ -402,6 +402,74 @@ fn check_full_rank(j: &DMatrix<f64>, rcond: f64, form: &str) -> Result<()> {
 }
 
 // ---------------------------------------------------------------------------
+// Gram route: the pseudo-inverse of a well-conditioned wide J without an SVD
+
+/// Largest bound `b >= cond(J)^2` (see [`LinalgWorkspace::gram_route`]) at
+/// which the pseudo-inverse paths skip the SVD: `cond(J) <= 1e3`, i.e.
+/// `sigma_min >= 1e-3 sigma_max`, the criterion of the singularity analyser's
+/// Gram route, but proved by a bound rather than estimated.
+///
+/// Criterion and accuracy. For `m <= n` and full row rank,
+/// `J^+ = J^T (J J^T)^-1`. `J` is scaled by a power of two `c` (exact) so that
+/// `max |c J_ij|` is near 1, `G = c^2 J J^T` is formed and factored by
+/// Cholesky, `G = L L^T`, and
+///
+/// `cond(J)^2 <= b = trace(G) trace(G^-1) = ||c J||_F^2 ||L^-1||_F^2 <= k^2 cond(J)^2`
+///
+/// (`k = m`; both traces are sums of the k eigenvalues or their inverses). The
+/// route is taken when `b <= GRAM_MAX_COND2` and `rcond^2 b <= 1/2`: then
+/// `sigma_min / sigma_max >= 1 / sqrt(b) > rcond`, every singular value is kept,
+/// the rank is `m` and `J^+` is the right inverse. Rank decisions near `rcond`
+/// (and everything ill-conditioned, tall, empty, zero, or at extreme scales)
+/// go to the one-sided Jacobi SVD.
+///
+/// Squaring the matrix squares the condition number: the Cholesky factor is
+/// exact for `G + E` with `||E|| <~ k eps ||G||`, so `y = G^-1 x` and
+/// `q = J^T y` carry a relative error `<~ k eps cond(J)^2` (up to `1.3e-9` at
+/// `b = 1e6`, a thousand times the SVD's `eps cond(J)`). One step of iterative
+/// refinement, with the residual `x - J q` computed from `J` itself (not from
+/// `G`), multiplies that error by the same factor `||E G^-1|| <~ k eps cond(J)^2`:
+/// what is left is `O((k eps cond^2)^2) ~ 1e-18` plus the rounding of the
+/// residual, `O(eps cond(J))`, the order of the Jacobi SVD's own error. The
+/// solve costs two Cholesky solves and four `m x n` products instead of the
+/// SVD's sweeps.
+const GRAM_MAX_COND2: f64 = 1e6;
+
+/// A power of two `c` with `c * amax` within a factor `sqrt(2)` of 1
+/// (scaling by it is exact); `None` for zero, non-finite or extreme `amax`.
+fn pow2_scale(amax: f64) -> Option<f64> {
+    if !(amax > 0.0 && amax.is_finite()) {
+        return None;
+    }
+    let e = amax.log2().round();
+    if !(-1000.0..=1000.0).contains(&e) {
+        return None;
+    }
+    // biased exponent 1023 - e is in [23, 2023]: a normal number
+    Some(f64::from_bits(((1023 - e as i64) as u64) << 52))
+}
+
+/// `trace((L L^T)^-1) = ||L^-1||_F^2` for `L` from [`cholesky_in_place`]
+/// (`k^3 / 6` multiply-adds); `w` is k-vector scratch.
+fn inverse_trace(l: &DMatrix<f64>, w: &mut [f64]) -> f64 {
+    let k = l.nrows();
+    let mut sum = 0.0;
+    for c in 0..k {
+        // column c of L^-1: L w = e_c, zero above row c
+        for r in c..k {
+            let mut s = if r == c { 1.0 } else { 0.0 };
+            for i in c..r {
+                s -= l[(r, i)] * w[i];
+            }
+            let v = s / l[(r, r)];
+            w[r] = v;
+            sum += v * v;
+        }
+    }
+    sum
+}
+
+// ---------------------------------------------------------------------------
 // Allocating functions
 
 /// Moore–Penrose pseudo-inverse `J^+` (`n x m`) of an `m x n` matrix of any
@@ -410,15 +478,44 @@ fn check_full_rank(j: &DMatrix<f64>, rcond: f64, form: &str) -> Result<()> {
 /// zero). Pass [`DEFAULT_RCOND`] (1e-10) unless you have a reason; `rcond` must
 /// be in `[0, 1)`. A zero matrix gives a zero inverse.
 ///
+/// A wide or square `J` that a bound proves well-conditioned
+/// (`cond(J) <= 1e3`, every singular value above the cutoff) skips the SVD:
+/// its `J^+` is the right inverse `J^T (J J^T)^-1`, by Cholesky with one step
+/// of iterative refinement, as accurate as the SVD there (see
+/// [`LinalgWorkspace`]).
+///
 /// `J^+ x_dot` is the minimum-norm least-squares solution of `x_dot = J q_dot`.
 pub fn pinv<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>, rcond: f64) -> Result<DMatrix<f64>> {
     check_rcond(rcond)?;
     check_matrix("J", j)?;
+    if let Some(p) = gram_pinv_alloc(j, rcond, 0.0) {
+        check_result(p.as_slice(), "increase rcond")?;
+        return Ok(p);
+    }
     let svd = thin_svd(j);
     let r = kept(&svd.s, rcond);
     let p = svd_inverse(&svd, r, |s| 1.0 / s);
     check_result(p.as_slice(), "increase rcond")?;
     Ok(p)
+}
+
+/// `J^+` by the Gram route (see [`GRAM_MAX_COND2`]) when `m <= n`, the route
+/// accepts `J` for `rcond`, and the lower bound on `sigma_min` is at least
+/// `min_sigma`; `None` otherwise.
+fn gram_pinv_alloc<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    j: &Matrix<f64, R, C, S>,
+    rcond: f64,
+    min_sigma: f64,
+) -> Option<DMatrix<f64>> {
+    let (m, n) = j.shape();
+    if m == 0 || m > n {
+        return None;
+    }
+    let mut ws = LinalgWorkspace::new(m, n);
+    match ws.gram_route(j, rcond) {
+        Some((c, sigma_min_bound)) if sigma_min_bound >= min_sigma => Some(ws.gram_pinv(c)),
+        _ => None,
+    }
 }
 
 /// Singular values of `J` (`m x n`), `min(m, n)` of them, descending.
@@ -569,6 +666,11 @@ pub fn dls_adaptive<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
     check_positive("threshold", threshold, "singular-value threshold (units of J)")?;
     check_damping("lambda_max", lambda_max)?;
     check_matrix("J", j)?;
+    if let Some(p) = gram_pinv_alloc(j, DEFAULT_RCOND, threshold) {
+        // sigma_min >= threshold: no damping, the pseudo-inverse
+        check_result(p.as_slice(), "increase lambda_max")?;
+        return Ok((p, 0.0));
+    }
     let s = thin_svd(j).s;
     let sigma_min = s.iter().copied().fold(f64::INFINITY, f64::min);
     if !sigma_min.is_finite() {
@@ -689,7 +791,17 @@ where
 /// allocating. Make one per thread and per shape (e.g. `LinalgWorkspace::new(6, 7)`
 /// for the Panda) and reuse it; a `J` of another shape is a `SizeMismatch`.
 ///
-/// The SVD-based methods use an in-place one-sided Jacobi SVD; [`solve_dls`]
+/// The SVD-based methods use an in-place one-sided Jacobi SVD. For `m <= n`
+/// (a task Jacobian with at least as many joints as rows),
+/// [`solve_pinv`](LinalgWorkspace::solve_pinv),
+/// [`solve_dls_adaptive`](LinalgWorkspace::solve_dls_adaptive) (when no damping
+/// is needed), [`solve_nullspace`](LinalgWorkspace::solve_nullspace) and
+/// [`project_nullspace`](LinalgWorkspace::project_nullspace) skip the SVD when
+/// a bound proves `cond(J) <= 1e3` and every singular value above the cutoff:
+/// they then use `J^+ = J^T (J J^T)^-1` by Cholesky with one step of iterative
+/// refinement, as accurate as the SVD there and several times faster;
+/// ill-conditioned and rank-deficient matrices, and rank
+/// decisions near `rcond`, take the SVD. [`solve_dls`]
 /// uses a Cholesky factorization of the smaller of `J J^T + lambda^2 I` and
 /// `J^T J + lambda^2 I` (`6 x 6` for a `6 x n` Jacobian).
 ///
@@ -803,6 +915,73 @@ impl LinalgWorkspace {
         jacobi_svd(&mut self.a, &mut self.rot, &mut self.sigma);
     }
 
+    /// The Gram route of [`GRAM_MAX_COND2`] for `m <= n`: loads `c J^T` into
+    /// `jbuf` (`c` a power of two), the Cholesky factor of `c^2 J J^T` into
+    /// `gram`, and returns `c` and a lower bound on `sigma_min(J)` when the
+    /// route is accepted for the cutoff `rcond`; `None` sends the caller to the
+    /// Jacobi SVD. Leaves the last SVD in `a`, `rot`, `sigma` untouched.
+    fn gram_route<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+        &mut self,
+        j: &Matrix<f64, R, C, S>,
+        rcond: f64,
+    ) -> Option<(f64, f64)> {
+        let m = self.m;
+        if m == 0 || m > self.n {
+            return None;
+        }
+        Self::load(&mut self.jbuf, j, true, None);
+        let c = pow2_scale(self.jbuf.amax())?;
+        self.jbuf.scale_mut(c);
+        gram_lower(&self.jbuf, 0.0, &mut self.gram);
+        let trace = self.gram.diagonal().sum();
+        if !cholesky_in_place(&mut self.gram) {
+            return None;
+        }
+        let tinv = inverse_trace(&self.gram, self.y.as_mut_slice());
+        let b = trace * tinv;
+        // written so that NaN is refused
+        if !(b <= GRAM_MAX_COND2 && rcond * rcond * b <= 0.5) {
+            return None;
+        }
+        Some((c, 1.0 / (c * tinv.sqrt())))
+    }
+
+    /// `self.q = J^+ self.x` after an accepted [`gram_route`](Self::gram_route)
+    /// with scale `c`: `q = c J_s^T G^-1 x` (`J_s = c J`), refined once with
+    /// the residual `x - J_s q` (see [`GRAM_MAX_COND2`]). Uses `y` and `wm`.
+    fn gram_solve(&mut self, c: f64) {
+        self.y.copy_from(&self.x);
+        cholesky_solve(&self.gram, self.y.as_mut_slice());
+        self.jbuf.mul_to(&self.y, &mut self.q);
+        self.jbuf.tr_mul_to(&self.q, &mut self.wm);
+        for (r, x) in self.wm.iter_mut().zip(self.x.iter()) {
+            *r = x - *r;
+        }
+        self.y.copy_from(&self.wm);
+        cholesky_solve(&self.gram, self.y.as_mut_slice());
+        self.q.gemv(1.0, &self.jbuf, &self.y, 1.0);
+        self.q.scale_mut(c);
+    }
+
+    /// `J^+` (`n x m`) after an accepted [`gram_route`](Self::gram_route) with
+    /// scale `c`: `X = G^-1`, refined once as `X + G^-1 (I - J_s J_s^T X)`,
+    /// then `c J_s^T X`. Allocates (for the allocating functions).
+    fn gram_pinv(&self, c: f64) -> DMatrix<f64> {
+        let m = self.m;
+        if m == 0 {
+            return DMatrix::zeros(self.n, 0);
+        }
+        let mut x = DMatrix::identity(m, m);
+        x.as_mut_slice().chunks_exact_mut(m).for_each(|col| cholesky_solve(&self.gram, col));
+        let p0 = &self.jbuf * &x;
+        let mut r = DMatrix::identity(m, m) - self.jbuf.tr_mul(&p0);
+        r.as_mut_slice().chunks_exact_mut(m).for_each(|col| cholesky_solve(&self.gram, col));
+        x += r;
+        let mut p = &self.jbuf * x;
+        p.scale_mut(c);
+        p
+    }
+
     /// Left singular vectors (`m x k`) and right singular vectors (`n x k`).
     fn uv(&self) -> (&DMatrix<f64>, &DMatrix<f64>) {
         if self.wide() {
@@ -816,8 +995,9 @@ impl LinalgWorkspace {
     /// `k = min(m, n)`) into the workspace; read it with
     /// [`singular_values`](Self::singular_values),
     /// [`left_singular_vectors`](Self::left_singular_vectors) and
-    /// [`right_singular_vectors`](Self::right_singular_vectors). The SVD-based
-    /// solves leave their decomposition there too.
+    /// [`right_singular_vectors`](Self::right_singular_vectors). Read them
+    /// after this call: a solve that takes the Gram route (see below) computes
+    /// no SVD and leaves the previous one there.
     pub fn svd<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(&mut self, j: &Matrix<f64, R, C, S>) -> Result<()> {
         self.check_j(j)?;
         self.decompose(j);
@@ -887,6 +1067,10 @@ impl LinalgWorkspace {
         self.check_j(j)?;
         self.check_io(x_dot, q_dot)?;
         copy_in(&mut self.x, x_dot);
+        if let Some((c, _)) = self.gram_route(j, rcond) {
+            self.gram_solve(c);
+            return self.finish(q_dot, "increase rcond");
+        }
         self.decompose(j);
         let r = self.rank(rcond);
         self.apply_svd(r, |_, s| 1.0 / s);
@@ -967,6 +1151,14 @@ impl LinalgWorkspace {
         self.check_j(j)?;
         self.check_io(x_dot, q_dot)?;
         copy_in(&mut self.x, x_dot);
+        if let Some((c, sigma_min_bound)) = self.gram_route(j, DEFAULT_RCOND) {
+            if sigma_min_bound >= threshold {
+                // sigma_min >= threshold: no damping, the pseudo-inverse solution
+                self.gram_solve(c);
+                self.finish(q_dot, "increase lambda_max")?;
+                return Ok(0.0);
+            }
+        }
         self.decompose(j);
         let k = self.sigma.len();
         let lambda = match k {
@@ -1125,6 +1317,10 @@ impl LinalgWorkspace {
         check_vec("entries in z (columns of J)", z, self.n)?;
         copy_in(&mut self.x, x_dot);
         copy_in(&mut self.wn, z);
+        if let Some((c, _)) = self.gram_route(j, rcond) {
+            self.gram_nullspace_step(c, true);
+            return self.finish(q_dot, "increase rcond");
+        }
         self.decompose(j);
         let r = self.rank(rcond);
         self.nullspace_step(r, true);
@@ -1154,10 +1350,29 @@ impl LinalgWorkspace {
         check_vec("entries in z (columns of J)", z, self.n)?;
         check_out("entries in the output (columns of J)", out, self.n)?;
         copy_in(&mut self.wn, z);
+        if let Some((c, _)) = self.gram_route(j, rcond) {
+            self.gram_nullspace_step(c, false);
+            return self.finish(out, "increase rcond");
+        }
         self.decompose(j);
         let r = self.rank(rcond);
         self.nullspace_step(r, false);
         self.finish(out, "increase rcond")
+    }
+
+    /// `q = z + J^+ ([x] - J z)` (`= [J^+ x] + (I - J^+ J) z`) with `z` in
+    /// `self.wn`, after an accepted [`gram_route`](Self::gram_route) with scale `c`.
+    fn gram_nullspace_step(&mut self, c: f64, with_task: bool) {
+        self.jbuf.tr_mul_to(&self.wn, &mut self.wm);
+        if !with_task {
+            self.x.fill(0.0);
+        }
+        // J z = (J_s z) / c
+        for (x, jz) in self.x.iter_mut().zip(self.wm.iter()) {
+            *x -= jz / c;
+        }
+        self.gram_solve(c);
+        self.q += &self.wn;
     }
 
     /// `q = [J^+ x] + z - V_r V_r^T z` with `z` in `self.wn`.
