@@ -59,6 +59,7 @@ def test_spherical_wrist_says_the_roll_axes_are_aligned():
     text = rep.explain()
     assert "1st and 3rd joint axes" in text and "aligned" in text
     assert "joint4" in text and "joint6" in text
+    assert "first and third roll axes" in text
     v = rep.dependent_joints[:, 0]
     assert abs(v[0] + v[2]) < 1e-12 and abs(v[1]) < 1e-12
     # det J_rot = -sin(theta5)

@@ -152,6 +152,8 @@ fn spherical_wrist_aligned_roll_axes() {
     let text = r.explain();
     assert!(text.contains("joint 1 (joint4)") && text.contains("joint 3 (joint6)"), "{text}");
     assert!(text.contains("1st and 3rd joint axes") && text.contains("are aligned"), "{text}");
+    assert!(text.contains("first and third roll axes") && text.contains("joints 4 and 6"), "{text}");
+    assert!(r.aligned[0].wrist_rolls);
     assert!(text.contains("Internal"), "{text}");
 }
 

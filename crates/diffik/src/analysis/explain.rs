@@ -118,7 +118,7 @@ impl Report {
             let sigma = self.lost_singular_values[c];
             let ratio = if smax > 0.0 { sigma / smax } else { 0.0 };
             let can = if self.singular { "cannot" } else { "can barely" };
-            let rate = if sigma > 0.0 {
+            let rate = if sigma > self.options.rcond * smax {
                 format!("a joint-rate norm of {:.3e}", 1.0 / sigma)
             } else {
                 "infinite joint rates".into()
@@ -168,6 +168,15 @@ impl Report {
                 self.joint_label(a.second),
                 a.angle.to_degrees()
             );
+            if a.wrist_rolls {
+                let _ = writeln!(
+                    out,
+                    "They are the first and third roll axes of a roll-pitch-roll wrist (joints 4 and 6 of a six-axis \
+                     arm like the notes'): the pitch joint between them, {}, is at 0 or pi, so the two rolls turn \
+                     about one line.",
+                    self.joint_label(a.first + 1)
+                );
+            }
         }
         if self.name == Some("shoulder") {
             let _ = writeln!(

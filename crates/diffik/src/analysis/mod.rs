@@ -278,6 +278,9 @@ pub struct AlignedAxes {
     pub angle: f64,
     /// Distance of the second axis' origin from the first axis' line, m.
     pub distance: f64,
+    /// The two are the outer (roll) joints of a roll-pitch-roll wrist: the
+    /// joint between them turns about an axis perpendicular to theirs.
+    pub wrist_rolls: bool,
 }
 
 /// The result of [`Model::analyze`] at one configuration.
@@ -985,7 +988,10 @@ fn aligned_axes(model: &Model, data: &Data, dep: &DMatrix<f64>, size: f64) -> Ve
                     && distance <= 0.05 * size
                     && !out.iter().any(|x: &AlignedAxes| x.first == a && x.second == b)
                 {
-                    out.push(AlignedAxes { first: a, second: b, angle, distance });
+                    let wrist_rolls = b == a + 2
+                        && model.joints.get(a + 1).is_some_and(|j| j.kind != JointKind::Prismatic)
+                        && axis_of(data, a + 1).0.dot(&za).abs() < 0.2;
+                    out.push(AlignedAxes { first: a, second: b, angle, distance, wrist_rolls });
                 }
             }
         }
