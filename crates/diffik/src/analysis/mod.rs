@@ -1032,9 +1032,10 @@ impl Report {
 
 impl Model {
     /// Singularity analysis of `task` at `q` (nq values), with the default
-    /// thresholds (see [`crate::analysis`]). Makes an [`Analyzer`] (which
-    /// samples a few configurations); to analyse many poses, make one
-    /// [`Analyzer`] and call [`Analyzer::analyze`].
+    /// thresholds (see [`crate::analysis`]). Makes an [`Analyzer`] (its
+    /// workspaces; the sampling of the rows and generic rank happens once per
+    /// robot and task); to analyse many poses, make one [`Analyzer`] and call
+    /// [`Analyzer::analyze`], which allocates only the report.
     pub fn analyze(&self, data: &mut Data, q: &[f64], task: Task) -> Result<Report> {
         self.check_configuration(q)?;
         Analyzer::new(self, task, AnalysisOptions::default())?.analyze(self, data, q)
