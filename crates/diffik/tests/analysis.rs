@@ -400,3 +400,17 @@ fn felt_singularity_grows_like_one_over_distance_and_dls_stays_bounded() {
     assert_eq!(felt.worst_rate[0], f64::INFINITY);
     assert!(felt.dls_rate[0].is_finite());
 }
+
+#[test]
+fn coaxial_joints_of_a_planar_arm_are_internal_but_not_a_wrist() {
+    // planar 3-link with l1 = l2 folded at theta2 = pi: joint 3's axis is joint 1's
+    let arm = robots::planar3(1.0, 1.0, 0.5).unwrap();
+    let r = report(&arm, &[0.4, PI, 0.7], Task::Full);
+    assert!(r.singular);
+    assert_eq!(r.kind, SingularityKind::Internal);
+    assert_eq!(r.aligned.len(), 1);
+    assert_eq!((r.aligned[0].first, r.aligned[0].second), (0, 2));
+    assert!(!r.aligned[0].wrist_rolls);
+    assert_eq!(r.name, None);
+    assert!(r.explain().contains("1st and 3rd joint axes"));
+}

@@ -331,8 +331,8 @@ pub struct Report {
     pub kind: SingularityKind,
     /// Stretched or folded, for boundary singularities.
     pub posture: Option<Posture>,
-    /// A recognised name: "wrist" (two of the last three joint axes
-    /// aligned), "elbow" (boundary: stretched or folded), "shoulder" (the
+    /// A recognised name: "wrist" (the roll axes of a roll-pitch-roll wrist
+    /// among the last three joints aligned), "elbow" (boundary: stretched or folded), "shoulder" (the
     /// tip in the plane through the first joint's axis parallel to the
     /// second's), or None.
     pub name: Option<&'static str>,
@@ -1007,7 +1007,7 @@ fn recognise(
     uv: &Vector3<f64>,
 ) -> Option<&'static str> {
     let wrist_start = n.saturating_sub(3);
-    if aligned.iter().any(|a| a.first >= wrist_start && a.second >= wrist_start) {
+    if aligned.iter().any(|a| a.wrist_rolls && a.first >= wrist_start) {
         return Some("wrist");
     }
     if kind == SingularityKind::Boundary {
