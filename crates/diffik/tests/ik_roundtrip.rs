@@ -6,9 +6,9 @@
 mod common;
 
 use common::{builtins, cases, random_q, se3_from_rows, Rng, SEED};
-use diffik::ik::{IkMethod, IkOptions, IkResult, IkStatus, POSITION_ONLY};
+use diffik::ik::{pose_error, IkMethod, IkOptions, IkResult, IkStatus, POSITION_ONLY};
 use diffik::spatial::angle_between;
-use diffik::{robots, Model, ScrewAxis, SE3};
+use diffik::{robots, Model, Reference, ScrewAxis, SE3};
 
 /// Targets per robot: `DIFFIK_PROPTEST_CASES` times ten (200 by default).
 fn targets_per_robot() -> usize {
@@ -115,15 +115,56 @@ fn the_three_iterations_converge_from_nearby_starts() {
 }
 
 #[test]
+fn one_newton_iteration_is_the_pseudo_inverse_step_of_the_notes() {
+    // dx = x "-" x0 with the SO(3) log, dq = J^+ dx, q = q0 + dq: compared
+    // with an SVD pseudo-inverse, on the 6-joint UR5 and the 7-joint Panda.
+    let mut rng = Rng::new(SEED);
+    for model in [robots::ur5().unwrap(), robots::panda().unwrap()] {
+        let mut data = model.data();
+        for _ in 0..cases().min(10) {
+            let q0 = random_q(&model, &mut rng);
+            let q1: Vec<f64> = q0.iter().map(|v| v + rng.uniform(-0.05, 0.05)).collect();
+            if !model.within_limits(&q1) {
+                continue;
+            }
+            let target = model.fk(&mut data, &q1).unwrap();
+            let x0 = model.fk(&mut data, &q0).unwrap();
+            let dx = nalgebra::DVector::from_column_slice(pose_error(&x0, &target).as_slice());
+            let j = model.jacobian(&mut data, &q0, Reference::World).unwrap();
+            let j = nalgebra::DMatrix::from_column_slice(6, model.nq(), j.as_slice());
+            let dq = j.pseudo_inverse(1e-12).unwrap() * dx;
+            let opts = IkOptions {
+                max_iterations: 1,
+                max_restarts: 0,
+                max_time: None,
+                polish: false,
+                stall_window: 0,
+                limit_avoidance: 0.0,
+                ..IkOptions::for_method(IkMethod::Newton)
+            };
+            let r = model.ik(&target, Some(&q0), &opts).unwrap();
+            assert_eq!(r.iterations, 1);
+            let expected: Vec<f64> = q0.iter().zip(dq.iter()).map(|(a, b)| a + b).collect();
+            if model.within_limits(&expected) {
+                for (got, want) in r.q.iter().zip(&expected) {
+                    assert!((got - want).abs() < 1e-10, "{}: {:?} vs {expected:?}", model.name(), r.q);
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn newton_stops_when_the_step_is_shorter_than_epsilon() {
-    // The notes' stop ||dq|| < epsilon: with a tolerance nothing reaches,
-    // Newton-Raphson converges quadratically until the step is below epsilon.
-    let model = robots::three_link(1.0, 1.0, 1.0).unwrap();
+    // The notes' stop ||dq|| < epsilon: planar3 cannot leave its plane, so a
+    // target 0.1 m above it is never within tolerance; Newton-Raphson
+    // converges quadratically in the plane until the step is below epsilon.
+    let model = robots::planar3(1.0, 1.0, 1.0).unwrap();
     let mut data = model.data();
-    let target = model.fk(&mut data, &[0.4, 0.7, -0.9]).unwrap();
+    let mut target = model.fk(&mut data, &[0.4, 0.7, -0.9]).unwrap();
+    target.translation.z += 0.1;
     let opts = IkOptions {
         weights: POSITION_ONLY,
-        position_tolerance: 1e-300,
         max_restarts: 0,
         max_time: None,
         step_tolerance: 1e-12,
@@ -133,7 +174,8 @@ fn newton_stops_when_the_step_is_shorter_than_epsilon() {
     let r = model.ik(&target, Some(&[0.5, 0.6, -0.8]), &opts).unwrap();
     assert_eq!(r.status, IkStatus::Stalled, "{r:?}");
     assert!(r.iterations < 15, "{r:?}");
-    assert!(r.position_error < 1e-12);
+    // The in-plane error is gone; the 0.1 m out of the plane remains.
+    assert!((r.position_error - 0.1).abs() < 1e-12, "{r:?}");
 }
 
 #[test]

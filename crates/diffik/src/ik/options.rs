@@ -126,7 +126,10 @@ pub struct IkOptions {
     /// `lambda = mu * E + damping_bias`. Default 1.
     pub damping: f64,
     /// Levenberg-Marquardt: the floor of the damping, so that steps stay
-    /// bounded at singular configurations where `E` is small. Default 1e-6.
+    /// bounded at singular configurations where `E` is small. Default 1e-9:
+    /// small enough that solutions near a singularity (singular values of
+    /// `J` near 1e-4) still converge fast; 1e-6 left a few UR5 targets
+    /// crawling at the tolerance.
     pub damping_bias: f64,
     /// Stall detection: an attempt ends (status stalled, then a restart)
     /// when the error energy after an accepted step is above `stall_ratio`
@@ -183,7 +186,7 @@ impl IkOptions {
             prefer_nearest: false,
             max_step,
             damping: 1.0,
-            damping_bias: 1e-6,
+            damping_bias: 1e-9,
             stall_window,
             stall_ratio: 0.7,
             polish: true,

@@ -385,7 +385,8 @@ impl<'a> Solver<'a> {
         let mut history = [ev.energy; STALL_WINDOW_MAX];
         let (mut accepts, mut rejections) = (0usize, 0usize);
         for it in 1..=o.max_iterations {
-            let lambda = mu * ev.energy + o.damping_bias;
+            // Newton-Raphson and the transpose are undamped.
+            let lambda = if lm { mu * ev.energy + o.damping_bias } else { 0.0 };
             self.step(ws, task, &ev, lambda);
             let Some(moved) = Self::take_step(ws, o.max_step) else {
                 return Attempt { status: IkStatus::Stalled, iterations: it, evaluation: ev };
