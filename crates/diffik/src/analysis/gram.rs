@@ -37,13 +37,16 @@ impl GramSvd {
 
     /// Thin SVD of `j` (`m x n`) into `sigma` (k), `u` (`m x k`), `v` (`n x k`),
     /// `k = min(m, n)`; false (outputs unspecified) when `k > 6`, `k == 0` or
-    /// the matrix is too ill-conditioned for this route.
+    /// the matrix is too ill-conditioned for this route. For a wide or
+    /// square `j`, `v` is computed only when `sigma_min <= v_below * sigma_max`
+    /// (and left as it was otherwise).
     pub(crate) fn svd(
         &mut self,
         j: &DMatrix<f64>,
         sigma: &mut DVector<f64>,
         u: &mut DMatrix<f64>,
         v: &mut DMatrix<f64>,
+        v_below: f64,
     ) -> bool {
         let (m, n) = (self.m, self.n);
         let k = m.min(n);
@@ -53,11 +56,29 @@ impl GramSvd {
         }
         let wide = m <= n;
         // Gram of the smaller side, k x k, row-major in a
-        for p in 0..k {
-            for q in p..k {
-                let g = if wide { j.row(p).dot(&j.row(q)) } else { j.column(p).dot(&j.column(q)) };
-                self.a[p * k + q] = g;
-                self.a[q * k + p] = g;
+        if wide {
+            // J J^T as a sum over J's (contiguous) columns
+            self.a[..k * k].fill(0.0);
+            for col in j.column_iter() {
+                for p in 0..k {
+                    let cp = col[p];
+                    for q in p..k {
+                        self.a[p * k + q] += cp * col[q];
+                    }
+                }
+            }
+            for p in 0..k {
+                for q in 0..p {
+                    self.a[p * k + q] = self.a[q * k + p];
+                }
+            }
+        } else {
+            for p in 0..k {
+                for q in p..k {
+                    let g = j.column(p).dot(&j.column(q));
+                    self.a[p * k + q] = g;
+                    self.a[q * k + p] = g;
+                }
             }
         }
         self.g = self.a;
@@ -89,6 +110,7 @@ impl GramSvd {
             return false;
         }
         self.rows_gram = wide;
+        let big_side = !wide || lmin <= v_below * v_below * lmax;
         for c in 0..k {
             let src = self.order[c];
             let s = self.a[src * k + src].sqrt();
@@ -100,6 +122,9 @@ impl GramSvd {
             }
             // other side: J^T u / sigma (wide) or J v / sigma (tall)
             let inv = 1.0 / s;
+            if !big_side {
+                continue;
+            }
             if wide {
                 for r in 0..n {
                     let mut acc = 0.0;
@@ -198,7 +223,7 @@ mod tests {
         let j = DMatrix::from_iterator(6, 7, j6.iter().copied());
         let mut g = GramSvd::new(6, 7);
         let (mut s, mut u, mut v) = (DVector::zeros(6), DMatrix::zeros(6, 6), DMatrix::zeros(7, 6));
-        assert!(g.svd(&j, &mut s, &mut u, &mut v));
+        assert!(g.svd(&j, &mut s, &mut u, &mut v, 1.0));
         let reference = j.clone().svd(false, false).singular_values;
         for (a, b) in s.iter().zip(reference.iter()) {
             assert!((a - b).abs() < 1e-12, "{s} vs {reference}");
@@ -211,7 +236,7 @@ mod tests {
         let jt = j.columns(0, 3).into_owned();
         let mut g = GramSvd::new(6, 3);
         let (mut s, mut u, mut v) = (DVector::zeros(3), DMatrix::zeros(6, 3), DMatrix::zeros(3, 3));
-        assert!(g.svd(&jt, &mut s, &mut u, &mut v));
+        assert!(g.svd(&jt, &mut s, &mut u, &mut v, 1.0));
         assert!((&u * DMatrix::from_diagonal(&s) * v.transpose() - &jt).norm() < 1e-12);
         // rank-deficient: refused
         let mut bad = j.clone();
@@ -220,6 +245,6 @@ mod tests {
         bad.column_mut(2).copy_from(&c0);
         let mut g = GramSvd::new(6, 7);
         let (mut s, mut u, mut v) = (DVector::zeros(6), DMatrix::zeros(6, 6), DMatrix::zeros(7, 6));
-        assert!(!g.svd(&bad, &mut s, &mut u, &mut v));
+        assert!(!g.svd(&bad, &mut s, &mut u, &mut v, 1.0));
     }
 }

@@ -780,7 +780,7 @@ impl Analyzer {
         for (i, &r) in self.rows.iter().enumerate() {
             self.jt.row_mut(i).copy_from(&j.row(r));
         }
-        if self.gram.svd(&self.jt, &mut self.sig, &mut self.uu, &mut self.vv) {
+        if self.gram.svd(&self.jt, &mut self.sig, &mut self.uu, &mut self.vv, self.options.near) {
             return Ok(());
         }
         self.ws.svd(&self.jt)?;
