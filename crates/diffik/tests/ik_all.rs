@@ -55,7 +55,11 @@ fn planar2_elbow_up_and_down_are_the_closed_form_solutions() {
         let expected = planar2_closed_form(l1, l2, goal.translation.x, goal.translation.y);
         for want in expected {
             let found = all.iter().any(|r| angle_gap(r.q[0], want[0]) < 1e-6 && angle_gap(r.q[1], want[1]) < 1e-6);
-            assert!(found, "case {case}: closed-form solution {want:?} not among {:?}", all.iter().map(|r| &r.q).collect::<Vec<_>>());
+            assert!(
+                found,
+                "case {case}: closed-form solution {want:?} not among {:?}",
+                all.iter().map(|r| &r.q).collect::<Vec<_>>()
+            );
         }
         // Elbow up and elbow down: opposite signs of t2.
         assert!(all[0].q[1] * all[1].q[1] < 0.0);
