@@ -414,3 +414,32 @@ fn coaxial_joints_of_a_planar_arm_are_internal_but_not_a_wrist() {
     assert_eq!(r.name, None);
     assert!(r.explain().contains("1st and 3rd joint axes"));
 }
+
+#[test]
+fn lost_pairs_satisfy_the_svd_relations_near_singularities() {
+    // at random poses close to the PUMA's wrist singularity and the planar arm's
+    // stretched pose: J v = sigma u, J^T u = sigma v, unit vectors, sigma small
+    let puma = robots::puma560().unwrap();
+    let planar = robots::planar2(1.0, 0.7).unwrap();
+    let mut rng = Rng::new(SEED ^ 5);
+    for _ in 0..cases() {
+        let mut q = rng.vec(6, -2.5, 2.5);
+        q[4] = rng.uniform(-1e-3, 1e-3);
+        let p = [rng.uniform(-3.0, 3.0), rng.uniform(-1e-3, 1e-3)];
+        for (m, q, task) in [(&puma, q.as_slice(), Task::Full), (&planar, &p[..], Task::Position)] {
+            let r = report(m, q, task);
+            assert!(r.near_singular, "{q:?}");
+            let mut data = m.data();
+            let j6 = m.jacobian(&mut data, q, Reference::World).unwrap().clone();
+            let rows: Vec<usize> = task.rows();
+            let j = j6.select_rows(&rows);
+            for c in 0..r.lost_directions.ncols() {
+                let (u, v, s) = (r.lost_directions.column(c), r.dependent_joints.column(c), r.lost_singular_values[c]);
+                assert!((u.norm() - 1.0).abs() < 1e-9 && (v.norm() - 1.0).abs() < 1e-9);
+                assert!((&j * v - u * s).norm() < 1e-9, "{q:?}");
+                assert!((j.transpose() * u - v * s).norm() < 1e-9, "{q:?}");
+            }
+            assert_ne!(r.kind, SingularityKind::Regular);
+        }
+    }
+}
