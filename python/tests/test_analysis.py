@@ -172,3 +172,15 @@ def test_felt_singularity():
     f = dk.felt_singularity(arm, [0.3, 0.0], joint=1, distances=[0.0, 0.1], damping=0.1, task="position")
     assert f.pinv_rate[0] == math.inf and np.isfinite(f.dls_rate).all()
     assert f.dls_bound == pytest.approx(5.0)
+
+
+def test_plot_felt_singularity(tmp_path):
+    pytest.importorskip("matplotlib")
+    from diffik.plots import plot_felt_singularity
+
+    arm = dk.robots.planar2()
+    f = dk.felt_singularity(arm, [0.3, 0.0], joint=1, task="position")
+    out = tmp_path / "felt.png"
+    fig = plot_felt_singularity({"planar2": f}, path=str(out))
+    assert out.stat().st_size > 1000
+    assert len(fig.axes[0].lines) == 4  # pinv, DLS, the DLS bound and 1/d
