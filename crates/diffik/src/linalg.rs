@@ -155,29 +155,35 @@ fn to_dmatrix<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>
 /// working precision.
 pub(crate) fn cholesky_in_place(g: &mut DMatrix<f64>) -> bool {
     let k = g.nrows();
+    if k == 0 {
+        return true;
+    }
+    let data = g.as_mut_slice();
     let mut max_diag = 0.0_f64;
-    for i in 0..k {
-        max_diag = max_diag.max(g[(i, i)]);
+    for col in data.chunks_exact(k).enumerate().map(|(c, col)| col.get(c)) {
+        max_diag = max_diag.max(col.copied().unwrap_or(0.0));
     }
     let tol = k as f64 * f64::EPSILON * max_diag;
+    // left-looking, by columns (column-major storage: contiguous updates);
+    // each entry subtracts its terms in the same order as the textbook row form
     for c in 0..k {
-        let mut d = g[(c, c)];
-        for l in 0..c {
-            d -= g[(c, l)] * g[(c, l)];
+        let (done, rest) = data.split_at_mut(c * k);
+        let Some(col_c) = rest.get_mut(c..k) else { return false };
+        for col_l in done.chunks_exact(k) {
+            let Some(seg) = col_l.get(c..k) else { return false };
+            let f = seg[0];
+            for (a, b) in col_c.iter_mut().zip(seg) {
+                *a -= f * b;
+            }
         }
+        let Some((d, below)) = col_c.split_first_mut() else { return false };
         // written so that NaN also fails
-        if d.partial_cmp(&tol) != Some(std::cmp::Ordering::Greater) {
+        if (*d).partial_cmp(&tol) != Some(std::cmp::Ordering::Greater) {
             return false;
         }
         let dc = d.sqrt();
-        g[(c, c)] = dc;
-        for r in c + 1..k {
-            let mut s = g[(r, c)];
-            for l in 0..c {
-                s -= g[(r, l)] * g[(c, l)];
-            }
-            g[(r, c)] = s / dc;
-        }
+        *d = dc;
+        below.iter_mut().for_each(|v| *v /= dc);
     }
     true
 }
@@ -185,30 +191,81 @@ pub(crate) fn cholesky_in_place(g: &mut DMatrix<f64>) -> bool {
 /// Solves `L L^T y = b` in place, `L` from [`cholesky_in_place`], `b` of length k.
 pub(crate) fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
     let k = l.nrows();
-    for c in 0..k {
-        let v = b[c] / l[(c, c)];
-        b[c] = v;
-        for r in c + 1..k {
-            b[r] -= l[(r, c)] * v;
+    if b.len() != k || k > MAX_RECIPROCALS {
+        cholesky_solve_by_division(l, b);
+        return;
+    }
+    let data = l.as_slice();
+    // reciprocals of the pivots first: independent divisions, then multiplications
+    // on the dependent chain of the substitutions
+    let mut inv = [0.0; MAX_RECIPROCALS];
+    for ((slot, col), c) in inv.iter_mut().zip(data.chunks_exact(k)).zip(0..) {
+        *slot = 1.0 / col[c];
+    }
+    for ((c, col), &ic) in data.chunks_exact(k).enumerate().zip(&inv) {
+        let (head, tail) = b.split_at_mut(c + 1);
+        let v = head[c] * ic;
+        head[c] = v;
+        for (x, lv) in tail.iter_mut().zip(&col[c + 1..]) {
+            *x -= lv * v;
         }
     }
-    for c in (0..k).rev() {
-        let mut s = b[c];
-        for r in c + 1..k {
-            s -= l[(r, c)] * b[r];
+    for ((c, col), &ic) in data.chunks_exact(k).enumerate().zip(&inv).rev() {
+        let (head, tail) = b.split_at_mut(c + 1);
+        let mut s = head[c];
+        for (x, lv) in tail.iter().zip(&col[c + 1..]) {
+            s -= lv * x;
         }
-        b[c] = s / l[(c, c)];
+        head[c] = s * ic;
+    }
+}
+
+/// Largest factor whose pivot reciprocals [`cholesky_solve`] keeps on the stack.
+const MAX_RECIPROCALS: usize = 16;
+
+fn cholesky_solve_by_division(l: &DMatrix<f64>, b: &mut [f64]) {
+    let k = l.nrows();
+    if b.len() != k {
+        return;
+    }
+    let data = l.as_slice();
+    for (c, col) in data.chunks_exact(k).enumerate() {
+        let (head, tail) = b.split_at_mut(c + 1);
+        let v = head[c] / col[c];
+        head[c] = v;
+        for (x, lv) in tail.iter_mut().zip(&col[c + 1..]) {
+            *x -= lv * v;
+        }
+    }
+    for (c, col) in data.chunks_exact(k).enumerate().rev() {
+        let (head, tail) = b.split_at_mut(c + 1);
+        let mut s = head[c];
+        for (x, lv) in tail.iter().zip(&col[c + 1..]) {
+            s -= lv * x;
+        }
+        head[c] = s / col[c];
     }
 }
 
 /// Lower triangle of `A^T A + lambda2 I` into `g` (`k x k`), `A` being `p x k`.
 fn gram_lower(a: &DMatrix<f64>, lambda2: f64, g: &mut DMatrix<f64>) {
-    let k = a.ncols();
-    for c in 0..k {
-        for r in c..k {
-            g[(r, c)] = a.column(r).dot(&a.column(c));
+    let (p, k) = a.shape();
+    if p == 0 {
+        g.fill(0.0);
+        g.fill_diagonal(lambda2);
+        return;
+    }
+    let cols = a.as_slice();
+    let out = g.as_mut_slice();
+    for (c, (ac, gc)) in cols.chunks_exact(p).zip(out.chunks_exact_mut(k)).enumerate() {
+        for (r, ar) in cols.chunks_exact(p).enumerate().skip(c) {
+            if let Some(slot) = gc.get_mut(r) {
+                *slot = ar.iter().zip(ac).map(|(x, y)| x * y).sum();
+            }
         }
-        g[(c, c)] += lambda2;
+        if let Some(d) = gc.get_mut(c) {
+            *d += lambda2;
+        }
     }
 }
 
@@ -453,17 +510,29 @@ fn pow2_scale(amax: f64) -> Option<f64> {
 /// (`k^3 / 6` multiply-adds); `w` is k-vector scratch.
 fn inverse_trace(l: &DMatrix<f64>, w: &mut [f64]) -> f64 {
     let k = l.nrows();
+    if w.len() != k || k > MAX_RECIPROCALS {
+        return f64::INFINITY;
+    }
+    let data = l.as_slice();
+    let mut inv = [0.0; MAX_RECIPROCALS];
+    for ((slot, col), c) in inv.iter_mut().zip(data.chunks_exact(k)).zip(0..) {
+        *slot = 1.0 / col[c];
+    }
     let mut sum = 0.0;
     for c in 0..k {
-        // column c of L^-1: L w = e_c, zero above row c
-        for r in c..k {
-            let mut s = if r == c { 1.0 } else { 0.0 };
-            for i in c..r {
-                s -= l[(r, i)] * w[i];
-            }
-            let v = s / l[(r, r)];
-            w[r] = v;
+        // column c of L^-1: L w = e_c, zero above row c; by columns of L
+        w.fill(0.0);
+        if let Some(v) = w.get_mut(c) {
+            *v = 1.0;
+        }
+        for ((i, col), &ii) in data.chunks_exact(k).enumerate().zip(&inv).skip(c) {
+            let (head, tail) = w.split_at_mut(i + 1);
+            let v = head[i] * ii;
+            head[i] = v;
             sum += v * v;
+            for (x, lv) in tail.iter_mut().zip(&col[i + 1..]) {
+                *x -= lv * v;
+            }
         }
     }
     sum
@@ -511,11 +580,73 @@ fn gram_pinv_alloc<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
     if m == 0 || m > n {
         return None;
     }
-    let mut ws = LinalgWorkspace::new(m, n);
-    match ws.gram_route(j, rcond) {
-        Some((c, sigma_min_bound)) if sigma_min_bound >= min_sigma => Some(ws.gram_pinv(c)),
+    let (mut jt, mut gram) = (DMatrix::zeros(n, m), DMatrix::zeros(m, m));
+    let mut w = [0.0; MAX_RECIPROCALS];
+    let w = w.get_mut(..m)?;
+    match gram_factor(j, rcond, &mut jt, &mut gram, w) {
+        Some((c, sigma_min_bound)) if sigma_min_bound >= min_sigma => Some(gram_pinv(&jt, &gram, c)),
         _ => None,
     }
+}
+
+/// The Gram route of [`GRAM_MAX_COND2`] for `m <= n`: loads `c J^T` into
+/// `jt` (`n x m`, `c` a power of two), the Cholesky factor of `c^2 J J^T`
+/// into `gram` (`m x m`), and returns `c` and a lower bound on
+/// `sigma_min(J)` when the route is accepted for the cutoff `rcond`; `None`
+/// sends the caller to the Jacobi SVD. `w` is m-vector scratch.
+fn gram_factor<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    j: &Matrix<f64, R, C, S>,
+    rcond: f64,
+    jt: &mut DMatrix<f64>,
+    gram: &mut DMatrix<f64>,
+    w: &mut [f64],
+) -> Option<(f64, f64)> {
+    let (m, n) = j.shape();
+    if m == 0 || m > n || jt.shape() != (n, m) || gram.shape() != (m, m) {
+        return None;
+    }
+    let c = pow2_scale(j.amax())?;
+    let out = jt.as_mut_slice();
+    for (col, jcol) in j.column_iter().enumerate() {
+        // row r of J is column r of J^T (column-major, n entries each)
+        for (r, &v) in jcol.iter().enumerate() {
+            if let Some(slot) = out.get_mut(r * n + col) {
+                *slot = v * c;
+            }
+        }
+    }
+    gram_lower(jt, 0.0, gram);
+    let trace = gram.diagonal().sum();
+    if !cholesky_in_place(gram) {
+        return None;
+    }
+    let tinv = inverse_trace(gram, w);
+    let b = trace * tinv;
+    // written so that NaN is refused
+    if !(b <= GRAM_MAX_COND2 && rcond * rcond * b <= 0.5) {
+        return None;
+    }
+    Some((c, 1.0 / (c * tinv.sqrt())))
+}
+
+/// `J^+` (`n x m`) from an accepted [`gram_factor`] (`jt = c J^T`, `gram`
+/// its factor, scale `c`): `X = G^-1`, refined once as
+/// `X + G^-1 (I - J_s J_s^T X)`, then `c J_s^T X`.
+fn gram_pinv(jt: &DMatrix<f64>, gram: &DMatrix<f64>, c: f64) -> DMatrix<f64> {
+    let (n, m) = jt.shape();
+    if m == 0 {
+        return DMatrix::zeros(n, 0);
+    }
+    let mut x = DMatrix::identity(m, m);
+    x.as_mut_slice().chunks_exact_mut(m).for_each(|col| cholesky_solve(gram, col));
+    let mut p = jt * &x;
+    // r = I - J_s (J_s^T X), then G^-1 r
+    let mut r = DMatrix::identity(m, m);
+    r.gemm_tr(-1.0, jt, &p, 1.0);
+    r.as_mut_slice().chunks_exact_mut(m).for_each(|col| cholesky_solve(gram, col));
+    x += r;
+    p.gemm(c, jt, &x, 0.0);
+    p
 }
 
 /// Singular values of `J` (`m x n`), `min(m, n)` of them, descending.
@@ -925,25 +1056,7 @@ impl LinalgWorkspace {
         j: &Matrix<f64, R, C, S>,
         rcond: f64,
     ) -> Option<(f64, f64)> {
-        let m = self.m;
-        if m == 0 || m > self.n {
-            return None;
-        }
-        Self::load(&mut self.jbuf, j, true, None);
-        let c = pow2_scale(self.jbuf.amax())?;
-        self.jbuf.scale_mut(c);
-        gram_lower(&self.jbuf, 0.0, &mut self.gram);
-        let trace = self.gram.diagonal().sum();
-        if !cholesky_in_place(&mut self.gram) {
-            return None;
-        }
-        let tinv = inverse_trace(&self.gram, self.y.as_mut_slice());
-        let b = trace * tinv;
-        // written so that NaN is refused
-        if !(b <= GRAM_MAX_COND2 && rcond * rcond * b <= 0.5) {
-            return None;
-        }
-        Some((c, 1.0 / (c * tinv.sqrt())))
+        gram_factor(j, rcond, &mut self.jbuf, &mut self.gram, self.y.as_mut_slice())
     }
 
     /// `self.q = J^+ self.x` after an accepted [`gram_route`](Self::gram_route)
@@ -961,25 +1074,6 @@ impl LinalgWorkspace {
         cholesky_solve(&self.gram, self.y.as_mut_slice());
         self.q.gemv(1.0, &self.jbuf, &self.y, 1.0);
         self.q.scale_mut(c);
-    }
-
-    /// `J^+` (`n x m`) after an accepted [`gram_route`](Self::gram_route) with
-    /// scale `c`: `X = G^-1`, refined once as `X + G^-1 (I - J_s J_s^T X)`,
-    /// then `c J_s^T X`. Allocates (for the allocating functions).
-    fn gram_pinv(&self, c: f64) -> DMatrix<f64> {
-        let m = self.m;
-        if m == 0 {
-            return DMatrix::zeros(self.n, 0);
-        }
-        let mut x = DMatrix::identity(m, m);
-        x.as_mut_slice().chunks_exact_mut(m).for_each(|col| cholesky_solve(&self.gram, col));
-        let p0 = &self.jbuf * &x;
-        let mut r = DMatrix::identity(m, m) - self.jbuf.tr_mul(&p0);
-        r.as_mut_slice().chunks_exact_mut(m).for_each(|col| cholesky_solve(&self.gram, col));
-        x += r;
-        let mut p = &self.jbuf * x;
-        p.scale_mut(c);
-        p
     }
 
     /// Left singular vectors (`m x k`) and right singular vectors (`n x k`).
