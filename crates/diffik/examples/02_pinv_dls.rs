@@ -21,6 +21,11 @@ enum Method {
 
 const NAMES: [&str; 3] = ["pinv", "dls", "dls_adaptive"];
 
+/// Tip speed (m/s), DLS damping lambda and the adaptive threshold on sigma_min.
+const SPEED: f64 = 0.1;
+const LAMBDA: f64 = 0.05;
+const THRESHOLD: f64 = 0.1;
+
 fn main() -> Result<(), Error> {
     let robot = robots::planar2(1.0, 1.0)?;
     let mut data = robot.data();
@@ -29,10 +34,10 @@ fn main() -> Result<(), Error> {
     let theta1: f64 = 0.3;
     let theta2 = 2.0 * 0.8_f64.acos(); // reach 1.6 m
     let q0 = [theta1 - theta2 / 2.0, theta2];
-    let x_dot = DVector::from_vec(vec![0.1 * theta1.cos(), 0.1 * theta1.sin()]);
+    let x_dot = DVector::from_vec(vec![SPEED * theta1.cos(), SPEED * theta1.sin()]);
 
     // rows[method][step] = (theta2, ||q_dot||, ||J q_dot - x_dot||)
-    let mut rows = vec![Vec::with_capacity(steps + 1); 3];
+    let mut rows: Vec<Vec<(f64, f64, f64)>> = (0..3).map(|_| Vec::with_capacity(steps + 1)).collect();
     let mut q_dot = DVector::zeros(2);
     for (m, method) in [Method::Pinv, Method::Dls, Method::DlsAdaptive].into_iter().enumerate() {
         let mut q = q0;
@@ -40,9 +45,9 @@ fn main() -> Result<(), Error> {
             let j = robot.jacobian(&mut data, &q, Reference::World)?.rows(0, 2).into_owned();
             match method {
                 Method::Pinv => ws.solve_pinv(&j, &x_dot, DEFAULT_RCOND, &mut q_dot)?,
-                Method::Dls => ws.solve_dls(&j, &x_dot, 0.05, &mut q_dot)?,
+                Method::Dls => ws.solve_dls(&j, &x_dot, LAMBDA, &mut q_dot)?,
                 Method::DlsAdaptive => {
-                    ws.solve_dls_adaptive(&j, &x_dot, 0.1, 0.05, &mut q_dot)?;
+                    ws.solve_dls_adaptive(&j, &x_dot, THRESHOLD, LAMBDA, &mut q_dot)?;
                 }
             }
             let err = (&j * &q_dot - &x_dot).norm();
@@ -73,8 +78,9 @@ fn main() -> Result<(), Error> {
     let summary: Vec<String> = NAMES.iter().zip(&peak).map(|(n, p)| format!("{n} {p:.3}")).collect();
     println!("peak ||q_dot|| (rad/s): {}", summary.join(", "));
 
-    let dls_bound = 0.1 / (2.0 * 0.05);
-    let adaptive_bound = 0.1 / (2.0 * 0.05 * (1.0 - 0.25_f64).sqrt());
+    // ||q_dot|| <= ||x_dot|| / (2 lambda); adaptive: lambda_max / threshold = 1/2 enters the bound.
+    let dls_bound = SPEED / (2.0 * LAMBDA);
+    let adaptive_bound = SPEED / (2.0 * LAMBDA * (1.0 - (LAMBDA / THRESHOLD).powi(2)).sqrt());
     let ok = peak[0] > 10.0 * peak[1] && peak[1] <= dls_bound + 1e-12 && peak[2] <= adaptive_bound + 1e-12;
     if !ok {
         return Err(Error::Singular(format!("unexpected peak joint rates {peak:?}")));
