@@ -7,7 +7,7 @@
 //! and the 6 x 6 factorisation is written out (Cholesky, with an eigen
 //! pseudo-inverse fallback for a singular system), so nothing allocates.
 
-use nalgebra::{Cholesky, DVector, Matrix6, Matrix6xX, SymmetricEigen, Vector6};
+use nalgebra::{DVector, Matrix6, Matrix6xX, SymmetricEigen, Vector6};
 
 /// Eigenvalues below this fraction of the largest count as zero in the
 /// pseudo-inverse fallback (a singular-value ratio of 1e-6).
@@ -17,18 +17,26 @@ const EIGEN_RCOND: f64 = 1e-12;
 /// diagonal entry send the system to the eigen fallback.
 const PIVOT_RCOND: f64 = 1e-14;
 
-/// A symmetric 6 x 6 matrix by its lower triangle (`a[r][s]`, `s <= r`).
+/// A symmetric 6 x 6 matrix, both triangles stored (`a[r][s] = a[s][r]`),
+/// so that the rank-one updates below run over whole rows (vector code).
 pub(crate) type Sym6 = [[f64; 6]; 6];
 
-/// The lower triangle of `J J^T`.
+/// The six values of a column chunk (always six long: `chunks_exact(6)`,
+/// so the fallback is never taken and compiles away).
+#[inline(always)]
+pub(crate) fn col6(col: &[f64]) -> [f64; 6] {
+    col.try_into().unwrap_or([0.0; 6])
+}
+
+/// `J J^T`.
 #[inline]
 pub(crate) fn gram(j: &Matrix6xX<f64>) -> Sym6 {
     let mut a: Sym6 = [[0.0; 6]; 6];
     for col in j.as_slice().chunks_exact(6) {
-        for r in 0..6 {
-            let cr = col[r];
-            for s in 0..=r {
-                a[r][s] += cr * col[s];
+        let c = col6(col);
+        for (row, &cs) in a.iter_mut().zip(&c) {
+            for (v, &cr) in row.iter_mut().zip(&c) {
+                *v += cr * cs;
             }
         }
     }
@@ -38,9 +46,9 @@ pub(crate) fn gram(j: &Matrix6xX<f64>) -> Sym6 {
 /// `a -= c c^T`: the Gram matrix without the joint of column `c`.
 #[inline]
 pub(crate) fn downdate(a: &mut Sym6, c: &[f64; 6]) {
-    for r in 0..6 {
-        for s in 0..=r {
-            a[r][s] -= c[r] * c[s];
+    for (row, &cs) in a.iter_mut().zip(c) {
+        for (v, &cr) in row.iter_mut().zip(c) {
+            *v -= cr * cs;
         }
     }
 }
@@ -57,13 +65,11 @@ pub(crate) fn solve_row_space(
     secondary: Option<&DVector<f64>>,
     dq: &mut DVector<f64>,
 ) {
-    let mut m = *a;
-    for (r, row) in m.iter_mut().enumerate() {
-        row[r] += if selected[r] { lambda } else { 1.0 };
-    }
-    let y = solve_psd(&m, b);
+    let shift = selected.map(|s| if s { lambda } else { 1.0 });
+    let y = solve_psd(a, &shift, b);
     for (d, col) in dq.iter_mut().zip(j.as_slice().chunks_exact(6)) {
-        *d = col[0] * y[0] + col[1] * y[1] + col[2] * y[2] + col[3] * y[3] + col[4] * y[4] + col[5] * y[5];
+        let c = col6(col);
+        *d = c[0] * y[0] + c[1] * y[1] + c[2] * y[2] + c[3] * y[3] + c[4] * y[4] + c[5] * y[5];
     }
     if let Some(z) = secondary {
         for (d, zi) in dq.iter_mut().zip(z.iter()) {
@@ -118,13 +124,16 @@ pub(crate) fn column_space_step(j: &Matrix6xX<f64>, e: &Vector6<f64>, dq: &mut D
     for (c, cc) in j.as_slice().chunks_exact(6).take(6).enumerate() {
         b[c] = dot6(cc, e.as_slice());
         for (r, cr) in j.as_slice().chunks_exact(6).take(c + 1).enumerate() {
-            a[c][r] = dot6(cc, cr);
+            let v = dot6(cc, cr);
+            a[c][r] = v;
+            a[r][c] = v;
         }
     }
-    for (r, row) in a.iter_mut().enumerate().skip(n) {
-        row[r] = 1.0;
+    let mut shift = [0.0; 6];
+    for s in shift.iter_mut().skip(n) {
+        *s = 1.0;
     }
-    let x = solve_psd(&a, &b);
+    let x = solve_psd(&a, &shift, &b);
     for (d, v) in dq.iter_mut().zip(x) {
         *d = v;
     }
@@ -135,36 +144,99 @@ fn dot6(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// `A^-1 b` for a symmetric positive semi-definite `A` given by its lower
-/// triangle: Cholesky, or the eigen pseudo-inverse when `A` is singular.
+/// `(A + diag(shift))^-1 b` for a symmetric positive semi-definite
+/// `A + diag(shift)`: Cholesky, or the eigen pseudo-inverse when it is singular.
 #[inline]
-fn solve_psd(a: &Sym6, b: &[f64; 6]) -> [f64; 6] {
-    match cholesky_solve(a, b) {
+fn solve_psd(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> [f64; 6] {
+    match cholesky_solve(a, shift, b) {
         Some(x) => x,
-        None => eigen_solve(a, b),
+        None => eigen_solve(a, shift, b),
     }
 }
 
-/// Cholesky `A = L L^T` (nalgebra's, on the stack) and the two triangular
-/// solves; `None` when a pivot is not clearly positive.
+/// Cholesky `A + diag(shift) = L L^T`, written out for 6 x 6 on the stack,
+/// and the two triangular solves; `None` when a pivot `L_ii^2` is not above
+/// [`PIVOT_RCOND`] times the largest diagonal entry (or is NaN).
 #[inline(always)]
-fn cholesky_solve(a: &Sym6, b: &[f64; 6]) -> Option<[f64; 6]> {
-    let scale = (0..6).map(|i| a[i][i]).fold(0.0, f64::max);
-    let m = Matrix6::from_fn(|r, c| if c <= r { a[r][c] } else { a[c][r] });
-    let chol = Cholesky::new(m)?;
-    let floor = PIVOT_RCOND * scale;
-    // A NaN pivot fails the test too.
-    if !(0..6).all(|i| chol.l_dirty()[(i, i)] * chol.l_dirty()[(i, i)] > floor) {
+fn cholesky_solve(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
+    let mut diag = *shift;
+    for (i, d) in diag.iter_mut().enumerate() {
+        *d += a[i][i];
+    }
+    let floor = PIVOT_RCOND * diag.iter().fold(0.0, |m: f64, v| m.max(*v));
+    // Straight-line code: `l_rc` is `L[r][c]`, `i_c` the reciprocal of `L[c][c]`.
+    let d0 = diag[0];
+    if !(d0 > floor) {
         return None;
     }
-    let x = chol.solve(&Vector6::from_column_slice(b));
-    x.iter().all(|v| v.is_finite()).then(|| [x[0], x[1], x[2], x[3], x[4], x[5]])
+    let i0 = 1.0 / d0.sqrt();
+    let l10 = a[1][0] * i0;
+    let l20 = a[2][0] * i0;
+    let l30 = a[3][0] * i0;
+    let l40 = a[4][0] * i0;
+    let l50 = a[5][0] * i0;
+    let d1 = diag[1] - l10 * l10;
+    if !(d1 > floor) {
+        return None;
+    }
+    let i1 = 1.0 / d1.sqrt();
+    let l21 = (a[2][1] - l20 * l10) * i1;
+    let l31 = (a[3][1] - l30 * l10) * i1;
+    let l41 = (a[4][1] - l40 * l10) * i1;
+    let l51 = (a[5][1] - l50 * l10) * i1;
+    let d2 = diag[2] - l20 * l20 - l21 * l21;
+    if !(d2 > floor) {
+        return None;
+    }
+    let i2 = 1.0 / d2.sqrt();
+    let l32 = (a[3][2] - l30 * l20 - l31 * l21) * i2;
+    let l42 = (a[4][2] - l40 * l20 - l41 * l21) * i2;
+    let l52 = (a[5][2] - l50 * l20 - l51 * l21) * i2;
+    let d3 = diag[3] - l30 * l30 - l31 * l31 - l32 * l32;
+    if !(d3 > floor) {
+        return None;
+    }
+    let i3 = 1.0 / d3.sqrt();
+    let l43 = (a[4][3] - l40 * l30 - l41 * l31 - l42 * l32) * i3;
+    let l53 = (a[5][3] - l50 * l30 - l51 * l31 - l52 * l32) * i3;
+    let d4 = diag[4] - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43;
+    if !(d4 > floor) {
+        return None;
+    }
+    let i4 = 1.0 / d4.sqrt();
+    let l54 = (a[5][4] - l50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) * i4;
+    let d5 = diag[5] - l50 * l50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54;
+    if !(d5 > floor) {
+        return None;
+    }
+    let i5 = 1.0 / d5.sqrt();
+    let y0 = b[0] * i0;
+    let y1 = (b[1] - l10 * y0) * i1;
+    let y2 = (b[2] - l20 * y0 - l21 * y1) * i2;
+    let y3 = (b[3] - l30 * y0 - l31 * y1 - l32 * y2) * i3;
+    let y4 = (b[4] - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3) * i4;
+    let y5 = (b[5] - l50 * y0 - l51 * y1 - l52 * y2 - l53 * y3 - l54 * y4) * i5;
+    let x5 = y5 * i5;
+    let x4 = (y4 - l54 * x5) * i4;
+    let x3 = (y3 - l43 * x4 - l53 * x5) * i3;
+    let x2 = (y2 - l32 * x3 - l42 * x4 - l52 * x5) * i2;
+    let x1 = (y1 - l21 * x2 - l31 * x3 - l41 * x4 - l51 * x5) * i1;
+    let x0 = (y0 - l10 * x1 - l20 * x2 - l30 * x3 - l40 * x4 - l50 * x5) * i0;
+    let x = [x0, x1, x2, x3, x4, x5];
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
-/// `A^+ b` through the symmetric eigen decomposition (rare: singular systems).
+/// `(A + diag(shift))^+ b` through the symmetric eigen decomposition (rare: singular systems).
 #[cold]
-fn eigen_solve(a: &Sym6, b: &[f64; 6]) -> [f64; 6] {
-    let m = Matrix6::from_fn(|r, c| if c <= r { a[r][c] } else { a[c][r] });
+fn eigen_solve(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> [f64; 6] {
+    let m = Matrix6::from_fn(|r, c| {
+        let v = if c <= r { a[r][c] } else { a[c][r] };
+        if r == c {
+            v + shift[r]
+        } else {
+            v
+        }
+    });
     if !m.iter().all(|v| v.is_finite()) {
         return [0.0; 6];
     }

@@ -10,7 +10,7 @@ use super::error::{Evaluation, Task};
 use super::limits::{self, Bound};
 use super::lm::{self, lm_step};
 use super::newton::newton_step;
-use super::normal::{downdate, gram, rhs, solve_row_space, Sym6};
+use super::normal::{col6, downdate, gram, rhs, solve_row_space, Sym6};
 use super::options::{IkMethod, IkOptions};
 use super::result::{IkResult, IkStatus};
 use super::target::check_target;
@@ -199,12 +199,12 @@ impl<'a> Solver<'a> {
         // Levenberg-Marquardt and Newton: the Gram matrix of this Jacobian is
         // kept, so rejected steps and re-solves only change its diagonal or
         // take out a column.
-        let mut a = ws.gram;
         let mut b = rhs(&ws.jac, &ev.e, secondary.then_some(&ws.z));
-        solve_row_space(&a, lambda, &task.selected, &ws.jac, &b, secondary.then_some(&ws.z), &mut ws.dq);
+        solve_row_space(&ws.gram, lambda, &task.selected, &ws.jac, &b, secondary.then_some(&ws.z), &mut ws.dq);
         if !self.blocking || !crosses(ws) {
             return;
         }
+        let mut a = ws.gram;
         ws.fixed.fill(None);
         for _ in 0..ws.bounds.len() {
             let mut changed = false;
@@ -216,7 +216,7 @@ impl<'a> Solver<'a> {
                 if target < bound.lower || target > bound.upper {
                     let d = target.clamp(bound.lower, bound.upper) - ws.q[i];
                     ws.fixed[i] = Some(d);
-                    let c = [col[0], col[1], col[2], col[3], col[4], col[5]];
+                    let c = col6(col);
                     downdate(&mut a, &c);
                     // Its motion is given, and no longer its secondary motion.
                     let shift = d - if secondary { ws.z[i] } else { 0.0 };
