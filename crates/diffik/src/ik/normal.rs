@@ -67,12 +67,12 @@ pub(crate) fn solve_row_space(
 ) {
     let shift = selected.map(|s| if s { lambda } else { 1.0 });
     let y = solve_psd(a, &shift, b);
-    for (d, col) in dq.iter_mut().zip(j.as_slice().chunks_exact(6)) {
+    for (d, col) in dq.as_mut_slice().iter_mut().zip(j.as_slice().chunks_exact(6)) {
         let c = col6(col);
         *d = c[0] * y[0] + c[1] * y[1] + c[2] * y[2] + c[3] * y[3] + c[4] * y[4] + c[5] * y[5];
     }
     if let Some(z) = secondary {
-        for (d, zi) in dq.iter_mut().zip(z.iter()) {
+        for (d, zi) in dq.as_mut_slice().iter_mut().zip(z.as_slice()) {
             *d += zi;
         }
     }
@@ -83,9 +83,9 @@ pub(crate) fn solve_row_space(
 pub(crate) fn rhs(j: &Matrix6xX<f64>, e: &Vector6<f64>, secondary: Option<&DVector<f64>>) -> [f64; 6] {
     let mut b = [e[0], e[1], e[2], e[3], e[4], e[5]];
     if let Some(z) = secondary {
-        for (col, zi) in j.as_slice().chunks_exact(6).zip(z.iter()) {
-            for r in 0..6 {
-                b[r] -= col[r] * zi;
+        for (col, &zi) in j.as_slice().chunks_exact(6).zip(z.as_slice()) {
+            for (br, cr) in b.iter_mut().zip(col6(col)) {
+                *br -= cr * zi;
             }
         }
     }

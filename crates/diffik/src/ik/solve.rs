@@ -231,7 +231,7 @@ impl<'a> Solver<'a> {
                 break;
             }
             solve_row_space(&a, lambda, &task.selected, &ws.jac, &b, secondary.then_some(&ws.z), &mut ws.dq);
-            for (d, f) in ws.dq.iter_mut().zip(&ws.fixed) {
+            for (d, f) in ws.dq.as_mut_slice().iter_mut().zip(&ws.fixed) {
                 if let Some(v) = f {
                     *d = *v;
                 }
@@ -280,7 +280,7 @@ impl<'a> Solver<'a> {
                 break;
             }
             self.raw_step(&ws.jac_held, task, &e, lambda, secondary.then_some(&ws.z), &mut ws.dq);
-            for (d, f) in ws.dq.iter_mut().zip(&ws.fixed) {
+            for (d, f) in ws.dq.as_mut_slice().iter_mut().zip(&ws.fixed) {
                 if let Some(v) = f {
                     *d = *v;
                 }
@@ -301,7 +301,7 @@ impl<'a> Solver<'a> {
             return false;
         }
         if self.options.prefer_nearest {
-            for ((b, (&q, &a)), z) in ws.bounds.iter().zip(ws.q.iter().zip(&ws.anchor)).zip(ws.z.iter_mut()) {
+            for ((b, (&q, &a)), z) in ws.bounds.iter().zip(ws.q.iter().zip(&ws.anchor)).zip(ws.z.as_mut_slice()) {
                 *z = gain * b.difference(q, a);
             }
             return true;
@@ -309,7 +309,7 @@ impl<'a> Solver<'a> {
         if !self.blocking {
             return false;
         }
-        for ((b, &q), z) in ws.bounds.iter().zip(&ws.q).zip(ws.z.iter_mut()) {
+        for ((b, &q), z) in ws.bounds.iter().zip(&ws.q).zip(ws.z.as_mut_slice()) {
             *z = if b.blocks() && b.lower.is_finite() && b.upper.is_finite() {
                 let mid = 0.5 * (b.lower + b.upper);
                 let half = 0.5 * (b.upper - b.lower);
@@ -348,14 +348,14 @@ impl<'a> Solver<'a> {
     fn take_step(ws: &mut Workspace, max_step: f64) -> Option<f64> {
         let mut scale = 1.0;
         if max_step.is_finite() {
-            let longest = ws.dq.amax();
+            let longest = ws.dq.as_slice().iter().fold(0.0, |m: f64, d| m.max(d.abs()));
             if longest > max_step {
                 scale = max_step / longest;
             }
         }
         let mut step2 = 0.0;
         let mut finite = true;
-        for ((b, (&q, q_new)), &d) in ws.bounds.iter().zip(ws.q.iter().zip(ws.q_new.iter_mut())).zip(ws.dq.iter()) {
+        for ((b, (&q, q_new)), &d) in ws.bounds.iter().zip(ws.q.iter().zip(ws.q_new.iter_mut())).zip(ws.dq.as_slice()) {
             let d = d * scale;
             finite &= d.is_finite();
             let target = q + d;
@@ -546,7 +546,7 @@ impl<'a> Solver<'a> {
 fn crosses(ws: &Workspace) -> bool {
     ws.bounds
         .iter()
-        .zip(ws.q.iter().zip(ws.dq.iter()))
+        .zip(ws.q.iter().zip(ws.dq.as_slice()))
         .any(|(b, (&q, &d))| b.blocks() && !(b.lower..=b.upper).contains(&(q + d)))
 }
 
