@@ -132,6 +132,15 @@ impl Task {
     /// `J` is used.
     #[inline]
     pub fn scale_jacobian(&self, j: &Matrix6xX<f64>, ev: &Evaluation, out: &mut Matrix6xX<f64>) {
+        if self.axes.is_none() && !self.exact_rotation {
+            // Base axes and the plain J: only the weights, row by row.
+            for (src, dst) in j.as_slice().chunks_exact(6).zip(out.as_mut_slice().chunks_exact_mut(6)) {
+                for ((d, s), w) in dst.iter_mut().zip(src).zip(&self.sqrt_w) {
+                    *d = w * s;
+                }
+            }
+            return;
+        }
         let correction = self.exact_rotation.then(|| right_jacobian_inverse(&ev.phi));
         for (src, mut dst) in j.column_iter().zip(out.column_iter_mut()) {
             let mut v = Vector3::new(src[0], src[1], src[2]);
