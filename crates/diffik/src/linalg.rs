@@ -630,21 +630,38 @@ fn gram_factor<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
 }
 
 /// `J^+` (`n x m`) from an accepted [`gram_factor`] (`jt = c J^T`, `gram`
-/// its factor, scale `c`): `X = G^-1`, refined once as
-/// `X + G^-1 (I - J_s J_s^T X)`, then `c J_s^T X`.
+/// its factor `L`, scale `c`): `X = G^-1 = L^-T L^-1`, refined once by the
+/// Newton–Schulz step `X + X (I - J_s J_s^T X)` (the residual from `J_s`,
+/// not from `G`; the error `X - G^-1` becomes `-(X - G^-1) G (X - G^-1)`,
+/// second order, like the refinement of [`LinalgWorkspace::solve_pinv`]),
+/// then `c J_s^T X`.
 fn gram_pinv(jt: &DMatrix<f64>, gram: &DMatrix<f64>, c: f64) -> DMatrix<f64> {
     let (n, m) = jt.shape();
-    if m == 0 {
-        return DMatrix::zeros(n, 0);
+    if m == 0 || gram.shape() != (m, m) {
+        return DMatrix::zeros(n, m);
     }
-    let mut x = DMatrix::identity(m, m);
-    x.as_mut_slice().chunks_exact_mut(m).for_each(|col| cholesky_solve(gram, col));
-    let mut p = jt * &x;
-    // r = I - J_s (J_s^T X), then G^-1 r
+    // L^-1 by columns: L w = e_c
+    let l = gram.as_slice();
+    let recip: Vec<f64> = l.chunks_exact(m).enumerate().map(|(i, col)| 1.0 / col[i]).collect();
+    let mut linv = DMatrix::zeros(m, m);
+    for (c, w) in linv.as_mut_slice().chunks_exact_mut(m).enumerate() {
+        w[c] = 1.0;
+        for ((i, col), ri) in l.chunks_exact(m).enumerate().zip(&recip).skip(c) {
+            let (head, tail) = w.split_at_mut(i + 1);
+            let v = head[i] * ri;
+            head[i] = v;
+            for (x, lv) in tail.iter_mut().zip(&col[i + 1..]) {
+                *x -= lv * v;
+            }
+        }
+    }
+    let x0 = linv.tr_mul(&linv);
+    let mut p = jt * &x0;
+    // r = I - J_s (J_s^T X), then X + X r
     let mut r = DMatrix::identity(m, m);
     r.gemm_tr(-1.0, jt, &p, 1.0);
-    r.as_mut_slice().chunks_exact_mut(m).for_each(|col| cholesky_solve(gram, col));
-    x += r;
+    let mut x = x0.clone();
+    x.gemm(1.0, &x0, &r, 1.0);
     p.gemm(c, jt, &x, 0.0);
     p
 }
