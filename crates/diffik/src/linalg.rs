@@ -461,7 +461,7 @@ fn check_full_rank(j: &DMatrix<f64>, rcond: f64, form: &str) -> Result<()> {
 // ---------------------------------------------------------------------------
 // Gram route: the pseudo-inverse of a well-conditioned wide J without an SVD
 
-/// Largest bound `b >= cond(J)^2` (see [`LinalgWorkspace::gram_route`]) at
+/// Largest bound `b >= cond(J)^2` (computed by [`gram_factor`]) at
 /// which the pseudo-inverse paths skip the SVD: `cond(J) <= 1e3`, i.e.
 /// `sigma_min >= 1e-3 sigma_max`, the criterion of the singularity analyser's
 /// Gram route, but proved by a bound rather than estimated.
@@ -477,8 +477,8 @@ fn check_full_rank(j: &DMatrix<f64>, rcond: f64, form: &str) -> Result<()> {
 /// route is taken when `b <= GRAM_MAX_COND2` and `rcond^2 b <= 1/2`: then
 /// `sigma_min / sigma_max >= 1 / sqrt(b) > rcond`, every singular value is kept,
 /// the rank is `m` and `J^+` is the right inverse. Rank decisions near `rcond`
-/// (and everything ill-conditioned, tall, empty, zero, or at extreme scales)
-/// go to the one-sided Jacobi SVD.
+/// (and everything ill-conditioned, tall, empty, zero, with more than 16
+/// rows, or with entries beyond `2^+-1000`) go to the one-sided Jacobi SVD.
 ///
 /// Squaring the matrix squares the condition number: the Cholesky factor is
 /// exact for `G + E` with `||E|| <~ k eps ||G||`, so `y = G^-1 x` and
