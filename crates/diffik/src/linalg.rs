@@ -626,7 +626,9 @@ fn gram_factor<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
     if !(b <= GRAM_MAX_COND2 && rcond * rcond * b <= 0.5) {
         return None;
     }
-    Some((c, 1.0 / (c * tinv.sqrt())))
+    // sigma_min^2 >= 1 / trace(G^-1); the computed trace is off by at most
+    // about k eps b <= 1.3e-9 relative, so the discount keeps the bound a bound
+    Some((c, (1.0 - 1e-8) / (c * tinv.sqrt())))
 }
 
 /// `J^+` (`n x m`) from an accepted [`gram_factor`] (`jt = c J^T`, `gram`
@@ -1608,7 +1610,8 @@ mod tests {
                 let mut ws = LinalgWorkspace::new(m, n);
                 let (_, bound) = ws.gram_route(&j, DEFAULT_RCOND).unwrap();
                 // trace(G^-1) lies between 1 / sigma_min^2 and k / sigma_min^2
-                assert!(bound <= smin * (1.0 + 1e-12) && bound >= smin / (m as f64).sqrt() * (1.0 - 1e-12));
+                // (less the documented 1e-8 discount for rounding)
+                assert!(bound <= smin * (1.0 - 0.5e-8) && bound >= smin / (m as f64).sqrt() * (1.0 - 2e-8));
             }
         }
     }
