@@ -57,6 +57,7 @@
 mod all;
 mod batch;
 mod error;
+mod fk;
 mod limits;
 mod lm;
 mod newton;

@@ -7,6 +7,7 @@ use std::time::Instant;
 use nalgebra::{DVector, Matrix6xX, Vector6};
 
 use super::error::{Evaluation, Task};
+use super::fk::{self, Trig};
 use super::limits::{self, Bound};
 use super::lm::{self, lm_step};
 use super::newton::newton_step;
@@ -55,6 +56,9 @@ pub(crate) struct Workspace {
     pub bounds: Vec<Bound>,
     q: Vec<f64>,
     q_new: Vec<f64>,
+    /// Sines and cosines of the angular joints at `q` and `q_new`.
+    trig: Trig,
+    trig_new: Trig,
     dq: DVector<f64>,
     /// Secondary joint motion (limit avoidance).
     z: DVector<f64>,
@@ -99,6 +103,8 @@ impl Workspace {
             && self.data.trig.len() == n
             && self.data.jacobian.ncols() == model.nv()
             && self.jac.ncols() == n
+            && self.trig.sc.len() == n
+            && self.trig_new.sc.len() == n
     }
 
     pub fn new(model: &Model) -> Self {
@@ -110,6 +116,8 @@ impl Workspace {
             bounds: limits::bounds(model),
             q: vec![0.0; n],
             q_new: vec![0.0; n],
+            trig: Trig::new(n),
+            trig_new: Trig::new(n),
             dq: DVector::zeros(n),
             z: DVector::zeros(n),
             fixed: vec![None; n],
@@ -160,12 +168,39 @@ impl<'a> Solver<'a> {
         }
     }
 
-    /// Forward kinematics of `ws.q` (or `ws.q_new`) and the error there.
+    /// Forward kinematics of `ws.q` (sines and cosines computed afresh) or
+    /// of `ws.q_new` (carried from those of `ws.q`), and the error there.
     #[inline]
     fn evaluate(&self, ws: &mut Workspace, task: &Task, use_new: bool) -> Evaluation {
-        let q = if use_new { &ws.q_new } else { &ws.q };
-        self.model.fk_joints(&mut ws.data, q, self.moving);
-        task.evaluate(&self.model.frame_pose_unchecked(&ws.data, self.frame))
+        let Workspace { data, q, q_new, trig, trig_new, .. } = ws;
+        if use_new {
+            trig_new.step(self.model, trig, q, q_new, self.moving);
+            fk::joint_poses(self.model, data, q_new, trig_new, self.moving);
+        } else {
+            trig.exact(self.model, q, self.moving);
+            fk::joint_poses(self.model, data, q, trig, self.moving);
+        }
+        task.evaluate(&self.model.frame_pose_unchecked(data, self.frame))
+    }
+
+    /// `ws.q_new` becomes the current configuration.
+    #[inline]
+    fn accept(ws: &mut Workspace) {
+        std::mem::swap(&mut ws.q, &mut ws.q_new);
+        std::mem::swap(&mut ws.trig, &mut ws.trig_new);
+    }
+
+    /// The evaluation of a converged `ws.q` with its sines and cosines
+    /// computed afresh (when they were carried), so that the reported errors
+    /// and the convergence test owe nothing to the carried rounding.
+    #[inline]
+    fn settle(&self, ws: &mut Workspace, task: &Task, ev: Evaluation) -> Evaluation {
+        if ws.trig.age == 0 {
+            return ev;
+        }
+        let exact = self.evaluate(ws, task, false);
+        Self::remember_best(ws, &exact);
+        exact
     }
 
     /// Jacobian at the configuration whose poses are in `ws.data`.
@@ -376,7 +411,10 @@ impl<'a> Solver<'a> {
             if o.polish {
                 self.polish(ws, task, &mut ev);
             }
-            return Attempt { status: IkStatus::Converged, iterations: 0, evaluation: ev };
+            ev = self.settle(ws, task, ev);
+            if task.converged(&ev) {
+                return Attempt { status: IkStatus::Converged, iterations: 0, evaluation: ev };
+            }
         }
         self.jacobian(ws, task, &ev);
         let mut mu = o.damping;
@@ -402,14 +440,17 @@ impl<'a> Solver<'a> {
                 };
             }
             if accepted {
-                std::mem::swap(&mut ws.q, &mut ws.q_new);
+                Self::accept(ws);
                 ev = ev_new;
                 Self::remember_best(ws, &ev);
                 if task.converged(&ev) {
                     if o.polish {
                         self.polish(ws, task, &mut ev);
                     }
-                    return Attempt { status: IkStatus::Converged, iterations: it, evaluation: ev };
+                    ev = self.settle(ws, task, ev);
+                    if task.converged(&ev) {
+                        return Attempt { status: IkStatus::Converged, iterations: it, evaluation: ev };
+                    }
                 }
             }
             if short {
@@ -448,6 +489,11 @@ impl<'a> Solver<'a> {
     /// converges quadratically, so this takes an error at the tolerance
     /// down towards rounding for an evaluation or two.
     fn polish(&self, ws: &mut Workspace, task: &Task, ev: &mut Evaluation) {
+        if ev.energy < POLISHED_ENERGY {
+            // The converging step went there already (quadratic convergence
+            // overshoots the tolerance by orders of magnitude).
+            return;
+        }
         for _ in 0..POLISH_STEPS {
             self.jacobian(ws, task, ev);
             self.step(ws, task, ev, 0.0);
@@ -458,7 +504,7 @@ impl<'a> Solver<'a> {
             if !(ev_new.energy < 0.5 * ev.energy && task.converged(&ev_new)) {
                 return;
             }
-            std::mem::swap(&mut ws.q, &mut ws.q_new);
+            Self::accept(ws);
             *ev = ev_new;
             Self::remember_best(ws, ev);
             if ev.energy < POLISHED_ENERGY {
