@@ -28,16 +28,33 @@ pub(crate) fn col6(col: &[f64]) -> [f64; 6] {
     col.try_into().unwrap_or([0.0; 6])
 }
 
-/// `J J^T`.
+/// `J J^T`, by three passes over the columns that each keep their sums in
+/// registers: the 3 x 3 blocks position-position, rotation-rotation and
+/// rotation-position (the 21 distinct entries), then mirrored.
 #[inline]
 pub(crate) fn gram(j: &Matrix6xX<f64>) -> Sym6 {
-    let mut a: Sym6 = [[0.0; 6]; 6];
-    for col in j.as_slice().chunks_exact(6) {
-        let c = col6(col);
-        for (row, &cs) in a.iter_mut().zip(&c) {
-            for (v, &cr) in row.iter_mut().zip(&c) {
-                *v += cr * cs;
+    let cols = j.as_slice().chunks_exact(6);
+    let block = |r0: usize, s0: usize| {
+        let mut m = [[0.0; 3]; 3];
+        for col in cols.clone() {
+            let c = col6(col);
+            let (u, v) = ([c[r0], c[r0 + 1], c[r0 + 2]], [c[s0], c[s0 + 1], c[s0 + 2]]);
+            for (row, &ur) in m.iter_mut().zip(&u) {
+                for (x, &vs) in row.iter_mut().zip(&v) {
+                    *x += ur * vs;
+                }
             }
+        }
+        m
+    };
+    let (pp, rr, rp) = (block(0, 0), block(3, 3), block(3, 0));
+    let mut a: Sym6 = [[0.0; 6]; 6];
+    for r in 0..3 {
+        for s in 0..3 {
+            a[r][s] = pp[r][s];
+            a[r + 3][s + 3] = rr[r][s];
+            a[r + 3][s] = rp[r][s];
+            a[s][r + 3] = rp[r][s];
         }
     }
     a
