@@ -571,7 +571,7 @@ pub fn pinv<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(j: &Matrix<f64, R, C, S>, 
 /// `J^+` by the Gram route (see [`GRAM_MAX_COND2`]) when `m <= n`, the route
 /// accepts `J` for `rcond`, and the lower bound on `sigma_min` is at least
 /// `min_sigma`; `None` otherwise.
-fn gram_pinv_alloc<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+pub(crate) fn gram_pinv_alloc<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
     j: &Matrix<f64, R, C, S>,
     rcond: f64,
     min_sigma: f64,

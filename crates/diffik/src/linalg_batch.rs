@@ -440,7 +440,21 @@ pub fn pinv(js: &[f64], m: usize, n: usize, rcond: f64, batch: bool, out: &mut [
     check_rcond(rcond)?;
     let count = check_batch(js, m, n, batch)?;
     drive(m, n, count, batch, out, n * m, &mut [], 0, |k, i, o, _| {
-        k.load(jslice(js, m * n, i));
+        let jm = jslice(js, m * n, i);
+        // Well-conditioned wide J: the Gram route of linalg.rs, several times
+        // faster than the SVD and as accurate there.
+        let gram = (jm.len() == m * n)
+            .then(|| crate::linalg::gram_pinv_alloc(&DMatrix::from_row_slice(m, n, jm), rcond, 0.0))
+            .flatten();
+        if let Some(p) = gram {
+            for (row, out_row) in o.chunks_exact_mut(m).enumerate() {
+                for (col, x) in out_row.iter_mut().enumerate() {
+                    *x = p[(row, col)];
+                }
+            }
+            return check_result(o, "increase rcond");
+        }
+        k.load(jm);
         k.svd()?;
         let r = k.kept(rcond);
         k.write_svd_inverse(r, |s| 1.0 / s, o);
