@@ -183,7 +183,7 @@ fn cholesky_solve(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> Option<[f64; 6]> 
     let floor = PIVOT_RCOND * diag.iter().fold(0.0, |m: f64, v| m.max(*v));
     // Straight-line code: `l_rc` is `L[r][c]`, `i_c` the reciprocal of `L[c][c]`.
     let d0 = diag[0];
-    if !(d0 > floor) {
+    if !above(d0, floor) {
         return None;
     }
     let i0 = 1.0 / d0.sqrt();
@@ -193,7 +193,7 @@ fn cholesky_solve(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> Option<[f64; 6]> 
     let l40 = a[4][0] * i0;
     let l50 = a[5][0] * i0;
     let d1 = diag[1] - l10 * l10;
-    if !(d1 > floor) {
+    if !above(d1, floor) {
         return None;
     }
     let i1 = 1.0 / d1.sqrt();
@@ -202,7 +202,7 @@ fn cholesky_solve(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> Option<[f64; 6]> 
     let l41 = (a[4][1] - l40 * l10) * i1;
     let l51 = (a[5][1] - l50 * l10) * i1;
     let d2 = diag[2] - l20 * l20 - l21 * l21;
-    if !(d2 > floor) {
+    if !above(d2, floor) {
         return None;
     }
     let i2 = 1.0 / d2.sqrt();
@@ -210,20 +210,20 @@ fn cholesky_solve(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> Option<[f64; 6]> 
     let l42 = (a[4][2] - l40 * l20 - l41 * l21) * i2;
     let l52 = (a[5][2] - l50 * l20 - l51 * l21) * i2;
     let d3 = diag[3] - l30 * l30 - l31 * l31 - l32 * l32;
-    if !(d3 > floor) {
+    if !above(d3, floor) {
         return None;
     }
     let i3 = 1.0 / d3.sqrt();
     let l43 = (a[4][3] - l40 * l30 - l41 * l31 - l42 * l32) * i3;
     let l53 = (a[5][3] - l50 * l30 - l51 * l31 - l52 * l32) * i3;
     let d4 = diag[4] - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43;
-    if !(d4 > floor) {
+    if !above(d4, floor) {
         return None;
     }
     let i4 = 1.0 / d4.sqrt();
     let l54 = (a[5][4] - l50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) * i4;
     let d5 = diag[5] - l50 * l50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54;
-    if !(d5 > floor) {
+    if !above(d5, floor) {
         return None;
     }
     let i5 = 1.0 / d5.sqrt();
@@ -241,6 +241,12 @@ fn cholesky_solve(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> Option<[f64; 6]> 
     let x0 = (y0 - l10 * x1 - l20 * x2 - l30 * x3 - l40 * x4 - l50 * x5) * i0;
     let x = [x0, x1, x2, x3, x4, x5];
     x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// `d > floor`, false for a NaN `d`.
+#[inline(always)]
+fn above(d: f64, floor: f64) -> bool {
+    d > floor
 }
 
 /// `(A + diag(shift))^+ b` through the symmetric eigen decomposition (rare: singular systems).
