@@ -181,6 +181,7 @@ fn five_of_six_axes_leave_the_tool_roll_free() {
         ..IkOptions::default()
     };
     let mut failures = Vec::new();
+    let mut full_reached = 0;
     for case in 0..cases() {
         let reached = model.fk(&mut data, &random_q(&model, &mut rng)).unwrap();
         // Roll the target about its own z axis: the 5-axis arm cannot follow.
@@ -197,13 +198,26 @@ fn five_of_six_axes_leave_the_tool_roll_free() {
         assert!((pose.translation - target.translation).norm() < 1e-6);
         let z_gap = pose.rotation.column(2).angle(&target.rotation.column(2));
         assert!(z_gap < 1e-6, "tool axes {z_gap} apart");
-        // The full six-axis task fails: the roll is out of reach.
+        // The full six-axis task is out of reach near this solution. Another
+        // branch of the arm (shoulder or wrist flipped) can end with a
+        // different roll, so now and then the rolled target is reachable
+        // after all: then the solution must be genuine.
         let full = IkOptions { max_restarts: 3, max_time: None, ..IkOptions::default() };
         let f = model.ik(&target, Some(&r.q), &full).unwrap();
-        assert!(!f.success, "case {case}: roll {roll}: {f:?}");
+        if f.success {
+            let pose = model.fk(&mut data, &f.q).unwrap();
+            assert!((pose.translation - target.translation).norm() < 1e-5, "case {case}: {f:?}");
+            assert!(
+                diffik::spatial::angle_between(&pose.rotation, &target.rotation) < 1e-4,
+                "case {case}: roll {roll}: {f:?}"
+            );
+            full_reached += 1;
+        }
     }
     // All of the default 20 cases; at most 1 % of larger sets.
     assert!(failures.len() <= cases() / 100, "{failures:?}");
+    // Seen: 1 in 2000 rolled targets reachable by another branch.
+    assert!(full_reached <= cases() / 100 + 1, "{full_reached} rolled targets reached with six axes");
 }
 
 #[test]
