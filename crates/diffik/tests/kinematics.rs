@@ -42,7 +42,9 @@ fn a_joint_turns_about_its_axis_whatever_the_direction() {
             let want = origin.mul(&SE3::new(exp_so3(&(axis * q)), Vector3::zeros()));
             assert_pose_close(&t, &want, 1e-14, &format!("revolute about {axis:?} by {q}"));
             let orth = (t.rotation.transpose() * t.rotation - Matrix3::identity()).amax();
-            assert!(orth < 1e-15, "rotation about {axis:?} is not orthonormal: {orth:e}");
+            // Three rounded rotation products (placement, alignment, Rz): a few
+            // eps each. Seen: 5 eps in 2000 random axes, 10 eps in 20,000.
+            assert!(orth < 16.0 * f64::EPSILON, "rotation about {axis:?} is not orthonormal: {orth:e}");
             let t = prismatic.fk(&mut dp, &[q]).unwrap();
             let want = origin.mul(&SE3::from_translation(axis * q));
             assert_pose_close(&t, &want, 1e-14, &format!("prismatic along {axis:?} by {q}"));
