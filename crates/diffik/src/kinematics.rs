@@ -128,7 +128,7 @@ impl Model {
 
 /// t <- t * Rz(q), given s = sin q and c = cos q.
 #[inline(always)]
-fn rotate_z(t: &mut SE3, s: f64, c: f64) {
+pub(crate) fn rotate_z(t: &mut SE3, s: f64, c: f64) {
     let r = &mut t.rotation;
     for row in 0..3 {
         let a = r[(row, 0)];
@@ -140,7 +140,7 @@ fn rotate_z(t: &mut SE3, s: f64, c: f64) {
 
 /// t <- t * Tz(d)
 #[inline(always)]
-fn translate_z(t: &mut SE3, d: f64) {
+pub(crate) fn translate_z(t: &mut SE3, d: f64) {
     let z = t.rotation.column(2).into_owned();
     t.translation += z * d;
 }

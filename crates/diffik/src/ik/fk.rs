@@ -10,6 +10,7 @@
 //! `sin_cos` itself, so rounding cannot build up over a long attempt. The
 //! poses are then the products of [`Model::fk`], in the same order.
 
+use crate::kinematics::{rotate_z, translate_z};
 use crate::model::JointKind;
 use crate::spatial::SE3;
 use crate::{Data, Model};
@@ -107,25 +108,6 @@ pub(crate) fn joint_poses(model: &Model, data: &mut Data, q: &[f64], trig: &Trig
         }
         *pose = t;
     }
-}
-
-/// `t <- t Rz(theta)` from `s = sin theta`, `c = cos theta`.
-#[inline(always)]
-fn rotate_z(t: &mut SE3, s: f64, c: f64) {
-    let r = &mut t.rotation;
-    for row in 0..3 {
-        let a = r[(row, 0)];
-        let b = r[(row, 1)];
-        r[(row, 0)] = c * a + s * b;
-        r[(row, 1)] = c * b - s * a;
-    }
-}
-
-/// `t <- t Tz(d)`.
-#[inline(always)]
-fn translate_z(t: &mut SE3, d: f64) {
-    let z = t.rotation.column(2).into_owned();
-    t.translation += z * d;
 }
 
 #[cfg(test)]
