@@ -30,6 +30,7 @@ import diffik as dk
 
 sys.path.insert(0, os.path.dirname(__file__))
 import _peers  # noqa: E402
+from _timing import cpu_name  # noqa: E402
 
 try:
     from tqdm import tqdm
@@ -37,17 +38,6 @@ except ImportError:  # progress bars are optional
 
     def tqdm(it, **_kw):
         return it
-
-
-def cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def time_calls(solve, targets, starts, label, quiet):

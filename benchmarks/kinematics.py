@@ -11,51 +11,17 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import statistics
 import sys
-import time
 
 import diffik as dk
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "python", "tests"))
 from conftest import find_data_file  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(__file__))
+from _timing import cpu_name, once, per_call  # noqa: E402
+
 PANDA = ("cmeel.prefix", "share", "example-robot-data", "robots", "panda_description", "urdf", "panda.urdf")
-
-
-def per_call(fn, args_list, repeat: int) -> float:
-    """Median seconds per call over `repeat` passes through `args_list`."""
-    for a in args_list[:100]:
-        fn(a)
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for a in args_list:
-            fn(a)
-        times.append((time.perf_counter() - t0) / len(args_list))
-    return statistics.median(times)
-
-
-def once(fn, repeat: int) -> float:
-    fn()
-    return statistics.median(_timed(fn) for _ in range(repeat))
-
-
-def _timed(fn) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
-
-
-def cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def main() -> None:

@@ -14,40 +14,18 @@ import argparse
 import json
 import os
 import platform
-import statistics
 import subprocess
 import sys
-import time
 
 import numpy as np
 
 import diffik as dk
 from diffik import linalg as la
 
+sys.path.insert(0, os.path.dirname(__file__))
+from _timing import cpu_name, once, per_call  # noqa: E402
+
 LAMBDA = 0.05
-
-
-def per_call(fn, args_list, repeat: int) -> float:
-    """Median seconds per call over `repeat` passes through `args_list`."""
-    for a in args_list[:100]:
-        fn(a)
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for a in args_list:
-            fn(a)
-        times.append((time.perf_counter() - t0) / len(args_list))
-    return statistics.median(times)
-
-
-def once(fn, repeat: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def numpy_dls(J):
@@ -94,17 +72,6 @@ def core_costs(batch: int, repeat: int) -> dict[str, float]:
         f = solves()[name][0]
         costs[name] = once(lambda f=f: f(Js, xs), repeat) / batch
     return costs
-
-
-def cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def main() -> None:
