@@ -713,21 +713,7 @@ impl Analyzer {
     /// Loads `J_t(q)` into the workspace and decomposes it; `data` then holds
     /// the joint poses at `q`.
     fn decompose(&mut self, model: &Model, data: &mut Data, q: &[f64]) -> Result<()> {
-        if model.nq() != self.nq || model.name() != &*self.robot {
-            return Err(Error::invalid(
-                "model",
-                format!(
-                    "this analyzer was made for {} ({} joints); make one for {}",
-                    self.robot,
-                    self.nq,
-                    model.name()
-                ),
-            ));
-        }
-        let j = model.jacobian(data, q, Reference::World)?;
-        for (i, &r) in self.rows.iter().enumerate() {
-            self.jt.row_mut(i).copy_from(&j.row(r));
-        }
+        self.task_jacobian(model, data, q)?;
         self.ws.svd(&self.jt)
     }
 
@@ -753,18 +739,8 @@ impl Analyzer {
     }
 
     /// The task Jacobian rows at `q` (analysed rows x n), as `DMatrix`.
+    /// Errors when `model` is not the one the analyzer was made for.
     pub(crate) fn task_jacobian(&mut self, model: &Model, data: &mut Data, q: &[f64]) -> Result<&DMatrix<f64>> {
-        let j = model.jacobian(data, q, Reference::World)?;
-        for (i, &r) in self.rows.iter().enumerate() {
-            self.jt.row_mut(i).copy_from(&j.row(r));
-        }
-        Ok(&self.jt)
-    }
-
-    /// Decomposes `J_t(q)` into `sig`, `uu`, `vv`: through the Gram matrix
-    /// when well conditioned, else the one-sided Jacobi SVD (completed to
-    /// orthonormal singular vectors).
-    fn decompose_report(&mut self, model: &Model, data: &mut Data, q: &[f64]) -> Result<()> {
         if model.nq() != self.nq || model.name() != &*self.robot {
             return Err(Error::invalid(
                 "model",
@@ -780,6 +756,14 @@ impl Analyzer {
         for (i, &r) in self.rows.iter().enumerate() {
             self.jt.row_mut(i).copy_from(&j.row(r));
         }
+        Ok(&self.jt)
+    }
+
+    /// Decomposes `J_t(q)` into `sig`, `uu`, `vv`: through the Gram matrix
+    /// when well conditioned, else the one-sided Jacobi SVD (completed to
+    /// orthonormal singular vectors).
+    fn decompose_report(&mut self, model: &Model, data: &mut Data, q: &[f64]) -> Result<()> {
+        self.task_jacobian(model, data, q)?;
         if self.gram.svd(&self.jt, &mut self.sig, &mut self.uu, &mut self.vv, self.options.near) {
             return Ok(());
         }
