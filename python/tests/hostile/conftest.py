@@ -167,14 +167,22 @@ def _limits(memory: int | None):
 class ChildProcess:
     """A running child whose stdout lines arrive through a queue (for progress and interrupts)."""
 
-    def __init__(self, argv: list[str], memory: int | None, env: dict | None = None, stdin: bytes | None = None):
+    def __init__(
+        self,
+        argv: list[str],
+        memory: int | None,
+        env: dict | None = None,
+        stdin: bytes | None = None,
+        stdout=None,
+    ):
+        """``stdout``: where the child writes (a file descriptor or file); None captures it."""
         full_env = dict(os.environ if env is None else env)
         full_env.setdefault("PYTHONUNBUFFERED", "1")
         self.start = time.monotonic()
         self.proc = subprocess.Popen(
             argv,
             stdin=subprocess.PIPE if stdin is not None else subprocess.DEVNULL,
-            stdout=subprocess.PIPE,
+            stdout=subprocess.PIPE if stdout is None else stdout,
             stderr=subprocess.PIPE,
             env=full_env,
             preexec_fn=_limits(memory),
@@ -182,7 +190,10 @@ class ChildProcess:
         self.lines: queue.Queue[str | None] = queue.Queue()
         self._stdout: list[str] = []
         self._stderr: list[bytes] = []
-        threading.Thread(target=self._read_stdout, daemon=True).start()
+        if stdout is None:
+            threading.Thread(target=self._read_stdout, daemon=True).start()
+        else:
+            self.lines.put(None)
         self._err_thread = threading.Thread(target=self._read_stderr, daemon=True)
         self._err_thread.start()
         if stdin is not None:
@@ -270,9 +281,10 @@ def run_command(
     memory: int | None = CHILD_MEMORY,
     stdin: bytes | None = None,
     env: dict | None = None,
+    stdout=None,
 ) -> Child:
-    """Runs a command (e.g. the CLI) under the same limits."""
-    child = ChildProcess(argv, memory, env, stdin)
+    """Runs a command (e.g. the CLI) under the same limits; ``stdout`` as for :class:`ChildProcess`."""
+    child = ChildProcess(argv, memory, env, stdin, stdout)
     return child.wait(timeout)
 
 

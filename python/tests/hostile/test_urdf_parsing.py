@@ -12,6 +12,10 @@ import pytest
 
 from .conftest import assert_diffik_error, assert_raised, reference_file, run_child
 
+#: A refused document is refused at once: the time of the call in the child (parsing a few hundred kB
+#: takes about a millisecond; 0.25 s leaves room for a loaded machine).
+FAST = 0.25
+
 LIMIT = '<limit lower="-1" upper="1" effort="1" velocity="1"/>'
 
 # links r, a, b; joints a -> b and b -> a: a cycle that the root r is not part of
@@ -47,7 +51,7 @@ def test_deep_nesting_is_a_urdf_error_naming_the_depth(expr):
     out = run_child(f"text = {expr}\nreport(lambda: dk.Model.from_urdf_string(text))").single()
     assert_raised(out, "UrdfError")
     assert re.search(r"nest|depth", out["message"], re.I), out["message"][:500]
-    assert out["seconds"] < 1.0, f"took {out['seconds']:.2f} s"
+    assert out["seconds"] < FAST, f"took {out['seconds']:.2f} s"
 
 
 # ---------------------------------------------------------------------------
@@ -63,7 +67,7 @@ def test_joint_cycle_is_a_urdf_error(kwargs):
     ).single()
     assert_raised(out, "UrdfError")
     assert "cycle" in out["message"].lower(), out["message"][:500]
-    assert out["seconds"] < 1.0, f"took {out['seconds']:.2f} s"
+    assert out["seconds"] < FAST, f"took {out['seconds']:.2f} s"
 
 
 @pytest.mark.parametrize("kwargs", ["", "base='a', tip='b'", "base='r'", "tip='r'", "base='b', tip='a'"])
@@ -77,7 +81,7 @@ def test_other_chains_of_a_cyclic_urdf_end_quickly(kwargs):
     ).single()
     if out["outcome"] == "raised":
         assert_raised(out, "UrdfError", "InvalidParameterError")
-    assert out["seconds"] < 1.0, f"took {out['seconds']:.2f} s"
+    assert out["seconds"] < FAST, f"took {out['seconds']:.2f} s"
 
 
 def test_panda_with_a_reparented_joint_is_a_cycle_error():
@@ -92,7 +96,7 @@ def test_panda_with_a_reparented_joint_is_a_cycle_error():
     ).single()
     assert_raised(out, "UrdfError")
     assert "cycle" in out["message"].lower(), out["message"][:500]
-    assert out["seconds"] < 1.0
+    assert out["seconds"] < FAST, f"took {out['seconds']:.2f} s"
 
 
 # ---------------------------------------------------------------------------
@@ -127,7 +131,7 @@ def test_entity_expansion_is_refused_in_bounded_memory(size, refs, where):
         memory=1 << 30,
     ).single()
     assert_raised(out, "UrdfError")
-    assert out["seconds"] < 1.0, f"took {out['seconds']:.2f} s"
+    assert out["seconds"] < FAST, f"took {out['seconds']:.2f} s"
     assert out["peak_rss_mb"] < 300, f"peak RSS {out['peak_rss_mb']:.0f} MB"
 
 
