@@ -68,7 +68,8 @@ class Model:
         """(n,): 0 where the limits contain it, else the middle of the limits."""
     def random_configurations(self, n: int, seed: int = 0) -> F64:
         """(n, nq) uniform within the limits; unlimited angles in [-pi, pi], unlimited prismatic in [-1, 1] m."""
-    def within_limits(self, q: ArrayLike) -> bool: ...
+    def within_limits(self, q: ArrayLike) -> bool | NDArray[np.bool_]:
+        """q (n,) -> bool; q (N, n) -> (N,) bools. True where every value is within its limits."""
     def fk(self, q: ArrayLike, frame: str | None = None) -> F64:
         """Pose of `frame` (default: tip) in the base frame: q (n,) -> (4, 4); q (N, n) -> (N, 4, 4)."""
     def fk_all(self, q: ArrayLike) -> dict[str, F64]:
@@ -96,7 +97,7 @@ class ModelBuilder:
         parent: str,
         child: str,
         origin: ArrayLike | None = None,
-        axis: tuple[float, float, float] = (0.0, 0.0, 1.0),
+        axis: ArrayLike | None = None,
         lower: float = ...,
         upper: float = ...,
         velocity: float = ...,

@@ -1,12 +1,15 @@
 """The ``diffik`` command: built-in robots and their kinematics from the shell.
 
-Errors print one line on stderr and exit with status 2 (bad input) or 1.
+Errors print one line on stderr. Exit status: 0 done; 1 not converged (``ik``); 2 bad input;
+3 the output could not be written (a full disk); 130 interrupted (Ctrl-C); 141 the reader of
+the output went away (``diffik fk panda --json | head -c 10``), as for tools killed by SIGPIPE.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 import numpy as np
@@ -182,6 +185,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+EXIT_BAD_INPUT = 2
+EXIT_WRITE_FAILED = 3
+EXIT_INTERRUPTED = 130
+EXIT_PIPE_CLOSED = 141
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -189,10 +198,36 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
-        return args.run(args)
+        status = args.run(args)
+        sys.stdout.flush()  # report a failed write here, not at exit
+        return status
     except DiffikError as e:
         print(f"diffik: error: {e}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
+    except MemoryError as e:
+        print(f"diffik: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # Python would report the closed pipe again when flushing at exit.
+        _silence_stdout()
+        return EXIT_PIPE_CLOSED
+    except OSError as e:
+        _silence_stdout()
+        print(f"diffik: error: cannot write the output: {e.strerror or e}", file=sys.stderr)
+        return EXIT_WRITE_FAILED
+    except KeyboardInterrupt:
+        print("diffik: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _silence_stdout() -> None:
+    """Points stdout at /dev/null, so that the interpreter's final flush has nowhere to fail."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

@@ -49,8 +49,15 @@ def test_non_finite(panda):
 
 
 def test_not_numbers(panda):
-    with pytest.raises(dk.InvalidParameterError, match="q must be an array of numbers"):
+    with pytest.raises(dk.InvalidParameterError, match="q must be an array of real numbers, got text"):
         panda.fk(["a"] * 7)
+    # numeric strings are text too: numpy would parse them, diffik does not guess
+    with pytest.raises(dk.InvalidParameterError, match="got text; convert strings to numbers first"):
+        panda.fk(["0.5"] * 7)
+    with pytest.raises(dk.InvalidParameterError, match="got complex values"):
+        panda.fk(np.zeros(7) + 0j)
+    with pytest.raises(dk.InvalidParameterError, match="got values of dtype object"):
+        panda.fk([None] * 7)
 
 
 def test_unknown_frame_lists_names(panda):

@@ -586,6 +586,9 @@ def test_invalid_options():
         dk.InvalidParameterError, match="invalid max_restarts: got 1180591620717411303424; is too large"
     ):
         dk.ik(robot, T, max_restarts=2**70)
+    # beyond any machine integer: still the same error, not an OverflowError
+    with pytest.raises(dk.InvalidParameterError, match="invalid seed: got an integer beyond 128 bits"):
+        dk.ik(robot, T, seed=10**100)
     with pytest.raises(dk.InvalidParameterError, match="invalid max_time: got 1e300"):
         dk.ik(robot, T, max_time=1e300)
     assert dk.ik(robot, T, seed=2**64 - 1, max_time=None).success  # the largest seed; a batch wraps past it

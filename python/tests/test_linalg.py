@@ -350,7 +350,7 @@ def test_bad_inputs():
         la.solve_with_nullspace(J, [1.0, np.nan], [0.0, 0.0, 0.0])
     with pytest.raises(dk.SingularError, match="use a damping > 0"):
         la.dls(np.zeros((2, 3)), 0.0)
-    with pytest.raises(dk.InvalidParameterError, match="must be an array of numbers"):
+    with pytest.raises(dk.InvalidParameterError, match="must be an array of real numbers"):
         la.pinv([["a", "b"]])
     singular = np.stack([np.eye(3)] * 4)
     singular[2] = np.diag([1.0, 1.0, 0.0])

@@ -4,8 +4,8 @@
 //! `diffik::analysis`.
 
 use diffik::analysis::{
-    felt_singularity as core_felt, find_singularities as core_find, AnalysisOptions, Analyzer, FeltOptions, PartReport,
-    SearchOptions, Task,
+    felt_singularity as core_felt, find_singularities_until as core_find, AnalysisOptions, Analyzer, FeltOptions,
+    PartReport, SearchOptions, Task,
 };
 use diffik::statics::Ellipsoid;
 use std::sync::{Arc, Mutex};
@@ -15,7 +15,7 @@ use nalgebra::{DMatrix, DVector};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use crate::convert::{f64_array, shape_of, slice, to_numpy};
+use crate::convert::{f64_array, integer, interruptible, shape_of, slice, to_numpy, Int};
 use crate::errors::{to_py, IntoPyResult};
 use crate::model::PyModel;
 
@@ -26,6 +26,12 @@ pub(crate) fn parse_task(py: Python<'_>, task: &Bound<'_, PyAny>) -> PyResult<Ta
     }
     let a = f64_array(task, "task mask")?;
     let v = slice(&a)?;
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(to_py(
+            py,
+            Error::NonFinite { what: "task mask (six flags, non-zero selects a row)".into(), index: i, value: v[i] },
+        ));
+    }
     let mask: Vec<bool> = v.iter().map(|&x| x != 0.0).collect();
     if shape_of(&a).len() != 1 {
         return Err(to_py(
@@ -295,25 +301,28 @@ fn stacked<'py>(py: Python<'py>, reports: &[Report], count: usize, nq: usize) ->
 /// Distinct singular poses: a list of reports, each with `.q` and `.name`.
 #[pyfunction]
 #[pyo3(name = "_analysis_find_singularities")]
-#[pyo3(signature = (model, task=None, starts=64, seed=0, max_iterations=60, tolerance=1e-12, near=None))]
+#[pyo3(signature = (model, task=None, starts=Int(Some(64)), seed=Int(Some(0)), max_iterations=Int(Some(60)), tolerance=1e-12, near=None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn find_singularities(
     py: Python<'_>,
     model: PyRef<'_, PyModel>,
     task: Option<&Bound<'_, PyAny>>,
-    starts: usize,
-    seed: u64,
-    max_iterations: usize,
+    starts: Int,
+    seed: Int,
+    max_iterations: Int,
     tolerance: f64,
     near: Option<f64>,
 ) -> PyResult<Vec<PyReport>> {
+    let starts: usize = integer(py, "starts", &starts)?;
+    let seed: u64 = integer(py, "seed", &seed)?;
+    let max_iterations: usize = integer(py, "max_iterations", &max_iterations)?;
     let task = match task {
         Some(t) => parse_task(py, t)?,
         None => Task::Full,
     };
     let options = SearchOptions { task, starts, seed, max_iterations, tolerance, analysis: self::options(None, near) };
     let robot = model.inner.clone();
-    let found = py.detach(|| core_find(&robot, &options)).py(py)?;
+    let found = interruptible(py, |interrupted| core_find(&robot, &options, interrupted))?.py(py)?;
     Ok(found.into_iter().map(|inner| PyReport { inner }).collect())
 }
 
@@ -339,7 +348,7 @@ pub(crate) fn felt_singularity<'py>(
         let a = f64_array(d, "distances")?;
         options.distances = slice(&a)?.to_vec();
     }
-    let qa = f64_array(q, "q")?;
+    let qa = model.one_configuration(q)?;
     let qv = slice(&qa)?.to_vec();
     let robot = model.inner.clone();
     let felt = py.detach(|| core_felt(&robot, &qv, &options)).py(py)?;

@@ -177,7 +177,7 @@ impl PyBuilder {
     }
 
     /// Adds a moving joint after `parent` (the last link so far).
-    #[pyo3(signature = (name, kind, parent, child, origin=None, axis=(0.0, 0.0, 1.0), lower=f64::NEG_INFINITY,
+    #[pyo3(signature = (name, kind, parent, child, origin=None, axis=None, lower=f64::NEG_INFINITY,
                         upper=f64::INFINITY, velocity=f64::INFINITY, effort=f64::INFINITY, pitch=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn joint<'a>(
@@ -188,7 +188,7 @@ impl PyBuilder {
         parent: &str,
         child: &str,
         origin: Option<&Bound<'_, PyAny>>,
-        axis: (f64, f64, f64),
+        axis: Option<&Bound<'_, PyAny>>,
         lower: f64,
         upper: f64,
         velocity: f64,
@@ -197,8 +197,12 @@ impl PyBuilder {
     ) -> PyResult<PyRefMut<'a, Self>> {
         let kind = kind_from_name(py, kind, pitch)?;
         let origin = origin.map(|o| pose_from_numpy(o, "origin")).transpose()?.unwrap_or_default();
+        let axis = match axis {
+            None => [0.0, 0.0, 1.0],
+            Some(a) => three(a, "axis")?,
+        };
         let limits = Limits { lower, upper, velocity, effort };
-        slf.inner.joint(name, kind, parent, child, origin, [axis.0, axis.1, axis.2], limits).py(py)?;
+        slf.inner.joint(name, kind, parent, child, origin, axis, limits).py(py)?;
         Ok(slf)
     }
 
@@ -219,5 +223,19 @@ impl PyBuilder {
     /// The model, with `tip` as its end-effector frame.
     fn build(&self, py: Python<'_>, tip: &str) -> PyResult<PyModel> {
         self.inner.build(tip).py(py).map(PyModel::new)
+    }
+}
+
+/// Three values of shape (3,) from an array-like (a tuple, list or array).
+fn three(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 3]> {
+    let a = f64_array(obj, what)?;
+    let shape = shape_of(&a);
+    match (shape.as_slice(), slice(&a)?) {
+        ([3], &[x, y, z]) => Ok([x, y, z]),
+        _ => Err(raise(
+            obj.py(),
+            "ShapeError",
+            format!("expected {what} of shape (3,), got shape {}", shape_str(&shape)),
+        )),
     }
 }

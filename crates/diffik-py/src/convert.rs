@@ -5,7 +5,7 @@ use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyReadw
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::errors::raise;
+use crate::errors::{raise, to_py};
 
 /// Views `obj` as a C-contiguous float64 array, converting (lists, ints,
 /// float32, strided or read-only views) only when it is not one already.
@@ -19,11 +19,23 @@ pub(crate) fn f64_array<'py>(obj: &Bound<'py, PyAny>, what: &str) -> PyResult<Py
     }
     let py = obj.py();
     let numpy = py.import("numpy")?;
+    let not_numbers =
+        |e: PyErr| raise(py, "InvalidParameterError", format!("{what} must be an array of numbers: {}", e.value(py)));
+    // Only real numbers: numpy would parse strings ("0.5") and drop the
+    // imaginary part of complex values with a mere warning.
+    let raw = numpy.call_method1("asarray", (obj,)).map_err(not_numbers)?;
+    let kind: String = raw.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "b" | "i" | "u" | "f") {
+        let got = match kind.as_str() {
+            "c" => "complex values (pass the real part, e.g. np.real(x), if that is what you mean)".to_string(),
+            "U" | "S" => "text; convert strings to numbers first".to_string(),
+            _ => format!("values of dtype {}", raw.getattr("dtype")?.str()?),
+        };
+        return Err(raise(py, "InvalidParameterError", format!("{what} must be an array of real numbers, got {got}")));
+    }
     let kwargs = PyDict::new(py);
     kwargs.set_item("dtype", numpy.getattr("float64")?)?;
-    let converted = numpy.call_method("ascontiguousarray", (obj,), Some(&kwargs)).map_err(|e| {
-        raise(py, "InvalidParameterError", format!("{what} must be an array of numbers: {}", e.value(py)))
-    })?;
+    let converted = numpy.call_method("ascontiguousarray", (raw,), Some(&kwargs)).map_err(not_numbers)?;
     let array = converted.cast_into::<PyArrayDyn<f64>>()?;
     Ok(array.try_readonly()?)
 }
@@ -52,13 +64,43 @@ where
     E: Send,
     F: FnOnce(&mut [f64]) -> Result<(), E> + Send,
 {
-    let array = PyArrayDyn::<f64>::zeros(py, IxDyn(shape), false);
+    let array = numpy_zeros(py, shape)?;
     let outcome = {
         let mut rw = array.try_readwrite()?;
         let out = mut_slice(&mut rw)?;
         py.detach(|| fill(out))
     };
     Ok(outcome.map(|()| array.into_any()))
+}
+
+/// A new zero-filled numpy array of `shape`. Large ones are made by
+/// `numpy.zeros`, which raises `MemoryError` when they do not fit (numpy's C
+/// allocator behind rust-numpy's `zeros` would give a null pointer, a panic).
+pub(crate) fn numpy_zeros<'py>(py: Python<'py>, shape: &[usize]) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    const SMALL_BYTES: usize = 1 << 16;
+    let len = shape.iter().try_fold(1usize, |a, &d| a.checked_mul(d));
+    match len {
+        Some(l) if l <= SMALL_BYTES / 8 => Ok(PyArrayDyn::<f64>::zeros(py, IxDyn(shape), false)),
+        Some(_) => {
+            let numpy = py.import("numpy")?;
+            let shape = pyo3::types::PyTuple::new(py, shape)?;
+            Ok(numpy.call_method1("zeros", (shape,))?.cast_into::<PyArrayDyn<f64>>()?)
+        }
+        None => Err(pyo3::exceptions::PyMemoryError::new_err(format!(
+            "cannot allocate an array of shape {}: its size overflows",
+            shape_str(shape)
+        ))),
+    }
+}
+
+/// A zero-filled vector of `len` values; `MemoryError` when it does not fit.
+pub(crate) fn zeros(len: usize) -> PyResult<Vec<f64>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(len).map_err(|_| {
+        pyo3::exceptions::PyMemoryError::new_err(format!("cannot allocate {len} values ({} MB)", len / 125_000))
+    })?;
+    v.resize(len, 0.0);
+    Ok(v)
 }
 
 /// A new numpy array of `shape` holding `values` (moved, not copied).
@@ -92,4 +134,99 @@ pub(crate) fn copy_jacobian(data: &diffik::Data, out: &mut [f64]) {
             out[r * nv + c] = j[(r, c)];
         }
     }
+}
+
+/// Refuses a result that overflowed the double range (finite inputs whose
+/// products exceed about 1.8e308), rather than returning inf or NaN.
+pub(crate) fn finite_result(py: Python<'_>, values: &[f64], what: &str) -> PyResult<()> {
+    if values.iter().all(|v| v.is_finite()) {
+        return Ok(());
+    }
+    Err(raise(
+        py,
+        "InvalidParameterError",
+        format!("{what} overflows double precision (entries beyond 1.8e308); scale the inputs down (e.g. work in other units)"),
+    ))
+}
+
+/// An integer argument (a count, a seed) as Python gives it: any size of
+/// `int` is accepted here and checked by [`integer`], so that a 100-digit
+/// seed is an `InvalidParameterError` rather than an `OverflowError`.
+pub(crate) struct Int(pub(crate) Option<i128>);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Int {
+    type Error = PyErr;
+
+    fn extract(obj: pyo3::Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        match obj.extract::<i128>() {
+            Ok(v) => Ok(Int(Some(v))),
+            Err(e) if e.is_instance_of::<pyo3::exceptions::PyOverflowError>(obj.py()) => Ok(Int(None)),
+            Err(e) => Err(e),
+        }
+    }
+}
+
+/// A non-negative integer argument that fits `T`; the error names it.
+pub(crate) fn integer<T: TryFrom<i128>>(py: Python<'_>, name: &str, value: &Int) -> PyResult<T> {
+    let reason = match value.0 {
+        Some(v) => match T::try_from(v) {
+            Ok(t) => return Ok(t),
+            Err(_) if v < 0 => format!("got {v}; must be >= 0"),
+            Err(_) => format!("got {v}; is too large"),
+        },
+        None => "got an integer beyond 128 bits; give a smaller one".to_string(),
+    };
+    Err(to_py(py, diffik::Error::InvalidParameter { name: name.to_string(), reason }))
+}
+
+/// Runs `work` on a helper thread with the GIL released and checks for
+/// signals every 20 ms meanwhile. On Ctrl-C (or any signal handler that
+/// raises) `work`'s `interrupted()` starts answering true, the helper is
+/// joined, and the handler's exception (`KeyboardInterrupt`) is raised.
+/// For calls that may run long; a short call should not pay the thread.
+pub(crate) fn interruptible<T, F>(py: Python<'_>, work: F) -> PyResult<T>
+where
+    T: Send,
+    F: FnOnce(&(dyn Fn() -> bool + Sync)) -> T + Send,
+{
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Condvar, Mutex};
+    use std::time::Duration;
+
+    let stop = AtomicBool::new(false);
+    let done = (Mutex::new(false), Condvar::new());
+    std::thread::scope(|scope| {
+        let (stop, done) = (&stop, &done);
+        let handle = scope.spawn(move || {
+            let out = work(&|| stop.load(Ordering::Relaxed));
+            if let Ok(mut d) = done.0.lock() {
+                *d = true;
+            }
+            done.1.notify_all();
+            out
+        });
+        let mut pending: Option<PyErr> = None;
+        loop {
+            let finished = py.detach(|| match done.0.lock() {
+                Ok(d) if *d => true,
+                Ok(d) => done.1.wait_timeout(d, Duration::from_millis(20)).map(|(d, _)| *d).unwrap_or(true),
+                Err(_) => true,
+            });
+            if finished || handle.is_finished() {
+                break;
+            }
+            if pending.is_none() {
+                if let Err(e) = py.check_signals() {
+                    stop.store(true, Ordering::Relaxed);
+                    pending = Some(e);
+                }
+            }
+        }
+        let out = handle.join();
+        match (pending, out) {
+            (Some(e), _) => Err(e),
+            (None, Ok(v)) => Ok(v),
+            (None, Err(_)) => Err(raise(py, "DiffikError", "internal error: a worker thread failed".into())),
+        }
+    })
 }

@@ -20,6 +20,11 @@ fn exception_class<'py>(py: Python<'py>, class_name: &str) -> PyResult<Bound<'py
 /// Converts a core error into the matching `DiffikError` subclass.
 pub(crate) fn to_py(py: Python<'_>, error: diffik::Error) -> PyErr {
     use diffik::Error as E;
+    match &error {
+        E::OutOfMemory { .. } => return pyo3::exceptions::PyMemoryError::new_err(error.to_string()),
+        E::Interrupted => return pyo3::exceptions::PyKeyboardInterrupt::new_err(()),
+        _ => {}
+    }
     let class = match &error {
         E::Urdf(_) => "UrdfError",
         E::UnknownName { .. } => "UnknownNameError",

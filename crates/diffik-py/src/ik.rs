@@ -15,7 +15,7 @@ use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyString;
 
-use crate::convert::{f64_array, shape_of, shape_str, slice, to_numpy};
+use crate::convert::{f64_array, integer, shape_of, shape_str, slice, to_numpy, Int};
 use crate::errors::{raise, to_py, IntoPyResult};
 use crate::model::PyModel;
 
@@ -38,15 +38,15 @@ struct OptionArgs<'a, 'py> {
     position_tolerance: Option<f64>,
     rotation_tolerance: Option<f64>,
     step_tolerance: Option<f64>,
-    max_iterations: Option<i128>,
-    max_restarts: Option<i128>,
+    max_iterations: Option<Int>,
+    max_restarts: Option<Int>,
     max_time: Option<f64>,
-    seed: Option<i128>,
+    seed: Option<Int>,
     prefer_nearest: bool,
     max_step: Option<f64>,
     damping: Option<f64>,
     damping_bias: Option<f64>,
-    stall_window: Option<i128>,
+    stall_window: Option<Int>,
     stall_ratio: Option<f64>,
     polish: Option<bool>,
     limit_avoidance: Option<f64>,
@@ -83,7 +83,8 @@ fn task_mask(py: Python<'_>, task: Option<&Bound<'_, PyAny>>) -> PyResult<[f64; 
 fn six(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 6]> {
     let a = f64_array(obj, what)?;
     let v = slice(&a)?;
-    let out: [f64; 6] = v.try_into().map_err(|_| {
+    let one_d = shape_of(&a).len() == 1;
+    let out: [f64; 6] = v.try_into().ok().filter(|_| one_d).ok_or_else(|| {
         raise(
             py,
             "ShapeError",
@@ -98,14 +99,6 @@ fn six(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 6]>
         return Err(to_py(py, Error::NonFinite { what: what.to_string(), index: i, value: out[i] }));
     }
     Ok(out)
-}
-
-/// A non-negative integer option that fits `T` (counts, the seed); the error names it.
-fn integer<T: TryFrom<i128>>(py: Python<'_>, name: &str, value: i128) -> PyResult<T> {
-    T::try_from(value).map_err(|_| {
-        let bound = if value < 0 { "must be >= 0" } else { "is too large" };
-        to_py(py, Error::InvalidParameter { name: name.to_string(), reason: format!("got {value}; {bound}") })
-    })
 }
 
 fn build_options(py: Python<'_>, robot: &PyModel, a: &OptionArgs<'_, '_>) -> PyResult<IkOptions> {
@@ -136,10 +129,10 @@ fn build_options(py: Python<'_>, robot: &PyModel, a: &OptionArgs<'_, '_>) -> PyR
     if let Some(t) = a.step_tolerance {
         o.step_tolerance = t;
     }
-    if let Some(n) = a.max_iterations {
+    if let Some(n) = &a.max_iterations {
         o.max_iterations = integer(py, "max_iterations", n)?;
     }
-    if let Some(n) = a.max_restarts {
+    if let Some(n) = &a.max_restarts {
         o.max_restarts = integer(py, "max_restarts", n)?;
     }
     o.max_time = match a.max_time {
@@ -154,7 +147,7 @@ fn build_options(py: Python<'_>, robot: &PyModel, a: &OptionArgs<'_, '_>) -> PyR
             )
         })?),
     };
-    if let Some(s) = a.seed {
+    if let Some(s) = &a.seed {
         o.seed = integer(py, "seed", s)?;
     }
     o.prefer_nearest = a.prefer_nearest;
@@ -167,7 +160,7 @@ fn build_options(py: Python<'_>, robot: &PyModel, a: &OptionArgs<'_, '_>) -> PyR
     if let Some(d) = a.damping_bias {
         o.damping_bias = d;
     }
-    if let Some(w) = a.stall_window {
+    if let Some(w) = &a.stall_window {
         o.stall_window = integer(py, "stall_window", w)?;
     }
     if let Some(r) = a.stall_ratio {
@@ -195,13 +188,18 @@ fn targets(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Targets> {
     let v = slice(&a)?;
     match shape.as_slice() {
         [4, 4] => Ok(Targets::One(target_from_row_major(v, "target").py(py)?)),
-        [_, 4, 4] => v
-            .chunks_exact(16)
-            .enumerate()
-            .map(|(i, m)| target_from_row_major(m, &format!("targets[{i}]")))
-            .collect::<diffik::Result<Vec<_>>>()
-            .py(py)
-            .map(Targets::Many),
+        [n, 4, 4] => {
+            let mut out = Vec::new();
+            out.try_reserve_exact(*n).map_err(|_| {
+                pyo3::exceptions::PyMemoryError::new_err(format!(
+                    "cannot allocate {n} IK targets; solve fewer at a time"
+                ))
+            })?;
+            for (i, m) in v.chunks_exact(16).enumerate() {
+                out.push(target_from_row_major(m, &format!("targets[{i}]")).py(py)?);
+            }
+            Ok(Targets::Many(out))
+        }
         _ => Err(raise(
             py,
             "ShapeError",
@@ -291,7 +289,17 @@ impl PyIkResult {
         cell: &PyOnceLock<Py<PyAny>>,
         make: impl FnOnce() -> PyResult<Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        Ok(cell.get_or_try_init(py, || make().map(Bound::unbind))?.bind(py).clone())
+        // Read-only, since every read returns this one cached array.
+        let init = || -> PyResult<Py<PyAny>> {
+            let a = make()?;
+            if a.hasattr("setflags")? {
+                let kwargs = pyo3::types::PyDict::new(py);
+                kwargs.set_item("write", false)?;
+                a.call_method("setflags", (), Some(&kwargs))?;
+            }
+            Ok(a.unbind())
+        };
+        Ok(cell.get_or_try_init(py, init)?.bind(py).clone())
     }
 
     fn repr_one(r: &IkResult) -> String {
@@ -495,15 +503,15 @@ pub(crate) fn ik(
     position_tolerance: Option<f64>,
     rotation_tolerance: Option<f64>,
     step_tolerance: Option<f64>,
-    max_iterations: Option<i128>,
-    max_restarts: Option<i128>,
+    max_iterations: Option<Int>,
+    max_restarts: Option<Int>,
     max_time: Option<f64>,
-    seed: Option<i128>,
+    seed: Option<Int>,
     prefer_nearest: bool,
     max_step: Option<f64>,
     damping: Option<f64>,
     damping_bias: Option<f64>,
-    stall_window: Option<i128>,
+    stall_window: Option<Int>,
     stall_ratio: Option<f64>,
     polish: Option<bool>,
     limit_avoidance: Option<f64>,
@@ -544,10 +552,45 @@ pub(crate) fn ik(
         Targets::Many(ts) => {
             let start = start(py, q0, nq, Some(ts.len()))?;
             let q0 = start.as_ref().map(slice).transpose()?;
-            let rs = py.detach(|| model.ik_batch(&ts, q0, &options)).py(py)?;
+            let rs = batch_in_chunks(py, model, &ts, q0, &options)?;
             Ok(PyIkResult::new(rs, nq, true))
         }
     }
+}
+
+/// Targets per call of the core batch; signals (Ctrl-C) are checked between
+/// calls, so a long batch stops within about one chunk's time.
+const CHUNK: usize = 2048;
+
+/// `model.ik_batch` in chunks of [`CHUNK`] targets, with the GIL released
+/// during each and signals checked between them. Item `i` keeps its seed
+/// `options.seed + i`, so the results equal one call's.
+fn batch_in_chunks(
+    py: Python<'_>,
+    model: &diffik::Model,
+    targets: &[SE3],
+    q0: Option<&[f64]>,
+    options: &IkOptions,
+) -> PyResult<Vec<IkResult>> {
+    let nq = model.nq();
+    let per_item = q0.is_some_and(|q| q.len() != nq && nq > 0);
+    let mut out = Vec::new();
+    out.try_reserve_exact(targets.len()).map_err(|_| {
+        pyo3::exceptions::PyMemoryError::new_err(format!("cannot allocate {} IK results", targets.len()))
+    })?;
+    for (c, chunk) in targets.chunks(CHUNK).enumerate() {
+        let first = c * CHUNK;
+        let mut o = options.clone();
+        o.seed = options.seed.wrapping_add(first as u64);
+        let starts = match q0 {
+            Some(q) if per_item => q.get(first * nq..(first + chunk.len()) * nq),
+            other => other,
+        };
+        let rs = py.detach(|| model.ik_batch(chunk, starts, &o)).py(py)?;
+        out.extend(rs);
+        py.check_signals()?;
+    }
+    Ok(out)
 }
 
 /// Distinct solutions for one (4, 4) target (base frame, m): a list of
@@ -586,14 +629,14 @@ pub(crate) fn ik_all(
     position_tolerance: Option<f64>,
     rotation_tolerance: Option<f64>,
     step_tolerance: Option<f64>,
-    max_iterations: Option<i128>,
-    max_restarts: Option<i128>,
+    max_iterations: Option<Int>,
+    max_restarts: Option<Int>,
     max_time: Option<f64>,
-    seed: Option<i128>,
+    seed: Option<Int>,
     max_step: Option<f64>,
     damping: Option<f64>,
     damping_bias: Option<f64>,
-    stall_window: Option<i128>,
+    stall_window: Option<Int>,
     stall_ratio: Option<f64>,
     polish: Option<bool>,
     limit_avoidance: Option<f64>,

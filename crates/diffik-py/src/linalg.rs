@@ -8,7 +8,7 @@ use diffik::linalg_batch as lb;
 use numpy::PyReadonlyArrayDyn;
 use pyo3::prelude::*;
 
-use crate::convert::{f64_array, shape_of, shape_str, slice, to_numpy};
+use crate::convert::{f64_array, shape_of, shape_str, slice, to_numpy, zeros};
 use crate::errors::{raise, IntoPyResult};
 
 /// Matrices given as `(m, n)` or `(N, m, n)`.
@@ -107,7 +107,7 @@ where
 {
     let values = slice(&mats.array)?;
     let (m, n) = (mats.m, mats.n);
-    let mut out = vec![0.0; mats.count() * per_item];
+    let mut out = zeros(mats.count() * per_item)?;
     match mats.batch {
         None => f(values, m, n, false, &mut out).py(py)?,
         Some(_) => py.detach(|| f(values, m, n, true, &mut out)).py(py)?,
@@ -146,8 +146,8 @@ pub(crate) fn _linalg_dls_adaptive<'py>(
     let mats = matrices(j)?;
     let values = slice(&mats.array)?;
     let (m, n, count) = (mats.m, mats.n, mats.count());
-    let mut out = vec![0.0; count * n * m];
-    let mut lambdas = vec![0.0; count];
+    let mut out = zeros(count * n * m)?;
+    let mut lambdas = zeros(count)?;
     let batch = mats.batch.is_some();
     let mut f = || lb::dls_adaptive(values, m, n, threshold, lambda_max, batch, &mut out, &mut lambdas);
     if batch {
@@ -287,8 +287,8 @@ pub(crate) fn _linalg_solve_dls_adaptive<'py>(
     let (m, n, count) = (mats.m, mats.n, mats.count());
     let x = vectors(x_dot, "x_dot", m, "one value per row of J", &mats)?;
     let (values, xs) = (slice(&mats.array)?, slice(&x)?);
-    let mut out = vec![0.0; count * n];
-    let mut lambdas = vec![0.0; count];
+    let mut out = zeros(count * n)?;
+    let mut lambdas = zeros(count)?;
     let batch = mats.batch.is_some();
     let mut f = || lb::solve_dls_adaptive(values, m, n, xs, threshold, lambda_max, batch, &mut out, &mut lambdas);
     if batch {

@@ -4,14 +4,14 @@ use std::sync::{Arc, Mutex};
 
 use diffik::spatial::EulerConvention;
 use diffik::{Data, FrameId, Model, Reference, UrdfOptions, SE3};
-use nalgebra::Matrix4;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use numpy::ndarray::IxDyn;
-use numpy::{PyArrayDyn, PyArrayMethods};
+use numpy::PyArrayMethods;
 
-use crate::convert::{copy_jacobian, f64_array, filled_array, mut_slice, shape_of, shape_str, slice, to_numpy};
+use crate::convert::{
+    copy_jacobian, f64_array, filled_array, integer, mut_slice, numpy_zeros, shape_of, shape_str, slice, to_numpy, Int,
+};
 use crate::errors::{raise, IntoPyResult};
 
 /// A robot: an immutable serial chain with named frames.
@@ -42,6 +42,25 @@ impl PyModel {
         }
     }
 
+    /// One configuration `q` of shape (nq,); any other shape is a ShapeError.
+    pub(crate) fn one_configuration<'py>(
+        &self,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<numpy::PyReadonlyArrayDyn<'py, f64>> {
+        let a = f64_array(q, "q")?;
+        let shape = shape_of(&a);
+        let nq = self.inner.nq();
+        match shape.as_slice() {
+            [n] if *n == nq => Ok(a),
+            [n] => Err(raise(q.py(), "ShapeError", format!("expected {nq} joint values in q, got {n}"))),
+            _ => Err(raise(
+                q.py(),
+                "ShapeError",
+                format!("expected q of shape ({nq},) (one configuration), got shape {}", shape_str(&shape)),
+            )),
+        }
+    }
+
     /// Splits `q` into (values, batch size or None for a single configuration).
     pub(crate) fn configurations<'py>(
         &self,
@@ -63,6 +82,9 @@ impl PyModel {
     }
 }
 
+/// A user's (4, 4) pose, checked to be a rigid transform (finite, bottom row
+/// `[0, 0, 0, 1]`, a proper rotation within `POSE_ROTATION_TOLERANCE`, then
+/// made exactly orthonormal).
 pub(crate) fn pose_from_numpy(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<SE3> {
     let py = obj.py();
     let a = f64_array(obj, what)?;
@@ -74,12 +96,7 @@ pub(crate) fn pose_from_numpy(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<SE
             format!("expected {what} of shape (4, 4), got shape {}", shape_str(&shape)),
         ));
     }
-    let v = slice(&a)?;
-    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(raise(py, "NonFiniteError", format!("{what} must be finite, got {} at index {i}", v[i])));
-    }
-    let m = Matrix4::from_row_slice(v);
-    Ok(SE3::from_matrix(&m))
+    diffik::spatial::pose_from_row_major(slice(&a)?, what).py(py)
 }
 
 pub(crate) fn pose_to_numpy<'py>(py: Python<'py>, pose: &SE3) -> PyResult<Bound<'py, PyAny>> {
@@ -193,15 +210,32 @@ impl PyModel {
     }
 
     /// `n` configurations drawn uniformly within the limits, (n, nq).
-    #[pyo3(signature = (n, seed=0))]
-    fn random_configurations<'py>(&self, py: Python<'py>, n: usize, seed: u64) -> PyResult<Bound<'py, PyAny>> {
-        to_numpy(py, &[n, self.inner.nq()], self.inner.random_configurations(n, seed))
+    #[pyo3(signature = (n, seed=Int(Some(0))))]
+    fn random_configurations<'py>(&self, py: Python<'py>, n: Int, seed: Int) -> PyResult<Bound<'py, PyAny>> {
+        let n: usize = integer(py, "n", &n)?;
+        let seed: u64 = integer(py, "seed", &seed)?;
+        let model = &self.inner;
+        let values = py.detach(|| model.random_configurations(n, seed)).py(py)?;
+        to_numpy(py, &[n, self.inner.nq()], values)
     }
 
-    /// True when every value of q is within the limits.
-    fn within_limits(&self, q: &Bound<'_, PyAny>) -> PyResult<bool> {
-        let a = f64_array(q, "q")?;
-        Ok(self.inner.within_limits(slice(&a)?))
+    /// True when every value of q (nq,) is within the limits; for a batch
+    /// (N, nq), a bool array (N,).
+    fn within_limits<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let (a, batch) = self.configurations(q)?;
+        let values = slice(&a)?;
+        let nq = self.inner.nq();
+        if batch.is_none() && values.len() != nq {
+            return Err(raise(py, "ShapeError", format!("expected {nq} joint values in q, got {}", values.len())));
+        }
+        match batch {
+            None => Ok(pyo3::types::PyBool::new(py, self.inner.within_limits(values)).to_owned().into_any()),
+            Some(_) => {
+                let flags: Vec<bool> =
+                    values.chunks_exact(nq.max(1)).map(|row| self.inner.within_limits(row)).collect();
+                Ok(numpy::PyArray1::from_vec(py, flags).into_any())
+            }
+        }
     }
 
     /// Pose of `frame` (default: the tip) in the base frame.
@@ -224,7 +258,7 @@ impl PyModel {
 
     /// Poses of every frame, as a dict from frame name to a (4, 4) array.
     fn fk_all<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
-        let a = f64_array(q, "q")?;
+        let a = self.one_configuration(q)?;
         let values = slice(&a)?;
         let mut poses = Vec::new();
         self.with_data(|d| self.inner.fk_all(d, values, &mut poses)).py(py)?;
@@ -287,8 +321,8 @@ impl PyModel {
             }
             Some(n) => (vec![n, 4, 4], vec![n, 6, nv]),
         };
-        let poses = PyArrayDyn::<f64>::zeros(py, IxDyn(&shape_t), false);
-        let jacs = PyArrayDyn::<f64>::zeros(py, IxDyn(&shape_j), false);
+        let poses = numpy_zeros(py, &shape_t)?;
+        let jacs = numpy_zeros(py, &shape_j)?;
         {
             let (mut p, mut j) = (poses.try_readwrite()?, jacs.try_readwrite()?);
             let (p, j) = (mut_slice(&mut p)?, mut_slice(&mut j)?);
@@ -306,7 +340,7 @@ impl PyModel {
         frame: Option<&str>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let frame = self.frame(py, frame)?;
-        let a = f64_array(q, "q")?;
+        let a = self.one_configuration(q)?;
         let values = slice(&a)?;
         let nv = self.inner.nv();
         let mut out = vec![0.0; 6 * nv];
@@ -333,7 +367,7 @@ impl PyModel {
     ) -> PyResult<Bound<'py, PyAny>> {
         let convention = EulerConvention::parse(euler).py(py)?;
         let frame = self.frame(py, frame)?;
-        let a = f64_array(q, "q")?;
+        let a = self.one_configuration(q)?;
         let values = slice(&a)?;
         let nv = self.inner.nv();
         let mut out = vec![0.0; 6 * nv];

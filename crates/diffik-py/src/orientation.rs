@@ -91,7 +91,7 @@ pub(crate) fn orientation_error<'py>(
         let s = if v.len() == 9 { v } else { v.get(9 * i..9 * i + 9).unwrap_or(&[0.0; 9]) };
         Matrix3::from_row_slice(s)
     };
-    let mut out = vec![0.0; 3 * count];
+    let mut out = crate::convert::zeros(3 * count)?;
     let result = py.detach(|| -> diffik::Result<()> {
         for (i, o) in out.chunks_exact_mut(3).enumerate() {
             let e = core_error(&pick(cv, i), &pick(dv, i), kind, axes).map_err(|e| in_item(i, e))?;

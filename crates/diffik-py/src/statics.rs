@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::analysis::{matrix, vector};
-use crate::convert::{f64_array, shape_of, shape_str, slice, to_numpy};
+use crate::convert::{f64_array, finite_result, shape_of, shape_str, slice, to_numpy};
 use crate::errors::{raise, to_py, IntoPyResult};
 use crate::model::pose_from_numpy;
 
@@ -66,7 +66,7 @@ pub(crate) fn joint_torques<'py>(
             ),
         ));
     }
-    let mut out = vec![0.0; count * n];
+    let mut out = crate::convert::zeros(count * n)?;
     for ((j, w), tau) in jv.chunks((m * n).max(1)).zip(wv.chunks(m.max(1))).zip(out.chunks_mut(n.max(1))).take(count) {
         let jm = dmatrix(m, n, j);
         statics::joint_torques(&jm, w, tau).py(py)?;
@@ -151,6 +151,7 @@ pub(crate) fn wrench_to_frame<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let w = Wrench::from_slice(&six(wrench, "wrench")?).py(py)?;
     let t = pose_from_numpy(pose, "pose")?;
+    finite_result(py, t.act_wrench(&w).to_vector().as_slice(), "the wrench in the new frame")?;
     to_numpy(py, &[6], t.act_wrench(&w).to_vector().as_slice().to_vec())
 }
 
@@ -165,6 +166,7 @@ pub(crate) fn twist_to_frame<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let tw = Twist::from_slice(&six(twist, "twist")?).py(py)?;
     let t = pose_from_numpy(pose, "pose")?;
+    finite_result(py, t.act_twist(&tw).to_vector().as_slice(), "the twist in the new frame")?;
     to_numpy(py, &[6], t.act_twist(&tw).to_vector().as_slice().to_vec())
 }
 

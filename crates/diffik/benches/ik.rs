@@ -25,8 +25,9 @@ struct Problems {
 fn problems(model: Model) -> Problems {
     let mut data = model.data();
     let nq = model.nq();
-    let targets = model.random_configurations(SET, 1).chunks(nq).map(|q| model.fk(&mut data, q).unwrap()).collect();
-    let guesses = model.random_configurations(SET, 2);
+    let targets =
+        model.random_configurations(SET, 1).unwrap().chunks(nq).map(|q| model.fk(&mut data, q).unwrap()).collect();
+    let guesses = model.random_configurations(SET, 2).unwrap();
     Problems { model, targets, guesses }
 }
 

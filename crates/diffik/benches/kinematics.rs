@@ -15,7 +15,7 @@ const BATCH: usize = 100_000;
 fn single(c: &mut Criterion) {
     let panda = robots::panda().expect("built-in Panda");
     let mut data = panda.data();
-    let q = panda.random_configurations(1, 42);
+    let q = panda.random_configurations(1, 42).unwrap();
     let tip = panda.tip();
     let mut group = c.benchmark_group("panda");
 
@@ -46,7 +46,7 @@ fn single(c: &mut Criterion) {
 
 fn batch(c: &mut Criterion) {
     let panda = robots::panda().expect("built-in Panda");
-    let qs = panda.random_configurations(BATCH, 7);
+    let qs = panda.random_configurations(BATCH, 7).unwrap();
     let mut poses = vec![0.0; BATCH * 16];
     let mut jacobians = vec![0.0; BATCH * 6 * panda.nv()];
     let mut group = c.benchmark_group("panda_batch");

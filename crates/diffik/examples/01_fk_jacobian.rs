@@ -28,7 +28,7 @@ fn main() -> Result<(), diffik::Error> {
 
     // Batches: row-major (N, 7) in, (N, 4, 4) and (N, 6, 7) out, on all cores.
     let n = 10_000;
-    let qs = robot.random_configurations(n, 0);
+    let qs = robot.random_configurations(n, 0)?;
     let mut poses = vec![0.0; n * 16];
     let mut jacobians = vec![0.0; n * 6 * robot.nv()];
     robot.fk_jacobian_batch(&qs, robot.tip(), Reference::World, &mut poses, &mut jacobians)?;

@@ -38,7 +38,7 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 fn run(name: &str, robot: &Model, n: usize, guesses: Option<&[f64]>) -> Result<(), diffik::Error> {
     let nq = robot.nq();
     let mut data = robot.data();
-    let configurations = robot.random_configurations(n, 1);
+    let configurations = robot.random_configurations(n, 1)?;
     let targets: Vec<SE3> = configurations.chunks(nq).map(|q| robot.fk(&mut data, q)).collect::<Result<_, _>>()?;
     let options = IkOptions::default();
     let mut times = Vec::with_capacity(n);
@@ -96,7 +96,7 @@ fn run(name: &str, robot: &Model, n: usize, guesses: Option<&[f64]>) -> Result<(
 fn main() -> Result<(), diffik::Error> {
     let n = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(10_000);
     for (name, robot) in [("panda", robots::panda()?), ("ur5", robots::ur5()?), ("iiwa14", robots::iiwa14()?)] {
-        let guesses = robot.random_configurations(n, 2);
+        let guesses = robot.random_configurations(n, 2)?;
         run(name, &robot, n, Some(&guesses))?;
         run(name, &robot, n, None)?;
     }

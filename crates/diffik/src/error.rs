@@ -11,7 +11,7 @@ pub enum Error {
     Urdf(String),
 
     /// A link, joint or frame name that the model does not have.
-    #[error("unknown {kind} '{name}'; valid names: {}", .available.join(", "))]
+    #[error("unknown {kind} '{}'; valid names: {}", short(.name), name_list(.available))]
     UnknownName {
         /// "link", "frame", "joint", "robot", ...
         kind: &'static str,
@@ -52,10 +52,46 @@ pub enum Error {
         reason: String,
     },
 
+    /// Memory for a result of this size could not be had (Python's
+    /// `MemoryError`). Ask for fewer items, or work in chunks.
+    #[error("cannot allocate {what}: {count} items of {item_bytes} bytes ({}) do not fit in memory; ask for fewer, or work in chunks", human_bytes(*.count, *.item_bytes))]
+    OutOfMemory {
+        /// What was to be allocated, e.g. "random configurations".
+        what: String,
+        /// How many items were asked for.
+        count: u128,
+        /// Size of one item in bytes.
+        item_bytes: u128,
+    },
+
+    /// Long work stopped because its caller asked (Python's
+    /// `KeyboardInterrupt` on Ctrl-C).
+    #[error("interrupted")]
+    Interrupted,
+
     /// A quantity is undefined at this configuration (e.g. the analytical
     /// Jacobian at gimbal lock, a closed-form inverse of a rank-deficient J).
     #[error("singular: {0}")]
     Singular(String),
+}
+
+fn human_bytes(count: u128, item_bytes: u128) -> String {
+    match count.checked_mul(item_bytes) {
+        Some(b) if b < 1 << 30 => format!("{:.1} MB", b as f64 / 1e6),
+        Some(b) => format!("{:.1} GB", b as f64 / 1e9),
+        None => "more than 2^128 bytes".into(),
+    }
+}
+
+/// A vector of `count` items of `item_len` f64 each, with room reserved
+/// up front; a size that overflows or cannot be allocated is an
+/// [`Error::OutOfMemory`] instead of an abort.
+pub(crate) fn try_vec(what: &str, count: usize, item_len: usize) -> Result<Vec<f64>> {
+    let oom = || Error::OutOfMemory { what: what.to_string(), count: count as u128, item_bytes: 8 * item_len as u128 };
+    let len = count.checked_mul(item_len).ok_or_else(oom)?;
+    let mut v = Vec::new();
+    v.try_reserve_exact(len).map_err(|_| oom())?;
+    Ok(v)
 }
 
 /// Shorthand for `Result<T, diffik::Error>`.
@@ -81,4 +117,23 @@ pub(crate) fn check_finite(what: &str, values: &[f64]) -> Result<()> {
         Some(index) => Err(Error::NonFinite { what: what.to_string(), index, value: values[index] }),
         None => Ok(()),
     }
+}
+
+/// A user-given text cut to a length fit for a message.
+pub(crate) fn short(text: &str) -> String {
+    const MAX: usize = 80;
+    match text.char_indices().nth(MAX) {
+        None => text.to_string(),
+        Some((cut, _)) => format!("{}... ({} characters)", &text[..cut], text.chars().count()),
+    }
+}
+
+/// Names joined for a message: each cut by [`short`], at most 50 of them.
+pub(crate) fn name_list(names: &[String]) -> String {
+    const MAX: usize = 50;
+    let mut out: Vec<String> = names.iter().take(MAX).map(|n| short(n)).collect();
+    if names.len() > MAX {
+        out.push(format!("and {} more", names.len() - MAX));
+    }
+    out.join(", ")
 }

@@ -37,5 +37,6 @@ pub use error::{Error, Result};
 pub use jacobian::Reference;
 pub use model::{
     robots, DhConvention, DhRow, Frame, FrameId, Joint, JointKind, Limits, Model, ModelBuilder, ScrewAxis, UrdfOptions,
+    MAX_URDF_DEPTH,
 };
 pub use spatial::SE3;

@@ -506,6 +506,29 @@ fn pow2_scale(amax: f64) -> Option<f64> {
     Some(f64::from_bits(((1023 - e as i64) as u64) << 52))
 }
 
+/// The binary exponent of `amax` when it lies outside `[2^-500, 2^500]`
+/// (where the Jacobi SVD's sums of squares would underflow into subnormals
+/// or overflow), else 0: matrices of ordinary scale are decomposed as given.
+pub(crate) fn extreme_exponent(amax: f64) -> i32 {
+    if !(amax > 0.0 && amax.is_finite()) || (2f64.powi(-500)..=2f64.powi(500)).contains(&amax) {
+        return 0;
+    }
+    // exact for subnormals too: log2 of the value, rounded down
+    let mut e = amax.log2().floor() as i32;
+    if scale_by_pow2(amax, -e) >= 2.0 {
+        e += 1;
+    }
+    e
+}
+
+/// `v * 2^e`, exact unless the result is subnormal, for `e` in
+/// `[-2100, 2100]` (two factors, each a normal power of two).
+pub(crate) fn scale_by_pow2(v: f64, e: i32) -> f64 {
+    let pow2 = |k: i32| f64::from_bits(((1023 + k.clamp(-1022, 1023)) as u64) << 52);
+    let half = e / 2;
+    v * pow2(half) * pow2(e - half)
+}
+
 /// `trace((L L^T)^-1) = ||L^-1||_F^2` for `L` from [`cholesky_in_place`]
 /// (`k^3 / 6` multiply-adds); `w` is k-vector scratch.
 fn inverse_trace(l: &DMatrix<f64>, w: &mut [f64]) -> f64 {
@@ -1062,7 +1085,17 @@ impl LinalgWorkspace {
     fn decompose<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(&mut self, j: &Matrix<f64, R, C, S>) {
         let wide = self.wide();
         Self::load(&mut self.a, j, wide, None);
+        // Entries far from 1 (subnormal, or so large that squares overflow)
+        // are scaled by an exact power of two first, the singular values
+        // scaled back after; the singular vectors do not change.
+        let e = extreme_exponent(self.a.amax());
+        if e != 0 {
+            self.a.iter_mut().for_each(|v| *v = scale_by_pow2(*v, -e));
+        }
         jacobi_svd(&mut self.a, &mut self.rot, &mut self.sigma);
+        if e != 0 {
+            self.sigma.iter_mut().for_each(|v| *v = scale_by_pow2(*v, e));
+        }
     }
 
     /// The Gram route of [`GRAM_MAX_COND2`] for `m <= n`: loads `c J^T` into
@@ -1617,13 +1650,39 @@ mod tests {
     }
 
     #[test]
+    fn extreme_scales_give_scaled_singular_values() {
+        let mut rng = Rng(5);
+        let j = rng.with_singular_values(6, 7, &[3.0, 2.0, 1.0, 0.5, 0.25, 1e-3]);
+        let s = singular_values(&j).unwrap();
+        // large: the power-of-two scaling is exact, so are the values
+        for e in [600, 1000] {
+            let big = singular_values(&(&j * scale_by_pow2(1.0, e))).unwrap();
+            assert_eq!(big, s.map(|v| scale_by_pow2(v, e)));
+        }
+        // subnormal: entries keep about 52 - (1074 - 1040) = 18 bits, sigma
+        // is off by about that rounding of the entries relative to sigma_max
+        let tiny = singular_values(&(&j * scale_by_pow2(1.0, -1040))).unwrap();
+        for (t, v) in tiny.iter().zip(s.iter()) {
+            let back = scale_by_pow2(*t, 1040);
+            assert!((back - v).abs() <= 1e-4 * s[0], "{back} vs {v}");
+        }
+        // the smallest subnormal: a rank-one matrix of 5e-324 entries
+        let sub = singular_values(&DMatrix::from_element(6, 7, 5e-324)).unwrap();
+        assert!(sub.iter().all(|v| v.is_finite()) && sub[0] > 0.0 && sub[1] == 0.0, "{sub}");
+    }
+
+    #[test]
     fn ill_conditioned_rank_deficient_and_cutoff_cases_take_the_svd() {
         let mut rng = Rng(11);
         let ill = rng.with_singular_values(3, 5, &[1.0, 0.5, 1e-4]);
         let deficient = rng.with_singular_values(3, 5, &[1.0, 0.5]);
         let singular = rng.with_singular_values(6, 7, &[2.0, 1.0, 1.0, 1.0, 0.5, 1e-9]);
         let tall = rng.with_singular_values(7, 4, &[1.0, 1.0, 1.0, 1.0]);
-        for j in [&ill, &deficient, &singular, &tall, &DMatrix::zeros(3, 5), &DMatrix::from_element(2, 3, 1e-310)] {
+        let tiny = DMatrix::from_element(2, 3, 1e-310);
+        assert!(!accepted(&tiny, DEFAULT_RCOND));
+        // rank 1 with sigma = sqrt(6) 1e-310: 1 / sigma is beyond the double range
+        assert!(matches!(pinv(&tiny, DEFAULT_RCOND), Err(Error::Singular(_))));
+        for j in [&ill, &deficient, &singular, &tall, &DMatrix::zeros(3, 5)] {
             assert!(!accepted(j, DEFAULT_RCOND), "{j}");
             // the SVD route, bit for bit
             assert_eq!(pinv(j, DEFAULT_RCOND).unwrap(), jacobi_pinv(j, DEFAULT_RCOND));

@@ -270,7 +270,7 @@ fn manipulability_and_parts_match_direct_computations() {
 #[test]
 fn batch_equals_single_calls() {
     let puma = robots::puma560().unwrap();
-    let qs = puma.random_configurations(100, 3);
+    let qs = puma.random_configurations(100, 3).unwrap();
     let reports = puma.analyze_batch(&qs, Task::Position, AnalysisOptions::default()).unwrap();
     assert_eq!(reports.len(), 100);
     let mut data = puma.data();

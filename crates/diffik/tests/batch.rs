@@ -108,13 +108,13 @@ fn empty_batches_are_fine() {
 #[test]
 fn batch_check_counts_configurations() {
     let model = robots::ur5().unwrap();
-    let qs = model.random_configurations(300, 3);
+    let qs = model.random_configurations(300, 3).unwrap();
     assert_eq!(qs.len(), 300 * 6);
     assert_eq!(model.check_batch(&qs).unwrap(), 300);
     assert!(qs.chunks(6).all(|q| model.within_limits(q)));
     // Deterministic in the seed.
-    assert_eq!(qs, model.random_configurations(300, 3));
-    assert_ne!(qs, model.random_configurations(300, 4));
+    assert_eq!(qs, model.random_configurations(300, 3).unwrap());
+    assert_ne!(qs, model.random_configurations(300, 4).unwrap());
 }
 
 #[test]

@@ -143,10 +143,32 @@ fn builder_errors() {
     assert_eq!(text, "axis of joint 'j2' must be finite, got NaN at index 1");
     let far = SE3::from_translation([f64::INFINITY, 0.0, 0.0].into());
     let text = msg(b.clone().joint("j2", JointKind::Revolute, "l1", "l2", far, z, lim).map(|_| ()));
-    assert_eq!(text, "origin of joint 'j2' must be finite, got inf at index 0");
+    // the index is that of the 4 x 4 matrix, row-major: translation x is entry 3
+    assert_eq!(text, "origin of joint 'j2' must be finite, got inf at index 3");
     let text =
         msg(b.clone().joint("j2", JointKind::Revolute, "l1", "l2", o, z, Limits::position(2.0, 1.0)).map(|_| ()));
-    assert_eq!(text, "invalid joint limits: joint 'j2' has lower = 2 and upper = 1; lower must not exceed upper");
+    assert!(
+        text.starts_with("invalid joint limits: joint 'j2' has lower = 2 and upper = 1; lower must be below upper"),
+        "{text}"
+    );
+    for (lower, upper) in [(1.0, 1.0), (f64::NEG_INFINITY, f64::NEG_INFINITY)] {
+        let text = msg(b
+            .clone()
+            .joint("j2", JointKind::Revolute, "l1", "l2", o, z, Limits::position(lower, upper))
+            .map(|_| ()));
+        assert!(text.contains("lower must be below upper"), "{text}");
+    }
+    for (velocity, effort) in [(f64::NAN, 1.0), (0.0, 1.0), (1.0, -1.0), (1.0, f64::NAN)] {
+        let limits = Limits { velocity, effort, ..lim };
+        let text = msg(b.clone().joint("j2", JointKind::Revolute, "l1", "l2", o, z, limits).map(|_| ()));
+        assert!(text.contains("limit") && text.contains("must be positive"), "{text}");
+    }
+    // a rotation that is not one, and a huge axis that must not overflow
+    let sheared = SE3::new(nalgebra::Matrix3::new(1.0, 0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), [0.0; 3].into());
+    let text = msg(b.clone().joint("j2", JointKind::Revolute, "l1", "l2", sheared, z, lim).map(|_| ()));
+    assert!(text.contains("rotation is not orthonormal"), "{text}");
+    let text = msg(b.clone().frame("cam", "l1", sheared).map(|_| ()));
+    assert!(text.contains("rotation is not orthonormal"), "{text}");
     let nan = Limits::position(f64::NAN, 1.0);
     assert!(b.clone().joint("j2", JointKind::Revolute, "l1", "l2", o, z, nan).is_err());
     let helical = JointKind::Helical { pitch: f64::INFINITY };
@@ -160,7 +182,7 @@ fn builder_errors() {
     let nan_offset = SE3::from_translation([0.0, f64::NAN, 0.0].into());
     assert_eq!(
         msg(b.clone().frame("cam", "l1", nan_offset).map(|_| ())),
-        "offset of frame 'cam' must be finite, got NaN at index 1"
+        "offset of frame 'cam' must be finite, got NaN at index 7"
     );
 
     let text = msg(b.build("flange"));
@@ -187,7 +209,7 @@ fn model_copies_check_names() {
 fn batch_inputs_are_checked() {
     let panda = robots::panda().unwrap();
     let tip = panda.tip();
-    let mut qs = panda.random_configurations(5, 1);
+    let mut qs = panda.random_configurations(5, 1).unwrap();
     let mut poses = vec![0.0; 5 * 16];
     let mut jacs = vec![0.0; 5 * 42];
 

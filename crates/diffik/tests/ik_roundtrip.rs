@@ -240,8 +240,8 @@ fn results_depend_on_the_seed_alone() {
 fn batches_equal_single_solves_whatever_the_thread_count() {
     let model = robots::panda().unwrap();
     let n = 64.max(cases());
-    let configurations = model.random_configurations(n, 11);
-    let guesses = model.random_configurations(n, 12);
+    let configurations = model.random_configurations(n, 11).unwrap();
+    let guesses = model.random_configurations(n, 12).unwrap();
     let mut data = model.data();
     let targets: Vec<SE3> = configurations.chunks(7).map(|q| model.fk(&mut data, q).unwrap()).collect();
     let opts = IkOptions { seed: 40, ..options() };

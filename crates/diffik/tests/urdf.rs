@@ -366,7 +366,7 @@ fn a_continuous_joint_has_no_limits_and_samples_in_minus_pi_pi() {
     assert_eq!((elbow.lower, elbow.upper), (f64::NEG_INFINITY, f64::INFINITY));
     assert!(!elbow.is_bounded());
     let n = 400;
-    let qs = right.random_configurations(n, 7);
+    let qs = right.random_configurations(n, 7).unwrap();
     assert_eq!(qs.len(), n * 4);
     let elbows: Vec<f64> = qs.chunks(4).map(|q| q[2]).collect();
     assert!(elbows.iter().all(|q| (-PI..=PI).contains(q)));
@@ -379,12 +379,16 @@ fn a_continuous_joint_has_no_limits_and_samples_in_minus_pi_pi() {
 }
 
 #[test]
-fn malformed_xml_gives_the_parsers_message() {
-    for bad in ["<robot name=\"x\"><link name=\"a\"></robot>", "not xml at all", ""] {
-        let err = load(bad, None, None).unwrap_err();
-        let parser = urdf_rs::read_from_string(bad).unwrap_err().to_string();
-        match &err {
-            Error::Urdf(msg) => assert!(msg.contains(&parser), "'{msg}' should contain '{parser}'"),
+fn malformed_xml_gives_the_xml_readers_message_and_position() {
+    for (bad, says) in [
+        ("<robot name=\"x\"><link name=\"a\"></robot>", "(line 1, column 32): Unexpected closing tag"),
+        ("not xml at all", "(line 1, column 1): Unexpected characters outside the root element"),
+        ("", "no root element found"),
+    ] {
+        // the URDF reader refuses each too; the guard refuses it first, with a position
+        assert!(urdf_rs::read_from_string(bad).is_err());
+        match load(bad, None, None).unwrap_err() {
+            Error::Urdf(msg) => assert!(msg.contains("cannot parse the XML") && msg.contains(says), "{msg}"),
             other => panic!("expected Error::Urdf, got {other:?}"),
         }
     }

@@ -84,7 +84,7 @@ use crate::{Data, Model, Reference};
 use gram::GramSvd;
 
 pub use felt::{felt_singularity, FeltOptions, FeltSingularity};
-pub use search::{find_singularities, SearchOptions};
+pub use search::{find_singularities, find_singularities_until, SearchOptions};
 
 /// Angular tolerance (degrees) of the boundary test: the lost translation
 /// must be within this angle of the arm's reach. A shoulder offset `d`
@@ -616,7 +616,7 @@ impl Analyzer {
     fn structure(model: &Model, task: Task, task_rows: &[usize]) -> Result<(Vec<usize>, usize)> {
         let (n, nq) = (model.nv(), model.nq());
         let mut data = model.data();
-        let mut samples = model.random_configurations(GENERIC_SAMPLES, GENERIC_SEED);
+        let mut samples = model.random_configurations(GENERIC_SAMPLES, GENERIC_SEED)?;
         samples.extend(model.neutral());
         let mut row_max = [0.0_f64; 6];
         let mut jacobians = Vec::with_capacity(GENERIC_SAMPLES + 1);

@@ -38,6 +38,10 @@ impl Default for SearchOptions {
     }
 }
 
+/// Most starts one search takes: a million starts run for minutes and keep
+/// every converged pose for merging; more is a mistake, not a search.
+pub const MAX_STARTS: usize = 1_000_000;
+
 /// Step of the finite differences of `J` (rad or m).
 const FD_STEP: f64 = 1e-6;
 /// Largest Newton step (norm, rad or m).
@@ -228,8 +232,24 @@ fn wrap(x: f64) -> f64 {
 /// "shoulder"). An empty list means no start converged. Deterministic in
 /// `options.seed`.
 pub fn find_singularities(model: &Model, options: &SearchOptions) -> Result<Vec<Report>> {
-    if options.starts == 0 {
-        return Err(Error::invalid("starts", "expected at least 1 start, got 0"));
+    find_singularities_until(model, options, &|| false)
+}
+
+/// [`find_singularities`] that asks `interrupted` between starts and stops
+/// with [`Error::Interrupted`] when it answers true (e.g. on Ctrl-C).
+pub fn find_singularities_until(
+    model: &Model,
+    options: &SearchOptions,
+    interrupted: &dyn Fn() -> bool,
+) -> Result<Vec<Report>> {
+    if options.starts == 0 || options.starts > MAX_STARTS {
+        return Err(Error::invalid(
+            "starts",
+            format!(
+                "expected 1 to {MAX_STARTS} starts (default 64; each costs up to a millisecond), got {}",
+                options.starts
+            ),
+        ));
     }
     if !(options.tolerance > 0.0 && options.tolerance < 1e-3) {
         return Err(Error::invalid(
@@ -241,10 +261,14 @@ pub fn find_singularities(model: &Model, options: &SearchOptions) -> Result<Vec<
     let angular = model.joints().iter().map(|j| j.kind.is_angular()).collect();
     let mut s = Searcher { model, analyzer, data: model.data(), angular };
     let nq = model.nq();
-    let starts = model.random_configurations(options.starts, options.seed);
+    let mut starts = model.random_draws(options.seed);
     let mut found: Vec<Vec<f64>> = Vec::new();
-    for q0 in starts.chunks(nq) {
-        let (q, ok) = s.descend(q0, options.max_iterations, options.tolerance, true)?;
+    for _ in 0..options.starts {
+        if interrupted() {
+            return Err(Error::Interrupted);
+        }
+        let q0 = starts.next_configuration().to_vec();
+        let (q, ok) = s.descend(&q0, options.max_iterations, options.tolerance, true)?;
         if ok {
             let q: Vec<f64> = q.iter().zip(&s.angular).map(|(&x, &ang)| if ang { wrap(x) } else { x }).collect();
             found.push(q);

@@ -133,7 +133,7 @@ mod tests {
         let n = model.nq();
         let mut data = model.data();
         let mut reference = model.data();
-        let qs = model.random_configurations(40, 3);
+        let qs = model.random_configurations(40, 3).unwrap();
         let mut q = qs[..n].to_vec();
         let (mut a, mut b) = (Trig::new(n), Trig::new(n));
         a.exact(&model, &q, n);

@@ -2,7 +2,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::{Frame, FrameId, Joint, JointKind, Model};
 use crate::error::{check_finite, Error, Result};
-use crate::spatial::SE3;
+use crate::spatial::{check_pose, SE3};
 
 /// Position, velocity and effort limits of one joint.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,30 +103,13 @@ impl ModelBuilder {
             ));
         }
         check_finite(&format!("axis of joint '{name}'"), &axis)?;
-        check_finite(&format!("origin of joint '{name}'"), origin.translation.as_slice())?;
-        check_finite(&format!("origin of joint '{name}'"), origin.rotation.as_slice())?;
-        let axis = Vector3::from(axis);
-        let norm = axis.norm();
-        if norm < 1e-12 {
-            return Err(Error::invalid(
-                "joint axis",
-                format!("joint '{name}' has a zero axis; give a non-zero direction such as [0, 0, 1]"),
-            ));
-        }
-        let axis = axis / norm;
+        let origin = check_pose(&origin, &format!("origin of joint '{name}'"))?;
+        let axis = unit_axis(name, axis)?;
         let limits = match kind {
             JointKind::Continuous => Limits { lower: f64::NEG_INFINITY, upper: f64::INFINITY, ..limits },
             _ => limits,
         };
-        if limits.lower.is_nan() || limits.upper.is_nan() || limits.lower > limits.upper {
-            return Err(Error::invalid(
-                "joint limits",
-                format!(
-                    "joint '{name}' has lower = {} and upper = {}; lower must not exceed upper",
-                    limits.lower, limits.upper
-                ),
-            ));
-        }
+        check_limits(name, kind, &limits)?;
         if let JointKind::Helical { pitch } = kind {
             if !pitch.is_finite() {
                 return Err(Error::invalid("pitch", format!("joint '{name}' has pitch {pitch}; it must be finite")));
@@ -155,8 +138,7 @@ impl ModelBuilder {
     /// Adds a frame fixed to an existing frame (a URDF fixed joint, or a tool).
     pub fn frame(&mut self, name: &str, parent: &str, offset: SE3) -> Result<&mut Self> {
         self.check_new_name(name)?;
-        check_finite(&format!("offset of frame '{name}'"), offset.translation.as_slice())?;
-        check_finite(&format!("offset of frame '{name}'"), offset.rotation.as_slice())?;
+        let offset = check_pose(&offset, &format!("offset of frame '{name}'"))?;
         let parent = self.find(parent)?.clone();
         self.frames.push(Frame {
             name: name.to_string(),
@@ -181,6 +163,50 @@ impl ModelBuilder {
             tip: FrameId(index),
         })
     }
+}
+
+/// `axis` scaled to unit length without overflow: divided by its largest
+/// entry first, so that `[1e300, 1e300, 0]` gives its direction rather than
+/// an infinite norm. An axis shorter than 1e-12 is refused as zero (a typo
+/// more likely than a direction).
+fn unit_axis(name: &str, axis: [f64; 3]) -> Result<Vector3<f64>> {
+    let axis = Vector3::from(axis);
+    let scale = axis.amax();
+    let norm = if scale > 0.0 { scale * (axis / scale).norm() } else { 0.0 };
+    if !(norm >= 1e-12) {
+        return Err(Error::invalid(
+            "joint axis",
+            format!("joint '{name}' has a zero axis; give a non-zero direction such as [0, 0, 1]"),
+        ));
+    }
+    let unit = axis / scale;
+    Ok(unit / unit.norm())
+}
+
+/// Limits a joint can have: ordered positions (strictly for joints that
+/// are not continuous), velocity and effort limits positive or `+inf`.
+fn check_limits(name: &str, kind: JointKind, limits: &Limits) -> Result<()> {
+    let ordered =
+        if kind == JointKind::Continuous { limits.lower <= limits.upper } else { limits.lower < limits.upper };
+    if limits.lower.is_nan() || limits.upper.is_nan() || !ordered {
+        return Err(Error::invalid(
+            "joint limits",
+            format!(
+                "joint '{name}' has lower = {} and upper = {}; lower must be below upper \
+                 (use a continuous joint for one without limits, a fixed frame for one that cannot move)",
+                limits.lower, limits.upper
+            ),
+        ));
+    }
+    for (what, v) in [("velocity", limits.velocity), ("effort", limits.effort)] {
+        if !(v > 0.0) {
+            return Err(Error::invalid(
+                format!("{what} limit"),
+                format!("joint '{name}' has {what} limit {v}; it must be positive (or infinite for none)"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// A rotation taking the z axis onto the unit vector `a`.

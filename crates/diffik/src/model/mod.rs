@@ -9,6 +9,7 @@ mod rng;
 pub mod robots;
 mod screws;
 mod urdf;
+mod xml_guard;
 
 pub use builder::{Limits, ModelBuilder};
 pub use dh::{DhConvention, DhRow};
@@ -17,9 +18,10 @@ pub use joint::{Joint, JointKind};
 pub(crate) use rng::Rng;
 pub use screws::ScrewAxis;
 pub use urdf::UrdfOptions;
+pub use xml_guard::MAX_URDF_DEPTH;
 
-use crate::error::{Error, Result};
-use crate::spatial::SE3;
+use crate::error::{try_vec, Error, Result};
+use crate::spatial::{check_pose, SE3};
 use crate::Data;
 
 /// A robot: a serial chain of `nq` one-degree-of-freedom joints from a base
@@ -138,16 +140,22 @@ impl Model {
     /// `count` configurations drawn uniformly within the limits, row-major
     /// `(count, nq)`. Unlimited angular joints are drawn in `[-pi, pi]`,
     /// unlimited prismatic ones in `[-1, 1]` m. Deterministic in `seed`.
-    pub fn random_configurations(&self, count: usize, seed: u64) -> Vec<f64> {
-        let mut rng = Rng::new(seed);
-        let bounds: Vec<(f64, f64)> = self.joints.iter().map(sampling_bounds).collect();
-        let mut out = Vec::with_capacity(count * self.nq());
+    ///
+    /// # Errors
+    /// [`Error::OutOfMemory`] when `count x nq` values do not fit in memory.
+    pub fn random_configurations(&self, count: usize, seed: u64) -> Result<Vec<f64>> {
+        let mut out = try_vec("random configurations", count, self.nq())?;
+        let mut draws = self.random_draws(seed);
         for _ in 0..count {
-            for &(lo, hi) in &bounds {
-                out.push(lo + (hi - lo) * rng.next_f64());
-            }
+            out.extend_from_slice(draws.next_configuration());
         }
-        out
+        Ok(out)
+    }
+
+    /// The configurations of [`Model::random_configurations`], one at a time.
+    pub(crate) fn random_draws(&self, seed: u64) -> RandomDraws {
+        let bounds = self.joints.iter().map(sampling_bounds).collect();
+        RandomDraws { rng: Rng::new(seed), bounds, q: vec![0.0; self.nq()] }
     }
 
     /// True when every value is within its joint's limits (continuous joints
@@ -159,6 +167,7 @@ impl Model {
     /// A copy of this model whose tip is `frame` followed by the fixed
     /// `tool` transform; the new tip frame is named `tool_name`.
     pub fn with_tool(&self, tool_name: &str, tool: SE3) -> Result<Model> {
+        let tool = check_pose(&tool, "tool")?;
         if self.frames.iter().any(|f| f.name == tool_name) {
             return Err(Error::invalid(
                 "tool name",
@@ -181,6 +190,31 @@ impl Model {
         m.tip = id;
         Ok(m)
     }
+}
+
+/// A stream of random configurations within the sampling bounds.
+pub(crate) struct RandomDraws {
+    rng: Rng,
+    bounds: Vec<(f64, f64)>,
+    q: Vec<f64>,
+}
+
+impl RandomDraws {
+    /// The next configuration (`nq` values).
+    pub(crate) fn next_configuration(&mut self) -> &[f64] {
+        for (v, &(lo, hi)) in self.q.iter_mut().zip(&self.bounds) {
+            *v = sample_between(lo, hi, self.rng.next_f64());
+        }
+        &self.q
+    }
+}
+
+/// `lo + (hi - lo) u` for `u` in `[0, 1)`, inside `[lo, hi]` even when
+/// `hi - lo` overflows (limits near +-1.8e308).
+fn sample_between(lo: f64, hi: f64, u: f64) -> f64 {
+    let width = hi - lo;
+    let v = if width.is_finite() { lo + width * u } else { lo * (1.0 - u) + hi * u };
+    v.clamp(lo, hi)
 }
 
 fn sampling_bounds(j: &Joint) -> (f64, f64) {

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 
 use super::{JointKind, Limits, Model, ModelBuilder};
 use crate::error::{check_finite, Error, Result};
-use crate::spatial::SE3;
+use crate::spatial::{check_pose, SE3};
 
 /// A joint's screw axis in Modern Robotics' order `(omega, v)`: a unit
 /// `omega` for a revolute or helical joint (pitch `omega . v`), or
@@ -30,6 +30,7 @@ impl Model {
     /// home pose `home` of the tip. Frames: `base`, `link1`..`linkN`, `ee`
     /// (the tip). Joints have no limits.
     pub fn from_space_screws(name: &str, home: SE3, screws: &[ScrewAxis]) -> Result<Model> {
+        let home = check_pose(&home, "home")?;
         let mut b = ModelBuilder::new(name, "base");
         let mut previous = Vector3::zeros();
         let mut parent = "base".to_string();
@@ -70,6 +71,7 @@ impl Model {
 
     /// A chain from screw axes in the tip frame at the home pose (body form).
     pub fn from_body_screws(name: &str, home: SE3, screws: &[ScrewAxis]) -> Result<Model> {
+        let home = check_pose(&home, "home")?;
         let space: Vec<ScrewAxis> = screws
             .iter()
             .map(|s| {

@@ -4,11 +4,11 @@
 //! planar and spherical joints, and mimic joints, are refused when they lie
 //! on the chosen chain; elsewhere in a tree they are ignored.
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::{HashMap, HashSet, VecDeque};
 use std::path::Path;
 
 use super::{JointKind, Limits, Model, ModelBuilder};
-use crate::error::{Error, Result};
+use crate::error::{name_list, short, Error, Result};
 use crate::spatial::SE3;
 
 /// Which chain of a URDF tree to load.
@@ -31,26 +31,22 @@ impl Model {
 
     /// Loads the chain from `base` to `tip` of URDF text.
     pub fn from_urdf_str(text: &str, options: &UrdfOptions) -> Result<Model> {
+        super::xml_guard::check(text)?;
         let robot = urdf_rs::read_from_string(text).map_err(|e| parse_error(text, &e.to_string()))?;
         Tree::new(&robot)?.chain(options)
     }
 }
 
-/// The URDF reader's message with the line it comes from: the XML reader's
-/// position for malformed XML, else the first line holding the value the
-/// message quotes (the URDF reader reports values, not positions).
+/// The URDF reader's message with the first line holding the value it
+/// quotes (the URDF reader reports values, not positions; malformed XML was
+/// already refused with its position by the guard).
 fn parse_error(text: &str, message: &str) -> Error {
-    use xml::common::Position;
-    let malformed = xml::reader::EventReader::new(text.as_bytes()).into_iter().find_map(|event| event.err());
-    let at = match malformed {
-        Some(e) => Some(format!("line {}, column {}", e.position().row + 1, e.position().column + 1)),
-        None => quoted_value(message)
-            .and_then(|v| text.lines().position(|l| l.contains(&format!("\"{v}\""))))
-            .map(|line| format!("line {}", line + 1)),
-    };
+    let at = quoted_value(message)
+        .and_then(|v| text.lines().position(|l| l.contains(&format!("\"{v}\""))))
+        .map(|line| format!("line {}", line + 1));
     match at {
-        Some(at) => Error::Urdf(format!("cannot parse the XML ({at}): {message}")),
-        None => Error::Urdf(format!("cannot parse the XML: {message}")),
+        Some(at) => Error::Urdf(format!("cannot parse the XML ({at}): {}", short(message))),
+        None => Error::Urdf(format!("cannot parse the XML: {}", short(message))),
     }
 }
 
@@ -77,15 +73,30 @@ struct Tree<'a> {
 impl<'a> Tree<'a> {
     fn new(robot: &'a urdf_rs::Robot) -> Result<Self> {
         let links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
+        let mut known = HashSet::with_capacity(links.len());
+        for l in &links {
+            if !known.insert(*l) {
+                return Err(Error::Urdf(format!("link '{}' is defined twice; link names must be unique", short(l))));
+            }
+        }
+        let mut joint_names = HashSet::with_capacity(robot.joints.len());
         let mut parent_of = HashMap::new();
         let mut children: HashMap<&str, Vec<usize>> = HashMap::new();
         for (i, j) in robot.joints.iter().enumerate() {
+            if !joint_names.insert(j.name.as_str()) {
+                return Err(Error::Urdf(format!(
+                    "joint '{}' is defined twice; joint names must be unique",
+                    short(&j.name)
+                )));
+            }
             for end in [&j.parent.link, &j.child.link] {
-                if !links.contains(&end.as_str()) {
+                if !known.contains(end.as_str()) {
+                    let names: Vec<String> = links.iter().map(|s| s.to_string()).collect();
                     return Err(Error::Urdf(format!(
-                        "joint '{}' refers to link '{end}', which is not defined; links: {}",
-                        j.name,
-                        links.join(", ")
+                        "joint '{}' refers to link '{}', which is not defined; links: {}",
+                        short(&j.name),
+                        short(end),
+                        name_list(&names)
                     )));
                 }
             }
@@ -93,13 +104,54 @@ impl<'a> Tree<'a> {
                 let other: &urdf_rs::Joint = &robot.joints[other];
                 return Err(Error::Urdf(format!(
                     "link '{}' is the child of both '{}' and '{}'; a URDF must be a tree",
-                    j.child.link, other.name, j.name
+                    short(&j.child.link),
+                    short(&other.name),
+                    short(&j.name)
                 )));
             }
             parent_of.insert(j.child.link.as_str(), i);
             children.entry(j.parent.link.as_str()).or_default().push(i);
         }
-        Ok(Self { robot, parent_of, children, links })
+        let tree = Self { robot, parent_of, children, links };
+        tree.check_acyclic()?;
+        Ok(tree)
+    }
+
+    /// Refuses joints that form a cycle. Each link has at most one parent
+    /// joint, so following parents from any link either ends at a root or
+    /// comes back to a link of the same walk; every link is walked once.
+    fn check_acyclic(&self) -> Result<()> {
+        // 0: not seen, 1: on the current walk, 2: leads to a root
+        let mut state: HashMap<&str, u8> = HashMap::with_capacity(self.links.len());
+        for &start in &self.links {
+            let mut walk: Vec<&str> = Vec::new();
+            let mut link = start;
+            loop {
+                match state.get(link).copied().unwrap_or(0) {
+                    2 => break,
+                    1 => {
+                        let from = walk.iter().position(|l| *l == link).unwrap_or(0);
+                        let cycle: Vec<String> = walk[from..].iter().map(|l| short(l)).collect();
+                        return Err(Error::Urdf(format!(
+                            "the joints form a cycle through links {} -> {}; a URDF must be a tree",
+                            cycle.join(" -> "),
+                            short(link)
+                        )));
+                    }
+                    _ => {}
+                }
+                state.insert(link, 1);
+                walk.push(link);
+                match self.parent_of.get(link) {
+                    Some(&j) => link = self.robot.joints[j].parent.link.as_str(),
+                    None => break,
+                }
+            }
+            for l in walk {
+                state.insert(l, 2);
+            }
+        }
+        Ok(())
     }
 
     fn unknown(&self, kind: &'static str, name: &str) -> Error {
@@ -114,7 +166,7 @@ impl<'a> Tree<'a> {
         let roots: Vec<&str> = self.links.iter().copied().filter(|l| !self.parent_of.contains_key(l)).collect();
         match roots.as_slice() {
             [one] => Ok(one),
-            [] => Err(Error::Urdf("no root link: the joints form a cycle".into())),
+            [] => Err(Error::Urdf("the URDF has no links; a robot needs at least one <link name=\"...\"/>".into())),
             many => Err(Error::Urdf(format!("several root links ({}); pass base= to choose one", many.join(", ")))),
         }
     }

@@ -8,6 +8,7 @@ mod euler;
 mod exp_se3;
 mod motion;
 mod orientation_error;
+mod pose_check;
 mod quaternion;
 mod se3;
 mod series;
@@ -20,6 +21,7 @@ pub use euler::{
 pub use exp_se3::{exp_se3, log_se3};
 pub use motion::{Twist, Wrench};
 pub use orientation_error::{orientation_error, orientation_error_unchecked, ErrorAxes, OrientationErrorKind};
+pub use pose_check::{check_pose, pose_from_row_major, POSE_ROTATION_TOLERANCE};
 pub use quaternion::{quaternion_error, Quaternion};
 pub use se3::{rpy_matrix, SE3};
 pub use so3::{

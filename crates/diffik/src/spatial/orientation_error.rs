@@ -18,7 +18,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::euler::{matrix_to_euler, EulerConvention};
 use super::quaternion::{quaternion_error, Quaternion};
-use super::so3::{is_rotation, log_so3, ROTATION_TOLERANCE};
+use super::so3::{check_rotation, log_so3};
 use crate::error::{Error, Result};
 
 /// Which orientation error [`orientation_error`] returns.
@@ -89,7 +89,7 @@ impl ErrorAxes {
 }
 
 /// The orientation error from `current` to `desired` (both rotation
-/// matrices, checked to [`ROTATION_TOLERANCE`]) as a 3-vector.
+/// matrices, checked to [`super::ROTATION_TOLERANCE`]) as a 3-vector.
 ///
 /// - `AxisAngle`: `theta k` with `theta` in `[0, pi]`, in `axes`; accurate
 ///   near 0 and near pi (at exactly pi, `k` and `-k` are the same rotation).
@@ -160,24 +160,6 @@ fn wrap_angle(a: f64) -> f64 {
     } else {
         w
     }
-}
-
-fn check_rotation(name: &str, r: &Matrix3<f64>) -> Result<()> {
-    if let Some((index, value)) = r.transpose().iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(Error::NonFinite { what: name.to_string(), index, value: *value });
-    }
-    if is_rotation(r, ROTATION_TOLERANCE) {
-        return Ok(());
-    }
-    let orth = (r.transpose() * r - Matrix3::identity()).amax();
-    Err(Error::invalid(
-        name,
-        format!(
-            "expected a rotation matrix (|R^T R - I| and |det R - 1| <= {ROTATION_TOLERANCE:e}), got \
-             |R^T R - I| = {orth:.3e}, det R = {:.6}; orthonormalize it first",
-            r.determinant()
-        ),
-    ))
 }
 
 #[cfg(test)]

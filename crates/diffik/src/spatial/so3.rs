@@ -164,7 +164,11 @@ fn unit_axis(axis: &Vector3<f64>) -> Result<Vector3<f64>> {
     Ok(axis / n)
 }
 
-fn check_rotation(name: &str, r: &Matrix3<f64>) -> Result<()> {
+/// Checks that `r` is finite and a rotation within [`ROTATION_TOLERANCE`].
+pub(crate) fn check_rotation(name: &str, r: &Matrix3<f64>) -> Result<()> {
+    if let Some((index, value)) = r.transpose().iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(Error::NonFinite { what: name.to_string(), index, value: *value });
+    }
     if is_rotation(r, ROTATION_TOLERANCE) {
         return Ok(());
     }
