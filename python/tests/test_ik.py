@@ -595,7 +595,7 @@ def test_invalid_options():
     assert dk.ik(robot, np.stack([T, T]), seed=2**64 - 1, max_time=None).success.all()
     with pytest.raises(dk.InvalidParameterError, match="invalid merge_tolerance"):
         dk.ik_all(robot, T, merge_tolerance=0.0)
-    with pytest.raises(dk.InvalidParameterError, match="target must be an array of numbers"):
+    with pytest.raises(dk.InvalidParameterError, match="target must be an array of real numbers"):
         dk.ik(robot, "not a pose")
 
 

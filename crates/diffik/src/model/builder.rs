@@ -173,7 +173,7 @@ fn unit_axis(name: &str, axis: [f64; 3]) -> Result<Vector3<f64>> {
     let axis = Vector3::from(axis);
     let scale = axis.amax();
     let norm = if scale > 0.0 { scale * (axis / scale).norm() } else { 0.0 };
-    if !(norm >= 1e-12) {
+    if norm < 1e-12 {
         return Err(Error::invalid(
             "joint axis",
             format!("joint '{name}' has a zero axis; give a non-zero direction such as [0, 0, 1]"),
@@ -199,7 +199,7 @@ fn check_limits(name: &str, kind: JointKind, limits: &Limits) -> Result<()> {
         ));
     }
     for (what, v) in [("velocity", limits.velocity), ("effort", limits.effort)] {
-        if !(v > 0.0) {
+        if v.is_nan() || v <= 0.0 {
             return Err(Error::invalid(
                 format!("{what} limit"),
                 format!("joint '{name}' has {what} limit {v}; it must be positive (or infinite for none)"),
