@@ -52,7 +52,8 @@ fn seed() -> u64 {
 }
 
 fn corpus_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../python/tests/hostile/corpus")
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../python/tests/hostile/corpus");
+    std::fs::canonicalize(&dir).unwrap_or(dir)
 }
 
 // ---------------------------------------------------------------------------

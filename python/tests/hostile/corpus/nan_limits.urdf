@@ -1,0 +1,1 @@
+<robot name="n"><link name="a"/><link name="b"/><joint name="j" type="revolute"><parent link="a"/><child link="b"/><origin xyz="nan 0 0" rpy="0 inf 0"/><axis xyz="0 0 nan"/><limit lower="nan" upper="inf" effort="nan" velocity="-inf"/></joint></robot>

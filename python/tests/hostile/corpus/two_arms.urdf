@@ -1,0 +1,11 @@
+<robot name="two_arms">
+  <link name="torso"/><link name="l1"/><link name="l2"/><link name="r1"/><link name="r2"/>
+  <joint name="lj1" type="revolute"><parent link="torso"/><child link="l1"/>
+    <origin xyz="0 0.2 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="lj2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.3 0 0"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="rj1" type="revolute"><parent link="torso"/><child link="r1"/>
+    <origin xyz="0 -0.2 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="rj2" type="continuous"><parent link="r1"/><child link="r2"/>
+    <origin xyz="0.3 0 0"/><axis xyz="0 1 0"/></joint>
+</robot>
