@@ -632,3 +632,18 @@ def test_target_pose_helpers_match_scipy():
         target_pose([0, 0, 0], quat=[0, 0, 0, 0])
     with pytest.raises(dk.ShapeError, match="expected 3 position values"):
         target_pose([0, 0])
+
+
+def test_batch_in_chunks_equals_single_solves_and_names_the_bad_start():
+    """Long batches run in chunks (Ctrl-C is checked between them); item i keeps seed + i."""
+    robot = dk.robots.panda()
+    Q = robot.random_configurations(2100, seed=4)
+    T = robot.fk(Q)
+    starts = robot.random_configurations(2100, seed=5)
+    batch = dk.ik(robot, T, starts, max_time=None, seed=7)
+    for i in (0, 2047, 2048, 2099):
+        one = dk.ik(robot, T[i], starts[i], max_time=None, seed=7 + i)
+        np.testing.assert_array_equal(batch.q[i], one.q)
+    starts[2090, 0] = 10.0
+    with pytest.raises(dk.InvalidParameterError, match=r"invalid q0\[2090\]: joint 0 'panda_joint1' is 10"):
+        dk.ik(robot, T, starts)

@@ -15,7 +15,7 @@ use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyString;
 
-use crate::convert::{f64_array, integer, shape_of, shape_str, slice, to_numpy, Int};
+use crate::convert::{f64_array, integer, interruptible, shape_of, shape_str, slice, to_numpy, Int};
 use crate::errors::{raise, to_py, IntoPyResult};
 use crate::model::PyModel;
 
@@ -546,8 +546,12 @@ pub(crate) fn ik(
         Targets::One(t) => {
             let start = start(py, q0, nq, None)?;
             let q0 = start.as_ref().map(slice).transpose()?;
-            let r = py.detach(|| model.ik(&t, q0, &options)).py(py)?;
-            Ok(PyIkResult::new(vec![r], nq, false))
+            let r = if may_run_long(&options) {
+                interruptible(py, |interrupted| model.ik_until(&t, q0, &options, interrupted))?
+            } else {
+                py.detach(|| model.ik(&t, q0, &options))
+            };
+            Ok(PyIkResult::new(vec![r.py(py)?], nq, false))
         }
         Targets::Many(ts) => {
             let start = start(py, q0, nq, Some(ts.len()))?;
@@ -555,6 +559,18 @@ pub(crate) fn ik(
             let rs = batch_in_chunks(py, model, &ts, q0, &options)?;
             Ok(PyIkResult::new(rs, nq, true))
         }
+    }
+}
+
+/// Whether one solve's budget allows more than about 0.1 s of work (a
+/// time limit above that, or none with a large iteration budget): such a
+/// solve runs where Ctrl-C can stop it, the others without that thread's cost.
+fn may_run_long(o: &IkOptions) -> bool {
+    const LONG_ITERATIONS: usize = 100_000;
+    let budget = o.max_iterations.saturating_mul(o.max_restarts.saturating_add(1));
+    match o.max_time {
+        Some(t) => t > Duration::from_millis(100) && budget > LONG_ITERATIONS,
+        None => budget > LONG_ITERATIONS,
     }
 }
 
@@ -586,11 +602,29 @@ fn batch_in_chunks(
             Some(q) if per_item => q.get(first * nq..(first + chunk.len()) * nq),
             other => other,
         };
-        let rs = py.detach(|| model.ik_batch(chunk, starts, &o)).py(py)?;
+        let rs = py.detach(|| model.ik_batch(chunk, starts, &o)).map_err(|e| reindex(e, first)).py(py)?;
         out.extend(rs);
         py.check_signals()?;
     }
     Ok(out)
+}
+
+/// An error about item `q0[k]` of a chunk, renamed `q0[first + k]`.
+fn reindex(e: Error, first: usize) -> Error {
+    // "q0[404]" or "q0[404] (joint 'panda_joint2')"
+    let rename = |text: String| -> String {
+        let Some(rest) = text.strip_prefix("q0[") else { return text };
+        let Some(close) = rest.find(']') else { return text };
+        match rest[..close].parse::<usize>() {
+            Ok(k) => format!("q0[{}]{}", first + k, &rest[close + 1..]),
+            Err(_) => text,
+        }
+    };
+    match e {
+        Error::InvalidParameter { name, reason } => Error::InvalidParameter { name: rename(name), reason },
+        Error::NonFinite { what, index, value } => Error::NonFinite { what: rename(what), index, value },
+        other => other,
+    }
 }
 
 /// Distinct solutions for one (4, 4) target (base frame, m): a list of

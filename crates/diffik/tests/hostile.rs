@@ -168,3 +168,27 @@ fn long_names_are_cut_in_messages() {
     let err = panda.frame_id(&name).unwrap_err().to_string();
     assert!(err.len() < 2_000 && err.contains("(1000000 characters)"), "{}", err.len());
 }
+
+#[test]
+fn long_work_stops_when_asked() {
+    use diffik::analysis::find_singularities_until;
+    use diffik::ik::IkOptions;
+    let panda = robots::panda().unwrap();
+    let options = SearchOptions { starts: 1_000_000, ..SearchOptions::default() };
+    let start = Instant::now();
+    assert_eq!(find_singularities_until(&panda, &options, &|| true).unwrap_err(), Error::Interrupted);
+    assert!(start.elapsed() < Duration::from_secs(1));
+    // an unreachable target with a budget of a million restarts
+    let far = SE3::from_translation(Vector3::new(5.0, 0.0, 0.0));
+    let budget = IkOptions { max_restarts: 1_000_000, max_time: None, ..IkOptions::default() };
+    let asked = std::cell::Cell::new(0);
+    let stop_after_three = || {
+        asked.set(asked.get() + 1);
+        asked.get() > 3
+    };
+    assert_eq!(panda.ik_until(&far, None, &budget, &stop_after_three).unwrap_err(), Error::Interrupted);
+    // not asked: the same call with a small budget is a status, not an error
+    let small = IkOptions { max_restarts: 3, ..budget };
+    let r = panda.ik_until(&far, None, &small, &|| false).unwrap();
+    assert!(!r.success);
+}

@@ -516,6 +516,19 @@ impl<'a> Solver<'a> {
     /// The whole search for one target from a checked `start`, restarts
     /// drawn from `seed`.
     pub fn solve(&self, ws: &mut Workspace, target: &SE3, start: &[f64], seed: u64) -> IkResult {
+        self.solve_until(ws, target, start, seed, &|| false)
+    }
+
+    /// [`solve`](Self::solve) that asks `interrupted` before each restart and
+    /// ends the search (with the best result so far) when it answers true.
+    pub fn solve_until(
+        &self,
+        ws: &mut Workspace,
+        target: &SE3,
+        start: &[f64],
+        seed: u64,
+        interrupted: &dyn Fn() -> bool,
+    ) -> IkResult {
         let t0 = Instant::now();
         let o = self.options;
         let deadline = o.max_time.map(|t| t0 + t);
@@ -528,6 +541,9 @@ impl<'a> Solver<'a> {
         let mut nearest: Option<(f64, Evaluation)> = None;
         let mut attempts = 0;
         for attempt in 0..=o.max_restarts {
+            if attempt > 0 && interrupted() {
+                break;
+            }
             if attempt == 0 {
                 ws.q.copy_from_slice(start);
             } else {
@@ -623,12 +639,28 @@ impl Model {
     /// # Ok::<(), diffik::Error>(())
     /// ```
     pub fn ik(&self, target: &SE3, q0: Option<&[f64]>, options: &IkOptions) -> Result<IkResult> {
+        self.ik_until(target, q0, options, &|| false)
+    }
+
+    /// [`Model::ik`] that asks `interrupted` before each restart and stops
+    /// with [`Error::Interrupted`](crate::Error::Interrupted) when it answers
+    /// true (e.g. on Ctrl-C during a solve with a large restart budget).
+    pub fn ik_until(
+        &self,
+        target: &SE3,
+        q0: Option<&[f64]>,
+        options: &IkOptions,
+        interrupted: &dyn Fn() -> bool,
+    ) -> Result<IkResult> {
         let solver = Solver::new(self, options)?;
         let target = check_target(target, "target")?;
         let mut ws = Workspace::for_model(self);
         let start = solver.start(&ws, q0, "q0");
-        let result = start.map(|s| solver.solve(&mut ws, &target, &s, options.seed));
+        let result = start.map(|s| solver.solve_until(&mut ws, &target, &s, options.seed, interrupted));
         ws.recycle();
-        result
+        match result {
+            Ok(_) if interrupted() => Err(crate::Error::Interrupted),
+            other => other,
+        }
     }
 }
