@@ -67,8 +67,9 @@ enum Case {
 }
 
 /// Runs one case; `Ok` and `Err` are both fine. A loaded model is exercised
-/// too: forward kinematics, Jacobians and random configurations.
-fn run_case(case: &Case) {
+/// too: forward kinematics, Jacobians and random configurations. True when
+/// a model loaded.
+fn run_case(case: &Case) -> bool {
     let model = match case {
         Case::Urdf { text, base, tip } => {
             Model::from_urdf_str(text, &UrdfOptions { base: base.clone(), tip: tip.clone() })
@@ -86,8 +87,12 @@ fn run_case(case: &Case) {
             }
         }
     };
-    if let Ok(model) = model {
-        exercise(&model);
+    match model {
+        Ok(model) => {
+            exercise(&model);
+            true
+        }
+        Err(_) => false,
     }
 }
 
@@ -323,6 +328,16 @@ fn any_element(rng: &mut Rng, text: &str) -> Option<(usize, usize)> {
 
 fn mutate(rng: &mut Rng, text: &str) -> String {
     let t = text;
+    if rng.next_u64() % 4 == 0 {
+        // one number replaced by an extreme one: the document stays well-formed and often loads
+        const FLOATS: &[&str] = &[
+            "1e308", "-1e308", "1e300", "5e-324", "1e-310", "-0", "0", "1e154", "-1e154", "nan", "inf", "3e-8", "1e6",
+        ];
+        let spans = numbers(t);
+        if !spans.is_empty() {
+            return replace_span(t, spans[below(rng, spans.len())], pick(rng, FLOATS));
+        }
+    }
     match rng.next_u64() % 16 {
         // delete an element
         0 => any_element(rng, t).map(|s| replace_span(t, s, "")),
@@ -454,80 +469,133 @@ fn mutate(rng: &mut Rng, text: &str) -> String {
     .unwrap_or_else(|| t.to_string())
 }
 
-fn chain_option(rng: &mut Rng, names: &[String]) -> Option<String> {
-    match rng.next_u64() % 4 {
-        0 | 1 => None,
-        2 if !names.is_empty() => Some(names[below(rng, names.len())].clone()),
-        _ => Some(hostile_value(rng)),
+/// `None` (the root, the single leaf) with probability `none`, else mostly a
+/// link of the document, sometimes a hostile name.
+fn chain_option(rng: &mut Rng, names: &[String], none: f64) -> Option<String> {
+    let r = rng.unit();
+    if r < none {
+        None
+    } else if r < 0.9 && !names.is_empty() {
+        Some(names[below(rng, names.len())].clone())
+    } else {
+        Some(hostile_value(rng))
     }
+}
+
+/// Byte spans of the numbers inside attribute values.
+fn numbers(text: &str) -> Vec<(usize, usize)> {
+    let mut spans = Vec::new();
+    for (vs, ve) in attribute_values(text, None) {
+        let value = &text[vs..ve];
+        let mut offset = 0;
+        for word in value.split(' ') {
+            if !word.is_empty() && word.parse::<f64>().is_ok() {
+                spans.push((vs + offset, vs + offset + word.len()));
+            }
+            offset += word.len() + 1;
+        }
+    }
+    spans
 }
 
 // ---------------------------------------------------------------------------
 // Tables
 
-fn random_pose(rng: &mut Rng) -> [f64; 16] {
-    let mut m = [0.0; 16];
-    match rng.next_u64() % 3 {
-        0 => {
-            let pose = SE3::from_xyz_rpy(
-                [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)],
-                [rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0)],
-            );
-            pose.write_row_major(&mut m);
-        }
-        1 => {
-            SE3::identity().write_row_major(&mut m);
-            let i = below(rng, 16);
-            m[i] = hostile_f64(rng);
-        }
-        _ => m.iter_mut().for_each(|v| *v = hostile_f64(rng)),
-    }
-    m
+/// Each number of a table case is hostile (`hostile_f64`) with probability `p`.
+struct Table<'a> {
+    rng: &'a mut Rng,
+    p: f64,
 }
 
-fn random_kind(rng: &mut Rng) -> JointKind {
-    match rng.next_u64() % 4 {
-        0 => JointKind::Prismatic,
-        1 => JointKind::Continuous,
-        2 => JointKind::Helical { pitch: hostile_f64(rng) },
-        _ => JointKind::Revolute,
+impl Table<'_> {
+    fn spoil(&mut self, v: f64) -> f64 {
+        if self.rng.unit() < self.p {
+            hostile_f64(self.rng)
+        } else {
+            v
+        }
     }
-}
 
-fn value(rng: &mut Rng) -> f64 {
-    if rng.next_u64() % 4 == 0 {
-        hostile_f64(rng)
-    } else {
-        rng.uniform(-1.5, 1.5)
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        let v = self.rng.uniform(lo, hi);
+        self.spoil(v)
+    }
+
+    /// A rigid pose, mostly; sometimes one with a hostile entry or all hostile entries.
+    fn pose(&mut self) -> [f64; 16] {
+        let mut m = [0.0; 16];
+        let xyz = [self.uniform(-1.0, 1.0), self.uniform(-1.0, 1.0), self.uniform(-1.0, 1.0)];
+        let rpy = [self.uniform(-3.0, 3.0), self.uniform(-3.0, 3.0), self.uniform(-3.0, 3.0)];
+        SE3::from_xyz_rpy(xyz, rpy).write_row_major(&mut m);
+        match self.rng.next_u64() % 8 {
+            0 => {
+                let i = below(self.rng, 16);
+                m[i] = hostile_f64(self.rng);
+            }
+            1 => m.iter_mut().for_each(|v| *v = hostile_f64(self.rng)),
+            _ => {}
+        }
+        m
+    }
+
+    /// A DH row's kind: helical (which DH tables cannot hold) only in hostile cases.
+    fn kind(&mut self) -> JointKind {
+        match self.rng.next_u64() % 4 {
+            0 => JointKind::Prismatic,
+            1 => JointKind::Continuous,
+            _ if self.rng.unit() < self.p => JointKind::Helical { pitch: self.uniform(-0.1, 0.1) },
+            _ => JointKind::Revolute,
+        }
+    }
+
+    /// A screw axis: a unit omega and v = -omega x point + pitch omega, or omega = 0 and a unit v.
+    fn screw(&mut self) -> [f64; 6] {
+        let u = self.rng.unit_vector3();
+        let s = if self.rng.next_u64() % 4 == 0 {
+            [0.0, 0.0, 0.0, u.x, u.y, u.z]
+        } else {
+            let point = self.rng.vector3(-1.0, 1.0);
+            let v = -u.cross(&point) + u * self.rng.uniform(-0.1, 0.1);
+            [u.x, u.y, u.z, v.x, v.y, v.z]
+        };
+        s.map(|x| self.spoil(x))
     }
 }
 
 fn table_case(rng: &mut Rng) -> Case {
     let n = [0usize, 1, 2, 6, 7, 30][below(rng, 6)];
-    if rng.next_u64() % 3 == 0 {
-        let screws = (0..n).map(|_| [value(rng), value(rng), value(rng), value(rng), value(rng), value(rng)]).collect();
-        return Case::Screws { home: random_pose(rng), screws, body: rng.next_u64() % 2 == 0 };
+    let p = [0.0, 0.0, 0.02, 0.3][below(rng, 4)];
+    let screws = rng.next_u64() % 3 == 0;
+    let body = rng.next_u64() % 2 == 0;
+    let mut t = Table { rng, p };
+    if screws {
+        let screws = (0..n).map(|_| t.screw()).collect();
+        return Case::Screws { home: t.pose(), screws, body };
     }
+    let pi = std::f64::consts::PI;
     let rows = (0..n)
         .map(|_| {
-            let (lower, upper) = match rng.next_u64() % 4 {
-                0 => (hostile_f64(rng), hostile_f64(rng)),
-                1 => (1.0, 1.0),
-                _ => (-std::f64::consts::PI, std::f64::consts::PI),
+            let r = t.rng.unit();
+            let (lower, upper) = if r < t.p {
+                (hostile_f64(t.rng), hostile_f64(t.rng))
+            } else if r < 2.0 * t.p {
+                (1.0, 1.0)
+            } else {
+                (-pi, pi)
             };
             DhRow {
-                kind: random_kind(rng),
-                a: value(rng),
-                alpha: value(rng),
-                d: value(rng),
-                theta: value(rng),
+                kind: t.kind(),
+                a: t.uniform(-1.0, 1.0),
+                alpha: t.uniform(-pi, pi),
+                d: t.uniform(-1.0, 1.0),
+                theta: t.uniform(-pi, pi),
                 lower,
                 upper,
             }
         })
         .collect();
-    let convention = if rng.next_u64() % 2 == 0 { DhConvention::Standard } else { DhConvention::Modified };
-    let tool = (rng.next_u64() % 2 == 0).then(|| random_pose(rng));
+    let convention = if t.rng.next_u64() % 2 == 0 { DhConvention::Standard } else { DhConvention::Modified };
+    let tool = (t.rng.next_u64() % 2 == 0).then(|| t.pose());
     Case::Dh { rows, convention, tool }
 }
 
@@ -700,23 +768,38 @@ fn reference_urdfs() -> Vec<String> {
 struct Suite {
     name: &'static str,
     corpus: Vec<(PathBuf, Case)>,
+    /// Texts to mutate: the corpus files (not the crash files) and the real robots.
     seeds: Vec<String>,
+    /// The seeds that load as they are; three cases in four start from one of them.
+    valid: Vec<String>,
     generated: usize,
 }
+
+/// Corpus files that describe a loadable chain (the others are refused as they are).
+const VALID_SEEDS: &[&str] = &["minimal.urdf", "all_joint_types.urdf", "two_arms.urdf"];
 
 impl Suite {
     fn new(name: &'static str) -> Self {
         let urdf = name == "urdf";
         let corpus = corpus_cases(urdf);
-        let mut seeds: Vec<String> = Vec::new();
+        let (mut seeds, mut valid) = (Vec::new(), Vec::new());
         if urdf {
-            seeds.extend(corpus.iter().filter_map(|(_, c)| match c {
-                Case::Urdf { text, .. } if text.len() < 400_000 => Some(text.clone()),
-                _ => None,
-            }));
-            seeds.extend(reference_urdfs());
+            for (path, case) in &corpus {
+                let top_level = path.parent() == Some(corpus_dir().as_path());
+                if let Case::Urdf { text, .. } = case {
+                    if top_level && text.len() < 400_000 {
+                        seeds.push(text.clone());
+                        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+                        if VALID_SEEDS.contains(&name) {
+                            valid.push(text.clone());
+                        }
+                    }
+                }
+            }
+            valid.extend(reference_urdfs());
+            seeds.extend(valid.iter().cloned());
         }
-        Self { name, corpus, seeds, generated: fuzz_cases() }
+        Self { name, corpus, seeds, valid, generated: fuzz_cases() }
     }
 
     fn len(&self) -> usize {
@@ -733,16 +816,17 @@ impl Suite {
         if self.name != "urdf" || self.seeds.is_empty() {
             return table_case(&mut rng);
         }
-        let mut text = self.seeds[below(&mut rng, self.seeds.len())].clone();
-        for _ in 0..1 + below(&mut rng, 4) {
+        let from = if !self.valid.is_empty() && rng.next_u64() % 4 != 0 { &self.valid } else { &self.seeds };
+        let mut text = from[below(&mut rng, from.len())].clone();
+        for _ in 0..[1, 1, 1, 2, 2, 3, 4][below(&mut rng, 7)] {
             text = mutate(&mut rng, &text);
             if text.len() > 4_000_000 {
                 text.truncate(boundary(&text, 4_000_000));
             }
         }
         let names = link_names(&text);
-        let base = chain_option(&mut rng, &names);
-        let tip = chain_option(&mut rng, &names);
+        let base = chain_option(&mut rng, &names, 0.7);
+        let tip = chain_option(&mut rng, &names, 0.2);
         Case::Urdf { text, base, tip }
     }
 
@@ -771,7 +855,7 @@ fn work(suite: &Suite, from: usize) {
         let case = suite.case(i);
         println!("@@fuzz start {i}");
         match panic::catch_unwind(AssertUnwindSafe(|| run_case(&case))) {
-            Ok(()) => println!("@@fuzz ok {i}"),
+            Ok(loaded) => println!("@@fuzz ok {i} {}", if loaded { "model" } else { "error" }),
             Err(payload) => {
                 let message = payload
                     .downcast_ref::<&str>()
@@ -832,6 +916,7 @@ fn supervise(test: &str, suite_name: &'static str) {
         suite.seeds.len()
     );
     let mut failures: Vec<String> = Vec::new();
+    let (mut loaded, mut refused) = (0usize, 0usize);
     let mut from = 0;
     while from < suite.len() && failures.len() < MAX_FAILURES {
         let Some(mut child) = spawn_worker(test, from) else {
@@ -873,7 +958,11 @@ fn supervise(test: &str, suite_name: &'static str) {
                     let words: Vec<&str> = line.splitn(4, ' ').collect();
                     match words.as_slice() {
                         ["@@fuzz", "start", i, ..] => current = i.parse().ok(),
-                        ["@@fuzz", "ok", ..] => current = None,
+                        ["@@fuzz", "ok", _, outcome] => {
+                            loaded += usize::from(*outcome == "model");
+                            refused += usize::from(*outcome == "error");
+                            current = None;
+                        }
                         ["@@fuzz", "panic", i, rest @ ..] => {
                             let i: usize = i.parse().unwrap_or(0);
                             failures.push(format!(
@@ -922,6 +1011,7 @@ fn supervise(test: &str, suite_name: &'static str) {
             }
         }
     }
+    println!("{suite_name}: {loaded} cases loaded a model, {refused} ended in an error, {} failed", failures.len());
     assert!(failures.is_empty(), "{} failing {suite_name} inputs:\n{}", failures.len(), failures.join("\n"));
 }
 

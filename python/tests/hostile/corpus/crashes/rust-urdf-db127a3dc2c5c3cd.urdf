@@ -1,0 +1,3 @@
+<robot name="dup"><link name="a"/><link name="b"/><link name="b"/>
+  <joint name="j" type="revolute"><parent link="a"/><child link="b"/><limit lower="-1" upper="1" effort="1" velocity="1"/><mimic joint="9" multiplier="1 2" offset="+-1"/></joint>
+</robot>
