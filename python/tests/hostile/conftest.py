@@ -54,6 +54,7 @@ def _summary(value):
         out = {"kind": "ndarray", "shape": list(value.shape), "dtype": str(value.dtype)}
         if value.dtype.kind in "fc":
             out["finite"] = bool(np.isfinite(value).all())
+            out["nan"] = bool(np.isnan(value).any())
         return out
     if isinstance(value, dk.Model):
         return {"kind": "Model", "name": value.name, "nq": value.nq}

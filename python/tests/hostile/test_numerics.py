@@ -107,9 +107,12 @@ def test_pinv_of_a_subnormal_jacobian_is_right_or_an_error(J, scale):
     assert bool(np.any(ours != 0)), "pinv of a full-rank matrix returned all zeros"
     with np.errstate(over="ignore", invalid="ignore"):
         exact = np.linalg.pinv(A * 2.0**1000) * 2.0**1000
-    numpy_direct = np.linalg.pinv(A)
-    finite = np.isfinite(exact) & np.isfinite(numpy_direct)
-    np.testing.assert_allclose(ours[finite], exact[finite], rtol=1e-6, atol=1e-9 * np.abs(exact[finite]).max())
+        numpy_direct = np.linalg.pinv(A)
+    for ref in (exact, numpy_direct):
+        where = np.isfinite(ref)
+        if where.any():
+            atol = 1e-9 * np.abs(ref[where]).max()
+            np.testing.assert_allclose(ours[where], ref[where], rtol=1e-6, atol=atol)
 
 
 @pytest.mark.parametrize(
@@ -128,7 +131,7 @@ def test_pinv_of_a_subnormal_jacobian_is_right_or_an_error(J, scale):
 )
 @pytest.mark.parametrize("scale", ["1e-310", "1e300", "0.0"])
 def test_linalg_on_extreme_scales_is_finite_or_an_error(fn, scale):
-    """Never NaN (inf only where the function documents it: a force ellipsoid's lost directions)."""
+    """Never NaN; inf only where the function documents it (a force ellipsoid's lost directions)."""
     code = f"""
     robot = dk.robots.panda()
     A = robot.jacobian(robot.random_configurations(1, seed=3)[0]) * {scale}
@@ -139,6 +142,6 @@ def test_linalg_on_extreme_scales_is_finite_or_an_error(fn, scale):
         assert out["diffik"] or out["memory"], f"{out['type']}: {out['message'][:300]}"
         return
     value = out["value"]
-    if "force_ellipsoid" in fn:
-        return  # lengths 1/sigma may be inf; checked for NaN below by the hypothesis tests
-    assert value.get("finite", True), f"{fn} at scale {scale} returned non-finite values: {value}"
+    assert not value.get("nan", False), f"{fn} at scale {scale} returned NaN: {value}"
+    if "force_ellipsoid" not in fn:  # its lengths 1/sigma are inf along lost directions, by design
+        assert value.get("finite", True), f"{fn} at scale {scale} returned non-finite values: {value}"
