@@ -65,8 +65,25 @@ fn check_matrix<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(what: &str, j: &Matrix
             let (r, c) = (idx % m, idx / m);
             Err(Error::NonFinite { what: format!("{what} entry ({r}, {c})"), index: r * n + c, value: j[(r, c)] })
         }
-        None => Ok(()),
+        None => check_magnitude(what, j.amax(), m, n),
     }
+}
+
+/// Refuses a matrix whose largest singular value may exceed the double
+/// range: `sigma_max <= sqrt(m n) max|J_ij|`, so entries up to
+/// `f64::MAX / sqrt(m n)` (about 1e307 for a 6 x 7 Jacobian) are accepted.
+pub(crate) fn check_magnitude(what: &str, amax: f64, m: usize, n: usize) -> Result<()> {
+    let limit = f64::MAX / ((m * n) as f64).sqrt().max(1.0);
+    if amax <= limit {
+        return Ok(());
+    }
+    Err(Error::invalid(
+        what,
+        format!(
+            "its largest entry {amax:e} is above {limit:.3e}, where its singular values could exceed the double range; \
+             scale it down (e.g. other units)"
+        ),
+    ))
 }
 
 fn check_vec<D: Dim, S: RawStorage<f64, D>>(what: &str, v: &Matrix<f64, D, U1, S>, expected: usize) -> Result<()> {

@@ -35,7 +35,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::linalg::{
-    adaptive_damping, check_damping, check_positive, check_rcond, check_weights, cholesky_in_place, cholesky_solve,
+    adaptive_damping, check_damping, check_magnitude, check_positive, check_rcond, check_weights, cholesky_in_place, cholesky_solve,
     dls_singular, LinalgWorkspace, DEFAULT_RCOND, NORMAL_EQUATIONS_RCOND,
 };
 
@@ -309,6 +309,11 @@ fn check_batch(js: &[f64], m: usize, n: usize, batch: bool) -> Result<usize> {
         let (r, c) = (e / n, e % n);
         let what = if batch { format!("J[{i}] entry ({r}, {c})") } else { format!("J entry ({r}, {c})") };
         return Err(Error::NonFinite { what, index: e, value: js[idx] });
+    }
+    for (i, item) in js.chunks_exact(size).enumerate() {
+        let amax = item.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let what = if batch { format!("J[{i}]") } else { "J".to_string() };
+        check_magnitude(&what, amax, m, n)?;
     }
     Ok(js.len() / size)
 }

@@ -57,6 +57,15 @@ pub fn joint_torques<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
     }
     for (c, t) in tau.iter_mut().enumerate() {
         *t = (0..m).map(|r| j[(r, c)] * wrench[r]).sum();
+        if !t.is_finite() {
+            return Err(Error::invalid(
+                "wrench",
+                format!(
+                    "the torque of joint {c}, J^T w, overflows the double range (J and w too large together); \
+                     scale them down"
+                ),
+            ));
+        }
     }
     Ok(())
 }
