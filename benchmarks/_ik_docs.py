@@ -98,7 +98,7 @@ def yes(c):
     return "yes" if c else "**no**"
 
 
-text += "### Against the targets of issue 4 (this run)\n\n| target | figure | met |\n|---|---|---|\n"
+text += "### Against the success and speed targets (this run)\n\n| target | figure | met |\n|---|---|---|\n"
 text += (
     f"| Panda solve rate >= 99.95 % | URDF {pct(pr['solved'])} random, {pct(pm['solved'])} mid-limit; "
     f"built-in {pct(bp['random']['diffik']['solved'])} / {pct(bp['mid-limit']['diffik']['solved'])} "

@@ -50,10 +50,13 @@ DEFAULT_RCOND = 1e-10
 
 
 def pinv(J: ArrayLike, rcond: float = DEFAULT_RCOND) -> F64:
-    """Moore-Penrose pseudo-inverse ``J^+`` of any shape and rank, through the SVD.
+    """Moore-Penrose pseudo-inverse ``J^+`` of any shape and rank.
 
     ``J = U diag(sigma) V^T`` gives ``J^+ = V diag(1/sigma_i) U^T`` over ``sigma_i > rcond * sigma_max``
-    (the others count as zero). ``J^+ @ x_dot`` is the minimum-norm least-squares solution of
+    (the others count as zero). A wide or square ``J`` that a bound proves well conditioned
+    (``cond(J) <= 1e3``, every singular value above the cutoff) skips the SVD: its ``J^+`` is the right
+    inverse ``J^T (J J^T)^-1`` by Cholesky with one refinement step, as accurate as the SVD there; any
+    other ``J`` goes through the (one-sided Jacobi) SVD. ``J^+ @ x_dot`` is the minimum-norm least-squares solution of
     ``x_dot = J q_dot``: of all joint rates that achieve ``x_dot`` (or come closest to it), the smallest.
 
     J: ``(m, n)`` or ``(N, m, n)``; ``rcond`` in ``[0, 1)``. Returns ``(n, m)`` or ``(N, n, m)``.

@@ -53,22 +53,7 @@ impl Model {
                 *sc = qi.sin_cos();
             }
         }
-        let mut t = SE3::identity();
-        let links = self.placements.iter().zip(&self.joints).zip(q.iter().zip(trig.iter()));
-        for (i, (pose, ((placement, joint), (&qi, &(s, c))))) in
-            joint_poses.iter_mut().zip(links).take(count).enumerate()
-        {
-            t = if i == 0 { *placement } else { t.mul(placement) };
-            match joint.kind {
-                JointKind::Revolute | JointKind::Continuous => rotate_z(&mut t, s, c),
-                JointKind::Prismatic => translate_z(&mut t, qi),
-                JointKind::Helical { pitch } => {
-                    translate_z(&mut t, pitch * qi);
-                    rotate_z(&mut t, s, c);
-                }
-            }
-            *pose = t;
-        }
+        chain_poses(self, joint_poses, q, trig, count);
     }
 
     /// Number of joints that move `frame`.
@@ -123,6 +108,28 @@ impl Model {
         out.clear();
         out.extend((0..self.frames.len()).map(|i| self.frame_pose_unchecked(data, FrameId(i))));
         Ok(())
+    }
+}
+
+/// The base-frame poses of the first `count` joint frames at `q` into
+/// `poses`, given each angular joint's `(sin q_i, cos q_i)` in `trig`: the
+/// one joint loop of forward kinematics, shared by [`Model::fk`] and the IK
+/// search (which carries its sines and cosines from iterate to iterate).
+#[inline(always)]
+pub(crate) fn chain_poses(model: &Model, poses: &mut [SE3], q: &[f64], trig: &[(f64, f64)], count: usize) {
+    let mut t = SE3::identity();
+    let links = model.placements.iter().zip(&model.joints).zip(q.iter().zip(trig));
+    for (i, (pose, ((placement, joint), (&qi, &(s, c))))) in poses.iter_mut().zip(links).take(count).enumerate() {
+        t = if i == 0 { *placement } else { t.mul(placement) };
+        match joint.kind {
+            JointKind::Revolute | JointKind::Continuous => rotate_z(&mut t, s, c),
+            JointKind::Prismatic => translate_z(&mut t, qi),
+            JointKind::Helical { pitch } => {
+                translate_z(&mut t, pitch * qi);
+                rotate_z(&mut t, s, c);
+            }
+        }
+        *pose = t;
     }
 }
 

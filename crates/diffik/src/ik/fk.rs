@@ -10,9 +10,7 @@
 //! `sin_cos` itself, so rounding cannot build up over a long attempt. The
 //! poses are then the products of [`Model::fk`], in the same order.
 
-use crate::kinematics::{rotate_z, translate_z};
-use crate::model::JointKind;
-use crate::spatial::SE3;
+use crate::kinematics::chain_poses;
 use crate::{Data, Model};
 
 /// Longest step (rad) updated through the series.
@@ -69,7 +67,7 @@ impl Trig {
 }
 
 /// `(sin d, cos d)` for `|d| <= 0.5` by their Taylor series to `d^13` and
-/// `d^14` (the first omitted terms are below 1e-17 there).
+/// `d^14` (the first omitted terms are below 2.4e-17 and 1e-18 there).
 #[inline(always)]
 fn small_sin_cos(d: f64) -> (f64, f64) {
     let x = d * d;
@@ -92,22 +90,7 @@ fn small_sin_cos(d: f64) -> (f64, f64) {
 /// `Model::fk` computes them, from the sines and cosines in `trig`.
 #[inline]
 pub(crate) fn joint_poses(model: &Model, data: &mut Data, q: &[f64], trig: &Trig, count: usize) {
-    let mut t = SE3::identity();
-    let links = model.placements.iter().zip(&model.joints).zip(q.iter().zip(&trig.sc));
-    for (i, (pose, ((placement, joint), (&qi, &(s, c))))) in
-        data.joint_poses.iter_mut().zip(links).take(count).enumerate()
-    {
-        t = if i == 0 { *placement } else { t.mul(placement) };
-        match joint.kind {
-            JointKind::Revolute | JointKind::Continuous => rotate_z(&mut t, s, c),
-            JointKind::Prismatic => translate_z(&mut t, qi),
-            JointKind::Helical { pitch } => {
-                translate_z(&mut t, pitch * qi);
-                rotate_z(&mut t, s, c);
-            }
-        }
-        *pose = t;
-    }
+    chain_poses(model, &mut data.joint_poses, q, &trig.sc, count);
 }
 
 #[cfg(test)]
