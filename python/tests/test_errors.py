@@ -69,7 +69,7 @@ def test_unknown_frame_lists_names(panda):
 
 
 def test_unknown_reference_and_robot(panda):
-    with pytest.raises(dk.UnknownNameError, match="valid names: world, body, space"):
+    with pytest.raises(dk.UnknownNameError, match="valid names: world, body, space, local, local_world_aligned"):
         panda.jacobian(panda.neutral(), reference="local_world")
     with pytest.raises(dk.UnknownNameError, match="valid names: planar2"):
         dk.robots.load("pr2")

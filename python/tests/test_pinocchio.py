@@ -62,6 +62,24 @@ def test_jacobians_match_pinocchio(loaded, reference):
         np.testing.assert_allclose(robot.jacobian(q, reference=reference), ref.jacobian(q, reference), atol=TOL)
 
 
+@pytest.mark.parametrize("name", ["LOCAL_WORLD_ALIGNED", "LOCAL", "local_world_aligned", "local"])
+def test_pinocchio_reference_names_mean_what_they_mean_in_pinocchio(loaded, name):
+    robot, ref, _ = loaded
+    rf = getattr(pin, name.upper())
+    q = robot.random_configurations(1, seed=SEED + 3)[0]
+    full = ref.q(q)
+    pin.computeJointJacobians(ref.model, ref.data, full)
+    pin.updateFramePlacements(ref.model, ref.data)
+    expected = pin.getFrameJacobian(ref.model, ref.data, ref.frame, rf)[:, ref.idx_v]
+    np.testing.assert_allclose(robot.jacobian(q, reference=name), expected, atol=TOL)
+
+
+def test_pinocchio_world_is_refused_not_guessed(loaded):
+    robot, _, _ = loaded
+    with pytest.raises(dk.InvalidParameterError, match="Pinocchio's WORLD is the twist at the base origin"):
+        robot.jacobian(robot.neutral(), reference="WORLD")
+
+
 def test_every_frame_matches_pinocchio(loaded):
     robot, ref, _ = loaded
     q = robot.random_configurations(1, seed=SEED + 2)[0]

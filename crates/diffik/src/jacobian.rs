@@ -22,16 +22,35 @@ pub enum Reference {
 }
 
 impl Reference {
-    /// Parses "world", "body" or "space"; the error lists them.
+    /// The names [`Reference::parse`] takes, diffik's first, then
+    /// Pinocchio's that mean the same.
+    pub const NAMES: [&'static str; 5] = ["world", "body", "space", "local", "local_world_aligned"];
+
+    /// Parses a reference name: diffik's `"world"` (tip origin, base axes),
+    /// `"body"`, `"space"`, or Pinocchio's names where they mean the same:
+    /// `LOCAL` (= body) and `LOCAL_WORLD_ALIGNED` (= world), in either case.
+    /// Pinocchio's `WORLD` is diffik's `"space"`, not `"world"`: an upper-
+    /// or mixed-case "world" is therefore refused with that explanation
+    /// rather than guessed.
     pub fn parse(name: &str) -> Result<Self> {
+        if name != "world" && name.eq_ignore_ascii_case("world") {
+            return Err(Error::invalid(
+                "reference",
+                format!(
+                    "'{name}' is ambiguous: Pinocchio's WORLD is the twist at the base origin, which diffik calls \
+                     'space'; diffik's 'world' (tip origin, base axes) is Pinocchio's LOCAL_WORLD_ALIGNED. \
+                     Pass 'space' or 'world'"
+                ),
+            ));
+        }
         match name.to_ascii_lowercase().as_str() {
-            "world" => Ok(Self::World),
+            "world" | "local_world_aligned" => Ok(Self::World),
             "body" | "local" => Ok(Self::Body),
             "space" => Ok(Self::Space),
             _ => Err(Error::UnknownName {
                 kind: "reference",
                 name: name.to_string(),
-                available: vec!["world".into(), "body".into(), "space".into()],
+                available: Self::NAMES.iter().map(|s| s.to_string()).collect(),
             }),
         }
     }

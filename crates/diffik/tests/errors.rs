@@ -63,7 +63,17 @@ fn unknown_names_list_what_exists() {
     for name in robots::NAMES {
         assert!(text.contains(name));
     }
-    assert_eq!(msg(Reference::parse("tool")), "unknown reference 'tool'; valid names: world, body, space");
+    assert_eq!(
+        msg(Reference::parse("tool")),
+        "unknown reference 'tool'; valid names: world, body, space, local, local_world_aligned"
+    );
+    // Pinocchio's names where they mean the same; its WORLD (diffik's space) refused, not guessed
+    assert_eq!(Reference::parse("LOCAL_WORLD_ALIGNED").unwrap(), Reference::World);
+    assert_eq!(Reference::parse("LOCAL").unwrap(), Reference::Body);
+    for ambiguous in ["WORLD", "World"] {
+        let text = msg(Reference::parse(ambiguous));
+        assert!(text.contains("Pinocchio's WORLD") && text.contains("Pass 'space' or 'world'"), "{text}");
+    }
     assert_eq!(Reference::parse("BODY").unwrap(), Reference::Body);
     assert_eq!(msg(EulerConvention::parse("xyz")), "unknown Euler convention 'xyz'; valid names: zyz, rpy");
 }
