@@ -10,7 +10,7 @@
 
 from __future__ import annotations
 
-from . import linalg, robots, statics
+from . import linalg, robots, spatial, statics
 from ._diffik import Model, ModelBuilder, __version__, orientation_error
 from ._diffik import from_dh as _from_dh
 from ._diffik import from_screws as _from_screws
@@ -56,6 +56,7 @@ __all__ = [
     "analyze",
     "felt_singularity",
     "find_singularities",
+    "spatial",
     "statics",
     "DiffikError",
     "IkResult",

@@ -9,6 +9,7 @@ mod ik;
 mod linalg;
 mod model;
 mod orientation;
+mod spatial;
 mod statics;
 
 use pyo3::prelude::*;
@@ -28,6 +29,7 @@ fn _diffik(m: &Bound<'_, PyModule>) -> PyResult<()> {
     linalg::register(m)?;
     analysis::register(m)?;
     statics::register(m)?;
+    spatial::register(m)?;
     m.add_function(wrap_pyfunction!(orientation::orientation_error, m)?)?;
     Ok(())
 }
