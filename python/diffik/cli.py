@@ -57,23 +57,41 @@ def _rpy_from_matrix(R: np.ndarray) -> list[float]:
 def _cmd_fk(args: argparse.Namespace) -> int:
     robot = _load(args.robot)
     q = np.array(args.q, dtype=float) if args.q else robot.neutral()
-    if args.degrees:
-        q = np.deg2rad(q)
-    T = robot.fk(q, frame=args.frame)
+    angular = np.array([kind != "prismatic" for kind in robot.joint_kinds])
+    if args.degrees and args.q:
+        q = np.where(angular, np.deg2rad(q), q) if q.shape == angular.shape else np.deg2rad(q)
+    T = robot.fk(q, frame=args.frame) + 0.0  # + 0.0 turns -0.0 into 0.0
     frame = args.frame or robot.tip
+    q_out = np.where(angular, np.rad2deg(q), q) if args.degrees else q
     if args.json:
-        out = {"robot": args.robot, "frame": frame, "base": robot.base, "q": q.tolist(), **_pose_fields(T)}
+        out = {
+            "robot": args.robot,
+            "frame": frame,
+            "base": robot.base,
+            "q": (q_out + 0.0).tolist(),
+            "degrees": bool(args.degrees),
+            **_pose_fields(T),
+        }
         print(json.dumps(out, indent=2))
         return 0
     np.set_printoptions(precision=6, suppress=True)
-    p = T[:3, 3]
-    rpy = _rpy_from_matrix(T[:3, :3])
-    print(f"{args.robot}: pose of '{frame}' in '{robot.base}' at q = {np.array2string(q, separator=', ')}")
+    p = _no_negative_zeros(T[:3, 3])
+    rpy = _no_negative_zeros(np.array(_rpy_from_matrix(T[:3, :3])))
+    unit = "deg" if args.degrees else "rad or m"
+    print(
+        f"{args.robot}: pose of '{frame}' in '{robot.base}' at q ({unit}) = {np.array2string(_no_negative_zeros(q_out), separator=', ')}"
+    )
     print(f"position (m):   x={p[0]:.6f}  y={p[1]:.6f}  z={p[2]:.6f}")
     print(f"rpy (rad):      roll={rpy[0]:.6f}  pitch={rpy[1]:.6f}  yaw={rpy[2]:.6f}")
     print("homogeneous transform:")
-    print(T)
+    print(_no_negative_zeros(T))
     return 0
+
+
+def _no_negative_zeros(a: np.ndarray) -> np.ndarray:
+    """``a`` for printing to six decimals: values that would print as -0.000000 (or -0.) shown as 0."""
+    a = np.asarray(a, dtype=float)
+    return np.where(np.abs(a) < 5e-7, 0.0, a) + 0.0
 
 
 def _cmd_ik(args: argparse.Namespace) -> int:
@@ -154,9 +172,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fk", help="forward kinematics: the pose of a frame at joint values q")
     p.add_argument("robot", help="a built-in robot (see 'diffik robots')")
-    p.add_argument("q", nargs="*", type=float, help="joint values, rad or m (default: the neutral pose)")
+    p.add_argument("q", nargs="*", type=float, default=[], help="joint values, rad or m (default: the neutral pose)")
     p.add_argument("--frame", help="frame to report (default: the tip)")
-    p.add_argument("--degrees", action="store_true", help="read q in degrees")
+    p.add_argument("--degrees", action="store_true", help="read and print q in degrees (angular joints)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(run=_cmd_fk)
 

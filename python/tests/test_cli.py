@@ -61,3 +61,29 @@ def test_errors_are_one_line_and_nonzero(args, message):
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and lines[0].startswith("diffik: error:")
+
+
+def test_fk_without_a_robot_names_only_what_is_required():
+    r = run("fk")
+    assert r.returncode == 2
+    assert "required: robot" in r.stderr and "robot, q" not in r.stderr
+
+
+def test_fk_degrees_reads_and_prints_degrees(capsys):
+    deg = [0, -45, 0, -135, 0, 90, 45]
+    assert main(["fk", "panda", *map(str, deg), "--degrees", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["degrees"] is True
+    np.testing.assert_allclose(out["q"], deg, atol=1e-12)
+    np.testing.assert_allclose(out["matrix"], dk.robots.panda().fk(np.deg2rad(deg)), atol=1e-15)
+    assert main(["fk", "panda", *map(str, deg), "--degrees"]) == 0
+    assert "q (deg) = [   0.,  -45.," in capsys.readouterr().out
+
+
+def test_fk_prints_no_negative_zeros(capsys):
+    assert main(["fk", "panda"]) == 0
+    text = capsys.readouterr().out
+    assert "-0.000000" not in text and "-0. " not in text and "-0.," not in text, text
+    assert main(["fk", "panda", "--json"]) == 0
+    values = json.loads(capsys.readouterr().out)["matrix"]
+    assert not any(np.signbit(v) and v == 0 for row in values for v in row)
