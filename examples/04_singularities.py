@@ -5,8 +5,9 @@ theta5 = 0 (an internal one: its first and third roll axes line up), searches th
 wrist, elbow and shoulder singularities, and prints how the joint rates a unit tip velocity needs grow
 near a singular pose through the pseudo-inverse and stay bounded with damped least squares.
 
-    python examples/04_singularities.py          # print
-    python examples/04_singularities.py --plot   # also write docs/img/felt_singularity.png (matplotlib)
+    python examples/04_singularities.py                  # print
+    python examples/04_singularities.py --plot           # also write diffik-plots/felt_singularity.png
+    python examples/04_singularities.py --plot --out DIR # ... into DIR (needs pip install "diffik[plot]")
 """
 
 import argparse
@@ -17,10 +18,8 @@ import numpy as np
 import diffik as dk
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-parser.add_argument("--plot", action="store_true", help="write docs/img/felt_singularity.png")
-parser.add_argument(
-    "--out", default=str(pathlib.Path(__file__).parent.parent / "docs" / "img" / "felt_singularity.png")
-)
+parser.add_argument("--plot", action="store_true", help="also write felt_singularity.png (matplotlib)")
+parser.add_argument("--out", default="diffik-plots", help="folder for the figure (default ./diffik-plots)")
 args = parser.parse_args()
 np.set_printoptions(precision=4, suppress=True)
 
@@ -59,7 +58,13 @@ for label, f in felt.items():
         )
 
 if args.plot:
-    from diffik.plots import plot_felt_singularity
+    try:
+        from diffik.plots import plot_felt_singularity
+    except ImportError as e:
+        raise SystemExit(f"--plot needs matplotlib: pip install 'diffik[plot]' ({e})") from None
 
-    plot_felt_singularity(felt, path=args.out)
-    print("wrote", args.out)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "felt_singularity.png"
+    plot_felt_singularity(felt, path=str(path))
+    print("wrote", path)

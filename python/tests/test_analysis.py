@@ -184,3 +184,17 @@ def test_plot_felt_singularity(tmp_path):
     fig = plot_felt_singularity({"planar2": f}, path=str(out))
     assert out.stat().st_size > 1000
     assert len(fig.axes[0].lines) == 4  # pinv, DLS, the DLS bound and 1/d
+
+
+def test_example_04_writes_its_figure_into_the_folder_asked(tmp_path):
+    pytest.importorskip("matplotlib")
+    import pathlib
+    import subprocess
+    import sys
+
+    script = pathlib.Path(__file__).parents[2] / "examples" / "04_singularities.py"
+    r = subprocess.run(
+        [sys.executable, str(script), "--plot", "--out", str(tmp_path / "figs")], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "figs" / "felt_singularity.png").stat().st_size > 1000
