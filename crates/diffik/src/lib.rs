@@ -21,12 +21,12 @@
 pub mod analysis;
 pub mod batch;
 mod data;
+mod dense;
 pub mod error;
 pub mod ik;
 pub mod jacobian;
 pub mod kinematics;
 pub mod linalg;
-pub mod linalg_batch;
 pub mod model;
 pub mod spatial;
 pub mod statics;
@@ -35,6 +35,8 @@ pub use analysis::{Report, SingularityKind};
 pub use data::Data;
 pub use error::{Error, Result};
 pub use jacobian::Reference;
+/// The [`linalg`] operations on row-major batches; see [`linalg::batch`].
+pub use linalg::batch as linalg_batch;
 pub use model::{
     robots, DhConvention, DhRow, Frame, FrameId, Joint, JointKind, Limits, Model, ModelBuilder, ScrewAxis, UrdfOptions,
     MAX_URDF_DEPTH,

@@ -17,6 +17,7 @@
 
 use nalgebra::{DMatrix, DVector, Dim, Matrix, RawStorage};
 
+use crate::dense::complete_orthonormal;
 use crate::error::{check_vector, Error, Result};
 use crate::linalg::{LinalgWorkspace, DEFAULT_RCOND};
 use crate::model::FrameId;
@@ -283,7 +284,7 @@ fn left_svd<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
     let mut ws = LinalgWorkspace::new(m, n);
     ws.svd(j)?;
     let mut u = ws.left_singular_vectors().clone();
-    crate::analysis::complete_orthonormal(&mut u);
+    complete_orthonormal(&mut u);
     Ok((u, ws.singular_values().clone()))
 }
 

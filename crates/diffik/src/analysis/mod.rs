@@ -68,7 +68,6 @@
 
 mod explain;
 mod felt;
-mod gram;
 mod search;
 
 use std::sync::Arc;
@@ -76,12 +75,15 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, DVector, Vector3};
 use rayon::prelude::*;
 
+use crate::dense::eigen::sym3_eigenvalues;
+use crate::dense::gram::{accepts_sym3, GramSvd};
 use crate::error::{Error, Result};
 use crate::linalg::{LinalgWorkspace, DEFAULT_RCOND};
 use crate::model::JointKind;
 use crate::statics::{Ellipsoid, NEAR_SINGULAR_RCOND};
 use crate::{Data, Model, Reference};
-use gram::GramSvd;
+
+pub use crate::dense::complete_orthonormal;
 
 pub use felt::{felt_singularity, FeltOptions, FeltSingularity};
 pub use search::{find_singularities, find_singularities_until, SearchOptions};
@@ -413,7 +415,10 @@ impl Part {
             if let (Some(g00), Some(g11), Some(g22), Some(g01), Some(g02), Some(g12)) =
                 (g(a, a), g(b, b), g(c, c), g(a, b), g(a, c), g(b, c))
             {
-                if let Some(s) = sym3_singular_values([g00, g11, g22, g01, g02, g12]) {
+                // the whole J passed the Gram route's test, so does this block of
+                // its rows (interlacing: its condition number is no larger)
+                {
+                    let s = sym3_singular_values([g00, g11, g22, g01, g02, g12]);
                     let (rank, manipulability, condition_number) = summarise(&s, rcond);
                     return Ok(PartReport {
                         rows: self.rows.clone(),
@@ -428,7 +433,7 @@ impl Part {
         for (r, &i) in self.idx.iter().enumerate() {
             self.j.row_mut(r).copy_from(&jt.row(i));
         }
-        let s = match gram_singular_values(&self.j) {
+        let s = match gram_singular_values(&self.j, rcond) {
             Some(s) => s,
             None => {
                 self.ws.svd(&self.j)?;
@@ -441,50 +446,22 @@ impl Part {
 }
 
 /// Singular values of a `3 x n` matrix (`n >= 3`) from the eigenvalues of
-/// its `3 x 3` Gram matrix, by the closed form for symmetric 3x3 matrices
-/// (O. K. Smith, "Eigenvalues of a symmetric 3 x 3 matrix", Comm. ACM 4(4),
-/// 1961). Squaring loses the small singular values below about
-/// `sqrt(eps) sigma_max`, so this returns None (use the SVD) unless
-/// `sigma_min >= 1e-4 sigma_max`.
-fn gram_singular_values(j: &DMatrix<f64>) -> Option<DVector<f64>> {
+/// its `3 x 3` Gram matrix, when the Gram route's acceptance test
+/// ([`crate::dense::gram`]) passes for the cutoff `rcond`; None otherwise
+/// (use the SVD).
+fn gram_singular_values(j: &DMatrix<f64>, rcond: f64) -> Option<DVector<f64>> {
     if j.nrows() != 3 || j.ncols() < 3 {
         return None;
     }
     let g = |a: usize, b: usize| j.row(a).dot(&j.row(b));
-    sym3_singular_values([g(0, 0), g(1, 1), g(2, 2), g(0, 1), g(0, 2), g(1, 2)])
+    let gram = [g(0, 0), g(1, 1), g(2, 2), g(0, 1), g(0, 2), g(1, 2)];
+    accepts_sym3(gram, rcond).then(|| sym3_singular_values(gram))
 }
 
 /// Square roots of the eigenvalues of the symmetric 3x3 Gram matrix
-/// `[a00, a11, a22, a01, a02, a12]`, descending; None when
-/// `sigma_min < 1e-4 sigma_max` (see [`gram_singular_values`]).
-fn sym3_singular_values(gram: [f64; 6]) -> Option<DVector<f64>> {
-    let [a00, a11, a22, a01, a02, a12] = gram;
-    let p1 = a01 * a01 + a02 * a02 + a12 * a12;
-    let mut e = if p1 == 0.0 {
-        [a00, a11, a22]
-    } else {
-        let q = (a00 + a11 + a22) / 3.0;
-        let p2 = (a00 - q).powi(2) + (a11 - q).powi(2) + (a22 - q).powi(2) + 2.0 * p1;
-        let p = (p2 / 6.0).sqrt();
-        if p == 0.0 {
-            [q, q, q]
-        } else {
-            let (b00, b11, b22) = ((a00 - q) / p, (a11 - q) / p, (a22 - q) / p);
-            let (b01, b02, b12) = (a01 / p, a02 / p, a12 / p);
-            let det = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02);
-            let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
-            let e1 = q + 2.0 * p * phi.cos();
-            let e3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
-            [e1, 3.0 * q - e1 - e3, e3]
-        }
-    };
-    e.sort_by(|a, b| b.total_cmp(a));
-    let s = DVector::from_iterator(3, e.iter().map(|&x| x.max(0.0).sqrt()));
-    if s[2] >= 1e-4 * s[0] && s[0] > 0.0 {
-        Some(s)
-    } else {
-        None
-    }
+/// `[a00, a11, a22, a01, a02, a12]`, descending.
+fn sym3_singular_values(gram: [f64; 6]) -> DVector<f64> {
+    DVector::from_iterator(3, sym3_eigenvalues(gram).iter().map(|&x| x.max(0.0).sqrt()))
 }
 
 /// (rank, product, condition number) of descending singular values.
@@ -498,49 +475,6 @@ fn summarise(s: &DVector<f64>, rcond: f64) -> (usize, f64, f64) {
         None => 1.0,
     };
     (rank, manipulability, cond)
-}
-
-/// Fills the zero columns of `u` (`m x k`, the others orthonormal) with unit
-/// vectors orthogonal to every other column, and re-orthogonalises columns
-/// that are not unit: the singular vectors of zero singular values, which a
-/// one-sided SVD leaves at zero. Needs `k <= m`.
-pub fn complete_orthonormal(u: &mut DMatrix<f64>) {
-    let (m, k) = u.shape();
-    if (0..k).all(|c| (u.column(c).norm() - 1.0).abs() < 1e-6) {
-        return;
-    }
-    let good: Vec<bool> = (0..k).map(|c| (u.column(c).norm() - 1.0).abs() < 1e-6).collect();
-    for c in 0..k {
-        if good.get(c).copied().unwrap_or(false) {
-            continue;
-        }
-        // Gram-Schmidt of the canonical vector that keeps the most after
-        // projection on the columns accepted so far.
-        let mut best: Option<DVector<f64>> = None;
-        let mut best_norm = 0.0;
-        for e in 0..m {
-            let mut x = DVector::zeros(m);
-            x[e] = 1.0;
-            for _ in 0..2 {
-                for o in 0..k {
-                    if o != c && (good.get(o).copied().unwrap_or(false) || o < c) {
-                        let d = u.column(o).dot(&x);
-                        x.axpy(-d, &u.column(o), 1.0);
-                    }
-                }
-            }
-            let nx = x.norm();
-            if nx > best_norm {
-                best_norm = nx;
-                best = Some(x);
-            }
-        }
-        if let Some(x) = best {
-            if best_norm > 1e-12 {
-                u.column_mut(c).copy_from(&(x / best_norm));
-            }
-        }
-    }
 }
 
 /// A hash of everything the world Jacobian of the tip depends on: joint
@@ -764,7 +698,7 @@ impl Analyzer {
     /// orthonormal singular vectors).
     fn decompose_report(&mut self, model: &Model, data: &mut Data, q: &[f64]) -> Result<()> {
         self.task_jacobian(model, data, q)?;
-        if self.gram.svd(&self.jt, &mut self.sig, &mut self.uu, &mut self.vv, self.options.near) {
+        if self.gram.svd(&self.jt, self.options.rcond, &mut self.sig, &mut self.uu, &mut self.vv, self.options.near) {
             return Ok(());
         }
         self.ws.svd(&self.jt)?;

@@ -9,6 +9,8 @@
 
 use nalgebra::{DVector, Matrix6, Matrix6xX, SymmetricEigen, Vector6};
 
+use crate::dense::cholesky::cholesky6_shifted_solve;
+
 /// Eigenvalues below this fraction of the largest count as zero in the
 /// pseudo-inverse fallback (a singular-value ratio of 1e-6).
 const EIGEN_RCOND: f64 = 1e-12;
@@ -165,88 +167,10 @@ fn dot6(a: &[f64], b: &[f64]) -> f64 {
 /// `A + diag(shift)`: Cholesky, or the eigen pseudo-inverse when it is singular.
 #[inline]
 fn solve_psd(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> [f64; 6] {
-    match cholesky_solve(a, shift, b) {
+    match cholesky6_shifted_solve(a, shift, b, PIVOT_RCOND) {
         Some(x) => x,
         None => eigen_solve(a, shift, b),
     }
-}
-
-/// Cholesky `A + diag(shift) = L L^T`, written out for 6 x 6 on the stack,
-/// and the two triangular solves; `None` when a pivot `L_ii^2` is not above
-/// [`PIVOT_RCOND`] times the largest diagonal entry (or is NaN).
-#[inline(always)]
-fn cholesky_solve(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
-    let mut diag = *shift;
-    for (i, d) in diag.iter_mut().enumerate() {
-        *d += a[i][i];
-    }
-    let floor = PIVOT_RCOND * diag.iter().fold(0.0, |m: f64, v| m.max(*v));
-    // Straight-line code: `l_rc` is `L[r][c]`, `i_c` the reciprocal of `L[c][c]`.
-    let d0 = diag[0];
-    if !above(d0, floor) {
-        return None;
-    }
-    let i0 = 1.0 / d0.sqrt();
-    let l10 = a[1][0] * i0;
-    let l20 = a[2][0] * i0;
-    let l30 = a[3][0] * i0;
-    let l40 = a[4][0] * i0;
-    let l50 = a[5][0] * i0;
-    let d1 = diag[1] - l10 * l10;
-    if !above(d1, floor) {
-        return None;
-    }
-    let i1 = 1.0 / d1.sqrt();
-    let l21 = (a[2][1] - l20 * l10) * i1;
-    let l31 = (a[3][1] - l30 * l10) * i1;
-    let l41 = (a[4][1] - l40 * l10) * i1;
-    let l51 = (a[5][1] - l50 * l10) * i1;
-    let d2 = diag[2] - l20 * l20 - l21 * l21;
-    if !above(d2, floor) {
-        return None;
-    }
-    let i2 = 1.0 / d2.sqrt();
-    let l32 = (a[3][2] - l30 * l20 - l31 * l21) * i2;
-    let l42 = (a[4][2] - l40 * l20 - l41 * l21) * i2;
-    let l52 = (a[5][2] - l50 * l20 - l51 * l21) * i2;
-    let d3 = diag[3] - l30 * l30 - l31 * l31 - l32 * l32;
-    if !above(d3, floor) {
-        return None;
-    }
-    let i3 = 1.0 / d3.sqrt();
-    let l43 = (a[4][3] - l40 * l30 - l41 * l31 - l42 * l32) * i3;
-    let l53 = (a[5][3] - l50 * l30 - l51 * l31 - l52 * l32) * i3;
-    let d4 = diag[4] - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43;
-    if !above(d4, floor) {
-        return None;
-    }
-    let i4 = 1.0 / d4.sqrt();
-    let l54 = (a[5][4] - l50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) * i4;
-    let d5 = diag[5] - l50 * l50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54;
-    if !above(d5, floor) {
-        return None;
-    }
-    let i5 = 1.0 / d5.sqrt();
-    let y0 = b[0] * i0;
-    let y1 = (b[1] - l10 * y0) * i1;
-    let y2 = (b[2] - l20 * y0 - l21 * y1) * i2;
-    let y3 = (b[3] - l30 * y0 - l31 * y1 - l32 * y2) * i3;
-    let y4 = (b[4] - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3) * i4;
-    let y5 = (b[5] - l50 * y0 - l51 * y1 - l52 * y2 - l53 * y3 - l54 * y4) * i5;
-    let x5 = y5 * i5;
-    let x4 = (y4 - l54 * x5) * i4;
-    let x3 = (y3 - l43 * x4 - l53 * x5) * i3;
-    let x2 = (y2 - l32 * x3 - l42 * x4 - l52 * x5) * i2;
-    let x1 = (y1 - l21 * x2 - l31 * x3 - l41 * x4 - l51 * x5) * i1;
-    let x0 = (y0 - l10 * x1 - l20 * x2 - l30 * x3 - l40 * x4 - l50 * x5) * i0;
-    let x = [x0, x1, x2, x3, x4, x5];
-    x.iter().all(|v| v.is_finite()).then_some(x)
-}
-
-/// `d > floor`, false for a NaN `d`.
-#[inline(always)]
-fn above(d: f64, floor: f64) -> bool {
-    d > floor
 }
 
 /// `(A + diag(shift))^+ b` through the symmetric eigen decomposition (rare: singular systems).

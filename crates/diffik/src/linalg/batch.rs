@@ -33,11 +33,12 @@ use std::cell::RefCell;
 use nalgebra::{DMatrix, DVectorView, DVectorViewMut};
 use rayon::prelude::*;
 
-use crate::error::{Error, Result};
-use crate::linalg::{
-    adaptive_damping, check_damping, check_magnitude, check_positive, check_rcond, check_weights, cholesky_in_place, cholesky_solve,
-    dls_singular, LinalgWorkspace, DEFAULT_RCOND, NORMAL_EQUATIONS_RCOND,
+use super::{
+    adaptive_damping, check_damping, check_magnitude, check_positive, check_rcond, check_weights, dls_singular, kept,
+    LinalgWorkspace, DEFAULT_RCOND, NORMAL_EQUATIONS_RCOND,
 };
+use crate::dense::gram::GramPinvScratch;
+use crate::error::{Error, Result};
 
 /// Below this many matrices a batch stays on the calling thread.
 pub const PARALLEL_MIN: usize = 64;
@@ -48,21 +49,20 @@ const BLOCK: usize = 32;
 // ---------------------------------------------------------------------------
 // Per-thread kernel
 
-/// Buffers for one `m x n` shape.
+/// Buffers for one `m x n` shape: the single-matrix workspace that does the
+/// work, the current matrix in column-major order, and the outputs of the
+/// inverses the workspace forms.
 struct Kernel {
     m: usize,
     n: usize,
     ws: LinalgWorkspace,
     /// The current matrix (column-major), possibly scaled.
     j: DMatrix<f64>,
-    /// The same, row-major, for the normal equations.
-    jr: Vec<f64>,
-    /// `k x k` Gram matrix / Cholesky factor.
-    gram: DMatrix<f64>,
-    /// Right-hand side of a Cholesky solve (`max(m, n)`; the first k used).
-    rhs: Vec<f64>,
-    /// `n x n` Gauss-Jordan buffer (square matrices only).
-    lu: DMatrix<f64>,
+    /// An `n x m` inverse (column-major) and the scratch of the Gram route.
+    inv: DMatrix<f64>,
+    gram: GramPinvScratch,
+    /// Row interchanges of the LU factorisation (square matrices only).
+    piv: Vec<usize>,
     /// Task and joint scales of the weighted inverse.
     sx: Vec<f64>,
     sq: Vec<f64>,
@@ -70,17 +70,15 @@ struct Kernel {
 
 impl Kernel {
     fn new(m: usize, n: usize) -> Self {
-        let k = m.min(n);
-        let sq_dim = if m == n { n } else { 0 };
+        let square = if m == n { n } else { 0 };
         Self {
             m,
             n,
             ws: LinalgWorkspace::new(m, n),
             j: DMatrix::zeros(m, n),
-            jr: vec![0.0; m * n],
-            gram: DMatrix::zeros(k, k),
-            rhs: vec![0.0; m.max(n)],
-            lu: DMatrix::zeros(sq_dim, 2 * sq_dim),
+            inv: DMatrix::zeros(n, m),
+            gram: GramPinvScratch::new(if m <= n { m } else { 0 }),
+            piv: vec![0; square],
             sx: vec![0.0; m],
             sq: vec![0.0; n],
         }
@@ -103,9 +101,7 @@ impl Kernel {
 
     /// Number of singular values of the last SVD above `rcond * sigma_max`.
     fn kept(&self, rcond: f64) -> usize {
-        let s = self.ws.singular_values();
-        let cut = rcond * s.iter().copied().fold(0.0, f64::max);
-        s.iter().take_while(|&&v| v > cut).count()
+        kept(self.ws.singular_values(), rcond)
     }
 
     /// `out = V_r diag(gain(sigma_i)) U_r^T`, row-major `n x m`.
@@ -127,139 +123,13 @@ impl Kernel {
         }
     }
 
-    /// Loads `J / s` into `self.j` and `self.jr`, `s` the power of two
-    /// nearest `max |J_ij|` (exact scaling), so that the Gram matrix neither
-    /// overflows nor underflows; returns `s`.
-    fn load_scaled(&mut self, item: &[f64]) -> f64 {
-        let (m, n) = (self.m, self.n);
-        let amax = item.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-        let scale = if amax > 0.0 { amax.log2().round().clamp(-1000.0, 1000.0).exp2() } else { 1.0 };
-        let inv = 1.0 / scale;
-        let dst = self.j.as_mut_slice();
-        for ((r, row), out_row) in item.chunks_exact(n).enumerate().zip(self.jr.chunks_exact_mut(n)) {
-            for ((c, v), o) in row.iter().enumerate().zip(out_row.iter_mut()) {
-                let x = v * inv;
-                dst[c * m + r] = x;
-                *o = x;
+    /// `self.inv` (column-major `n x m`) into the row-major `out`.
+    fn write_inv(&self, out: &mut [f64]) {
+        for (row, out_row) in out.chunks_exact_mut(self.m).enumerate() {
+            for (col, x) in out_row.iter_mut().enumerate() {
+                *x = self.inv[(row, col)];
             }
         }
-        scale
-    }
-
-    /// `J^T (J J^T + l2 I)^-1` (`m <= n`) or `(J^T J + l2 I)^-1 J^T`, row-major
-    /// `n x m`, by Cholesky of the Gram matrix of `J / s` (see
-    /// [`load_scaled`](Self::load_scaled)) with `l2 / s^2`; `false` when that
-    /// is not positive definite. `item` is the row-major `J`.
-    fn write_normal_equations(&mut self, item: &[f64], l2: f64, out: &mut [f64]) -> bool {
-        let (m, n) = (self.m, self.n);
-        let scale = self.load_scaled(item);
-        let inv = 1.0 / scale;
-        let l2s = l2 * inv * inv; // inf (not NaN) when 1/s^2 overflows
-        if !l2s.is_finite() {
-            // J J^T is negligible next to l2: the inverse is J^T / l2
-            for (r, out_row) in out.chunks_exact_mut(m).enumerate() {
-                for (c, o) in out_row.iter_mut().enumerate() {
-                    *o = item[c * n + r] / l2;
-                }
-            }
-            return true;
-        }
-        let wide = m <= n;
-        let (k, len) = if wide { (m, n) } else { (n, m) };
-        // the k vectors whose Gram matrix is needed: rows (wide) or columns (tall) of J
-        let vectors: &[f64] = if wide { &self.jr } else { self.j.as_slice() };
-        for c in 0..k {
-            let vc = &vectors[c * len..(c + 1) * len];
-            for r in c..k {
-                let vr = &vectors[r * len..(r + 1) * len];
-                self.gram[(r, c)] = vr.iter().zip(vc).map(|(a, b)| a * b).sum();
-            }
-            self.gram[(c, c)] += l2s;
-        }
-        if !cholesky_in_place(&mut self.gram) {
-            return false;
-        }
-        let rhs = &mut self.rhs[..k];
-        // the other side: columns (wide) or rows (tall) of J, each giving a row
-        // (wide) or column (tall) of the inverse
-        let others: &[f64] = if wide { self.j.as_slice() } else { &self.jr };
-        for (c, other) in others.chunks_exact(k).enumerate() {
-            rhs.copy_from_slice(other);
-            cholesky_solve(&self.gram, rhs);
-            if wide {
-                for (o, v) in out[c * m..(c + 1) * m].iter_mut().zip(rhs.iter()) {
-                    *o = v * inv;
-                }
-            } else {
-                for (r, v) in rhs.iter().enumerate() {
-                    out[r * m + c] = v * inv;
-                }
-            }
-        }
-        true
-    }
-
-    /// Refuses `J` when `sigma_min <= rcond * sigma_max` (needs `self.svd()` first).
-    fn check_full_rank(&self, rcond: f64, form: &str) -> Result<()> {
-        let s = self.ws.singular_values();
-        let (Some(&smax), Some(&smin)) = (s.iter().next(), s.iter().next_back()) else {
-            return Ok(());
-        };
-        if smin > rcond * smax {
-            Ok(())
-        } else {
-            Err(Error::Singular(format!(
-                "J is rank-deficient or nearly so (smallest singular value {smin:e}, largest {smax:e}, ratio at or \
-                 below {rcond:e}) and the {form} needs full rank; use pinv, or dls near a singularity"
-            )))
-        }
-    }
-
-    /// `J^-1` of a square `J` by Gauss-Jordan elimination with partial
-    /// pivoting, row-major into `out`; `false` on a zero pivot.
-    fn write_gauss_jordan(&mut self, out: &mut [f64]) -> bool {
-        let n = self.n;
-        // [J | I]
-        for r in 0..n {
-            for c in 0..n {
-                self.lu[(r, c)] = self.j[(r, c)];
-                self.lu[(r, n + c)] = if r == c { 1.0 } else { 0.0 };
-            }
-        }
-        for c in 0..n {
-            let mut best = c;
-            for r in c + 1..n {
-                if self.lu[(r, c)].abs() > self.lu[(best, c)].abs() {
-                    best = r;
-                }
-            }
-            let pivot = self.lu[(best, c)];
-            if pivot == 0.0 || !pivot.is_finite() {
-                return false;
-            }
-            if best != c {
-                self.lu.swap_rows(best, c);
-            }
-            let inv = 1.0 / pivot;
-            for cc in 0..2 * n {
-                self.lu[(c, cc)] *= inv;
-            }
-            for r in 0..n {
-                let f = self.lu[(r, c)];
-                if r != c && f != 0.0 {
-                    for cc in 0..2 * n {
-                        let v = self.lu[(c, cc)];
-                        self.lu[(r, cc)] -= f * v;
-                    }
-                }
-            }
-        }
-        for (r, out_row) in out.chunks_exact_mut(n).enumerate() {
-            for (c, o) in out_row.iter_mut().enumerate() {
-                *o = self.lu[(r, n + c)];
-            }
-        }
-        true
     }
 }
 
@@ -446,20 +316,13 @@ pub fn pinv(js: &[f64], m: usize, n: usize, rcond: f64, batch: bool, out: &mut [
     let count = check_batch(js, m, n, batch)?;
     drive(m, n, count, batch, out, n * m, &mut [], 0, |k, i, o, _| {
         let jm = jslice(js, m * n, i);
-        // Well-conditioned wide J: the Gram route of linalg.rs, several times
-        // faster than the SVD and as accurate there.
-        let gram = (jm.len() == m * n)
-            .then(|| crate::linalg::gram_pinv_alloc(&DMatrix::from_row_slice(m, n, jm), rcond, 0.0))
-            .flatten();
-        if let Some(p) = gram {
-            for (row, out_row) in o.chunks_exact_mut(m).enumerate() {
-                for (col, x) in out_row.iter_mut().enumerate() {
-                    *x = p[(row, col)];
-                }
-            }
+        k.load(jm);
+        // Well-conditioned wide J: the Gram route, several times faster than
+        // the SVD and as accurate there.
+        if k.ws.gram_pinv_into(&k.j, rcond, 0.0, &mut k.gram, &mut k.inv) {
+            k.write_inv(o);
             return check_result(o, "increase rcond");
         }
-        k.load(jm);
         k.svd()?;
         let r = k.kept(rcond);
         k.write_svd_inverse(r, |s| 1.0 / s, o);
@@ -485,7 +348,8 @@ pub fn dls(js: &[f64], m: usize, n: usize, damping: f64, batch: bool, out: &mut 
     check_damping("damping", damping)?;
     let count = check_batch(js, m, n, batch)?;
     drive(m, n, count, batch, out, n * m, &mut [], 0, |k, i, o, _| {
-        if !k.write_normal_equations(jslice(js, m * n, i), damping * damping, o) {
+        k.load(jslice(js, m * n, i));
+        if !k.ws.normal_inverse_into(&k.j, damping * damping, o) {
             return Err(dls_singular(damping));
         }
         check_result(o, "increase the damping")
@@ -565,11 +429,10 @@ pub fn left_inverse(js: &[f64], m: usize, n: usize, batch: bool, out: &mut [f64]
 fn closed_form(js: &[f64], m: usize, n: usize, batch: bool, out: &mut [f64], form: &str) -> Result<()> {
     let count = check_batch(js, m, n, batch)?;
     drive(m, n, count, batch, out, n * m, &mut [], 0, |k, i, o, _| {
-        let jm = jslice(js, m * n, i);
-        k.load(jm);
+        k.load(jslice(js, m * n, i));
         k.svd()?;
-        k.check_full_rank(NORMAL_EQUATIONS_RCOND, form)?;
-        if !k.write_normal_equations(jm, 0.0, o) {
+        k.ws.check_full_rank(NORMAL_EQUATIONS_RCOND, form)?;
+        if !k.ws.normal_inverse_into(&k.j, 0.0, o) {
             return Err(Error::Singular(format!(
                 "the Gram matrix of the {form} is not positive definite; use pinv or dls"
             )));
@@ -578,7 +441,7 @@ fn closed_form(js: &[f64], m: usize, n: usize, batch: bool, out: &mut [f64], for
     })
 }
 
-/// Inverses `J^-1` of square matrices (Gauss-Jordan with partial pivoting),
+/// Inverses `J^-1` of square matrices (LU with partial pivoting),
 /// refused with `Singular` when `sigma_min <= DEFAULT_RCOND * sigma_max`.
 pub fn inverse(js: &[f64], m: usize, n: usize, batch: bool, out: &mut [f64]) -> Result<()> {
     if m != n {
@@ -592,12 +455,9 @@ pub fn inverse(js: &[f64], m: usize, n: usize, batch: bool, out: &mut [f64]) -> 
     let count = check_batch(js, m, n, batch)?;
     drive(m, n, count, batch, out, n * n, &mut [], 0, |k, i, o, _| {
         k.load(jslice(js, m * n, i));
-        k.svd()?;
-        k.check_full_rank(DEFAULT_RCOND, "inverse J^-1")?;
-        if !k.write_gauss_jordan(o) {
-            return Err(Error::Singular("J is singular; use pinv or dls".to_string()));
-        }
-        check_result(o, "use pinv or dls")
+        k.ws.inverse_into(&k.j, &mut k.piv, &mut k.inv)?;
+        k.write_inv(o);
+        Ok(())
     })
 }
 
