@@ -54,23 +54,26 @@
 //! # Ok::<(), diffik::Error>(())
 //! ```
 
+// Reading order: options.rs (what the caller asks) -> task.rs (the pose
+// error and its Jacobian) -> step.rs (one iteration's joint step, limits as
+// an active set) -> solve.rs (attempts and restarts; `IkSolver`); batch.rs
+// and all.rs build on the solve; fk.rs, limits.rs, normal.rs, result.rs and
+// target.rs are the helpers beneath. Each module imports only those before it.
 mod all;
 mod batch;
-mod error;
 mod fk;
 mod limits;
-mod lm;
-mod newton;
 mod normal;
 mod options;
 mod result;
 mod solve;
+mod step;
 mod target;
-mod transpose;
+mod task;
 
 pub use all::MERGE_TOLERANCE;
-pub use error::pose_error;
 pub use limits::Q0_LIMIT_SLACK;
-pub use options::{IkMethod, IkOptions, TaskAxes, FULL_POSE, ORIENTATION_ONLY, POSITION_ONLY};
+pub use options::{IkMethod, IkOptions, TaskAxes, FULL_POSE, ORIENTATION_ONLY, POSITION_ONLY, STALL_WINDOW_MAX};
 pub use result::{IkResult, IkStatus};
 pub use target::{check_target, target_from_row_major, TARGET_ROTATION_TOLERANCE};
+pub use task::pose_error;

@@ -74,6 +74,10 @@ impl TaskAxes {
     }
 }
 
+/// Longest stall window ([`IkOptions::stall_window`]): the attempt keeps
+/// the error energies of this many accepted steps in a ring on the stack.
+pub const STALL_WINDOW_MAX: usize = 8;
+
 /// Weights of the three position components only.
 pub const POSITION_ONLY: [f64; 6] = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0];
 /// Weights of the three rotation components only.
@@ -109,10 +113,12 @@ pub struct IkOptions {
     pub max_iterations: usize,
     /// Attempts from random seeds after the first one from `q0`.
     pub max_restarts: usize,
-    /// Wall-time budget of a solve (of each item of a batch); `None` for no limit.
+    /// Wall-time budget of a solve (of each item of a batch); `None`, the
+    /// default, for no limit: `max_iterations` and `max_restarts` bound the
+    /// work, and the result does not depend on the machine's load.
     pub max_time: Option<Duration>,
     /// Seed of the restarts' random configurations. Results depend on it
-    /// alone, unless `max_time` runs out.
+    /// alone, unless a `max_time` runs out.
     pub seed: u64,
     /// Keep searching after a solution is found, through all restarts within
     /// the budget, and return the converged solution nearest to `q0`. On a
@@ -164,7 +170,7 @@ impl Default for IkOptions {
 
 impl IkOptions {
     /// Defaults for `method`: 60 iterations per attempt for LM, 100 for
-    /// Newton, 2000 for the transpose; 100 restarts; 5 ms; seed 0.
+    /// Newton, 2000 for the transpose; 100 restarts; no time limit; seed 0.
     pub fn for_method(method: IkMethod) -> Self {
         let (max_iterations, max_step, stall_window) = match method {
             IkMethod::LevenbergMarquardt => (60, f64::INFINITY, 2),
@@ -181,7 +187,7 @@ impl IkOptions {
             step_tolerance: 1e-12,
             max_iterations,
             max_restarts: 100,
-            max_time: Some(Duration::from_millis(5)),
+            max_time: None,
             seed: 0,
             prefer_nearest: false,
             max_step,
@@ -194,12 +200,18 @@ impl IkOptions {
         }
     }
 
-    /// Checks every field against `model`; the error names the field, its
-    /// value and what would be valid.
+    /// Checks every field against `model`: [`IkOptions::check`], and that
+    /// `frame` is one of its frames.
     pub fn validate(&self, model: &Model) -> Result<()> {
         if let Some(frame) = self.frame {
             model.check_frame(frame)?;
         }
+        self.check()
+    }
+
+    /// Checks every field that does not depend on a model; the error names
+    /// the field, its value and what would be valid.
+    pub fn check(&self) -> Result<()> {
         for (i, w) in self.weights.iter().enumerate() {
             if !(w.is_finite() && *w >= 0.0) {
                 return Err(Error::invalid(
@@ -221,14 +233,10 @@ impl IkOptions {
         positive("damping", self.damping, false)?;
         positive("damping_bias", self.damping_bias, true)?;
         positive("limit_avoidance", self.limit_avoidance, true)?;
-        if self.stall_window > super::solve::STALL_WINDOW_MAX {
+        if self.stall_window > STALL_WINDOW_MAX {
             return Err(Error::invalid(
                 "stall_window",
-                format!(
-                    "got {}; must be at most {} (0 turns stall detection off)",
-                    self.stall_window,
-                    super::solve::STALL_WINDOW_MAX
-                ),
+                format!("got {}; must be at most {STALL_WINDOW_MAX} (0 turns stall detection off)", self.stall_window),
             ));
         }
         if !(self.stall_ratio > 0.0 && self.stall_ratio <= 1.0) {

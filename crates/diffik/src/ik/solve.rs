@@ -4,18 +4,13 @@
 use std::cell::RefCell;
 use std::time::Instant;
 
-use nalgebra::{DVector, Matrix6xX, Vector6};
-
-use super::error::{Evaluation, Task};
 use super::fk::{self, Trig};
 use super::limits::{self, Bound};
-use super::lm::{self, lm_step};
-use super::newton::newton_step;
-use super::normal::{col6, downdate, gram, rhs, solve_row_space, Sym6};
-use super::options::{IkMethod, IkOptions};
+use super::options::{IkMethod, IkOptions, STALL_WINDOW_MAX};
 use super::result::{IkResult, IkStatus};
+use super::step::{next_mu, Step, StepBuffers, StepStart};
 use super::target::check_target;
-use super::transpose::transpose_step;
+use super::task::{Evaluation, Task};
 use crate::error::Result;
 use crate::jacobian::Reference;
 use crate::model::{FrameId, Rng};
@@ -24,9 +19,6 @@ use crate::{Data, Model};
 
 /// Iterations between clock reads (a read costs about a tenth of an iteration).
 const CLOCK_EVERY: usize = 4;
-
-/// Longest stall window (see [`IkOptions::stall_window`]).
-pub(crate) const STALL_WINDOW_MAX: usize = 8;
 
 /// Stall detection ends only the first this many attempts of a solve; the
 /// later ones run to `max_iterations`, for targets (near a singularity, say)
@@ -49,25 +41,15 @@ const MAX_REJECTIONS: usize = 5;
 /// (and by the items of a batch on one thread).
 pub(crate) struct Workspace {
     data: Data,
-    /// Scaled Jacobian `sqrt(W) A J`.
-    jac: Matrix6xX<f64>,
-    /// `jac` with the columns of joints held at a limit zeroed.
-    jac_held: Matrix6xX<f64>,
+    step: StepBuffers,
     pub bounds: Vec<Bound>,
     q: Vec<f64>,
     q_new: Vec<f64>,
     /// Sines and cosines of the angular joints at `q` and `q_new`.
     trig: Trig,
     trig_new: Trig,
-    dq: DVector<f64>,
-    /// Secondary joint motion (limit avoidance).
-    z: DVector<f64>,
     /// The start of the search (the pull of `prefer_nearest`).
     anchor: Vec<f64>,
-    /// Lower triangle of `jac jac^T`.
-    gram: Sym6,
-    /// Steps of the joints fixed at a limit in the active-set step.
-    fixed: Vec<Option<f64>>,
     best_q: Vec<f64>,
     best: Option<Evaluation>,
     nearest_q: Vec<f64>,
@@ -102,7 +84,7 @@ impl Workspace {
             && self.data.joint_poses.len() == n
             && self.data.trig.len() == n
             && self.data.jacobian.ncols() == model.nv()
-            && self.jac.ncols() == n
+            && self.step.fits(n)
             && self.trig.sc.len() == n
             && self.trig_new.sc.len() == n
     }
@@ -111,17 +93,12 @@ impl Workspace {
         let n = model.nq();
         Self {
             data: model.data(),
-            jac: Matrix6xX::zeros(n),
-            jac_held: Matrix6xX::zeros(n),
+            step: StepBuffers::new(n),
             bounds: limits::bounds(model),
             q: vec![0.0; n],
             q_new: vec![0.0; n],
             trig: Trig::new(n),
             trig_new: Trig::new(n),
-            dq: DVector::zeros(n),
-            z: DVector::zeros(n),
-            fixed: vec![None; n],
-            gram: [[0.0; 6]; 6],
             anchor: vec![0.0; n],
             best_q: vec![0.0; n],
             best: None,
@@ -207,10 +184,20 @@ impl<'a> Solver<'a> {
     #[inline]
     fn jacobian(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation) {
         self.model.jacobian_from_poses(&mut ws.data, self.frame, Reference::World);
-        task.scale_jacobian(&ws.data.jacobian, ev, &mut ws.jac);
-        if self.row_space(task) {
-            ws.gram = gram(&ws.jac);
-        }
+        task.scale_jacobian(&ws.data.jacobian, ev, &mut ws.step.jac);
+        self.stepper().new_jacobian(&mut ws.step, task);
+    }
+
+    #[inline]
+    fn stepper(&self) -> Step<'a> {
+        Step { options: self.options, moving: self.moving, blocking: self.blocking }
+    }
+
+    /// The method's step from `ws.q` into `ws.step.dq` ([`Step::compute`]).
+    #[inline]
+    fn step(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation, lambda: f64) {
+        let at = StepStart { bounds: &ws.bounds, q: &ws.q, anchor: &ws.anchor };
+        self.stepper().compute(&mut ws.step, at, task, ev, lambda);
     }
 
     #[inline]
@@ -221,161 +208,6 @@ impl<'a> Solver<'a> {
         }
     }
 
-    /// The method's step into `ws.dq`. A joint whose step would cross a
-    /// limit is fixed at the limit, its motion moved to the right-hand side,
-    /// and the step solved again for the others, so that they make up for it
-    /// in the same step (an active set) instead of stalling against it.
-    #[inline]
-    fn step(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation, lambda: f64) {
-        let secondary = self.centring(ws, task, ev);
-        if !self.row_space(task) {
-            return self.generic_step(ws, task, ev, lambda, secondary);
-        }
-        // Levenberg-Marquardt and Newton: the Gram matrix of this Jacobian is
-        // kept, so rejected steps and re-solves only change its diagonal or
-        // take out a column.
-        let mut b = rhs(&ws.jac, &ev.e, secondary.then_some(&ws.z));
-        solve_row_space(&ws.gram, lambda, &task.selected, &ws.jac, &b, secondary.then_some(&ws.z), &mut ws.dq);
-        if !self.blocking || !crosses(ws) {
-            return;
-        }
-        let mut a = ws.gram;
-        ws.fixed.fill(None);
-        for _ in 0..ws.bounds.len() {
-            let mut changed = false;
-            for (i, (bound, col)) in ws.bounds.iter().zip(ws.jac.as_slice().chunks_exact(6)).enumerate() {
-                if !bound.blocks() || ws.fixed[i].is_some() {
-                    continue;
-                }
-                let target = ws.q[i] + ws.dq[i];
-                if target < bound.lower || target > bound.upper {
-                    let d = target.clamp(bound.lower, bound.upper) - ws.q[i];
-                    ws.fixed[i] = Some(d);
-                    let c = col6(col);
-                    downdate(&mut a, &c);
-                    // Its motion is given, and no longer its secondary motion.
-                    let shift = d - if secondary { ws.z[i] } else { 0.0 };
-                    for (br, cr) in b.iter_mut().zip(c) {
-                        *br -= cr * shift;
-                    }
-                    ws.z[i] = 0.0;
-                    changed = true;
-                }
-            }
-            if !changed {
-                break;
-            }
-            solve_row_space(&a, lambda, &task.selected, &ws.jac, &b, secondary.then_some(&ws.z), &mut ws.dq);
-            for (d, f) in ws.dq.as_mut_slice().iter_mut().zip(&ws.fixed) {
-                if let Some(v) = f {
-                    *d = *v;
-                }
-            }
-        }
-    }
-
-    /// Whether the method's step goes through `J J^T` (Levenberg-Marquardt,
-    /// and Newton with at least as many joints as selected task components).
-    #[inline]
-    fn row_space(&self, task: &Task) -> bool {
-        match self.options.method {
-            IkMethod::LevenbergMarquardt => true,
-            IkMethod::Newton => self.moving >= task.active,
-            IkMethod::Transpose => false,
-        }
-    }
-
-    /// [`Solver::step`] for the other methods: columns of fixed joints are zeroed.
-    fn generic_step(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation, lambda: f64, secondary: bool) {
-        self.raw_step(&ws.jac, task, &ev.e, lambda, secondary.then_some(&ws.z), &mut ws.dq);
-        if !self.blocking || !crosses(ws) {
-            return;
-        }
-        ws.jac_held.copy_from(&ws.jac);
-        ws.fixed.fill(None);
-        let mut e = ev.e;
-        for _ in 0..ws.bounds.len() {
-            let mut changed = false;
-            for (i, b) in ws.bounds.iter().enumerate() {
-                if !b.blocks() || ws.fixed[i].is_some() {
-                    continue;
-                }
-                let target = ws.q[i] + ws.dq[i];
-                if target < b.lower || target > b.upper {
-                    let d = target.clamp(b.lower, b.upper) - ws.q[i];
-                    ws.fixed[i] = Some(d);
-                    let mut col = ws.jac_held.column_mut(i);
-                    e -= &col * d;
-                    col.fill(0.0);
-                    ws.z[i] = 0.0;
-                    changed = true;
-                }
-            }
-            if !changed {
-                break;
-            }
-            self.raw_step(&ws.jac_held, task, &e, lambda, secondary.then_some(&ws.z), &mut ws.dq);
-            for (d, f) in ws.dq.as_mut_slice().iter_mut().zip(&ws.fixed) {
-                if let Some(v) = f {
-                    *d = *v;
-                }
-            }
-        }
-    }
-
-    /// The secondary motion `ws.z`, in the task's null space: with
-    /// `prefer_nearest`, towards the start of the search (so that a redundant
-    /// arm converges near it); otherwise it pulls limited joints towards the
-    /// middle of their range. Only where there is a null space, and
-    /// `limit_avoidance > 0`.
-    #[inline]
-    fn centring(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation) -> bool {
-        // Fades out with the error, so that the last steps are pure task steps.
-        let gain = self.options.limit_avoidance * (2.0 * ev.energy).sqrt().min(1.0);
-        if gain <= 0.0 || self.moving <= task.active || self.options.method == IkMethod::Transpose {
-            return false;
-        }
-        if self.options.prefer_nearest {
-            for ((b, (&q, &a)), z) in ws.bounds.iter().zip(ws.q.iter().zip(&ws.anchor)).zip(ws.z.as_mut_slice()) {
-                *z = gain * b.difference(q, a);
-            }
-            return true;
-        }
-        if !self.blocking {
-            return false;
-        }
-        for ((b, &q), z) in ws.bounds.iter().zip(&ws.q).zip(ws.z.as_mut_slice()) {
-            *z = if b.blocks() && b.lower.is_finite() && b.upper.is_finite() {
-                let mid = 0.5 * (b.lower + b.upper);
-                let half = 0.5 * (b.upper - b.lower);
-                // Quadratic in the distance from the middle: weak in the
-                // middle of the range, strong near the limits.
-                let u = (q - mid) / half;
-                -gain * half * u * u.abs()
-            } else {
-                0.0
-            };
-        }
-        true
-    }
-
-    #[inline]
-    fn raw_step(
-        &self,
-        jac: &Matrix6xX<f64>,
-        task: &Task,
-        e: &Vector6<f64>,
-        lambda: f64,
-        secondary: Option<&DVector<f64>>,
-        dq: &mut DVector<f64>,
-    ) {
-        match self.options.method {
-            IkMethod::LevenbergMarquardt => lm_step(task, jac, e, lambda, secondary, dq),
-            IkMethod::Newton => newton_step(task, jac, e, secondary, dq),
-            IkMethod::Transpose => transpose_step(jac, e, dq),
-        }
-    }
-
     /// `ws.q_new` = `ws.q + scale dq` projected into the limits. Returns the
     /// length of the move actually made (the wrap of a continuous joint
     /// counts as its step), or `None` when the step is not finite.
@@ -383,14 +215,16 @@ impl<'a> Solver<'a> {
     fn take_step(ws: &mut Workspace, max_step: f64) -> Option<f64> {
         let mut scale = 1.0;
         if max_step.is_finite() {
-            let longest = ws.dq.as_slice().iter().fold(0.0, |m: f64, d| m.max(d.abs()));
+            let longest = ws.step.dq.as_slice().iter().fold(0.0, |m: f64, d| m.max(d.abs()));
             if longest > max_step {
                 scale = max_step / longest;
             }
         }
         let mut step2 = 0.0;
         let mut finite = true;
-        for ((b, (&q, q_new)), &d) in ws.bounds.iter().zip(ws.q.iter().zip(ws.q_new.iter_mut())).zip(ws.dq.as_slice()) {
+        for ((b, (&q, q_new)), &d) in
+            ws.bounds.iter().zip(ws.q.iter().zip(ws.q_new.iter_mut())).zip(ws.step.dq.as_slice())
+        {
             let d = d * scale;
             finite &= d.is_finite();
             let target = q + d;
@@ -433,11 +267,7 @@ impl<'a> Solver<'a> {
             let ev_new = self.evaluate(ws, task, true);
             let accepted = !lm || ev_new.energy < ev.energy;
             if lm {
-                mu = if accepted {
-                    (mu * lm::ACCEPT_FACTOR).max(lm::MU_MIN)
-                } else {
-                    (mu * lm::REJECT_FACTOR).min(lm::MU_MAX)
-                };
+                mu = next_mu(mu, accepted);
             }
             if accepted {
                 Self::accept(ws);
@@ -601,15 +431,6 @@ impl<'a> Solver<'a> {
             elapsed: t0.elapsed(),
         }
     }
-}
-
-/// Some joint's step would leave its limits.
-#[inline]
-fn crosses(ws: &Workspace) -> bool {
-    ws.bounds
-        .iter()
-        .zip(ws.q.iter().zip(ws.dq.as_slice()))
-        .any(|(b, (&q, &d))| b.blocks() && !(b.lower..=b.upper).contains(&(q + d)))
 }
 
 impl Model {

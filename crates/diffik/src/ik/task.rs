@@ -1,6 +1,7 @@
-//! The pose error the solvers drive to zero: position difference and the
-//! SO(3) log of the rotation difference (never a difference of Euler
-//! angles), then rotated to the task axes, masked and weighted.
+//! The task of a solve: the pose error the solvers drive to zero (position
+//! difference and the SO(3) log of the rotation difference, never a
+//! difference of Euler angles), rotated to the task axes, masked and
+//! weighted, with its Jacobian and the convergence tests.
 
 use nalgebra::{Matrix3, Matrix6xX, Vector3, Vector6};
 
