@@ -66,6 +66,7 @@
 //! axis of joint 1, so its shoulder singularity lies on that inner cylinder;
 //! the test follows the usual classification, which counts it internal.
 
+mod cache;
 mod explain;
 mod felt;
 mod search;
@@ -84,6 +85,7 @@ use crate::statics::{Ellipsoid, NEAR_SINGULAR_RCOND};
 use crate::{Data, Model, Reference};
 
 pub use crate::dense::complete_orthonormal;
+pub(crate) use cache::StructureCache;
 
 pub use felt::{felt_singularity, FeltOptions, FeltSingularity};
 pub use search::{find_singularities, find_singularities_until, SearchOptions};
@@ -477,43 +479,11 @@ fn summarise(s: &DVector<f64>, rcond: f64) -> (usize, f64, f64) {
     (rank, manipulability, cond)
 }
 
-/// A hash of everything the world Jacobian of the tip depends on: joint
-/// kinds, axes and placements, and the tip frame.
-fn fingerprint(model: &Model) -> u64 {
-    use std::hash::{Hash, Hasher};
-    let mut h = std::collections::hash_map::DefaultHasher::new();
-    let mut bits: Vec<u64> = Vec::with_capacity(14 * (model.nq() + 1) + 2);
-    let pose = |t: &crate::SE3, bits: &mut Vec<u64>| {
-        bits.extend(t.rotation.iter().chain(t.translation.iter()).map(|x| x.to_bits()));
-    };
-    for (j, p) in model.joints.iter().zip(&model.placements) {
-        match j.kind {
-            JointKind::Revolute => bits.push(1),
-            JointKind::Continuous => bits.push(2),
-            JointKind::Prismatic => bits.push(3),
-            JointKind::Helical { pitch } => bits.extend([4, pitch.to_bits()]),
-        }
-        pose(p, &mut bits);
-    }
-    let tip = model.frame(model.tip());
-    bits.push(tip.parent_joint.map_or(u64::MAX, |j| j as u64));
-    pose(&tip.offset, &mut bits);
-    bits.hash(&mut h);
-    model.nq().hash(&mut h);
-    h.finish()
-}
-
-/// Rows and generic rank per (model fingerprint, task mask), so that making
-/// an analyzer again for the same robot and task skips the sampling.
-type StructureEntry = (u64, [bool; 6], Vec<usize>, usize);
-static STRUCTURE: std::sync::Mutex<Vec<StructureEntry>> = std::sync::Mutex::new(Vec::new());
-const STRUCTURE_CAPACITY: usize = 64;
-
 impl Analyzer {
     /// An analyzer of `task` on `model`, with `options`. Samples a few
     /// configurations (fixed seed) to find the task rows the robot can move
-    /// and the generic rank — once per robot and task: the result is kept in
-    /// a small process-wide table keyed by a hash of the kinematics — and
+    /// and the generic rank — once per model and task: the result is kept in
+    /// the model (a clone of the model starts afresh) — and
     /// makes the workspaces. The error says when the robot can move none of
     /// the task's rows.
     pub fn new(model: &Model, task: Task, options: AnalysisOptions) -> Result<Self> {
@@ -526,22 +496,8 @@ impl Analyzer {
         if n == 0 {
             return Err(Error::invalid("model", "it has no joints, so there is no Jacobian to analyse"));
         }
-        let key = (fingerprint(model), task.mask());
-        let known =
-            STRUCTURE.lock().ok().and_then(|t| t.iter().find(|e| (e.0, e.1) == key).map(|e| (e.2.clone(), e.3)));
-        let (rows, generic_rank) = match known {
-            Some(found) => found,
-            None => {
-                let found = Self::structure(model, task, &task_rows)?;
-                if let Ok(mut t) = STRUCTURE.lock() {
-                    if t.len() >= STRUCTURE_CAPACITY {
-                        t.remove(0);
-                    }
-                    t.push((key.0, key.1, found.0.clone(), found.1));
-                }
-                found
-            }
-        };
+        let (rows, generic_rank) =
+            model.analysis_cache.get_or_compute(task.mask(), || Self::structure(model, task, &task_rows))?;
         Ok(Self::with_structure(model, task, options, task_rows, rows, generic_rank))
     }
 

@@ -161,6 +161,7 @@ impl ModelBuilder {
             placements: self.placements.clone(),
             frames: self.frames.clone(),
             tip: FrameId(index),
+            analysis_cache: Default::default(),
         })
     }
 }

@@ -110,7 +110,14 @@ impl Model {
             });
             frames.push(Frame { name: format!("link{}", i + 1), parent_joint: Some(i), offset: tail });
         }
-        let mut model = Model { name: name.to_string(), joints, placements, frames, tip: FrameId(rows.len()) };
+        let mut model = Model {
+            name: name.to_string(),
+            joints,
+            placements,
+            frames,
+            tip: FrameId(rows.len()),
+            analysis_cache: Default::default(),
+        };
         if let Some(tool) = tool {
             model = model.with_tool("tool", tool)?;
         }

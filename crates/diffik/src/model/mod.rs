@@ -41,6 +41,8 @@ pub struct Model {
     pub(crate) placements: Vec<SE3>,
     pub(crate) frames: Vec<Frame>,
     pub(crate) tip: FrameId,
+    /// What the singularity analysis samples once per task (rows, generic rank).
+    pub(crate) analysis_cache: crate::analysis::StructureCache,
 }
 
 impl Model {
