@@ -23,11 +23,11 @@ fn solves_equal_model_ik_for_every_method_and_start() {
         for (qt, q0) in targets.chunks(7).zip(starts.chunks(7)) {
             let goal = robot.fk(&mut data, qt).unwrap();
             let mut a = solver.solve(&goal, Some(q0)).unwrap();
-            let mut b = robot.ik(&goal, Some(q0), &options).unwrap();
+            let b = robot.ik(&goal, Some(q0), &options).unwrap();
             a.elapsed = b.elapsed;
             assert_eq!(a, b);
             let mut c = solver.solve(&goal, None).unwrap();
-            let mut d = robot.ik(&goal, None, &options).unwrap();
+            let d = robot.ik(&goal, None, &options).unwrap();
             c.elapsed = d.elapsed;
             assert_eq!(c, d);
         }

@@ -10,9 +10,10 @@ use crate::error::{check_vector, Error, Result};
 use crate::model::{Joint, JointKind, Rng};
 use crate::Model;
 
-/// A `q0` outside the limits by at most this much (rad or m) is clamped, to
-/// forgive rounding; further out it is an error.
-pub const Q0_LIMIT_SLACK: f64 = 1e-9;
+/// A `q0` outside the limits by at most this much (rad or m) is clamped
+/// into them: encoder readings and rounded values land just outside a limit
+/// at times. Further out it is an error that says by how much.
+pub const Q0_LIMIT_SLACK: f64 = 1e-4;
 
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Bound {
@@ -108,31 +109,51 @@ pub(crate) fn distance_max(bounds: &[Bound], a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Checks an initial guess: `nq` finite values within the limits (beyond
-/// [`Q0_LIMIT_SLACK`] it is an error naming the joint). Returns it
-/// projected: clamped within the slack, continuous joints wrapped.
+/// [`Q0_LIMIT_SLACK`] it is an error naming the joint and saying by how
+/// much). Returns it projected: clamped within the slack, continuous joints
+/// wrapped.
 pub(crate) fn check_q0(model: &Model, bounds: &[Bound], q0: &[f64], what: &str) -> Result<Vec<f64>> {
+    let mut out = vec![0.0; q0.len()];
+    check_q0_into(model, bounds, q0, what, &mut out)?;
+    Ok(out)
+}
+
+/// [`check_q0`] into `out` (`nq` values), which it leaves unspecified on error.
+pub(crate) fn check_q0_into(model: &Model, bounds: &[Bound], q0: &[f64], what: &str, out: &mut [f64]) -> Result<()> {
     check_vector(&format!("joint values in {what}"), q0, model.nq()).map_err(|e| match e {
         Error::NonFinite { index, value, .. } => {
             Error::NonFinite { what: format!("{what} (joint '{}')", model.joints()[index].name), index, value }
         }
         other => other,
     })?;
-    let mut out = Vec::with_capacity(q0.len());
-    for (i, (b, &v)) in bounds.iter().zip(q0).enumerate() {
-        if !b.wraps && (v < b.lower - Q0_LIMIT_SLACK || v > b.upper + Q0_LIMIT_SLACK) {
+    for (i, ((b, &v), o)) in bounds.iter().zip(q0).zip(out.iter_mut()).enumerate() {
+        let excess = if b.wraps { 0.0 } else { (b.lower - v).max(v - b.upper) };
+        if excess > Q0_LIMIT_SLACK {
             return Err(Error::invalid(
                 what,
                 format!(
-                    "joint {i} '{}' is {v}, outside its limits [{}, {}]; give an initial guess within the limits",
+                    "joint {i} '{}' is {v}, outside its limits [{}, {}] by {}; give an initial guess within \
+                     the limits (up to {Q0_LIMIT_SLACK:e} outside is clamped)",
                     model.joints()[i].name,
                     b.lower,
-                    b.upper
+                    b.upper,
+                    amount(excess)
                 ),
             ));
         }
-        out.push(b.project(v));
+        *o = b.project(v);
     }
-    Ok(out)
+    Ok(())
+}
+
+/// A positive amount as a reader writes it: `0.5708`, `2.5e-4`, `3.1e12`.
+fn amount(x: f64) -> String {
+    if (1e-3..1e6).contains(&x) {
+        let s = format!("{x:.4}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{x:.2e}")
+    }
 }
 
 #[cfg(test)]
@@ -179,6 +200,14 @@ mod tests {
         let slide = bound(&joint(JointKind::Prismatic, f64::NEG_INFINITY, f64::INFINITY));
         assert_eq!(slide.project(123.0), 123.0);
         assert_eq!(slide.sample, (-1.0, 1.0));
+    }
+
+    #[test]
+    fn amounts_print_as_a_reader_writes_them() {
+        assert_eq!(amount(0.57081), "0.5708");
+        assert_eq!(amount(2.0), "2");
+        assert_eq!(amount(2.5e-4), "2.50e-4");
+        assert_eq!(amount(3.1e12), "3.10e12");
     }
 
     #[test]

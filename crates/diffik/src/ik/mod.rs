@@ -32,7 +32,8 @@
 //! caught at a limit or in a local minimum plateau, and an early restart is
 //! the cheapest way on), or after `max_iterations`. The search then restarts
 //! from a configuration drawn uniformly within the limits, within
-//! `max_restarts` and `max_time`; restarts are deterministic in
+//! `max_restarts` (and `max_time`, when one is set: by default there is
+//! none, so that results do not depend on the load); restarts are deterministic in
 //! `options.seed`.
 //!
 //! Every 6 x 6 system is solved on the stack (Cholesky of `J J^T + D`,
@@ -40,8 +41,10 @@
 //! thread's last workspace: nothing allocates per iteration.
 //!
 //! Entry points: [`Model::ik`], [`Model::ik_batch`] (rayon; per-item
-//! seeds, so results do not depend on the thread count) and
-//! [`Model::ik_all`] (distinct solutions).
+//! seeds, so results do not depend on the thread count),
+//! [`Model::ik_all`] (distinct solutions) and [`IkSolver`] (one model and
+//! one set of options, its workspace kept between solves: a control loop's
+//! IK).
 //!
 //! ```
 //! use diffik::{robots, ik::{IkOptions, POSITION_ONLY}};
@@ -75,5 +78,6 @@ pub use all::MERGE_TOLERANCE;
 pub use limits::Q0_LIMIT_SLACK;
 pub use options::{IkMethod, IkOptions, TaskAxes, FULL_POSE, ORIENTATION_ONLY, POSITION_ONLY, STALL_WINDOW_MAX};
 pub use result::{IkResult, IkStatus};
+pub use solve::IkSolver;
 pub use target::{check_target, target_from_row_major, TARGET_ROTATION_TOLERANCE};
 pub use task::pose_error;

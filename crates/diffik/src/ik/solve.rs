@@ -1,6 +1,8 @@
 //! The search: attempts of the chosen iteration from `q0` and then from
-//! random configurations, within the iteration, restart and time budget.
+//! random configurations, within the iteration, restart and time budget;
+//! [`IkSolver`], a solver that keeps its workspace between solves.
 
+use std::borrow::Borrow;
 use std::cell::RefCell;
 use std::time::Instant;
 
@@ -483,5 +485,105 @@ impl Model {
             Ok(_) if interrupted() => Err(crate::Error::Interrupted),
             other => other,
         }
+    }
+}
+
+/// A solver for one model and one set of options that keeps its workspace
+/// between solves: the options are validated once, when it is made, and a
+/// solve allocates nothing but its result. For a control loop that solves
+/// IK at every tick. `M` is anything that lends a [`Model`]: `Model`,
+/// `&Model`, `Arc<Model>`.
+///
+/// A solve gives the same result as [`Model::ik`] with the same options.
+///
+/// ```
+/// use diffik::{robots, ik::{IkOptions, IkSolver}};
+/// let robot = robots::panda()?;
+/// let mut data = robot.data();
+/// let mut solver = IkSolver::new(&robot, IkOptions::default())?;
+/// let mut q = robot.neutral();
+/// for k in 0..3 {
+///     let goal = robot.fk(&mut data, &[0.1 * k as f64, -0.5, 0.2, -2.0, 0.1, 1.8, 0.6])?;
+///     let r = solver.solve(&goal, Some(&q))?; // warm start from the last answer
+///     assert!(r.success);
+///     q = r.q;
+/// }
+/// # Ok::<(), diffik::Error>(())
+/// ```
+pub struct IkSolver<M: Borrow<Model> = Model> {
+    model: M,
+    options: IkOptions,
+    frame: FrameId,
+    moving: usize,
+    blocking: bool,
+    ws: Workspace,
+    start: Vec<f64>,
+}
+
+impl<M: Borrow<Model>> IkSolver<M> {
+    /// A solver of `model` with `options`, which are validated here
+    /// ([`IkOptions::validate`]).
+    pub fn new(model: M, options: IkOptions) -> Result<Self> {
+        let m = model.borrow();
+        let solver = Solver::new(m, &options)?;
+        let (frame, moving, blocking) = (solver.frame, solver.moving, solver.blocking);
+        let ws = Workspace::new(m);
+        let start = vec![0.0; m.nq()];
+        Ok(Self { model, options, frame, moving, blocking, ws, start })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        self.model.borrow()
+    }
+
+    /// The options (validated).
+    pub fn options(&self) -> &IkOptions {
+        &self.options
+    }
+
+    /// [`Model::ik`] with this solver's options and workspace.
+    pub fn solve(&mut self, target: &SE3, q0: Option<&[f64]>) -> Result<IkResult> {
+        self.solve_until(target, q0, &|| false)
+    }
+
+    /// [`Model::ik_until`] with this solver's options and workspace: asks
+    /// `interrupted` before each restart and stops with
+    /// [`Error::Interrupted`](crate::Error::Interrupted) when it answers true.
+    pub fn solve_until(
+        &mut self,
+        target: &SE3,
+        q0: Option<&[f64]>,
+        interrupted: &dyn Fn() -> bool,
+    ) -> Result<IkResult> {
+        let Self { model, options, frame, moving, blocking, ws, start } = self;
+        let model = (*model).borrow();
+        let solver = Solver { model, frame: *frame, options, moving: *moving, blocking: *blocking };
+        let target = check_target(target, "target")?;
+        match q0 {
+            Some(q) => limits::check_q0_into(model, &ws.bounds, q, "q0", start)?,
+            None => {
+                for ((s, v), b) in start.iter_mut().zip(model.neutral()).zip(&ws.bounds) {
+                    *s = b.project(v);
+                }
+            }
+        }
+        let result = solver.solve_until(ws, &target, start, options.seed, interrupted);
+        if interrupted() {
+            return Err(crate::Error::Interrupted);
+        }
+        Ok(result)
+    }
+
+    /// [`Model::ik_batch`] with this solver's options (the items run on the
+    /// threads' own workspaces).
+    pub fn solve_batch(&self, targets: &[SE3], q0: Option<&[f64]>) -> Result<Vec<IkResult>> {
+        self.model().ik_batch(targets, q0, &self.options)
+    }
+}
+
+impl<M: Borrow<Model>> std::fmt::Debug for IkSolver<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("IkSolver").field("model", &self.model().name()).field("options", &self.options).finish()
     }
 }
