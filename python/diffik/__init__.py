@@ -24,7 +24,7 @@ from ._errors import (
     UrdfError,
 )
 from .analysis import BatchReport, FeltSingularity, Report, analyze, felt_singularity, find_singularities
-from .ik import IkResult, ik, ik_all
+from .ik import IkBatchResult, IkOptions, IkResult, IkSolver, ik, ik_all
 
 
 def from_dh(table, convention="standard", kinds=None, lower=None, upper=None, tool=None, name="dh") -> Model:
@@ -59,7 +59,10 @@ __all__ = [
     "spatial",
     "statics",
     "DiffikError",
+    "IkBatchResult",
+    "IkOptions",
     "IkResult",
+    "IkSolver",
     "InvalidParameterError",
     "Model",
     "ModelBuilder",

@@ -1,8 +1,8 @@
 """Position inverse kinematics: joint values that place a frame at a target pose.
 
-:func:`ik` and :func:`ik_all` are the compiled functions themselves (no Python layer in between, so a
-single call costs the solve plus about a microsecond); this module adds target builders and the success
-check used by the benchmark and the CLI.
+:func:`ik`, :func:`ik_all`, :class:`IkSolver` and :class:`IkOptions` are compiled (no Python layer in
+between, so a single call costs the solve plus about a microsecond); this module adds target builders and
+the success check used by the benchmark and the CLI.
 
 >>> import numpy as np, diffik as dk
 >>> robot = dk.robots.panda()
@@ -13,29 +13,15 @@ check used by the benchmark and the CLI.
 >>> float(np.abs(robot.fk(res.q) - target).max()) < 1e-5
 True
 
-Options (keywords, all optional), mirroring the Rust ``IkOptions``:
+Options live in one :class:`IkOptions` (every field documented, with units; checked once when made,
+reusable): ``dk.ik(robot, target, q0, options)``, and keyword overrides for one call,
+``dk.ik(robot, target, seed=3, task="position")``. By default there is no time limit
+(``max_time=None``): iterations and restarts bound the work, so results do not depend on the machine's
+load. :class:`IkSolver` keeps one robot, one set of options and its workspace between calls, for a
+control loop: ``solver = dk.IkSolver(robot, options); solver.solve(target, q0)``.
 
-- ``method``: ``"lm"`` (Levenberg-Marquardt, error-scaled damping; default), ``"newton"``
-  (``dq = J^+ dx``, the lecture's loop) or ``"transpose"`` (``dq = alpha J^T e``, slow, for teaching).
-- ``frame``: the frame to place (default: the model's tip).
-- ``task``: ``"full"`` (default), ``"position"``, ``"orientation"``, or six flags
-  ``[x, y, z, rx, ry, rz]`` (non-zero selects the component); ``weights``: six non-negative weights of
-  the same components (1 m of position error counts as 1 rad); ``axes``: ``"base"`` (default) or
-  ``"target"``, the axes those components are taken in (``"target"`` with ``rz`` masked leaves the roll
-  about the tool's z axis free).
-- ``tolerance`` (sets both), ``position_tolerance`` (m, default 1e-6), ``rotation_tolerance`` (rad,
-  default 1e-6): success when the norms of the selected errors are within them.
-- ``step_tolerance``: an attempt stops when ``||dq||`` falls below it (default 1e-12).
-- ``max_iterations`` per attempt (method's default), ``max_restarts`` random restarts (default 100),
-  ``max_time`` seconds for the whole solve, or ``None`` for no limit (default 0.005), ``seed`` of the
-  restarts (default 0; a batch item ``i`` uses ``seed + i``).
-- ``prefer_nearest``: keep searching through the budget and return the solution nearest ``q0``.
-- ``max_step`` (largest joint step per iteration, rad or m), ``damping`` and ``damping_bias`` (LM).
-- ``stall_window`` (default 2; 0 turns it off) and ``stall_ratio`` (default 0.7): an attempt whose error
-  energy has not fallen below ``stall_ratio`` times its value ``stall_window`` accepted steps earlier
-  ends as stalled and the search restarts; ``polish`` (default True): one more step after convergence;
-  ``limit_avoidance`` (default 0.3; 0 off): a null-space pull of limited joints away from their limits,
-  used only when there are more joints than selected task components.
+One solve returns an :class:`IkResult` (scalar fields, ``q`` (n,)); a batch of targets (N, 4, 4) an
+:class:`IkBatchResult` (arrays, ``len``, ``batch[i]`` an IkResult).
 
 Statuses: ``"converged"`` (the only success), ``"max_iterations"``, ``"stalled"`` (the step became
 shorter than ``step_tolerance`` away from the target: a local minimum, a limit or an unreachable target)
@@ -47,7 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._diffik import IkResult, ik, ik_all
+from ._diffik import IkBatchResult, IkOptions, IkResult, IkSolver, ik, ik_all
 from ._errors import InvalidParameterError, ShapeError
 
 #: Every status an :class:`IkResult` can report; only "converged" is a success.
@@ -143,7 +129,10 @@ def solved(robot, q, targets, position_tolerance: float = 1e-5, rotation_toleran
 
 __all__ = [
     "STATUSES",
+    "IkBatchResult",
+    "IkOptions",
     "IkResult",
+    "IkSolver",
     "ik",
     "ik_all",
     "quaternion_matrix",

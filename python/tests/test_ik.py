@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import concurrent.futures
 import os
 import subprocess
 import sys
@@ -157,7 +158,7 @@ def test_batch_equals_singles():
     _, T = _targets(robot, n, SEED + 41)
     Q0 = robot.random_configurations(n, seed=SEED + 42)
     batch = dk.ik(robot, T, Q0, seed=100, max_time=None)
-    assert batch.batched and len(batch) == n
+    assert isinstance(batch, dk.IkBatchResult) and len(batch) == n
     assert batch.q.shape == (n, robot.nq) and batch.success.shape == (n,) and batch.success.dtype == bool
     assert isinstance(batch.status, list) and len(batch.status) == n
     assert batch.iterations.dtype == np.int64 and batch.elapsed.shape == (n,)
@@ -167,7 +168,7 @@ def test_batch_equals_singles():
         assert batch.status[i] == single.status
         assert batch.iterations[i] == single.iterations
         item = batch[i]
-        assert not item.batched and np.array_equal(item.q, single.q)
+        assert isinstance(item, dk.IkResult) and np.array_equal(item.q, single.q)
     assert np.array_equal(batch[-1].q, batch.q[n - 1])
 
 
@@ -253,9 +254,111 @@ def test_result_object():
     with pytest.raises(TypeError):
         bool(res)
     batch = dk.ik(robot, np.stack([T, T]), max_time=None)
+    assert isinstance(batch, dk.IkBatchResult)
     assert "batch of 2" in repr(batch) and "2/2" in repr(batch)
     with pytest.raises(IndexError, match="out of range"):
         batch[2]
+    assert [r.success for r in batch] == [True, True]  # iteration through len and indexing
+    assert isinstance(batch[-1], dk.IkResult) and isinstance(batch[-1].success, bool)
+    assert batch.q.shape == (2, 7) and batch.success.dtype == bool and batch.iterations.dtype == np.int64
+
+
+def test_result_repr_prints_numbers_as_python_does():
+    robot = dk.robots.planar2()
+    res = dk.ik(robot, robot.fk([0.0, 0.5]), [0.0, 0.5], task="position")
+    text = repr(res)
+    assert "-0.000000" not in text and "e0 " not in text, text
+    assert "position_error=0.000e+00 m" in text, text
+
+
+# --- IkOptions and IkSolver ------------------------------------------------------------------
+
+
+def test_options_object_defaults_repr_and_replace():
+    o = dk.IkOptions()
+    assert o.method == "lm" and o.max_time is None and o.max_restarts == 100 and o.seed == 0
+    assert o.max_iterations == 60 and o.stall_window == 2 and o.max_step == np.inf
+    assert o.task == "full" and o.weights == (1.0,) * 6 and o.frame is None and o.axes == "base"
+    text = repr(o)
+    assert text.startswith("IkOptions(method='lm', frame=None, task='full'") and "max_time=None" in text
+    # The method's defaults follow the method, unless set.
+    t = o.replace(method="transpose")
+    assert (t.max_iterations, t.max_step, t.stall_window) == (2000, 0.5, 0)
+    t = dk.IkOptions(max_iterations=7, method="transpose")
+    assert (t.max_iterations, t.max_step) == (7, 0.5)
+    assert t.replace(method="lm").max_iterations == 7
+    both = dk.IkOptions(tolerance=1e-8)
+    assert both.position_tolerance == both.rotation_tolerance == 1e-8
+    assert dk.IkOptions(task=[1, 1, 1, 0, 0, 2]).task == (1.0, 1.0, 1.0, 0.0, 0.0, 1.0)
+    assert o.replace(seed=None).seed == 0 and o.replace(max_time=0.5).max_time == 0.5
+    assert o.max_restarts == 100  # replace makes a copy
+    with pytest.raises(AttributeError):
+        o.seed = 3  # read-only
+
+
+def test_options_are_checked_when_made():
+    with pytest.raises(
+        dk.UnknownNameError, match=r"unknown IK option 'max_iter'; valid names: method, .*tolerance"
+    ) as e:
+        dk.IkOptions(max_iter=3)
+    assert "max_iterations" in e.value.available
+    with pytest.raises(dk.InvalidParameterError, match="max_iterations"):
+        dk.IkOptions(max_iterations=0)
+    with pytest.raises(dk.InvalidParameterError, match="damping: expected a number, got str"):
+        dk.IkOptions(damping="big")
+    with pytest.raises(dk.InvalidParameterError, match="seed"):
+        dk.IkOptions(seed=10**100)
+    with pytest.raises(dk.InvalidParameterError, match="weights"):
+        dk.IkOptions(weights=[0.0] * 6)
+    with pytest.raises(dk.UnknownNameError, match="unknown IK option"):
+        dk.ik(dk.robots.planar2(), np.eye(4), bogus=1)
+    # The frame is a name, resolved against the robot of the solve.
+    with pytest.raises(dk.UnknownNameError, match="unknown frame 'hand'"):
+        dk.IkSolver(dk.robots.panda(), frame="hand")
+
+
+def test_options_object_and_keywords_give_the_same_results():
+    robot = dk.robots.panda()
+    _, T = _targets(robot, 6, SEED + 61)
+    Q0 = robot.random_configurations(6, seed=SEED + 62)
+    opts = dk.IkOptions(seed=4, task=[1, 1, 1, 1, 1, 0], axes="target", max_restarts=20)
+    a = dk.ik(robot, T, Q0, opts)
+    b = dk.ik(robot, T, Q0, seed=4, task=[1, 1, 1, 1, 1, 0], axes="target", max_restarts=20)
+    c = dk.ik(robot, T, Q0, opts.replace(seed=0), seed=4)  # overrides win over the options object
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.q, c.q)
+
+
+def test_solver_equals_ik_and_keeps_its_options():
+    robot = dk.robots.panda()
+    _, T = _targets(robot, 8, SEED + 71)
+    Q0 = robot.random_configurations(8, seed=SEED + 72)
+    opts = dk.IkOptions(seed=2, max_restarts=30)
+    solver = dk.IkSolver(robot, opts)
+    assert solver.options is opts and solver.robot is robot
+    assert repr(solver).startswith("IkSolver(robot='panda', options=IkOptions(method='lm'")
+    for i in range(8):
+        a, b = solver.solve(T[i], Q0[i]), dk.ik(robot, T[i], Q0[i], opts)
+        assert isinstance(a, dk.IkResult) and np.array_equal(a.q, b.q) and a.status == b.status
+        assert a.q.flags.writeable is False
+    batch = solver.solve(T, Q0)
+    assert isinstance(batch, dk.IkBatchResult)
+    assert np.array_equal(batch.q, dk.ik(robot, T, Q0, opts).q)
+    assert dk.IkSolver(robot, opts, seed=5).options.seed == 5
+    assert dk.IkSolver(robot, frame="panda_link5").solve(robot.fk(Q0[0], frame="panda_link5"), Q0[1]).success
+    # Bad input to one solve leaves the solver usable.
+    with pytest.raises(dk.ShapeError):
+        solver.solve(T[0], Q0[0][:3])
+    assert solver.solve(T[0], Q0[0]).success
+
+
+def test_solver_threads_share_one_solver_safely():
+    robot = dk.robots.panda()
+    _, T = _targets(robot, 16, SEED + 73)
+    solver = dk.IkSolver(robot)
+    expected = [dk.ik(robot, t).q for t in T]
+    with concurrent.futures.ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda t: solver.solve(t).q, T))
+    assert all(np.array_equal(a, b) for a, b in zip(got, expected, strict=True))
 
 
 # --- options -----------------------------------------------------------------------------------
@@ -534,10 +637,16 @@ def test_q0_outside_limits_or_non_finite():
     q0[2] = np.nan
     with pytest.raises(dk.NonFiniteError, match="panda_joint3"):
         dk.ik(robot, _good(robot), q0)
-    # Within 1e-9 of a limit a start is clamped, not refused.
+    # Up to 1e-4 outside a limit (an encoder reading) a start is clamped, not refused; beyond it the
+    # error says by how much.
     q0 = robot.neutral()
-    q0[0] = robot.upper[0] + 1e-10
+    q0[0] = robot.upper[0] + 0.9e-4
     assert dk.ik(robot, _good(robot), q0, max_time=None).success
+    q0[0] = robot.upper[0] + 2e-4
+    with pytest.raises(
+        dk.InvalidParameterError, match=r"outside its limits \[-2.8973, 2.8973\] by 2.00e-4; .*up to 1e-4"
+    ):
+        dk.ik(robot, _good(robot), q0)
     Q0 = np.tile(robot.neutral(), (3, 1))
     Q0[2, 0] = 10.0
     with pytest.raises(dk.InvalidParameterError, match=r"q0\[2\]"):

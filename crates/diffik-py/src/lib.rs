@@ -6,6 +6,7 @@ mod constructors;
 mod convert;
 mod errors;
 mod ik;
+mod ik_options;
 mod linalg;
 mod model;
 mod orientation;
@@ -23,7 +24,10 @@ fn _diffik(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(constructors::from_screws, m)?)?;
     m.add_function(wrap_pyfunction!(constructors::robot, m)?)?;
     m.add_function(wrap_pyfunction!(constructors::robot_names, m)?)?;
+    m.add_class::<ik_options::PyIkOptions>()?;
     m.add_class::<ik::PyIkResult>()?;
+    m.add_class::<ik::PyIkBatchResult>()?;
+    m.add_class::<ik::PyIkSolver>()?;
     m.add_function(wrap_pyfunction!(ik::ik, m)?)?;
     m.add_function(wrap_pyfunction!(ik::ik_all, m)?)?;
     linalg::register(m)?;
