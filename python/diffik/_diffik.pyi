@@ -6,14 +6,60 @@ J), "body" = the same twist in tip axes, "space" = the twist at the base origin 
 """
 
 from collections.abc import Sequence
+from typing import NoReturn, TypeAlias, TypedDict, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from typing_extensions import Unpack
 
 __version__: str
+# Every name the extension registers (PyO3 fills the runtime __all__ with them).
+__all__ = [
+    "__version__",
+    "Model",
+    "ModelBuilder",
+    "from_dh",
+    "from_screws",
+    "robot",
+    "robot_names",
+    "IkOptions",
+    "IkResult",
+    "IkBatchResult",
+    "IkSolver",
+    "ik",
+    "ik_all",
+    "_linalg_pinv",
+    "_linalg_singular_values",
+    "_linalg_dls",
+    "_linalg_dls_adaptive",
+    "_linalg_right_inverse",
+    "_linalg_left_inverse",
+    "_linalg_inverse",
+    "_linalg_weighted_pinv",
+    "_linalg_nullspace_projector",
+    "_linalg_sdls",
+    "_linalg_solve_with_nullspace",
+    "_linalg_solve_pinv",
+    "_linalg_solve_dls",
+    "_linalg_solve_dls_adaptive",
+    "Report",
+    "_analysis_analyze",
+    "_analysis_find_singularities",
+    "_analysis_felt_singularity",
+    "_statics_joint_torques",
+    "_statics_tip_wrench",
+    "_statics_wrench_to_frame",
+    "_statics_twist_to_frame",
+    "_statics_ellipsoid",
+    "_spatial_map",
+    "_spatial_rodrigues",
+    "_spatial_axis_angle",
+    "orientation_error",
+]
 
-F64 = NDArray[np.float64]
+_F64: TypeAlias = NDArray[np.float64]
 
+@final
 class Model:
     """A robot: an immutable serial chain of n joints with named frames. Safe to share between threads."""
 
@@ -53,43 +99,44 @@ class Model:
     @property
     def base(self) -> str: ...
     @property
-    def lower(self) -> F64:
+    def lower(self) -> _F64:
         """(n,) lower limits, rad or m; -inf for continuous joints."""
     @property
-    def upper(self) -> F64:
+    def upper(self) -> _F64:
         """(n,) upper limits, rad or m; +inf for continuous joints."""
     @property
-    def velocity_limit(self) -> F64:
+    def velocity_limit(self) -> _F64:
         """(n,) rad/s or m/s; +inf where none is given."""
     @property
-    def effort_limit(self) -> F64:
+    def effort_limit(self) -> _F64:
         """(n,) N·m or N; +inf where none is given."""
-    def neutral(self) -> F64:
+    def neutral(self) -> _F64:
         """(n,): 0 where the limits contain it, else the middle of the limits."""
-    def random_configurations(self, n: int, seed: int = 0) -> F64:
+    def random_configurations(self, n: int, seed: int = ...) -> _F64:
         """(n, nq) uniform within the limits; unlimited angles in [-pi, pi], unlimited prismatic in [-1, 1] m."""
     def within_limits(self, q: ArrayLike) -> bool | NDArray[np.bool_]:
         """q (n,) -> bool; q (N, n) -> (N,) bools. True where every value is within its limits."""
-    def fk(self, q: ArrayLike, frame: str | None = None) -> F64:
+    def fk(self, q: ArrayLike, frame: str | None = None) -> _F64:
         """Pose of `frame` (default: tip) in the base frame: q (n,) -> (4, 4); q (N, n) -> (N, 4, 4)."""
-    def fk_all(self, q: ArrayLike) -> dict[str, F64]:
+    def fk_all(self, q: ArrayLike) -> dict[str, _F64]:
         """Every frame's (4, 4) pose, keyed by frame name."""
-    def jacobian(self, q: ArrayLike, frame: str | None = None, reference: str = "world") -> F64:
+    def jacobian(self, q: ArrayLike, frame: str | None = None, reference: str = "world") -> _F64:
         """Geometric Jacobian: q (n,) -> (6, n); q (N, n) -> (N, 6, n). reference: world | body | space."""
-    def fk_jacobian(self, q: ArrayLike, frame: str | None = None, reference: str = "world") -> tuple[F64, F64]:
+    def fk_jacobian(self, q: ArrayLike, frame: str | None = None, reference: str = "world") -> tuple[_F64, _F64]:
         """(pose, Jacobian) in one pass: ((4, 4), (6, n)) or ((N, 4, 4), (N, 6, n))."""
-    def position_jacobian(self, q: ArrayLike, frame: str | None = None) -> F64:
+    def position_jacobian(self, q: ArrayLike, frame: str | None = None) -> _F64:
         """(3, n): the linear rows of the world Jacobian."""
-    def analytical_jacobian(self, q: ArrayLike, euler: str = "zyz", frame: str | None = None) -> F64:
+    def analytical_jacobian(self, q: ArrayLike, euler: str = "zyz", frame: str | None = None) -> _F64:
         """(6, n), rows [p_dot; a_dot] for Euler angles a ("zyz" or "rpy"). Raises SingularError at gimbal lock."""
     def with_tool(self, tool: ArrayLike, name: str = "tool") -> Model:
         """A copy whose tip is the current tip followed by the fixed (4, 4) transform `tool`."""
     def with_tip(self, frame: str) -> Model: ...
 
+@final
 class ModelBuilder:
     """Builds a chain joint by joint with URDF semantics (origin in the parent link frame, axis in the joint frame)."""
 
-    def __init__(self, name: str = "robot", base: str = "base") -> None: ...
+    def __new__(cls, name: str = "robot", base: str = "base") -> ModelBuilder: ...
     def joint(
         self,
         name: str,
@@ -120,136 +167,229 @@ def from_screws(home: ArrayLike, screws: ArrayLike, body: bool = False, name: st
 def robot(name: str, lengths: Sequence[float] | None = None) -> Model: ...
 def robot_names() -> list[str]: ...
 
+# IK (documented in diffik/ik.py and docs/ik.md)
+class _IkFields(TypedDict, total=False):
+    """The keyword options of IkOptions, ik, ik_all and IkSolver; None restores a field's default."""
+
+    method: str | None
+    frame: str | None
+    task: str | Sequence[float] | None
+    weights: ArrayLike | None
+    axes: str | None
+    tolerance: float | None
+    position_tolerance: float | None
+    rotation_tolerance: float | None
+    step_tolerance: float | None
+    max_iterations: int | None
+    max_restarts: int | None
+    max_time: float | None
+    seed: int | None
+    prefer_nearest: bool | None
+    max_step: float | None
+    damping: float | None
+    damping_bias: float | None
+    stall_window: int | None
+    stall_ratio: float | None
+    polish: bool | None
+    limit_avoidance: float | None
+
+@final
+class IkOptions:
+    """Options of ik, ik_all and IkSolver, checked once when made. ``tolerance`` sets both tolerances;
+    the defaults of max_iterations, max_step and stall_window follow the method."""
+
+    def __new__(cls, **options: Unpack[_IkFields]) -> IkOptions: ...
+    def replace(self, **changes: Unpack[_IkFields]) -> IkOptions:
+        """A copy with some fields changed (checked as when made)."""
+    @property
+    def method(self) -> str:
+        """ "lm" (default), "newton" or "transpose"."""
+    @property
+    def frame(self) -> str | None:
+        """Name of the frame to place; None: the model's tip."""
+    @property
+    def task(self) -> str | tuple[float, ...]:
+        """ "full" (default), "position", "orientation", or six 0/1 flags (x, y, z, rx, ry, rz)."""
+    @property
+    def weights(self) -> tuple[float, ...]:
+        """Six non-negative weights of the components; 1 m counts as 1 rad. Default all 1."""
+    @property
+    def axes(self) -> str:
+        """ "base" (default) or "target": the axes of the six components."""
+    @property
+    def position_tolerance(self) -> float:
+        """m; default 1e-6."""
+    @property
+    def rotation_tolerance(self) -> float:
+        """rad; default 1e-6."""
+    @property
+    def step_tolerance(self) -> float:
+        """An attempt ends when ||dq|| (rad or m) is below it; default 1e-12."""
+    @property
+    def max_iterations(self) -> int:
+        """Per attempt; default 60 (lm), 100 (newton), 2000 (transpose)."""
+    @property
+    def max_restarts(self) -> int:
+        """Further attempts from random configurations; default 100."""
+    @property
+    def max_time(self) -> float | None:
+        """s per solve (per item of a batch); None (default): no limit, results independent of load."""
+    @property
+    def seed(self) -> int:
+        """Seed of the restarts; batch item i uses seed + i. Default 0."""
+    @property
+    def prefer_nearest(self) -> bool:
+        """Search the whole budget and return the converged solution nearest q0. Default False."""
+    @property
+    def max_step(self) -> float:
+        """Largest joint step per iteration, rad or m; default inf (lm, newton), 0.5 (transpose)."""
+    @property
+    def damping(self) -> float:
+        """LM's initial mu of lambda = mu E + damping_bias; default 1."""
+    @property
+    def damping_bias(self) -> float:
+        """LM's floor of the damping; default 1e-9."""
+    @property
+    def stall_window(self) -> int:
+        """Accepted steps over which the error must fall by stall_ratio; 0 off, at most 8. Default 2 (0 transpose)."""
+    @property
+    def stall_ratio(self) -> float:
+        """In (0, 1]; default 0.7."""
+    @property
+    def polish(self) -> bool:
+        """One more step after convergence; default True."""
+    @property
+    def limit_avoidance(self) -> float:
+        """Gain of the null-space pull away from the limits (redundant tasks only); 0 off. Default 0.3."""
+
+@final
 class IkResult:
-    """Outcome of :func:`ik`. Single solve: ``q`` (n,), scalars otherwise. Batch of N: ``q`` (N, n),
-    ``success`` bool (N,), ``status`` list of N str, errors and ``elapsed`` float (N,), counts int64 (N,);
-    ``len(res)`` and ``res[i]`` (a single IkResult) work on batches."""
+    """Outcome of one solve. Read-only."""
 
     @property
-    def q(self) -> F64:
-        """Solution (or best configuration found), rad or m, within the limits; continuous joints in [-pi, pi]."""
+    def q(self) -> _F64:
+        """(n,) solution (or best configuration found), rad or m, within the limits; continuous joints in [-pi, pi]."""
     @property
-    def success(self) -> bool | NDArray[np.bool_]:
+    def success(self) -> bool:
         """status == "converged"."""
     @property
-    def status(self) -> str | list[str]:
+    def status(self) -> str:
         """ "converged", "max_iterations", "stalled" or "timeout"."""
     @property
-    def position_error(self) -> float | F64:
+    def position_error(self) -> float:
         """Norm of the selected position error components at q, m."""
     @property
-    def rotation_error(self) -> float | F64:
+    def rotation_error(self) -> float:
         """Norm of the selected rotation error components at q, rad (the angle to the target for a full task)."""
     @property
-    def iterations(self) -> int | NDArray[np.int64]: ...
+    def iterations(self) -> int: ...
     @property
-    def restarts(self) -> int | NDArray[np.int64]: ...
+    def restarts(self) -> int: ...
     @property
-    def elapsed(self) -> float | F64:
+    def elapsed(self) -> float:
         """Solve time in the core, s."""
+    def __bool__(self) -> NoReturn:
+        """Raises TypeError: use result.success."""
+
+@final
+class IkBatchResult:
+    """Outcome of a batch of N solves, as arrays; len(batch) and batch[i] (an IkResult) give the items."""
+
     @property
-    def batched(self) -> bool: ...
+    def q(self) -> _F64:
+        """(N, n) solutions, rad or m, within the limits."""
+    @property
+    def success(self) -> NDArray[np.bool_]: ...
+    @property
+    def status(self) -> list[str]: ...
+    @property
+    def position_error(self) -> _F64: ...
+    @property
+    def rotation_error(self) -> _F64: ...
+    @property
+    def iterations(self) -> NDArray[np.int64]: ...
+    @property
+    def restarts(self) -> NDArray[np.int64]: ...
+    @property
+    def elapsed(self) -> _F64: ...
     def __len__(self) -> int: ...
-    def __getitem__(self, i: int) -> IkResult: ...
+    def __getitem__(self, i: int, /) -> IkResult: ...
 
 def ik(
     robot: Model,
     target: ArrayLike,
     q0: ArrayLike | None = None,
-    *,
-    method: str = "lm",
-    frame: str | None = None,
-    task: str | Sequence[float] | None = None,
-    weights: Sequence[float] | None = None,
-    axes: str = "base",
-    tolerance: float | None = None,
-    position_tolerance: float | None = None,
-    rotation_tolerance: float | None = None,
-    step_tolerance: float | None = None,
-    max_iterations: int | None = None,
-    max_restarts: int | None = None,
-    max_time: float | None = 0.005,
-    seed: int | None = None,
-    prefer_nearest: bool = False,
-    max_step: float | None = None,
-    damping: float | None = None,
-    damping_bias: float | None = None,
-    stall_window: int | None = None,
-    stall_ratio: float | None = None,
-    polish: bool | None = None,
-    limit_avoidance: float | None = None,
-) -> IkResult:
-    """Joint values placing `frame` (default: tip) at `target`: (4, 4) base-frame pose (m), or (N, 4, 4) for
-    a batch (then q0 is (n,) shared or (N, n)). q0 must be within the limits (within 1e-9 it is clamped).
-    method: lm | newton | transpose; task: full | position | orientation | six flags; max_time in s or None."""
+    options: IkOptions | None = None,
+    **overrides: Unpack[_IkFields],
+) -> IkResult | IkBatchResult:
+    """Joint values placing the options' frame (default: tip) at target: (4, 4) base-frame pose (m) -> IkResult,
+    or (N, 4, 4) -> IkBatchResult (then q0 is (n,) shared or (N, n)). A q0 up to 1e-4 outside a limit is clamped.
+    Keyword overrides change fields of options for this call."""
 
 def ik_all(
     robot: Model,
     target: ArrayLike,
     q0: ArrayLike | None = None,
+    options: IkOptions | None = None,
     *,
     merge_tolerance: float = 1e-3,
-    method: str = "lm",
-    frame: str | None = None,
-    task: str | Sequence[float] | None = None,
-    weights: Sequence[float] | None = None,
-    axes: str = "base",
-    tolerance: float | None = None,
-    position_tolerance: float | None = None,
-    rotation_tolerance: float | None = None,
-    step_tolerance: float | None = None,
-    max_iterations: int | None = None,
-    max_restarts: int | None = None,
-    max_time: float | None = 0.005,
-    seed: int | None = None,
-    max_step: float | None = None,
-    damping: float | None = None,
-    damping_bias: float | None = None,
-    stall_window: int | None = None,
-    stall_ratio: float | None = None,
-    polish: bool | None = None,
-    limit_avoidance: float | None = None,
+    **overrides: Unpack[_IkFields],
 ) -> list[IkResult]:
     """Distinct solutions of one (4, 4) target from max_restarts + 1 searches, merged when every joint differs by
     less than merge_tolerance (rad or m), sorted by distance from q0; [] when none converges."""
 
-# linalg (documented in diffik/linalg.py); J is (m, n) or (N, m, n)
-def _linalg_pinv(J: ArrayLike, rcond: float) -> F64: ...
-def _linalg_singular_values(J: ArrayLike) -> F64: ...
-def _linalg_dls(J: ArrayLike, damping: float) -> F64: ...
-def _linalg_dls_adaptive(J: ArrayLike, threshold: float, lambda_max: float) -> tuple[F64, F64]: ...
-def _linalg_right_inverse(J: ArrayLike) -> F64: ...
-def _linalg_left_inverse(J: ArrayLike) -> F64: ...
-def _linalg_inverse(J: ArrayLike) -> F64: ...
+@final
+class IkSolver:
+    """One robot and one set of options, checked once, with the workspace kept between solves (a control loop)."""
+
+    def __new__(cls, robot: Model, options: IkOptions | None = None, **overrides: Unpack[_IkFields]) -> IkSolver: ...
+    @property
+    def robot(self) -> Model: ...
+    @property
+    def options(self) -> IkOptions: ...
+    def solve(self, target: ArrayLike, q0: ArrayLike | None = None) -> IkResult | IkBatchResult:
+        """(4, 4) target -> IkResult; (N, 4, 4) -> IkBatchResult; the same results as ik(robot, target, q0, options)."""
+
+# linalg (documented in diffik/linalg.py); j is (m, n) or (N, m, n)
+def _linalg_pinv(j: ArrayLike, rcond: float) -> _F64: ...
+def _linalg_singular_values(j: ArrayLike) -> _F64: ...
+def _linalg_dls(j: ArrayLike, damping: float) -> _F64: ...
+def _linalg_dls_adaptive(j: ArrayLike, threshold: float, lambda_max: float) -> tuple[_F64, _F64]: ...
+def _linalg_right_inverse(j: ArrayLike) -> _F64: ...
+def _linalg_left_inverse(j: ArrayLike) -> _F64: ...
+def _linalg_inverse(j: ArrayLike) -> _F64: ...
 def _linalg_weighted_pinv(
-    J: ArrayLike, joint_weights: ArrayLike | None, task_weights: ArrayLike | None, rcond: float
-) -> F64: ...
-def _linalg_nullspace_projector(J: ArrayLike, rcond: float) -> F64: ...
-def _linalg_sdls(J: ArrayLike, x_dot: ArrayLike, gamma_max: float) -> F64: ...
-def _linalg_solve_with_nullspace(J: ArrayLike, x_dot: ArrayLike, q_dot0: ArrayLike, rcond: float) -> F64: ...
-def _linalg_solve_pinv(J: ArrayLike, x_dot: ArrayLike, rcond: float) -> F64: ...
-def _linalg_solve_dls(J: ArrayLike, x_dot: ArrayLike, damping: float) -> F64: ...
+    j: ArrayLike, joint_weights: ArrayLike | None, task_weights: ArrayLike | None, rcond: float
+) -> _F64: ...
+def _linalg_nullspace_projector(j: ArrayLike, rcond: float) -> _F64: ...
+def _linalg_sdls(j: ArrayLike, x_dot: ArrayLike, gamma_max: float) -> _F64: ...
+def _linalg_solve_with_nullspace(j: ArrayLike, x_dot: ArrayLike, q_dot0: ArrayLike, rcond: float) -> _F64: ...
+def _linalg_solve_pinv(j: ArrayLike, x_dot: ArrayLike, rcond: float) -> _F64: ...
+def _linalg_solve_dls(j: ArrayLike, x_dot: ArrayLike, damping: float) -> _F64: ...
 def _linalg_solve_dls_adaptive(
-    J: ArrayLike, x_dot: ArrayLike, threshold: float, lambda_max: float
-) -> tuple[F64, F64]: ...
-def orientation_error(R_current: ArrayLike, R_desired: ArrayLike, kind: str = "axis_angle", frame: str = "base") -> F64:
+    j: ArrayLike, x_dot: ArrayLike, threshold: float, lambda_max: float
+) -> tuple[_F64, _F64]: ...
+def orientation_error(
+    R_current: ArrayLike, R_desired: ArrayLike, kind: str = "axis_angle", frame: str = "base"
+) -> _F64:
     """Orientation error from R_current to R_desired, (3,) or (N, 3), rad. R_* are (3, 3) or (N, 3, 3); a single
     matrix broadcasts against a batch. kind: "axis_angle" (log(R_d R_c^T) for frame="base", log(R_c^T R_d) for
     frame="current"; exact near 0 and pi), "quaternion" (vector part sin(theta/2) k, short way round), "zyz" or
     "rpy" (Euler-angle differences wrapped to (-pi, pi], a small-angle approximation; frame="base" only)."""
 
 # analysis (documented in diffik/analysis.py); task: "full" | "position" | "orientation" | six flags
+@final
 class Report:
     """Singularity analysis of one configuration; m_task task rows, k = min(m, n) singular values, d lost directions."""
 
     @property
-    def q(self) -> F64: ...
+    def q(self) -> _F64: ...
     @property
     def task(self) -> str: ...
     @property
     def rows(self) -> list[int]: ...
     @property
-    def singular_values(self) -> F64: ...
+    def singular_values(self) -> _F64: ...
     @property
     def rank(self) -> int: ...
     @property
@@ -263,15 +403,15 @@ class Report:
     @property
     def rotational(self) -> dict | None: ...
     @property
-    def velocity_ellipsoid(self) -> tuple[F64, F64]: ...
+    def velocity_ellipsoid(self) -> tuple[_F64, _F64]: ...
     @property
-    def force_ellipsoid(self) -> tuple[F64, F64]: ...
+    def force_ellipsoid(self) -> tuple[_F64, _F64]: ...
     @property
-    def lost_directions(self) -> F64: ...
+    def lost_directions(self) -> _F64: ...
     @property
-    def lost_singular_values(self) -> F64: ...
+    def lost_singular_values(self) -> _F64: ...
     @property
-    def dependent_joints(self) -> F64: ...
+    def dependent_joints(self) -> _F64: ...
     @property
     def singular(self) -> bool: ...
     @property
@@ -289,14 +429,18 @@ class Report:
     def explain(self) -> str: ...
 
 def _analysis_analyze(
-    model: Model, q: ArrayLike, task: str | ArrayLike | None, rcond: float | None, near: float | None
+    model: Model,
+    q: ArrayLike,
+    task: str | ArrayLike | None = None,
+    rcond: float | None = None,
+    near: float | None = None,
 ) -> Report | dict: ...
 def _analysis_find_singularities(
     model: Model,
     task: str | ArrayLike | None = None,
-    starts: int = 64,
-    seed: int = 0,
-    max_iterations: int = 60,
+    starts: int = ...,  # 64
+    seed: int = ...,  # 0
+    max_iterations: int = ...,  # 60
     tolerance: float = 1e-12,
     near: float | None = None,
 ) -> list[Report]: ...
@@ -310,10 +454,20 @@ def _analysis_felt_singularity(
 ) -> dict: ...
 
 # statics (documented in diffik/statics.py)
-def _statics_joint_torques(J: ArrayLike, wrench: ArrayLike) -> F64: ...
+def _statics_joint_torques(jacobian: ArrayLike, wrench: ArrayLike) -> _F64: ...
 def _statics_tip_wrench(
-    J: ArrayLike, tau: ArrayLike, method: str = "pinv", rcond: float = 1e-10, damping: float = 0.05, near: float = 1e-2
+    jacobian: ArrayLike,
+    tau: ArrayLike,
+    method: str = "pinv",
+    rcond: float = 1e-10,
+    damping: float = 0.05,
+    near: float = 1e-2,
 ) -> dict: ...
-def _statics_wrench_to_frame(wrench: ArrayLike, pose: ArrayLike) -> F64: ...
-def _statics_twist_to_frame(twist: ArrayLike, pose: ArrayLike) -> F64: ...
-def _statics_ellipsoid(J: ArrayLike, force: bool = True) -> tuple[F64, F64]: ...
+def _statics_wrench_to_frame(wrench: ArrayLike, pose: ArrayLike) -> _F64: ...
+def _statics_twist_to_frame(twist: ArrayLike, pose: ArrayLike) -> _F64: ...
+def _statics_ellipsoid(jacobian: ArrayLike, force: bool = True) -> tuple[_F64, _F64]: ...
+
+# spatial (documented in diffik/spatial.py)
+def _spatial_map(name: str, x: ArrayLike, what: str) -> _F64: ...
+def _spatial_rodrigues(axis: Sequence[float], angle: float) -> _F64: ...
+def _spatial_axis_angle(r: ArrayLike) -> tuple[_F64, float]: ...

@@ -360,6 +360,7 @@ pub(crate) fn ik(
 /// `ik` (`prefer_nearest` is ignored).
 #[pyfunction]
 #[pyo3(signature = (robot, target, q0=None, options=None, *, merge_tolerance=MERGE_TOLERANCE, **overrides))]
+#[pyo3(text_signature = "(robot, target, q0=None, options=None, *, merge_tolerance=0.001, **overrides)")]
 pub(crate) fn ik_all(
     py: Python<'_>,
     robot: &PyModel,
