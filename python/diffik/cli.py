@@ -116,7 +116,7 @@ def _cmd_ik(args: argparse.Namespace) -> int:
         frame=args.frame,
         task=task,
         tolerance=args.tolerance,
-        max_time=None if args.max_time == 0 else args.max_time,
+        max_time=args.max_time or None,
         seed=args.seed,
     )
     frame = args.frame or robot.tip
@@ -195,7 +195,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default="lm", help="lm (default), newton or transpose")
     p.add_argument("--frame", help="frame to place (default: the tip)")
     p.add_argument("--tolerance", type=float, help="position (m) and rotation (rad) tolerance (default 1e-6)")
-    p.add_argument("--max-time", type=float, default=0.05, help="time budget, s; 0 for none (default 0.05)")
+    p.add_argument(
+        "--max-time",
+        type=float,
+        help="time budget, s (default: none, so the answer does not depend on the machine's load; the iteration "
+        "and restart budget bounds the work)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the random restarts (default 0)")
     p.add_argument("--degrees", action="store_true", help="read --rpy and --q0 and print q in degrees")
     p.add_argument("--json", action="store_true", help="print JSON")
