@@ -171,13 +171,13 @@ impl PyModel {
     /// Name of the tip frame that fk and jacobian use by default.
     #[getter]
     fn tip(&self) -> String {
-        self.inner.frame(self.inner.tip()).name.clone()
+        self.inner.tip_frame().name.clone()
     }
 
     /// Name of the base frame.
     #[getter]
     fn base(&self) -> String {
-        self.inner.frame(self.inner.base()).name.clone()
+        self.inner.base_frame().name.clone()
     }
 
     /// Lower position limits, (nq,), rad or m; -inf for continuous joints.

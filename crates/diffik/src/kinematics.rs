@@ -32,13 +32,7 @@ impl Model {
     }
 
     pub(crate) fn check_frame(&self, frame: FrameId) -> Result<()> {
-        if frame.0 >= self.frames.len() {
-            return Err(Error::invalid(
-                "frame id",
-                format!("{} is not a frame of this model, which has {}", frame.0, self.frames.len()),
-            ));
-        }
-        Ok(())
+        self.frame(frame).map(|_| ())
     }
 
     /// Poses of the first `count` joint frames into `data`; no checks.

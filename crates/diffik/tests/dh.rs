@@ -210,8 +210,8 @@ fn tool_transform_is_the_tip() {
         assert_eq!(bare.frame_names(), ["base", "link1", "link2", "link3"]);
         assert_eq!(tooled.frame_names(), ["base", "link1", "link2", "link3", "tool"]);
         assert_eq!(tooled.joint_names(), ["joint1", "joint2", "joint3"]);
-        assert_eq!(bare.frame(bare.tip()).name, "link3");
-        assert_eq!(tooled.frame(tooled.tip()).name, "tool");
+        assert_eq!(bare.tip_frame().name, "link3");
+        assert_eq!(tooled.tip_frame().name, "tool");
         let (mut d1, mut d2) = (bare.data(), tooled.data());
         for _ in 0..cases() {
             let q = random_q(&bare, &mut rng);

@@ -98,7 +98,14 @@ fn frame_ids_of_a_bigger_model_are_refused() {
     let hand = panda.frame_id("panda_hand_tcp").unwrap();
     let mut data = planar.data();
     let text = msg(planar.fk_frame(&mut data, &[0.0, 0.0], hand));
-    assert_eq!(text, format!("invalid frame id: {} is not a frame of this model, which has 3", hand.index()));
+    assert_eq!(
+        text,
+        format!(
+            "invalid frame id: {} is not a frame of this model, which has 3; resolve names with this model's frame_id",
+            hand.index()
+        )
+    );
+    assert!(planar.frame(hand).is_err());
     assert!(planar.frame_jacobian(&mut data, &[0.0, 0.0], hand, Reference::World).is_err());
     assert!(planar.fk_batch(&[0.0, 0.0], hand, &mut [0.0; 16]).is_err());
 }

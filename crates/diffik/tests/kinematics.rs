@@ -102,7 +102,12 @@ fn tips_and_tools() {
     let panda = robots::panda().unwrap();
     let mut rng = Rng::new(SEED ^ 2);
     let tcp = panda.with_tip("panda_hand_tcp").unwrap();
-    assert_eq!(tcp.frame(tcp.tip()).name, "panda_hand_tcp");
+    assert_eq!(tcp.frame(tcp.tip()).unwrap().name, "panda_hand_tcp");
+    assert_eq!(tcp.tip_frame().name, "panda_hand_tcp");
+    // an id from a model with more frames is an error, not the last frame
+    let planar = robots::planar2(1.0, 1.0).unwrap();
+    let err = planar.frame(tcp.tip()).unwrap_err().to_string();
+    assert!(err.contains("is not a frame of this model"), "{err}");
     let offset = SE3::from_xyz_rpy([0.01, 0.02, 0.2], [0.1, 0.2, 0.3]);
     let probe = panda.with_tool("probe", offset).unwrap();
     assert_eq!(probe.frames().len(), panda.frames().len() + 1);

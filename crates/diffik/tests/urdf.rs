@@ -184,8 +184,8 @@ fn a_tree_loads_each_arm_by_its_tip() {
         let model = load(&text, None, Some(tip)).unwrap();
         assert_eq!(model.name(), "twin");
         assert_eq!(model.joint_names(), joints);
-        assert_eq!(model.frame(model.tip()).name, tip);
-        assert_eq!(model.frame(model.base()).name, "base");
+        assert_eq!(model.tip_frame().name, tip);
+        assert_eq!(model.base_frame().name, "base");
         let mut data = model.data();
         for _ in 0..cases() {
             let q = random_q(&model, &mut rng);
@@ -215,7 +215,7 @@ fn fixed_joints_fold_into_frames() {
     for absent in ["r1", "l_finger1", "l_finger2"] {
         assert!(!names.iter().any(|n| n == absent), "frame '{absent}' should not be on the left arm");
     }
-    let parent = |n: &str| left.frame(left.frame_id(n).unwrap()).parent_joint;
+    let parent = |n: &str| left.frame(left.frame_id(n).unwrap()).unwrap().parent_joint;
     assert_eq!(parent("base"), None);
     assert_eq!(parent("head"), Some(0));
     assert_eq!(parent("l1_flange"), Some(1));
@@ -248,7 +248,7 @@ fn several_leaves_and_no_tip_is_an_error_listing_them() {
     assert!(msg.contains("4 leaves") && msg.contains("tip"), "{msg}");
     // Below r1 there is a single leaf, which becomes the tip.
     let right = load(&text, Some("r1"), None).unwrap();
-    assert_eq!(right.frame(right.tip()).name, "r_tool");
+    assert_eq!(right.tip_frame().name, "r_tool");
     assert_eq!(right.joint_names(), ["r_elbow", "r_slide"]);
 }
 
@@ -471,7 +471,7 @@ fn full_precision_pi(text: &str) -> String {
 /// FK of every common frame and the three tip Jacobians agree within `tol`.
 fn assert_same_kinematics(builtin: &Model, loaded: &Model, tol: f64, what: &str) {
     assert_eq!(builtin.joint_names(), loaded.joint_names(), "{what}: joint names");
-    assert_eq!(builtin.frame(builtin.tip()).name, loaded.frame(loaded.tip()).name, "{what}: tip");
+    assert_eq!(builtin.tip_frame().name, loaded.tip_frame().name, "{what}: tip");
     let mut rng = Rng::new(SEED ^ 0xF11E);
     let (mut d1, mut d2) = (builtin.data(), loaded.data());
     let common: Vec<String> = builtin.frame_names().into_iter().filter(|n| loaded.frame_names().contains(n)).collect();

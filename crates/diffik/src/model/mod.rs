@@ -100,9 +100,29 @@ impl Model {
         })
     }
 
-    /// The frame behind an id.
-    pub fn frame(&self, id: FrameId) -> &Frame {
-        &self.frames[id.0.min(self.frames.len() - 1)]
+    /// The frame behind an id; an id this model did not make (from another
+    /// model with more frames) is an error, not another frame.
+    pub fn frame(&self, id: FrameId) -> Result<&Frame> {
+        self.frames.get(id.0).ok_or_else(|| {
+            Error::invalid(
+                "frame id",
+                format!(
+                    "{} is not a frame of this model, which has {}; resolve names with this model's frame_id",
+                    id.0,
+                    self.frames.len()
+                ),
+            )
+        })
+    }
+
+    /// The tip frame.
+    pub fn tip_frame(&self) -> &Frame {
+        &self.frames[self.tip.0]
+    }
+
+    /// The base frame.
+    pub fn base_frame(&self) -> &Frame {
+        &self.frames[0]
     }
 
     /// Lower position limits (`-inf` for continuous joints).
