@@ -526,11 +526,18 @@ fn may_run_long(o: &IkOptions) -> bool {
     }
 }
 
-/// Targets per call of the core batch; signals (Ctrl-C) are checked between
-/// calls, so a long batch stops within about one chunk's time.
-const CHUNK: usize = 2048;
+/// Bounds of the number of targets per call of the core batch. Signals
+/// (Ctrl-C) are checked between calls; the chunk grows while a call takes
+/// under [`CHUNK_FAST`] and shrinks when it takes over [`CHUNK_SLOW`], so a
+/// long batch stops within about a tenth of a second, whether its targets
+/// take microseconds (reachable) or milliseconds (unreachable, every
+/// restart spent), and a fast batch pays the split only a few dozen times.
+const CHUNK_MIN: usize = 16;
+const CHUNK_MAX: usize = 8192;
+const CHUNK_FAST: std::time::Duration = std::time::Duration::from_millis(20);
+const CHUNK_SLOW: std::time::Duration = std::time::Duration::from_millis(80);
 
-/// `model.ik_batch` in chunks of [`CHUNK`] targets, with the GIL released
+/// `model.ik_batch` in chunks (see [`CHUNK_MIN`]), with the GIL released
 /// during each and signals checked between them. Item `i` keeps its seed
 /// `options.seed + i`, so the results equal one call's.
 fn batch_in_chunks(
@@ -546,17 +553,28 @@ fn batch_in_chunks(
     out.try_reserve_exact(targets.len()).map_err(|_| {
         pyo3::exceptions::PyMemoryError::new_err(format!("cannot allocate {} IK results", targets.len()))
     })?;
-    for (c, chunk) in targets.chunks(CHUNK).enumerate() {
-        let first = c * CHUNK;
+    let (mut first, mut size) = (0, 4 * CHUNK_MIN);
+    while first < targets.len() {
+        let chunk = &targets[first..(first + size).min(targets.len())];
         let mut o = options.clone();
         o.seed = options.seed.wrapping_add(first as u64);
         let starts = match q0 {
             Some(q) if per_item => q.get(first * nq..(first + chunk.len()) * nq),
             other => other,
         };
+        let t0 = std::time::Instant::now();
         let rs = py.detach(|| model.ik_batch(chunk, starts, &o)).map_err(|e| reindex(e, first)).py(py)?;
+        let took = t0.elapsed();
         out.extend(rs);
         py.check_signals()?;
+        first += chunk.len();
+        size = if took < CHUNK_FAST {
+            (2 * size).min(CHUNK_MAX)
+        } else if took > CHUNK_SLOW {
+            (size / 2).max(CHUNK_MIN)
+        } else {
+            size
+        };
     }
     Ok(out)
 }
