@@ -45,7 +45,7 @@ and the peers in one process:
   URDF of the same robot; the other built-ins have no URDF and are checked with diffik's FK). The
   script's "pose ok" column ignores the limits, to show solvers that leave them;
 - times are per single Python call, `perf_counter_ns` around each call, failures included; diffik runs
-  with its defaults (`dk.ik(robot, target, q0)`: LM, 100 restarts, 5 ms); the batch is one
+  with LM, 100 restarts and a 5 ms budget (`dk.ik(robot, target, q0, dk.IkOptions(max_time=0.005))`; the default has no time limit); the batch is one
   `dk.ik(robot, targets, q0s)` call on both cores.
 
 Peers, on the same URDF chains (the script checks that each peer's FK equals Pinocchio's to 1e-9

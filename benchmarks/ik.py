@@ -104,19 +104,23 @@ def bench_robot(name, robot, fk_many, lower, upper, args, peers, rng) -> dict:
         print(HEADER)
         run = {}
 
-        def ours(t, q0):
-            return dk.ik(robot, t, q0).q
+        # The same 5 ms budget per call as TRAC-IK and the KDL loop get (diffik's default is no time
+        # limit; iterations and restarts bound the work).
+        budget = dk.IkOptions(max_time=0.005)
+
+        def ours(t, q0, budget=budget):
+            return dk.ik(robot, t, q0, budget).q
 
         # Warm up (page in, caches), then the timed loop.
         for i in range(min(50, n)):
-            dk.ik(robot, targets[i], Q0[i])
+            dk.ik(robot, targets[i], Q0[i], budget)
         Q, times = time_calls(ours, targets, Q0, f"{name} diffik", quiet)
         ok = _peers.check(fk_many, lower, upper, Q, targets)
         ref = stats(ok, times)
         run["diffik"] = ref
         print(row("diffik ik (single calls)", ref))
         t0 = time.perf_counter()
-        res = dk.ik(robot, targets, Q0)
+        res = dk.ik(robot, targets, Q0, budget)
         t_batch = time.perf_counter() - t0
         ok_b = _peers.check(fk_many, lower, upper, res.q, targets)
         run["diffik_batch"] = {"solved": float(np.mean(ok_b)), "n": n, "seconds": t_batch, "per_s": n / t_batch}
