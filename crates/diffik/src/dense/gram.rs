@@ -8,7 +8,11 @@
 //!
 //! `cond(J)^2 <= b = trace(G) trace(G^-1) = ||J||_F^2 ||L^-1||_F^2 <= k^2 cond(J)^2`
 //!
-//! (both traces are sums of the k eigenvalues or their inverses). The route
+//! (both traces are sums of the k eigenvalues or their inverses). `trace(G^-1)`
+//! comes from the factorisation the route computes anyway: `||L^-1||_F^2` from
+//! the Cholesky factor (pseudo-inverses), or `sum 1 / lambda_i` from the
+//! eigenvalues (the thin SVD); each is off by a relative `O(k eps b)`, at most
+//! about `1e-9` near the limit, which the bound on `sigma_min` discounts. The route
 //! is taken when `b <= GRAM_MAX_COND2` (so `cond(J) <= 1e3`, proved rather
 //! than estimated) and `rcond^2 b <= 1/2`: then
 //! `sigma_min / sigma_max >= 1 / sqrt(b) > rcond`, every singular value is
@@ -170,8 +174,6 @@ pub(crate) struct GramSvd {
     a: [f64; MAX * MAX],
     /// The Gram matrix of the last accepted call (row-major k x k).
     g: [f64; MAX * MAX],
-    /// Its Cholesky factor, for the acceptance test.
-    l: [f64; MAX * MAX],
     /// Whether `g` is `J J^T` (rows) of the last call.
     rows_gram: bool,
     e: [f64; MAX * MAX],
@@ -181,7 +183,7 @@ pub(crate) struct GramSvd {
 impl GramSvd {
     pub(crate) fn new(m: usize, n: usize) -> Self {
         let z = [0.0; MAX * MAX];
-        Self { m, n, a: z, g: z, l: z, rows_gram: false, e: z, order: [0; MAX] }
+        Self { m, n, a: z, g: z, rows_gram: false, e: z, order: [0; MAX] }
     }
 
     /// Thin SVD of `j` (`m x n`) into `sigma` (k), `u` (`m x k`), `v` (`n x k`),
@@ -236,13 +238,6 @@ impl GramSvd {
         if !(scale > 0.0 && scale.is_finite()) {
             return false;
         }
-        // the one acceptance test (symmetric: row-major is column-major)
-        self.l = self.a;
-        let mut w = [0.0; MAX];
-        match condition_traces(&mut self.l[..k * k], k, &mut w[..k]) {
-            Some((trace, tinv)) if accepts(trace, tinv, rcond) => {}
-            _ => return false,
-        }
         symmetric_eigen(&mut self.a, &mut self.e, k);
         for (i, o) in self.order.iter_mut().enumerate().take(k) {
             *o = i;
@@ -251,7 +246,14 @@ impl GramSvd {
         self.order[..k].sort_by(|&x, &y| a[y * k + y].total_cmp(&a[x * k + x]));
         let lmax = a[self.order[0] * k + self.order[0]];
         let lmin = a[self.order[k - 1] * k + self.order[k - 1]];
+        // the one acceptance test, with trace(G^-1) = sum 1 / lambda_i from the
+        // eigenvalues the route computes anyway (see the module docs)
         if lmax.is_nan() || lmax <= 0.0 || lmin.is_nan() || lmin <= 0.0 {
+            return false;
+        }
+        let trace: f64 = (0..k).map(|p| self.g[p * k + p]).sum();
+        let tinv: f64 = (0..k).map(|p| 1.0 / a[p * k + p]).sum();
+        if !accepts(trace, tinv, rcond) {
             return false;
         }
         self.rows_gram = wide;
