@@ -112,6 +112,11 @@ class Model:
         """(n,) N·m or N; +inf where none is given."""
     def neutral(self) -> _F64:
         """(n,): 0 where the limits contain it, else the middle of the limits."""
+    def reach(self, frame: str | None = None) -> tuple[_F64, float]:
+        """(centre (3,), radius), m: a sphere about the first joint's origin holding every position of
+        `frame` (default: the tip); a target farther than the radius from the centre is out of reach.
+        Links add their fixed lengths, prismatic joints their largest travel (InvalidParameterError
+        when unlimited)."""
     def random_configurations(self, n: int, seed: int = ...) -> _F64:
         """(n, nq) uniform within the limits; unlimited angles in [-pi, pi], unlimited prismatic in [-1, 1] m."""
     def within_limits(self, q: ArrayLike) -> bool | NDArray[np.bool_]:

@@ -140,22 +140,43 @@ def _cmd_ik(args: argparse.Namespace) -> int:
             "elapsed": res.elapsed,
             "reached": _pose_fields(reached),
         }
+        if not res.success:
+            out["hint"] = _miss_hint(robot, args.frame, target, res)
         print(json.dumps(out, indent=2))
         return 0 if res.success else 1
     np.set_printoptions(precision=6, suppress=True)
     unit = "deg" if args.degrees else "rad or m"
-    p = reached[:3, 3]
-    rpy_r = _rpy_from_matrix(reached[:3, :3])
+    p = _no_negative_zeros(reached[:3, 3])
+    rpy_r = _no_negative_zeros(np.array(_rpy_from_matrix(reached[:3, :3])))
     print(f"{args.robot}: IK of '{frame}' in '{robot.base}', task {task}: {res.status}")
-    print(f"q ({unit}): {np.array2string(q_out, separator=', ')}")
+    print(f"q ({unit}): {np.array2string(_no_negative_zeros(q_out), separator=', ')}")
     print(f"position error: {res.position_error:.3e} m   rotation error: {res.rotation_error:.3e} rad")
     print(f"iterations: {res.iterations}   restarts: {res.restarts}   time: {res.elapsed * 1e6:.1f} us")
     print(f"reached (m):    x={p[0]:.6f}  y={p[1]:.6f}  z={p[2]:.6f}")
     print(f"reached (rad):  roll={rpy_r[0]:.6f}  pitch={rpy_r[1]:.6f}  yaw={rpy_r[2]:.6f}")
     if not res.success:
-        print(f"diffik: not converged ({res.status}); q is the best configuration found", file=sys.stderr)
+        print(f"diffik: not converged ({res.status}); {_miss_hint(robot, args.frame, target, res)}", file=sys.stderr)
         return 1
     return 0
+
+
+def _miss_hint(robot, frame, target: np.ndarray, res) -> str:
+    """Why an IK call may have failed, in words: out of reach (with the distances), or how far the best
+    configuration found is from the target."""
+    best = (
+        f"the best configuration found is {res.position_error:.3g} m and {res.rotation_error:.3g} rad from the target"
+    )
+    try:
+        centre, radius = robot.reach(frame)
+    except DiffikError:
+        return best
+    distance = float(np.linalg.norm(target[:3, 3] - centre))
+    if distance > radius:
+        return (
+            f"the target is out of reach: {distance:.3f} m from the first joint, which the arm reaches to at most "
+            f"{radius:.3f} m; {best}"
+        )
+    return f"{best} (the target is within the arm's reach sphere, {distance:.3f} of {radius:.3f} m)"
 
 
 def build_parser() -> argparse.ArgumentParser:

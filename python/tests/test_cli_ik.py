@@ -118,3 +118,17 @@ def test_ik_argument_errors():
     assert r.returncode == 2 and "--xyz" in r.stderr
     r = run("ik", "panda", "--xyz", "0", "0", "0", "--rpy", "0", "0", "0", "--quat", "0", "0", "0", "1")
     assert r.returncode == 2 and "not allowed with" in r.stderr
+
+
+def test_out_of_reach_target_is_named_with_the_distances():
+    r = subprocess.run(
+        [sys.executable, "-m", "diffik", "ik", "panda", "--xyz", "2", "0", "0.5", "--max-time", "0.05"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 1
+    centre, radius = dk.robots.panda().reach()
+    distance = float(np.linalg.norm(np.array([2.0, 0.0, 0.5]) - centre))
+    assert f"out of reach: {distance:.3f} m from the first joint" in r.stderr
+    assert f"at most {radius:.3f} m" in r.stderr
+    assert "Traceback" not in r.stderr

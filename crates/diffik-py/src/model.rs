@@ -204,6 +204,15 @@ impl PyModel {
         to_numpy(py, &[self.inner.nq()], self.inner.effort_limit())
     }
 
+    /// A sphere holding every position `frame` (default: the tip) can reach:
+    /// (centre (3,) in the base frame, radius), m.
+    #[pyo3(signature = (frame=None))]
+    fn reach<'py>(&self, py: Python<'py>, frame: Option<&str>) -> PyResult<(Bound<'py, PyAny>, f64)> {
+        let frame = self.frame(py, frame)?;
+        let (centre, radius) = self.inner.reach(frame).py(py)?;
+        Ok((to_numpy(py, &[3], centre.as_slice().to_vec())?, radius))
+    }
+
     /// The neutral configuration, (nq,).
     fn neutral<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         to_numpy(py, &[self.inner.nq()], self.inner.neutral())

@@ -180,3 +180,25 @@ fn built_in_robots_at_zero() {
     assert_close(&t.translation, &Vector3::new(0.088, 0.0, 0.333 + 0.316 + 0.384 - 0.107), 1e-14, "panda at zero");
     assert_close(&t.rotation, &Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)), 1e-15, "panda at zero");
 }
+
+#[test]
+fn reach_sphere_holds_every_position_and_is_tight_for_a_planar_arm() {
+    for model in [robots::panda().unwrap(), robots::ur5().unwrap(), robots::puma560().unwrap()] {
+        let (centre, radius) = model.reach(model.tip()).unwrap();
+        let mut data = model.data();
+        for q in model.random_configurations(2000, 3).unwrap().chunks(model.nq()) {
+            let p = model.fk(&mut data, q).unwrap().translation;
+            assert!((p - centre).norm() <= radius * (1.0 + 1e-12), "{}", model.name());
+        }
+    }
+    // the planar 2-link arm stretched out reaches exactly l1 + l2
+    let arm = robots::planar2(1.0, 0.5).unwrap();
+    let (centre, radius) = arm.reach(arm.tip()).unwrap();
+    assert!((radius - 1.5).abs() < 1e-15 && centre.norm() < 1e-15);
+    // an unlimited prismatic joint has no bounded reach
+    let mut b = ModelBuilder::new("slide", "base");
+    b.joint("j", JointKind::Prismatic, "base", "l", SE3::identity(), [1.0, 0.0, 0.0], Limits::none()).unwrap();
+    let slide = b.build("l").unwrap();
+    assert!(slide.reach(slide.base()).is_ok());
+    assert!(slide.reach(slide.tip()).is_err());
+}

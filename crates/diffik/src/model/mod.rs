@@ -21,6 +21,8 @@ pub use urdf::UrdfOptions;
 pub use xml_guard::MAX_URDF_DEPTH;
 
 use crate::error::{try_vec, Error, Result};
+use nalgebra::Vector3;
+
 use crate::spatial::{check_pose, SE3};
 use crate::Data;
 
@@ -113,6 +115,34 @@ impl Model {
                 ),
             )
         })
+    }
+
+    /// A sphere that holds every position `frame` can reach: its centre (in
+    /// the base frame) and radius, m. The centre is the origin of the first
+    /// joint's frame, fixed in the base; each link adds the fixed distance
+    /// between the origins of consecutive joint frames, a prismatic (or
+    /// helical) joint its largest travel. `None` when a travel is unlimited.
+    /// A target farther than the radius from the centre is out of reach.
+    pub fn reach(&self, frame: FrameId) -> Result<(Vector3<f64>, f64)> {
+        let f = self.frame(frame)?;
+        let Some(last) = f.parent_joint else {
+            return Ok((f.offset.translation, 0.0));
+        };
+        let travel = |j: &Joint| match j.kind {
+            JointKind::Prismatic => j.lower.abs().max(j.upper.abs()),
+            JointKind::Helical { pitch } => pitch.abs() * j.lower.abs().max(j.upper.abs()),
+            _ => 0.0,
+        };
+        let links: f64 = self.placements[1..=last].iter().map(|p| p.translation.norm()).sum();
+        let travels: f64 = self.joints[..=last].iter().map(travel).sum();
+        let radius = links + travels + f.offset.translation.norm();
+        if !radius.is_finite() {
+            return Err(Error::invalid(
+                "reach",
+                "a prismatic or helical joint before this frame has no limits, so its reach is unbounded",
+            ));
+        }
+        Ok((self.placements[0].translation, radius))
     }
 
     /// The tip frame.
