@@ -198,3 +198,9 @@ def test_example_04_writes_its_figure_into_the_folder_asked(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "figs" / "felt_singularity.png").stat().st_size > 1000
+
+
+def test_felt_singularity_away_from_any_singularity_is_an_error():
+    arm = dk.robots.planar2()
+    with pytest.raises(dk.InvalidParameterError, match="not near a singularity of this task"):
+        dk.felt_singularity(arm, [0.3, 1.2], joint=1, task="position")

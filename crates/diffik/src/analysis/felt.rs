@@ -58,7 +58,9 @@ pub struct FeltSingularity {
 /// the direction lost at `q_singular` needs through the pseudo-inverse
 /// (about `1 / d`) and through damped least squares (bounded), and the
 /// worst-direction rate `1 / sigma_min`. `q_singular` need not be exactly
-/// singular: the direction used is its weakest one.
+/// singular: the direction used is its weakest one; but it must be near a
+/// singularity (`sigma_min <= 1e-2 sigma_max`, the `near` threshold of the
+/// reports), else the curves would describe nothing and it is an error.
 pub fn felt_singularity(model: &Model, q_singular: &[f64], options: &FeltOptions) -> Result<FeltSingularity> {
     model.check_configuration(q_singular)?;
     if options.joint >= model.nq() {
@@ -76,7 +78,18 @@ pub fn felt_singularity(model: &Model, q_singular: &[f64], options: &FeltOptions
     }
     let mut analyzer = Analyzer::new(model, options.task, AnalysisOptions::default())?;
     let mut data = model.data();
-    let (_, _, u0, _) = analyzer.weakest(model, &mut data, q_singular)?;
+    let (sigma0, smax0, u0, _) = analyzer.weakest(model, &mut data, q_singular)?;
+    let near = AnalysisOptions::default().near;
+    if sigma0 > near * smax0 {
+        return Err(Error::invalid(
+            "q_singular",
+            format!(
+                "it is not near a singularity of this task: sigma_min / sigma_max = {:.3} there, above the {near} \
+                 of a near-singular pose; start from a singular q (find_singularities, or analyze(...).singular)",
+                sigma0 / smax0
+            ),
+        ));
+    }
     let g = analyzer.generic_rank().max(1);
     let count = options.distances.len();
     let mut out = FeltSingularity {
