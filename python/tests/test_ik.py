@@ -644,7 +644,7 @@ def test_q0_outside_limits_or_non_finite():
     assert dk.ik(robot, _good(robot), q0, max_time=None).success
     q0[0] = robot.upper[0] + 2e-4
     with pytest.raises(
-        dk.InvalidParameterError, match=r"outside its limits \[-2.8973, 2.8973\] by 2.00e-4; .*up to 1e-4"
+        dk.InvalidParameterError, match=r"outside its limits \[-2.8973, 2.8973\] by 2.00e-04; .*up to 1e-4"
     ):
         dk.ik(robot, _good(robot), q0)
     Q0 = np.tile(robot.neutral(), (3, 1))

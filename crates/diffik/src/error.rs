@@ -119,6 +119,44 @@ pub(crate) fn check_finite(what: &str, values: &[f64]) -> Result<()> {
     }
 }
 
+/// A number as a Python user reads it in a message: `0`, `0.5708`, `2.50e-04`,
+/// `3.10e+12`, `inf`, `nan` (Rust's own formats print `0e0` or every digit).
+pub(crate) fn readable(x: f64) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    if !x.is_finite() {
+        return if x.is_nan() {
+            "nan".into()
+        } else if x > 0.0 {
+            "inf".into()
+        } else {
+            "-inf".into()
+        };
+    }
+    if (1e-3..1e6).contains(&x.abs()) {
+        let s = format!("{x:.4}");
+        return s.trim_end_matches('0').trim_end_matches('.').to_string();
+    }
+    sci(x, 2)
+}
+
+/// `x` in scientific notation with `digits` decimals, exponent as Python
+/// writes it: `1.234e-05`, `0.000e+00`.
+pub(crate) fn sci(x: f64, digits: usize) -> String {
+    if !x.is_finite() {
+        return readable(x);
+    }
+    let s = format!("{x:.digits$e}");
+    match s.split_once('e') {
+        Some((mantissa, exp)) => {
+            let e: i32 = exp.parse().unwrap_or(0);
+            format!("{mantissa}e{}{:02}", if e < 0 { '-' } else { '+' }, e.abs())
+        }
+        None => s,
+    }
+}
+
 /// A user-given text cut to a length fit for a message.
 pub(crate) fn short(text: &str) -> String {
     const MAX: usize = 80;
@@ -136,4 +174,23 @@ pub(crate) fn name_list(names: &[String]) -> String {
         out.push(format!("and {} more", names.len() - MAX));
     }
     out.join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_print_as_a_python_reader_writes_them() {
+        assert_eq!(readable(0.57081), "0.5708");
+        assert_eq!(readable(2.0), "2");
+        assert_eq!(readable(0.0), "0");
+        assert_eq!(readable(-2.236_067_977_499_789_4), "-2.2361");
+        assert_eq!(readable(2.5e-4), "2.50e-04");
+        assert_eq!(readable(3.1e12), "3.10e+12");
+        assert_eq!(readable(1e300), "1.00e+300");
+        assert_eq!((readable(f64::INFINITY), readable(f64::NAN)), ("inf".to_string(), "nan".to_string()));
+        assert_eq!(sci(0.0, 4), "0.0000e+00");
+        assert_eq!(sci(1.234_56e-5, 3), "1.235e-05");
+    }
 }

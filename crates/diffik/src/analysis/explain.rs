@@ -5,6 +5,7 @@ use std::fmt::Write;
 use nalgebra::DVector;
 
 use super::{Posture, Report, SingularityKind, ROW_NAMES};
+use crate::error::sci;
 
 fn ordinal(i: usize) -> String {
     let n = i + 1;
@@ -83,7 +84,7 @@ impl Report {
         let _ = writeln!(
             out,
             "{} at q = {} ({} task, rows [{}], {} joints): rank {} of {} (singular values above {:e} sigma_max), \
-             manipulability {:.4e}, condition number {:.4e}.",
+             manipulability {}, condition number {}.",
             self.robot,
             vec3(self.q.as_slice()),
             self.task.label(),
@@ -92,8 +93,8 @@ impl Report {
             self.rank,
             k,
             self.options.rcond,
-            self.manipulability,
-            self.condition_number
+            sci(self.manipulability, 4),
+            sci(self.condition_number, 4)
         );
         if !self.near_singular {
             let smin = self.singular_values.iter().copied().fold(f64::INFINITY, f64::min);
@@ -119,18 +120,18 @@ impl Report {
             let ratio = if smax > 0.0 { sigma / smax } else { 0.0 };
             let can = if self.singular { "cannot" } else { "can barely" };
             let rate = if sigma > self.options.rcond * smax {
-                format!("a joint-rate norm of {:.3e}", 1.0 / sigma)
+                format!("a joint-rate norm of {}", sci(1.0 / sigma, 3))
             } else {
                 "infinite joint rates".into()
             };
             let _ = writeln!(
                 out,
-                "- The tip {can} {} (sigma = {:.3e}, {:.2e} of sigma_max): a unit tip velocity that way needs \
+                "- The tip {can} {} (sigma = {}, {} of sigma_max): a unit tip velocity that way needs \
                  {rate} through the pseudo-inverse, and a small joint torque can balance a huge \
                  force there. Joint rates {} move the tip (almost) not at all.",
                 self.direction_words(c),
-                sigma,
-                ratio,
+                sci(sigma, 3),
+                sci(ratio, 2),
                 self.joint_combination(c)
             );
         }

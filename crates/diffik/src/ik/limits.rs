@@ -137,23 +137,13 @@ pub(crate) fn check_q0_into(model: &Model, bounds: &[Bound], q0: &[f64], what: &
                     model.joints()[i].name,
                     b.lower,
                     b.upper,
-                    amount(excess)
+                    crate::error::readable(excess)
                 ),
             ));
         }
         *o = b.project(v);
     }
     Ok(())
-}
-
-/// A positive amount as a reader writes it: `0.5708`, `2.5e-4`, `3.1e12`.
-fn amount(x: f64) -> String {
-    if (1e-3..1e6).contains(&x) {
-        let s = format!("{x:.4}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        format!("{x:.2e}")
-    }
 }
 
 #[cfg(test)]
@@ -200,14 +190,6 @@ mod tests {
         let slide = bound(&joint(JointKind::Prismatic, f64::NEG_INFINITY, f64::INFINITY));
         assert_eq!(slide.project(123.0), 123.0);
         assert_eq!(slide.sample, (-1.0, 1.0));
-    }
-
-    #[test]
-    fn amounts_print_as_a_reader_writes_them() {
-        assert_eq!(amount(0.57081), "0.5708");
-        assert_eq!(amount(2.0), "2");
-        assert_eq!(amount(2.5e-4), "2.50e-4");
-        assert_eq!(amount(3.1e12), "3.10e12");
     }
 
     #[test]

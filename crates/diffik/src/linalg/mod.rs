@@ -35,7 +35,7 @@
 use nalgebra::{DMatrix, DVector, Dim, Matrix, RawStorage, U1};
 
 use crate::dense::gram::gram_pinv_alloc;
-use crate::error::{check_vector, Error, Result};
+use crate::error::{check_vector, readable, Error, Result};
 
 pub mod batch;
 mod workspace;
@@ -85,8 +85,10 @@ pub(crate) fn check_magnitude(what: &str, amax: f64, m: usize, n: usize) -> Resu
     Err(Error::invalid(
         what,
         format!(
-            "its largest entry {amax:e} is above {limit:.3e}, where its singular values could exceed the double range; \
-             scale it down (e.g. other units)"
+            "its largest entry {} is above {}, where its singular values could exceed the double range; \
+             scale it down (e.g. other units)",
+            readable(amax),
+            readable(limit)
         ),
     ))
 }

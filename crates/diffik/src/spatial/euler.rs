@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::se3::rpy_matrix;
-use crate::error::{Error, Result};
+use crate::error::{sci, Error, Result};
 
 /// Which Euler-angle set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -97,10 +97,10 @@ pub fn euler_rate_matrix_inverse(a: &Vector3<f64>, convention: EulerConvention) 
             EulerConvention::Rpy => ("pitch", "pitch = +-pi/2"),
         };
         return Err(Error::Singular(format!(
-            "gimbal lock: the {convention:?} rate map is singular at {at} (here {angle} = {:.6} rad, |det E| = {:.2e}); \
+            "gimbal lock: the {convention:?} rate map is singular at {at} (here {angle} = {:.6} rad, |det E| = {}); \
              use the geometric Jacobian or another Euler set",
             a[1],
-            det.abs()
+            sci(det.abs(), 2)
         )));
     }
     e.try_inverse().ok_or_else(|| Error::Singular("Euler rate map is not invertible".into()))

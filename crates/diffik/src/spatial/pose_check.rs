@@ -5,7 +5,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::{is_rotation, orthonormalize, SE3};
-use crate::error::{Error, Result};
+use crate::error::{sci, Error, Result};
 
 /// A rotation given by a user may deviate from `R^T R = I`, `det R = 1` by at
 /// most this (largest entry): room for values rounded to single precision
@@ -31,8 +31,9 @@ pub fn check_pose(pose: &SE3, what: &str) -> Result<SE3> {
         return Err(Error::invalid(
             what,
             format!(
-                "its rotation is not orthonormal: |R^T R - I| = {orth:.3e}, det R = {:.6}, tolerance \
+                "its rotation is not orthonormal: |R^T R - I| = {}, det R = {:.6}, tolerance \
                  {POSE_ROTATION_TOLERANCE:e}; a rigid transform needs a rotation matrix (e.g. orthonormalize it)",
+                sci(orth, 3),
                 r.determinant()
             ),
         ));

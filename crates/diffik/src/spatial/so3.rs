@@ -8,7 +8,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::series::{one_minus_cos_over_sq, sinc};
-use crate::error::{Error, Result};
+use crate::error::{sci, Error, Result};
 
 /// Largest deviation from `R^T R = I` and `det R = 1` that [`axis_angle`]
 /// accepts.
@@ -177,7 +177,8 @@ pub(crate) fn check_rotation(name: &str, r: &Matrix3<f64>) -> Result<()> {
         name,
         format!(
             "expected a rotation matrix (|R^T R - I| and |det R - 1| <= {ROTATION_TOLERANCE:e}), \
-             got |R^T R - I| = {orth:.3e}, det R = {:.6}; use orthonormalize() to repair drift",
+             got |R^T R - I| = {}, det R = {:.6}; use orthonormalize() to repair drift",
+            sci(orth, 3),
             r.determinant()
         ),
     ))

@@ -10,7 +10,7 @@ use crate::dense::cholesky::{cholesky_in_place, cholesky_solve, gram_lower};
 use crate::dense::gram::{gram_pinv, GramPinvScratch};
 use crate::dense::lu::{lu_in_place, lu_inverse};
 use crate::dense::scale::pow2_near;
-use crate::error::{Error, Result};
+use crate::error::{readable, Error, Result};
 use crate::linalg::{check_result, DEFAULT_RCOND};
 
 impl LinalgWorkspace {
@@ -26,8 +26,11 @@ impl LinalgWorkspace {
             Ok(())
         } else {
             Err(Error::Singular(format!(
-                "J is rank-deficient or nearly so (smallest singular value {smin:e}, largest {smax:e}, ratio at or \
-                 below {rcond:e}) and the {form} needs full rank; use pinv, or dls near a singularity"
+                "J is rank-deficient or nearly so (smallest singular value {}, largest {}, ratio at or \
+                 below {}) and the {form} needs full rank; use pinv, or dls near a singularity",
+                readable(smin),
+                readable(smax),
+                readable(rcond)
             )))
         }
     }
