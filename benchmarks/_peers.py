@@ -1,55 +1,28 @@
 """Peers of benchmarks/ik.py: reference robots, an independent FK (Pinocchio), and the IK solvers of the
-Robotics Toolbox for Python, KDL (Debian's python3-pykdl) and a Pinocchio DLS loop, each behind the same
+Robotics Toolbox for Python, KDL (Debian's python3-pykdl), ikpy and Pinocchio's tutorial DLS loop, each behind the same
 ``solve(target (4, 4), q0 (n,)) -> q (n,) or None`` callable. Every peer is optional: a missing package
 gives ``None`` and a printed reason.
 """
 
 from __future__ import annotations
 
+import glob
 import importlib.util
 import math
 import os
 import sys
+import sysconfig
 import tempfile
 import time
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "python", "tests"))
-from conftest import REFERENCE_ROBOTS, find_data_file  # noqa: E402
+sys.path.insert(0, os.path.dirname(__file__))
+from _robots import Reference, held_out_robots, reference_robots  # noqa: E402, F401
 
-# Debian's python3-pykdl is built for /usr/bin/python3 (CPython 3.11); the extension has the same ABI as
-# this interpreter's, so it is loaded from its file.
-PYKDL_SO = "/usr/lib/python3/dist-packages/PyKDL.cpython-311-x86_64-linux-gnu.so"
-
-
-@dataclass
-class Reference:
-    """A robot description file and the chain of it that is benchmarked."""
-
-    name: str
-    path: str
-    base: str | None
-    tip: str
-
-
-def reference_robots() -> list[Reference]:
-    """Panda and UR5 of example-robot-data, the KUKA iiwa of pybullet_data, those that are installed."""
-    out = []
-    for name, (rel, base, tip, _builtin) in REFERENCE_ROBOTS.items():
-        path = find_data_file(*rel)
-        if path is None:
-            print(f"# {name}: {'/'.join(rel)} is not installed; skipped")
-            continue
-        out.append(Reference(name, str(path), base, tip))
-    return out
-
-
-def builtin_of(ref: Reference) -> str:
-    """The name of diffik's built-in model of the same robot ("panda", "ur5", "iiwa14")."""
-    return REFERENCE_ROBOTS[ref.name][3]
+# Where Debian and Ubuntu install python3-pykdl (for the system interpreter, which may not be this one).
+DIST_PACKAGES = ["/usr/lib/python3/dist-packages", "/usr/local/lib/python3/dist-packages"]
 
 
 def stripped_urdf(path: str) -> str:
@@ -173,8 +146,10 @@ def _into_limits(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndar
 
 
 def rtb_solver(ref: Reference, joint_names: list[str], fk_check):
-    """``Robot.ik_LM`` of roboticstoolbox-python (C++ backend), tol 1e-12 and its defaults otherwise
-    (ilimit 30, slimit 100 searches, joint_limits=True, method "chan"). Returns (solve, label) or None."""
+    """``ETS.ik_LM`` of roboticstoolbox-python (C++ backend) on the chain's ETS, built once from the URDF
+    as an rtb user does (``robot.ets(start, end)``) rather than per call; tol 1e-12 and its defaults
+    otherwise (ilimit 30, slimit 100 searches, joint_limits=True, method "chan"). Returns (solve, label)
+    or None."""
     try:
         import warnings
 
@@ -204,27 +179,51 @@ def rtb_solver(ref: Reference, joint_names: list[str], fk_check):
 
     def solve(target: np.ndarray, q0: np.ndarray):
         # The answer is judged by the protocol's check, whatever rtb's own success flag says.
-        return np.asarray(robot.ik_LM(target, end=end, start=start, q0=q0, tol=1e-12)[0], dtype=float)
+        return np.asarray(ets.ik_LM(target, q0=q0, tol=1e-12)[0], dtype=float)
 
-    return solve, f"rtb ik_LM (roboticstoolbox {rtb.__version__}, C++, tol 1e-12), FK agrees to {worst:.0e}"
+    return (
+        solve,
+        f"rtb ik_LM (roboticstoolbox {rtb.__version__}, C++, prebuilt ETS, tol 1e-12), FK agrees to {worst:.0e}",
+    )
 
 
 # --- KDL ---------------------------------------------------------------------------------------
 
 
 def load_pykdl():
-    if not os.path.exists(PYKDL_SO):
-        return None
-    spec = importlib.util.spec_from_file_location("PyKDL", PYKDL_SO)
-    if spec is None or spec.loader is None:
-        return None
-    mod = importlib.util.module_from_spec(spec)
+    """PyKDL: a normal import first, else the extension of python3-pykdl found in the dist-packages
+    directories, preferring one built for this interpreter's ABI (an extension for another CPython
+    minor version usually fails to load, which is then said). None, with a printed reason, if absent."""
     try:
-        spec.loader.exec_module(mod)
-    except ImportError as e:
-        print(f"# PyKDL could not be loaded ({e})")
+        import PyKDL
+
+        return PyKDL
+    except ImportError:
+        pass
+    suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
+    found = []
+    for d in DIST_PACKAGES:
+        found += sorted(glob.glob(os.path.join(d, "PyKDL*.so")))
+    if not found:
+        print(
+            f"# PyKDL not found (no import, no PyKDL*.so in {', '.join(DIST_PACKAGES)}): apt-get install python3-pykdl"
+        )
         return None
-    return mod
+    found.sort(key=lambda f: not f.endswith(suffix))
+    errors = []
+    for path in found:
+        spec = importlib.util.spec_from_file_location("PyKDL", path)
+        if spec is None or spec.loader is None:
+            continue
+        mod = importlib.util.module_from_spec(spec)
+        try:
+            spec.loader.exec_module(mod)
+        except ImportError as e:
+            errors.append(f"{path}: {e}")
+            continue
+        return mod
+    print(f"# PyKDL found but not loadable by this interpreter ({'; '.join(errors)})")
+    return None
 
 
 def kdl_chain(K, ref: Reference):
@@ -413,11 +412,11 @@ def ikpy_solver(ref: Reference, joint_names: list[str], fk_check):
     return solve, f"ikpy {ikpy.__version__} (scipy least squares, one attempt), FK agrees to {worst:.0e}"
 
 
-# --- Pinocchio: the documented CLIK/DLS loop ---------------------------------------------------
+# --- Pinocchio: the tutorial's CLIK/DLS loop (an example, not a solver) ---------------------------------------------------
 
 
 def pinocchio_dls(pfk: PinocchioFK, eps: float = 1e-6, it_max: int = 1000, dt: float = 1e-1, damp: float = 1e-12):
-    """Pinocchio's documented inverse-kinematics example (doc "Inverse kinematics (clik)",
+    """Pinocchio's tutorial inverse-kinematics loop, a teaching example rather than a solver (doc "Inverse kinematics (clik)",
     examples/inverse-kinematics.py): err = log6(oMdes^-1 oMtip) in the tip frame, J = -Jlog6(.) J_local,
     v = -J^T (J J^T + damp I)^-1 err, q = integrate(q, v dt), at most 1000 iterations. Written here for
     a frame; eps tightened from the example's 1e-4 to 1e-6 so that a converged answer can meet the
@@ -445,4 +444,4 @@ def pinocchio_dls(pfk: PinocchioFK, eps: float = 1e-6, it_max: int = 1000, dt: f
             q = pin.integrate(model, q, v * dt)
         return q
 
-    return solve, f"Pinocchio {pin.__version__} DLS loop (documented example, eps 1e-6, no limits)"
+    return solve, f"Pinocchio tutorial loop (Pinocchio {pin.__version__} CLIK example, eps 1e-6, no limits)"

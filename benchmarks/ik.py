@@ -1,17 +1,19 @@
 """Position IK benchmark: diffik against its peers under TRAC-IK's protocol, in one process.
 
-Run:  python benchmarks/ik.py [--n 10000] [--quick] [--robots panda,ur5,...] [--json out.json]
+Run:  python benchmarks/ik.py [--n 10000] [--quick] [--robots panda,ur5,...] [--held-out] [--json out.json]
 
 Per robot (Panda and UR5 of example-robot-data, the KUKA iiwa of pybullet_data, and diffik's built-ins):
 N targets from FK of configurations drawn uniformly within the limits; initial guesses from a separate
 uniform draw, and a second run from the mid-limit configuration. Success = position error < 1e-5 m and
 rotation angle < 1e-4 rad and every joint within the limits, re-checked with an independent FK
 (Pinocchio on the URDF robots, and on the same URDFs for the built-in Panda, UR5 and iiwa14; diffik's
-own FK on the other built-ins, which have no URDF). Times are per single
+own FK on the other built-ins, which have no URDF). ``--held-out`` adds robots the solver was not tuned
+on (xArm7, Unitree Z1, UR10, Kinova Jaco2 of example-robot-data), checked the same way. Times are per single
 Python call, failures included; the batch is one ``dk.ik(robot, targets, q0s)`` call.
 
-Peers on the URDF robots: the Robotics Toolbox's ``ik_LM`` (C++, tol 1e-12), KDL's NR_JL and LMA with
-random restarts (python3-pykdl), Pinocchio's documented DLS loop and ikpy (each on a subset,
+Peers on the URDF robots: the Robotics Toolbox's ``ik_LM`` (C++, prebuilt ETS, tol 1e-12), KDL's NR_JL
+and LMA with random restarts (python3-pykdl), the Pinocchio tutorial loop (its CLIK example, not a
+solver) and ikpy (each on a subset,
 ``--pin-n`` and ``--ikpy-n``: they are Python loops). ``speed-up`` is peer time / diffik time (> 1: diffik is faster).
 """
 
@@ -155,6 +157,8 @@ def main() -> None:
     ap.add_argument("--kdl-budget", type=float, default=0.005, help="KDL restart budget per call, s (default 5 ms)")
     ap.add_argument("--no-peers", action="store_true", help="diffik only")
     ap.add_argument("--no-builtins", action="store_true", help="only the URDF robots")
+    ap.add_argument("--held-out", action="store_true", help="also the held-out URDF robots (xarm7, z1, ur10, kinova)")
+    ap.add_argument("--no-reference", action="store_true", help="skip the reference URDF robots (panda, ur5, iiwa)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", help="also write the results to this JSON file")
@@ -173,7 +177,10 @@ def main() -> None:
     results = []
     rng = np.random.default_rng(args.seed)
 
-    for ref in _peers.reference_robots():
+    urdf_robots = [] if args.no_reference else _peers.reference_robots()
+    if args.held_out:
+        urdf_robots += _peers.held_out_robots()
+    for ref in urdf_robots:
         if wanted and ref.name not in wanted:
             continue
         robot = dk.Model.from_urdf(ref.path, base=ref.base, tip=ref.tip)
@@ -185,7 +192,7 @@ def main() -> None:
         lower, upper = pfk.lower, pfk.upper
         if not (np.allclose(lower, robot.lower) and np.allclose(upper, robot.upper)):
             print(f"# {ref.name}: limits differ between diffik and Pinocchio")
-        name = f"{ref.name} (URDF)"
+        name = f"{ref.name} (URDF{', held out' if ref.builtin is None else ''})"
         args.check_label[name] = f"Pinocchio {pfk.pin.__version__} FK of {os.path.basename(ref.path)}"
         peers = []
         if not args.no_peers:
@@ -205,7 +212,7 @@ def main() -> None:
 
     if not args.no_builtins:
         # Built-ins written from the same robots' parameters are checked with Pinocchio on that URDF.
-        urdf_of = {builtin: ref for ref in _peers.reference_robots() for builtin in [_peers.builtin_of(ref)]}
+        urdf_of = {ref.builtin: ref for ref in _peers.reference_robots(quiet=True) if ref.builtin}
         for bname in dk.robots.names():
             if wanted and bname not in wanted:
                 continue
@@ -224,7 +231,9 @@ def main() -> None:
 
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"machine": cpu_name(), "argv": sys.argv, "results": results}, f, indent=1)
+            meta = {"machine": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version()}
+            meta |= {"diffik": dk.__version__, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+            json.dump(meta | {"argv": sys.argv, "results": results}, f, indent=1)
     if args.markdown:
         with open(args.markdown, "w") as f:
             f.write(markdown(results))
