@@ -51,8 +51,8 @@ and the peers in one process:
 Peers, on the same URDF chains (the script checks that each peer's FK equals Pinocchio's to 1e-9
 before timing it):
 
-- **rtb ik_LM**: the Robotics Toolbox for Python's C++ `Robot.ik_LM` (roboticstoolbox-python 1.5.0)
-  with `tol=1e-12` (its default lets errors near 1e-3 through) and its defaults otherwise: 30
+- **rtb ik_LM**: the Robotics Toolbox for Python's C++ `ik_LM` (roboticstoolbox-python 1.5.0) on the
+  chain's ETS, built once (`robot.ets(start, end)`, then `ets.ik_LM(...)`), with `tol=1e-12` (its default lets errors near 1e-3 through) and its defaults otherwise: 30
   iterations per search, 100 searches, joint limits enforced, Chan's damping.
 - **KDL NR_JL / LMA**: `ChainIkSolverPos_NR_JL` (pinv velocity solver, 100 iterations, eps 1e-6) and
   `ChainIkSolverPos_LMA` (eps 1e-9, 500 iterations) of Debian's python3-pykdl 1.5.1, on a chain built
@@ -60,7 +60,8 @@ before timing it):
   check or 5 ms have passed (as TRAC-IK ran KDL). LMA ignores limits: its angles are shifted by 2 pi
   into them where possible, else it restarts. The restart loop is Python, so these times include a
   few tens of microseconds of Python per attempt.
-- **Pinocchio DLS loop**: Pinocchio's documented inverse-kinematics example (the CLIK loop: `log6`
+- **Pinocchio tutorial loop**: the inverse-kinematics example of Pinocchio's documentation, a teaching
+  example and not a solver (the CLIK loop: `log6`
   error, `Jlog6`-corrected frame Jacobian, damped least squares with damping 1e-12, step 0.1, at most
   1000 iterations), eps tightened from 1e-4 to 1e-6; no joint limits, as in the example (most of its
   failures are answers outside the limits). A Python loop: the first 500 targets only.

@@ -265,7 +265,7 @@ def kdl_solvers(ref: Reference, joint_names: list[str], fk_check, budget: float,
     restarts. Returns a list of (solve, label)."""
     K = load_pykdl()
     if K is None:
-        print("# python3-pykdl is not installed (apt-get install python3-pykdl); KDL skipped")
+        print("# KDL skipped")
         return []
     chain, lower, upper, names = kdl_chain(K, ref)
     if names != list(joint_names):

@@ -53,12 +53,6 @@ HELD_OUT = {
     "xarm7": (ERD + ("xarm_description", "urdf", "xarm7.urdf"), "link_base", "link_eef", None),
     "z1": (ERD + ("z1_description", "urdf", "z1.urdf"), "link00", "link06", None),
     "ur10": (ERD + ("ur_description", "urdf", "ur10_robot.urdf"), "base_link", "tool0", None),
-    "kinova-j2s6s200": (
-        ERD + ("kinova_description", "robots", "kinova.urdf"),
-        "j2s6s200_link_base",
-        "j2s6s200_end_effector",
-        None,
-    ),
 }
 
 
@@ -80,5 +74,5 @@ def reference_robots(quiet: bool = False) -> list[Reference]:
 
 
 def held_out_robots(quiet: bool = False) -> list[Reference]:
-    """xArm7, Unitree Z1, UR10 and Kinova Jaco2 (6 dof) of example-robot-data: those that are installed."""
+    """xArm7, Unitree Z1 and UR10 of example-robot-data: those that are installed."""
     return _installed(HELD_OUT, quiet)

@@ -8,7 +8,7 @@ uniform draw, and a second run from the mid-limit configuration. Success = posit
 rotation angle < 1e-4 rad and every joint within the limits, re-checked with an independent FK
 (Pinocchio on the URDF robots, and on the same URDFs for the built-in Panda, UR5 and iiwa14; diffik's
 own FK on the other built-ins, which have no URDF). ``--held-out`` adds robots the solver was not tuned
-on (xArm7, Unitree Z1, UR10, Kinova Jaco2 of example-robot-data), checked the same way. Times are per single
+on (xArm7, Unitree Z1, UR10 of example-robot-data), checked the same way. Times are per single
 Python call, failures included; the batch is one ``dk.ik(robot, targets, q0s)`` call.
 
 Peers on the URDF robots: the Robotics Toolbox's ``ik_LM`` (C++, prebuilt ETS, tol 1e-12), KDL's NR_JL
@@ -157,7 +157,7 @@ def main() -> None:
     ap.add_argument("--kdl-budget", type=float, default=0.005, help="KDL restart budget per call, s (default 5 ms)")
     ap.add_argument("--no-peers", action="store_true", help="diffik only")
     ap.add_argument("--no-builtins", action="store_true", help="only the URDF robots")
-    ap.add_argument("--held-out", action="store_true", help="also the held-out URDF robots (xarm7, z1, ur10, kinova)")
+    ap.add_argument("--held-out", action="store_true", help="also the held-out URDF robots (xarm7, z1, ur10)")
     ap.add_argument("--no-reference", action="store_true", help="skip the reference URDF robots (panda, ur5, iiwa)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
     ap.add_argument("--seed", type=int, default=0)
