@@ -348,8 +348,7 @@ pub fn dls(js: &[f64], m: usize, n: usize, damping: f64, batch: bool, out: &mut 
     check_damping("damping", damping)?;
     let count = check_batch(js, m, n, batch)?;
     drive(m, n, count, batch, out, n * m, &mut [], 0, |k, i, o, _| {
-        k.load(jslice(js, m * n, i));
-        if !k.ws.normal_inverse_into(&k.j, damping * damping, o) {
+        if !k.ws.normal_inverse_row_major(jslice(js, m * n, i), damping * damping, o) {
             return Err(dls_singular(damping));
         }
         check_result(o, "increase the damping")

@@ -58,6 +58,8 @@ pub struct LinalgWorkspace {
     wn: DVector<f64>,
     /// m-vector scratch (task scales).
     wm: DVector<f64>,
+    /// `m * n` scratch: a row-major copy of `J` for the normal equations.
+    rows: Vec<f64>,
 }
 
 impl LinalgWorkspace {
@@ -77,6 +79,7 @@ impl LinalgWorkspace {
             q: DVector::zeros(n),
             wn: DVector::zeros(n),
             wm: DVector::zeros(m),
+            rows: vec![0.0; m * n],
         }
     }
 

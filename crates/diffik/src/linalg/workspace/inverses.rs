@@ -69,44 +69,81 @@ impl LinalgWorkspace {
         out: &mut [f64],
     ) -> bool {
         let (m, n) = (self.m, self.n);
-        if j.shape() != (m, n) || out.len() != n * m {
+        if j.shape() != (m, n) {
             return false;
         }
-        let scale = pow2_near(j.amax());
-        let inv = 1.0 / scale;
+        let mut rows = std::mem::take(&mut self.rows);
+        for (r, row) in rows.chunks_exact_mut(n.max(1)).enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = j[(r, c)];
+            }
+        }
+        let ok = self.normal_inverse_row_major(&rows, l2, out);
+        self.rows = rows;
+        ok
+    }
+
+    /// [`normal_inverse_into`](Self::normal_inverse_into) for `J` given
+    /// row-major (`m * n` values, as numpy stores it): plain slice loops, one
+    /// scaled copy, no transposing view.
+    pub(crate) fn normal_inverse_row_major(&mut self, item: &[f64], l2: f64, out: &mut [f64]) -> bool {
+        let (m, n) = (self.m, self.n);
+        let wide = m <= n;
+        let (k, p) = (m.min(n), m.max(n));
+        if item.len() != m * n || out.len() != n * m || self.jbuf.shape() != (p, k) || self.y.len() != k {
+            return false;
+        }
+        let amax = item.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let inv = 1.0 / pow2_near(amax);
         let l2s = l2 * inv * inv; // inf (not NaN) when 1/s^2 overflows
         if !l2s.is_finite() {
             // J J^T is negligible next to l2: the inverse is J^T / l2
             for (r, out_row) in out.chunks_exact_mut(m).enumerate() {
                 for (c, o) in out_row.iter_mut().enumerate() {
-                    *o = j[(c, r)] / l2;
+                    *o = item[c * n + r] / l2;
                 }
             }
             return true;
         }
-        // the Gram matrix of the smaller side: of J's rows (J^T in jbuf) or columns (J)
-        let wide = m <= n;
-        Self::load(&mut self.jbuf, j, wide, None);
-        self.jbuf.iter_mut().for_each(|v| *v *= inv);
+        // jbuf's k columns are the vectors of the smaller Gram matrix: the rows
+        // of J (wide: row-major J is column-major J^T) or its columns (tall)
+        let dst = self.jbuf.as_mut_slice();
+        if wide {
+            for (d, v) in dst.iter_mut().zip(item) {
+                *d = v * inv;
+            }
+        } else {
+            for (r, row) in item.chunks_exact(n).enumerate() {
+                for (c, v) in row.iter().enumerate() {
+                    dst[c * m + r] = v * inv;
+                }
+            }
+        }
         gram_lower(&self.jbuf, l2s, &mut self.gram);
         if !cholesky_in_place(&mut self.gram) {
             return false;
         }
-        // the other side: columns (wide) or rows (tall) of J, rows of jbuf, each
-        // giving a row (wide) or column (tall) of the inverse
+        // the other side: each column (wide) or row (tall) of J gives a row
+        // (wide) or column (tall) of the inverse
         let y = self.y.as_mut_slice();
-        for c in 0..self.jbuf.nrows() {
-            for (slot, v) in y.iter_mut().zip(self.jbuf.row(c).iter()) {
-                *slot = *v;
-            }
-            cholesky_solve(&self.gram, y);
-            if wide {
-                for (o, v) in out[c * m..(c + 1) * m].iter_mut().zip(y.iter()) {
+        if wide {
+            for (c, out_row) in out.chunks_exact_mut(m).enumerate() {
+                for (i, slot) in y.iter_mut().enumerate() {
+                    *slot = item[i * n + c] * inv;
+                }
+                cholesky_solve(&self.gram, y);
+                for (o, v) in out_row.iter_mut().zip(y.iter()) {
                     *o = v * inv;
                 }
-            } else {
-                for (r, v) in y.iter().enumerate() {
-                    out[r * m + c] = v * inv;
+            }
+        } else {
+            for (r, row) in item.chunks_exact(n).enumerate() {
+                for (slot, v) in y.iter_mut().zip(row) {
+                    *slot = v * inv;
+                }
+                cholesky_solve(&self.gram, y);
+                for (i, v) in y.iter().enumerate() {
+                    out[i * m + r] = v * inv;
                 }
             }
         }
