@@ -7,9 +7,10 @@
 //! and the 6 x 6 factorisation is written out (Cholesky, with an eigen
 //! pseudo-inverse fallback for a singular system), so nothing allocates.
 
-use nalgebra::{DVector, Matrix6, Matrix6xX, SymmetricEigen, Vector6};
+use nalgebra::{DVector, Matrix6xX, Vector6};
 
 use crate::dense::cholesky::cholesky6_shifted_solve;
+use crate::dense::eigen::symmetric_eigen;
 
 /// Eigenvalues below this fraction of the largest count as zero in the
 /// pseudo-inverse fallback (a singular-value ratio of 1e-6).
@@ -173,32 +174,34 @@ fn solve_psd(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> [f64; 6] {
     }
 }
 
-/// `(A + diag(shift))^+ b` through the symmetric eigen decomposition (rare: singular systems).
+/// `(A + diag(shift))^+ b` through the symmetric eigen decomposition of
+/// `dense::eigen` (rare: singular systems).
 #[cold]
 fn eigen_solve(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> [f64; 6] {
-    let m = Matrix6::from_fn(|r, c| {
-        let v = if c <= r { a[r][c] } else { a[c][r] };
-        if r == c {
-            v + shift[r]
-        } else {
-            v
+    let mut m = [0.0; 36];
+    for r in 0..6 {
+        for c in 0..6 {
+            let v = if c <= r { a[r][c] } else { a[c][r] };
+            m[r * 6 + c] = if r == c { v + shift[r] } else { v };
         }
-    });
+    }
     if !m.iter().all(|v| v.is_finite()) {
         return [0.0; 6];
     }
-    let b = Vector6::from_column_slice(b);
-    let eig = SymmetricEigen::new(m);
-    let top = eig.eigenvalues.amax();
-    let mut x = Vector6::zeros();
+    let mut e = [0.0; 36];
+    symmetric_eigen(&mut m, &mut e, 6);
+    let top = (0..6).map(|k| m[k * 7].abs()).fold(0.0, f64::max);
+    let mut x = [0.0; 6];
     for k in 0..6 {
-        let l = eig.eigenvalues[k];
+        let l = m[k * 7];
         if l > EIGEN_RCOND * top && l > 0.0 {
-            let v = eig.eigenvectors.column(k);
-            x += v * (v.dot(&b) / l);
+            let vb: f64 = (0..6).map(|r| e[r * 6 + k] * b[r]).sum();
+            for (r, xr) in x.iter_mut().enumerate() {
+                *xr += e[r * 6 + k] * (vb / l);
+            }
         }
     }
-    [x[0], x[1], x[2], x[3], x[4], x[5]]
+    x
 }
 
 #[cfg(test)]
