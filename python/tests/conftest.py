@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 import pathlib
-import site
+import sys
 
 import numpy as np
 import pytest
@@ -14,30 +14,10 @@ CASES = int(os.environ.get("DIFFIK_TEST_CASES", "25"))
 SEED = int(os.environ.get("DIFFIK_TEST_SEED", "0"))
 
 
-def _site_packages() -> list[pathlib.Path]:
-    paths = [pathlib.Path(p) for p in site.getsitepackages()]
-    user = site.getusersitepackages()
-    if user:
-        paths.append(pathlib.Path(user))
-    return paths
-
-
-def find_data_file(*relative: str) -> pathlib.Path | None:
-    for base in _site_packages():
-        candidate = base.joinpath(*relative)
-        if candidate.exists():
-            return candidate
-    return None
-
-
-ERD = ("cmeel.prefix", "share", "example-robot-data", "robots")
-
-# (name, URDF location, base, tip, built-in)
-REFERENCE_ROBOTS = {
-    "panda": (ERD + ("panda_description", "urdf", "panda.urdf"), None, "panda_link8", "panda"),
-    "ur5": (ERD + ("ur_description", "urdf", "ur5_robot.urdf"), "base_link", "tool0", "ur5"),
-    "iiwa": (("pybullet_data", "kuka_iiwa", "model.urdf"), None, "lbr_iiwa_link_7", "iiwa14"),
-}
+# The reference robots and where their files live: one table, shared with the benchmarks.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "benchmarks"))
+from _robots import REFERENCE as REFERENCE_ROBOTS  # noqa: E402
+from _robots import find_data_file  # noqa: E402
 
 
 def reference_urdf(name: str) -> tuple[pathlib.Path, str | None, str, str]:
