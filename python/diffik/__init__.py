@@ -11,7 +11,7 @@
 from __future__ import annotations
 
 from . import linalg, robots, spatial, statics
-from ._diffik import Model, ModelBuilder, __version__, orientation_error
+from ._diffik import Model, ModelBuilder, Trajectory, __version__, orientation_error
 from ._diffik import from_dh as _from_dh
 from ._diffik import from_screws as _from_screws
 from ._errors import (
@@ -58,6 +58,7 @@ __all__ = [
     "find_singularities",
     "spatial",
     "statics",
+    "Trajectory",
     "DiffikError",
     "IkBatchResult",
     "IkOptions",

@@ -54,6 +54,7 @@ __all__ = [
     "_spatial_map",
     "_spatial_rodrigues",
     "_spatial_axis_angle",
+    "Trajectory",
     "orientation_error",
 ]
 
@@ -136,6 +137,41 @@ class Model:
     def with_tool(self, tool: ArrayLike, name: str = "tool") -> Model:
         """A copy whose tip is the current tip followed by the fixed (4, 4) transform `tool`."""
     def with_tip(self, frame: str) -> Model: ...
+
+@final
+class Trajectory:
+    """A straight line (orientation by slerp) or a circle (constant orientation) in the base frame, timed
+    by a quintic profile (``duration=``, s) or a trapezoid (``v_max=`` m/s, ``a_max=`` m/s^2, and for a
+    line ``w_max=`` rad/s, ``alpha_max=`` rad/s^2; the tighter bound sets the profile)."""
+
+    @staticmethod
+    def line(
+        start: ArrayLike,
+        end: ArrayLike,
+        *,
+        duration: float | None = None,
+        v_max: float | None = None,
+        a_max: float | None = None,
+        w_max: float | None = None,
+        alpha_max: float | None = None,
+    ) -> Trajectory: ...
+    @staticmethod
+    def circle(
+        start: ArrayLike,
+        center: ArrayLike,
+        axis: ArrayLike,
+        angle: float = ...,
+        *,
+        duration: float | None = None,
+        v_max: float | None = None,
+        a_max: float | None = None,
+    ) -> Trajectory: ...
+    @property
+    def duration(self) -> float:
+        """Time from start to end, s."""
+    def sample(self, t: ArrayLike) -> tuple[_F64, _F64, _F64]:
+        """(pose, twist [v; w], acceleration) at t: (4, 4), (6,), (6,) for a number; (K, 4, 4), (K, 6), (K, 6)
+        for (K,) times; held at the ends outside [0, duration]."""
 
 @final
 class ModelBuilder:

@@ -12,6 +12,7 @@ mod model;
 mod orientation;
 mod spatial;
 mod statics;
+mod trajectory;
 
 use pyo3::prelude::*;
 
@@ -34,6 +35,7 @@ fn _diffik(m: &Bound<'_, PyModule>) -> PyResult<()> {
     analysis::register(m)?;
     statics::register(m)?;
     spatial::register(m)?;
+    m.add_class::<trajectory::PyTrajectory>()?;
     m.add_function(wrap_pyfunction!(orientation::orientation_error, m)?)?;
     Ok(())
 }

@@ -20,6 +20,7 @@
 
 pub mod analysis;
 pub mod batch;
+pub mod control;
 mod data;
 mod dense;
 pub mod error;
