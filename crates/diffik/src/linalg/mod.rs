@@ -98,9 +98,7 @@ pub(super) fn check_vec<D: Dim, S: RawStorage<f64, D>>(
     v: &Matrix<f64, D, U1, S>,
     expected: usize,
 ) -> Result<()> {
-    if v.nrows() != expected {
-        return Err(Error::SizeMismatch { what: what.to_string(), expected, got: v.nrows() });
-    }
+    check_out(what, v, expected)?;
     match v.iter().position(|x| !x.is_finite()) {
         Some(index) => Err(Error::NonFinite { what: what.to_string(), index, value: v[index] }),
         None => Ok(()),
