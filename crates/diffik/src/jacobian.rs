@@ -1,6 +1,6 @@
 //! Geometric and analytical Jacobians, `6 x nv`, rows `[v; w]`.
 
-use nalgebra::{Matrix6xX, Vector3};
+use nalgebra::{Matrix3xX, Matrix6xX, Vector3};
 
 use crate::error::{Error, Result};
 use crate::model::{FrameId, JointKind};
@@ -101,6 +101,61 @@ impl Model {
             col[5] = rates[2];
         }
         Ok(&data.jacobian)
+    }
+
+    /// Jacobian of the world velocity of a point rigidly attached to `frame`,
+    /// `3 x nv` into `out`: `p_dot = J_p q_dot` (m/s, base axes). `point` is
+    /// where the point is now, in base coordinates (m), so it need not be the
+    /// frame's origin (a witness point on a link's surface, an elbow).
+    ///
+    /// Reads the joint poses of the last [`Model::forward_kinematics`] (or
+    /// `fk`/`jacobian` call) in `data`: call one of those at `q` first.
+    /// Columns of joints that do not move `frame` are zero.
+    pub fn point_jacobian(
+        &self,
+        data: &Data,
+        frame: FrameId,
+        point: &Vector3<f64>,
+        out: &mut Matrix3xX<f64>,
+    ) -> Result<()> {
+        self.check_data(data)?;
+        self.check_frame(frame)?;
+        if out.ncols() != self.nv() {
+            return Err(Error::SizeMismatch {
+                what: "columns of the point Jacobian (nv)".into(),
+                expected: self.nv(),
+                got: out.ncols(),
+            });
+        }
+        if !point.iter().all(|v| v.is_finite()) {
+            return Err(Error::invalid("point", "the point must be finite (base coordinates, m)"));
+        }
+        self.point_jacobian_unchecked(data, frame, point, out);
+        Ok(())
+    }
+
+    /// [`Model::point_jacobian`] without the checks, for hot loops.
+    pub(crate) fn point_jacobian_unchecked(
+        &self,
+        data: &Data,
+        frame: FrameId,
+        point: &Vector3<f64>,
+        out: &mut Matrix3xX<f64>,
+    ) {
+        let moving = self.joints_moving(frame);
+        for i in 0..moving {
+            let t = &data.joint_poses[i];
+            let z = Vector3::new(t.rotation[(0, 2)], t.rotation[(1, 2)], t.rotation[(2, 2)]);
+            let v = match self.joints[i].kind {
+                JointKind::Revolute | JointKind::Continuous => z.cross(&(point - t.translation)),
+                JointKind::Prismatic => z,
+                JointKind::Helical { pitch } => z.cross(&(point - t.translation)) + z * pitch,
+            };
+            out.set_column(i, &v);
+        }
+        for i in moving..self.nv() {
+            out.column_mut(i).fill(0.0);
+        }
     }
 
     /// Fills `data.jacobian` from the joint poses already in `data`.

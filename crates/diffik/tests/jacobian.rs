@@ -339,3 +339,40 @@ fn analytical_jacobian_of_an_intermediate_frame_has_zero_columns_beyond() {
         checked += 1;
     }
 }
+
+/// A point fixed on a link (an offset from the frame, in its axes) moves
+/// with `J_p q_dot`: central differences of its base coordinates.
+#[test]
+fn point_jacobians_of_offset_points_match_finite_differences() {
+    let mut rng = Rng::new(SEED ^ 9);
+    for model in models() {
+        let mut data = model.data();
+        let mut jp = nalgebra::Matrix3xX::zeros(model.nv());
+        for _ in 0..cases().div_ceil(4) {
+            let q = random_q(&model, &mut rng);
+            for frame in model.frames() {
+                let id = model.frame_id(&frame.name).unwrap();
+                let local = Vector3::new(rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2));
+                let at = |q: &[f64]| {
+                    let mut d = model.data();
+                    model.fk_frame(&mut d, q, id).unwrap().transform_point(&local)
+                };
+                model.forward_kinematics(&mut data, &q).unwrap();
+                model.point_jacobian(&data, id, &at(&q), &mut jp).unwrap();
+                for c in 0..model.nv() {
+                    let (mut qp, mut qm) = (q.clone(), q.clone());
+                    qp[c] += H;
+                    qm[c] -= H;
+                    let fd = (at(&qp) - at(&qm)) / (2.0 * H);
+                    let err = (jp.column(c) - fd).norm();
+                    assert!(err < FD_TOL, "{} '{}' column {c}: {err:e}", model.name(), frame.name);
+                }
+            }
+        }
+    }
+    let model = robots::panda().unwrap();
+    let data = model.data();
+    let mut wrong = nalgebra::Matrix3xX::zeros(3);
+    let err = model.point_jacobian(&data, model.tip(), &Vector3::zeros(), &mut wrong).unwrap_err();
+    assert!(err.to_string().contains("expected 7"), "{err}");
+}
