@@ -190,3 +190,38 @@ impl Model {
         }
     }
 }
+
+/// `dJ/dq_k` of a world Jacobian (tip origin, base axes; [`Reference::World`])
+/// into `out` (`6 x n`), from `J` alone: with `v_c`, `w_c` the linear and
+/// angular parts of column `c` (`w_c` is the joint's axis for a revolute
+/// joint, zero for a prismatic one),
+///
+/// - `c > k`: `dJ_c/dq_k = [w_k x v_c; w_k x w_c]` (joint k turns column c),
+/// - `c <= k`: `dJ_c/dq_k = [w_c x v_k; 0]` (joint k moves the tip),
+///
+/// so `J_dot = sum_k dJ/dq_k q_dot_k`. Errors: `k >= n`.
+pub fn world_jacobian_derivative(j: &Matrix6xX<f64>, k: usize, out: &mut Matrix6xX<f64>) -> Result<()> {
+    let n = j.ncols();
+    if k >= n || out.ncols() != n {
+        return Err(Error::SizeMismatch {
+            what: format!("columns (joint index {k} must be below them)"),
+            expected: n,
+            got: out.ncols().min(k),
+        });
+    }
+    let vk = Vector3::new(j[(0, k)], j[(1, k)], j[(2, k)]);
+    let wk = Vector3::new(j[(3, k)], j[(4, k)], j[(5, k)]);
+    for c in 0..n {
+        let vc = Vector3::new(j[(0, c)], j[(1, c)], j[(2, c)]);
+        let wc = Vector3::new(j[(3, c)], j[(4, c)], j[(5, c)]);
+        let (dv, dw) = if c > k { (wk.cross(&vc), wk.cross(&wc)) } else { (wc.cross(&vk), Vector3::zeros()) };
+        let mut col = out.column_mut(c);
+        col[0] = dv.x;
+        col[1] = dv.y;
+        col[2] = dv.z;
+        col[3] = dw.x;
+        col[4] = dw.y;
+        col[5] = dw.z;
+    }
+    Ok(())
+}

@@ -376,3 +376,29 @@ fn point_jacobians_of_offset_points_match_finite_differences() {
     let err = model.point_jacobian(&data, model.tip(), &Vector3::zeros(), &mut wrong).unwrap_err();
     assert!(err.to_string().contains("expected 7"), "{err}");
 }
+
+/// `dJ/dq_k` from `J` alone against central differences of the world
+/// Jacobian, on every joint kind.
+#[test]
+fn world_jacobian_derivative_matches_finite_differences() {
+    let mut rng = Rng::new(SEED ^ 10);
+    for model in models() {
+        let n = model.nv();
+        let mut data = model.data();
+        let mut d = nalgebra::Matrix6xX::zeros(n);
+        for _ in 0..cases().div_ceil(4) {
+            let q = random_q(&model, &mut rng);
+            let j = model.jacobian(&mut data, &q, Reference::World).unwrap().clone();
+            for k in 0..n {
+                diffik::jacobian::world_jacobian_derivative(&j, k, &mut d).unwrap();
+                let (mut qp, mut qm) = (q.clone(), q.clone());
+                qp[k] += H;
+                qm[k] -= H;
+                let jp = model.jacobian(&mut data, &qp, Reference::World).unwrap().clone();
+                let jm = model.jacobian(&mut data, &qm, Reference::World).unwrap().clone();
+                let fd = (jp - jm) / (2.0 * H);
+                assert_close(&d, &fd, 1e-7, &format!("{} dJ/dq_{k}", model.name()));
+            }
+        }
+    }
+}

@@ -1,10 +1,30 @@
-//! Cartesian control: the paths a tool follows and, built on them, the
-//! controllers of the lecture notes.
+//! Cartesian control: the paths a tool follows and the controllers of the
+//! lecture notes that drive it along them, step after step.
 //!
 //! - [`trajectory`]: straight lines (orientation by slerp) and circles in
 //!   Cartesian space, timed by a trapezoidal or quintic profile, sampled at
 //!   `t` for the pose, the twist `[v; w]` and its derivative.
+//! - [`task`]: the frame task `v = x_dot_d + K e` every controller shares.
+//! - [`inverse`]: the `J#` of `q_dot = J# v` (pinv, DLS, adaptive, selective,
+//!   weighted), on [`crate::linalg::LinalgWorkspace`].
+//! - [`controller`]: resolved rate, CLIK and Jacobian transpose, with
+//!   velocity limits met by uniform scaling.
+//! - [`nullspace`]: secondary objectives projected through `I - J^+ J`.
+//! - [`result`]: [`ControlResult`] and the [`Controller`] trait.
+//! - [`track`](mod@track): a whole path, logged.
 
+pub mod controller;
+pub mod inverse;
+pub mod nullspace;
+pub mod result;
+pub mod task;
+pub mod track;
 pub mod trajectory;
 
+pub use controller::{CartesianController, ControlOptions, Law, DEFAULT_GAIN};
+pub use inverse::{Inverse, DEFAULT_DAMPING, DEFAULT_THRESHOLD};
+pub use nullspace::NullspaceTask;
+pub use result::{ActiveConstraint, ConstraintKind, ControlResult, ControlStatus, Controller};
+pub use task::{FrameTask, TaskMask, TaskState};
+pub use track::{track, TrackLog, TrackSummary, MAX_TRACK_STEPS};
 pub use trajectory::{Path, Sample, TimeScaling, Trajectory};
