@@ -5,12 +5,12 @@ Poses are (4, 4) homogeneous matrices of a frame in the base frame (m). Jacobian
 J), "body" = the same twist in tip axes, "space" = the twist at the base origin in base axes.
 """
 
-from collections.abc import Sequence
-from typing import NoReturn, TypeAlias, TypedDict, final
+from collections.abc import Callable, Sequence
+from typing import Any, NoReturn, TypeAlias, TypedDict, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from typing_extensions import Unpack
+from typing_extensions import Self, Unpack, disjoint_base
 
 __version__: str
 # Every name the extension registers (PyO3 fills the runtime __all__ with them).
@@ -56,6 +56,11 @@ __all__ = [
     "_spatial_axis_angle",
     "Trajectory",
     "orientation_error",
+    "Controller",
+    "ControlResult",
+    "NullspaceTask",
+    "TrackResult",
+    "_track",
 ]
 
 _F64: TypeAlias = NDArray[np.float64]
@@ -512,3 +517,106 @@ def _statics_ellipsoid(jacobian: ArrayLike, force: bool = True) -> tuple[_F64, _
 def _spatial_map(name: str, x: ArrayLike, what: str) -> _F64: ...
 def _spatial_rodrigues(axis: Sequence[float], angle: float) -> _F64: ...
 def _spatial_axis_angle(r: ArrayLike) -> tuple[_F64, float]: ...
+
+@final
+class NullspaceTask:
+    """A secondary objective for the null space of a controller's task (its joint velocity ``z``
+    is projected through ``I - J^+ J``)."""
+
+    @staticmethod
+    def posture(q_rest: ArrayLike, gain: float = 1.0) -> NullspaceTask: ...
+    @staticmethod
+    def joint_limits(gain: float = 1.0) -> NullspaceTask: ...
+    @staticmethod
+    def manipulability(gain: float = 1.0) -> NullspaceTask: ...
+    @staticmethod
+    def avoid_point(
+        frame: str, obstacle: ArrayLike, point: ArrayLike | None = None, influence: float = 0.2, gain: float = 1.0
+    ) -> NullspaceTask: ...
+
+@final
+class ControlResult:
+    """The answer of one control step."""
+
+    @property
+    def q_dot(self) -> _F64:
+        """Joint rates (n,), rad/s or m/s."""
+    @property
+    def error(self) -> _F64:
+        """``[p_d - p; e_o]`` (6,), base axes."""
+    @property
+    def pose(self) -> _F64:
+        """The controlled frame's pose at q (4, 4)."""
+    @property
+    def position_error(self) -> float: ...
+    @property
+    def orientation_error(self) -> float: ...
+    @property
+    def sigma_min(self) -> float: ...
+    @property
+    def manipulability(self) -> float: ...
+    @property
+    def scale(self) -> float: ...
+    @property
+    def damping(self) -> float: ...
+    @property
+    def status(self) -> str:
+        """``"ok"``, ``"scaled"``, ``"infeasible"`` or ``"iteration_limit"``."""
+    @property
+    def active(self) -> list[tuple[str, int]]:
+        """Active constraints as (kind, joint or pair index)."""
+
+@disjoint_base
+class Controller:
+    """Base class of every controller: ``step`` and ``solve``."""
+
+    def __new__(
+        cls, law: str, robot: Model, frame: str | None = None, options: dict[str, Any] | None = None
+    ) -> Self: ...
+    @property
+    def robot(self) -> Model: ...
+    def step(
+        self, q: ArrayLike, target: ArrayLike, target_twist: ArrayLike | None = None, dt: float = 0.01
+    ) -> _F64: ...
+    def solve(
+        self, q: ArrayLike, target: ArrayLike, target_twist: ArrayLike | None = None, dt: float = 0.01
+    ) -> ControlResult: ...
+
+@final
+class TrackResult:
+    """Every step of a tracked path, as arrays (K steps, n joints)."""
+
+    @property
+    def t(self) -> _F64: ...
+    @property
+    def q(self) -> _F64: ...
+    @property
+    def q_dot(self) -> _F64: ...
+    @property
+    def pose(self) -> _F64: ...
+    @property
+    def desired(self) -> _F64: ...
+    @property
+    def position_error(self) -> _F64: ...
+    @property
+    def orientation_error(self) -> _F64: ...
+    @property
+    def sigma_min(self) -> _F64: ...
+    @property
+    def manipulability(self) -> _F64: ...
+    @property
+    def scale(self) -> _F64: ...
+    @property
+    def status(self) -> list[str]: ...
+    @property
+    def active(self) -> list[tuple[int, str, int]]: ...
+    def summary(self) -> dict[str, float]: ...
+    def __len__(self) -> int: ...
+
+def _track(
+    trajectory: Trajectory,
+    controller: Controller,
+    dt: float,
+    q0: ArrayLike,
+    progress: Callable[[int, int], None] | None = None,
+) -> TrackResult: ...

@@ -3,6 +3,7 @@
 
 mod analysis;
 mod constructors;
+mod control;
 mod convert;
 mod errors;
 mod ik;
@@ -12,6 +13,7 @@ mod model;
 mod orientation;
 mod spatial;
 mod statics;
+mod track;
 mod trajectory;
 
 use pyo3::prelude::*;
@@ -37,5 +39,6 @@ fn _diffik(m: &Bound<'_, PyModule>) -> PyResult<()> {
     spatial::register(m)?;
     m.add_class::<trajectory::PyTrajectory>()?;
     m.add_function(wrap_pyfunction!(orientation::orientation_error, m)?)?;
+    control::register(m)?;
     Ok(())
 }

@@ -49,6 +49,12 @@ fn timing(
     }
 }
 
+impl PyTrajectory {
+    pub(crate) fn inner(&self) -> &Trajectory {
+        &self.inner
+    }
+}
+
 #[pymethods]
 impl PyTrajectory {
     /// A straight line from pose `start` to pose `end` (both (4, 4), base frame), the

@@ -12,7 +12,9 @@
 //! - [`nullspace`]: secondary objectives projected through `I - J^+ J`.
 //! - [`result`]: [`ControlResult`] and the [`Controller`] trait.
 //! - [`track`](mod@track): a whole path, logged.
+//! - [`batch`]: many robots stepped at once on all cores.
 
+pub mod batch;
 pub mod controller;
 pub mod inverse;
 pub mod nullspace;
@@ -21,6 +23,7 @@ pub mod task;
 pub mod track;
 pub mod trajectory;
 
+pub use batch::step_batch;
 pub use controller::{CartesianController, ControlOptions, Law, DEFAULT_GAIN};
 pub use inverse::{Inverse, DEFAULT_DAMPING, DEFAULT_THRESHOLD};
 pub use nullspace::NullspaceTask;

@@ -1,0 +1,472 @@
+//! `diffik.control`: the controllers (one Python base class over every Rust
+//! controller), their options, the null-space objectives, and batched steps.
+
+use std::sync::Arc;
+
+use diffik::control::{
+    step_batch, CartesianController, ControlOptions, ControlResult, Controller, Inverse, Law, NullspaceTask, TaskMask,
+};
+use diffik::spatial::{OrientationErrorKind, SE3};
+use diffik::Model;
+use nalgebra::{Vector3, Vector6};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{f64_array, filled_array, shape_of, shape_str, slice, to_numpy};
+use crate::errors::{raise, IntoPyResult};
+use crate::model::{pose_from_numpy, pose_to_numpy, PyModel};
+
+/// A secondary objective for the null space of a controller's task.
+#[pyclass(name = "NullspaceTask", module = "diffik.control", frozen)]
+#[derive(Clone)]
+pub struct PyNullspaceTask {
+    kind: NullKind,
+}
+
+#[derive(Clone)]
+enum NullKind {
+    Posture(Vec<f64>, f64),
+    JointLimits(f64),
+    Manipulability(f64),
+    AvoidPoint { frame: String, point: Vector3<f64>, obstacle: Vector3<f64>, influence: f64, gain: f64 },
+}
+
+fn three(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vector3<f64>> {
+    let a = f64_array(obj, what)?;
+    match (shape_of(&a).as_slice(), slice(&a)?) {
+        ([3], &[x, y, z]) => Ok(Vector3::new(x, y, z)),
+        _ => Err(raise(obj.py(), "ShapeError", format!("expected {what} of shape (3,)"))),
+    }
+}
+
+#[pymethods]
+impl PyNullspaceTask {
+    /// `z = -gain (q - q_rest)`: return to a rest posture `q_rest` (n,).
+    #[staticmethod]
+    #[pyo3(signature = (q_rest, gain=1.0))]
+    fn posture(q_rest: &Bound<'_, PyAny>, gain: f64) -> PyResult<Self> {
+        Ok(Self { kind: NullKind::Posture(slice(&f64_array(q_rest, "q_rest")?)?.to_vec(), gain) })
+    }
+
+    /// Away from the joint limits (Liegeois' cost); joints without limits are left alone.
+    #[staticmethod]
+    #[pyo3(signature = (gain=1.0))]
+    fn joint_limits(gain: f64) -> Self {
+        Self { kind: NullKind::JointLimits(gain) }
+    }
+
+    /// Ascent of the manipulability of the task rows (analytic gradient).
+    #[staticmethod]
+    #[pyo3(signature = (gain=1.0))]
+    fn manipulability(gain: f64) -> Self {
+        Self { kind: NullKind::Manipulability(gain) }
+    }
+
+    /// Pushes `point` (3,), fixed on `frame` (its axes, m), away from `obstacle` (3,, base
+    /// frame, m) while closer than `influence` (m).
+    #[staticmethod]
+    #[pyo3(signature = (frame, obstacle, point=None, influence=0.2, gain=1.0))]
+    fn avoid_point(
+        frame: String,
+        obstacle: &Bound<'_, PyAny>,
+        point: Option<&Bound<'_, PyAny>>,
+        influence: f64,
+        gain: f64,
+    ) -> PyResult<Self> {
+        let point = match point {
+            Some(p) => three(p, "point")?,
+            None => Vector3::zeros(),
+        };
+        Ok(Self {
+            kind: NullKind::AvoidPoint { frame, point, obstacle: three(obstacle, "obstacle")?, influence, gain },
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        match &self.kind {
+            NullKind::Posture(_, g) => format!("NullspaceTask.posture(gain={g})"),
+            NullKind::JointLimits(g) => format!("NullspaceTask.joint_limits(gain={g})"),
+            NullKind::Manipulability(g) => format!("NullspaceTask.manipulability(gain={g})"),
+            NullKind::AvoidPoint { frame, influence, gain, .. } => {
+                format!("NullspaceTask.avoid_point('{frame}', influence={influence}, gain={gain})")
+            }
+        }
+    }
+}
+
+impl PyNullspaceTask {
+    fn resolve(&self, model: &Model) -> diffik::Result<NullspaceTask> {
+        Ok(match &self.kind {
+            NullKind::Posture(q, g) => NullspaceTask::Posture { q_rest: q.clone(), gain: *g },
+            NullKind::JointLimits(g) => NullspaceTask::JointLimits { gain: *g },
+            NullKind::Manipulability(g) => NullspaceTask::Manipulability { gain: *g },
+            NullKind::AvoidPoint { frame, point, obstacle, influence, gain } => NullspaceTask::AvoidPoint {
+                frame: model.frame_id(frame)?,
+                point: *point,
+                obstacle: *obstacle,
+                influence: *influence,
+                gain: *gain,
+            },
+        })
+    }
+}
+
+/// The options each law takes (the keyword names of the Python classes).
+const LAW_OPTIONS: [(&str, &[&str]); 3] = [
+    ("resolved_rate", &["inverse", "damping", "threshold", "joint_weights", "task", "velocity_limits", "nullspace"]),
+    (
+        "clik",
+        &["gain", "inverse", "damping", "threshold", "joint_weights", "task", "error", "velocity_limits", "nullspace"],
+    ),
+    ("transpose", &["gain", "alpha", "task", "error", "velocity_limits", "nullspace"]),
+];
+
+fn mask(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<TaskMask> {
+    if let Ok(name) = obj.extract::<String>() {
+        return TaskMask::parse(&name).py(py);
+    }
+    match obj.extract::<Vec<bool>>() {
+        Ok(v) if v.len() == 6 => TaskMask::new([v[0], v[1], v[2], v[3], v[4], v[5]]).py(py),
+        _ => Err(raise(
+            py,
+            "InvalidParameterError",
+            "task must be 'pose', 'position', 'orientation' or six booleans [x, y, z, rx, ry, rz]".into(),
+        )),
+    }
+}
+
+fn gain6(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 6]> {
+    if let Ok(g) = obj.extract::<f64>() {
+        return Ok([g; 6]);
+    }
+    let a = f64_array(obj, "gain")?;
+    match (shape_of(&a).as_slice(), slice(&a)?) {
+        ([6], &[a, b, c, d, e, f]) => Ok([a, b, c, d, e, f]),
+        _ => Err(raise(py, "ShapeError", "gain must be a number or of shape (6,) (1/s)".into())),
+    }
+}
+
+/// Builds the law and options from the keyword arguments given to a
+/// controller class; unknown names are refused with the valid ones listed.
+fn options(
+    py: Python<'_>,
+    model: &Model,
+    law_name: &str,
+    frame: Option<&str>,
+    kwargs: &Bound<'_, PyDict>,
+) -> PyResult<(Law, ControlOptions)> {
+    let allowed = LAW_OPTIONS.iter().find(|(l, _)| *l == law_name).map(|(_, o)| *o).unwrap_or(&[]);
+    for key in kwargs.keys() {
+        let key: String = key.extract()?;
+        if !allowed.contains(&key.as_str()) {
+            return Err(raise(
+                py,
+                "InvalidParameterError",
+                format!("unknown option '{key}' for this controller; valid options: {}", allowed.join(", ")),
+            ));
+        }
+    }
+    let get = |k: &str| kwargs.get_item(k).ok().flatten().filter(|v| !v.is_none());
+    let float = |k: &str| get(k).map(|v| v.extract::<f64>()).transpose();
+    let mut o = ControlOptions::default();
+    if let Some(f) = frame {
+        o.frame = Some(model.frame_id(f).py(py)?);
+    }
+    let n = model.nv();
+    let weights = get("joint_weights").map(|w| f64_array(&w, "joint_weights").and_then(|a| Ok(slice(&a)?.to_vec())));
+    let default_inverse = if law_name == "resolved_rate" { "pinv" } else { "dls" };
+    let inverse_name = get("inverse").map(|v| v.extract::<String>()).transpose()?;
+    o.inverse = Inverse::from_name(
+        inverse_name.as_deref().unwrap_or(default_inverse),
+        float("damping")?,
+        float("threshold")?,
+        weights.transpose()?,
+        n,
+    )
+    .py(py)?;
+    if let Some(t) = get("task") {
+        o.mask = mask(py, &t)?;
+    }
+    if let Some(g) = get("gain") {
+        o.gain = gain6(py, &g)?;
+    }
+    if let Some(e) = get("error") {
+        o.error = OrientationErrorKind::parse(&e.extract::<String>()?).py(py)?;
+    }
+    if let Some(v) = get("velocity_limits") {
+        let a = f64_array(&v, "velocity_limits")?;
+        o.velocity_limits = Some(slice(&a)?.to_vec());
+    }
+    if let Some(list) = get("nullspace") {
+        for item in list.try_iter()? {
+            let item = item?;
+            let task = item.cast::<PyNullspaceTask>().map_err(|_| {
+                raise(py, "InvalidParameterError", "nullspace must be a list of dk.control.NullspaceTask".into())
+            })?;
+            o.nullspace.push(task.get().resolve(model).py(py)?);
+        }
+    }
+    let law = match law_name {
+        "resolved_rate" => Law::ResolvedRate,
+        "clik" => Law::Clik,
+        _ => Law::Transpose { alpha: float("alpha")? },
+    };
+    Ok((law, o))
+}
+
+/// Every Rust controller behind the one Python base class.
+#[derive(Clone)]
+pub(crate) enum Inner {
+    Cartesian(CartesianController),
+}
+
+impl Inner {
+    pub(crate) fn get(&mut self) -> &mut dyn Controller {
+        match self {
+            Inner::Cartesian(c) => c,
+        }
+    }
+}
+
+/// Base class of the controllers: `step` and `solve` for any of them.
+#[pyclass(name = "Controller", module = "diffik.control", subclass)]
+pub struct PyController {
+    pub(crate) inner: Inner,
+    pub(crate) robot: Py<PyModel>,
+}
+
+/// The result of one `solve`.
+#[pyclass(name = "ControlResult", module = "diffik.control", frozen)]
+pub struct PyControlResult {
+    inner: ControlResult,
+}
+
+#[pymethods]
+impl PyControlResult {
+    /// Joint rates (n,), rad/s or m/s.
+    #[getter]
+    fn q_dot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_numpy(py, &[self.inner.q_dot.len()], self.inner.q_dot.as_slice().to_vec())
+    }
+    /// `[p_d - p; e_o]` (6,) in base axes: m, and rad for axis-angle.
+    #[getter]
+    fn error<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_numpy(py, &[6], self.inner.error.as_slice().to_vec())
+    }
+    /// The frame's pose at q (4, 4).
+    #[getter]
+    fn pose<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        pose_to_numpy(py, &self.inner.pose)
+    }
+    /// `|p_d - p|`, m.
+    #[getter]
+    fn position_error(&self) -> f64 {
+        self.inner.position_error()
+    }
+    /// `|e_o|`, rad for axis-angle.
+    #[getter]
+    fn orientation_error(&self) -> f64 {
+        self.inner.orientation_error()
+    }
+    /// Smallest singular value of the task rows (0 when rank-deficient).
+    #[getter]
+    fn sigma_min(&self) -> f64 {
+        self.inner.sigma_min
+    }
+    /// `sqrt(det(J J^T))` of the task rows.
+    #[getter]
+    fn manipulability(&self) -> f64 {
+        self.inner.manipulability
+    }
+    /// Uniform factor in (0, 1] applied to meet the velocity limits.
+    #[getter]
+    fn scale(&self) -> f64 {
+        self.inner.scale
+    }
+    /// Damping used by the inverse (0 when undamped).
+    #[getter]
+    fn damping(&self) -> f64 {
+        self.inner.damping
+    }
+    /// "ok", "scaled", "infeasible" or "iteration_limit".
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.inner.status.name()
+    }
+    /// Active constraints as (kind, joint or pair index) pairs (QP controllers).
+    #[getter]
+    fn active(&self) -> Vec<(&'static str, usize)> {
+        self.inner.active.iter().map(|a| (a.kind.name(), a.index)).collect()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "ControlResult(status='{}', position_error={:.3e} m, orientation_error={:.3e}, sigma_min={:.4}, scale={:.4})",
+            self.inner.status.name(),
+            self.inner.position_error(),
+            self.inner.orientation_error(),
+            self.inner.sigma_min,
+            self.inner.scale
+        )
+    }
+}
+
+fn twist(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vector6<f64>> {
+    match obj {
+        None => Ok(Vector6::zeros()),
+        Some(o) if o.is_none() => Ok(Vector6::zeros()),
+        Some(o) => {
+            let a = f64_array(o, "target_twist")?;
+            if shape_of(&a) != [6] {
+                return Err(raise(py, "ShapeError", "expected target_twist of shape (6,): [v; w] in base axes".into()));
+            }
+            Ok(Vector6::from_column_slice(slice(&a)?))
+        }
+    }
+}
+
+#[pymethods]
+impl PyController {
+    #[new]
+    #[pyo3(signature = (law, robot, frame=None, options=None))]
+    fn new(
+        py: Python<'_>,
+        law: &str,
+        robot: Py<PyModel>,
+        frame: Option<String>,
+        options: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let model: Arc<Model> = robot.borrow(py).inner.clone();
+        let empty = PyDict::new(py);
+        let kwargs = options.unwrap_or(&empty);
+        let inner = match law {
+            "resolved_rate" | "clik" | "transpose" => {
+                let (law, o) = self::options(py, &model, law, frame.as_deref(), kwargs)?;
+                Inner::Cartesian(CartesianController::new(model, law, o).py(py)?)
+            }
+            _ => {
+                return Err(raise(
+                    py,
+                    "InvalidParameterError",
+                    format!("unknown controller law '{law}'; valid: resolved_rate, clik, transpose"),
+                ))
+            }
+        };
+        Ok(Self { inner, robot })
+    }
+
+    /// The robot this controller drives.
+    #[getter]
+    fn robot(&self, py: Python<'_>) -> Py<PyModel> {
+        self.robot.clone_ref(py)
+    }
+
+    /// Joint rates for `q` (n,) toward `target` (4, 4) moving with `target_twist` (6,):
+    /// shape (n,). With `q` of shape (N, n) and `target` (4, 4) or (N, 4, 4), and
+    /// `target_twist` (N, 6), steps N robots at once on all cores: shape (N, n).
+    #[pyo3(signature = (q, target, target_twist=None, dt=0.01))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        target: &Bound<'py, PyAny>,
+        target_twist: Option<&Bound<'py, PyAny>>,
+        dt: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let qa = f64_array(q, "q")?;
+        let shape = shape_of(&qa);
+        let n = self.inner.get().model().nv();
+        match shape.as_slice() {
+            [m] if *m == n => {
+                let pose = pose_from_numpy(target, "target")?;
+                let tw = twist(py, target_twist)?;
+                let c = self.inner.get();
+                c.set_target(pose, tw);
+                let q_dot = c.step(slice(&qa)?, dt).py(py)?;
+                to_numpy(py, &[n], q_dot.as_slice().to_vec())
+            }
+            [rows, m] if *m == n => self.step_many(py, slice(&qa)?, *rows, target, target_twist, dt),
+            _ => Err(raise(
+                py,
+                "ShapeError",
+                format!("expected q of shape ({n},) or (N, {n}), got shape {}", shape_str(&shape)),
+            )),
+        }
+    }
+
+    /// The full result of one step: rates, error, sigma_min, scale, status, active constraints.
+    #[pyo3(signature = (q, target, target_twist=None, dt=0.01))]
+    fn solve(
+        &mut self,
+        py: Python<'_>,
+        q: &Bound<'_, PyAny>,
+        target: &Bound<'_, PyAny>,
+        target_twist: Option<&Bound<'_, PyAny>>,
+        dt: f64,
+    ) -> PyResult<PyControlResult> {
+        let qa = f64_array(q, "q")?;
+        let n = self.inner.get().model().nv();
+        if shape_of(&qa) != [n] {
+            return Err(raise(py, "ShapeError", format!("expected q of shape ({n},); batches go to step()")));
+        }
+        let pose = pose_from_numpy(target, "target")?;
+        let tw = twist(py, target_twist)?;
+        let c = self.inner.get();
+        c.set_target(pose, tw);
+        let r = c.solve(slice(&qa)?, dt).py(py)?;
+        Ok(PyControlResult { inner: r.clone() })
+    }
+}
+
+impl PyController {
+    fn step_many<'py>(
+        &mut self,
+        py: Python<'py>,
+        qs: &[f64],
+        rows: usize,
+        target: &Bound<'py, PyAny>,
+        target_twist: Option<&Bound<'py, PyAny>>,
+        dt: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let ta = f64_array(target, "target")?;
+        let tshape = shape_of(&ta);
+        let poses: Vec<SE3> = match tshape.as_slice() {
+            [4, 4] => vec![pose_from_numpy(target, "target")?],
+            [k, 4, 4] if *k == rows => {
+                let v = slice(&ta)?;
+                (0..rows)
+                    .map(|i| diffik::spatial::pose_from_row_major(&v[16 * i..16 * i + 16], "target").py(py))
+                    .collect::<PyResult<_>>()?
+            }
+            _ => {
+                return Err(raise(
+                    py,
+                    "ShapeError",
+                    format!("expected target of shape (4, 4) or ({rows}, 4, 4), got {}", shape_str(&tshape)),
+                ))
+            }
+        };
+        let twists: Vec<f64> = match target_twist {
+            Some(t) if !t.is_none() => {
+                let a = f64_array(t, "target_twist")?;
+                if shape_of(&a) != [rows, 6] {
+                    return Err(raise(py, "ShapeError", format!("expected target_twist of shape ({rows}, 6)")));
+                }
+                slice(&a)?.to_vec()
+            }
+            _ => Vec::new(),
+        };
+        let n = self.inner.get().model().nv();
+        let inner = &self.inner;
+        filled_array(py, &[rows, n], |out| match inner {
+            Inner::Cartesian(c) => step_batch(c, qs, &poses, &twists, dt, out),
+        })?
+        .py(py)
+    }
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyController>()?;
+    m.add_class::<PyControlResult>()?;
+    m.add_class::<PyNullspaceTask>()?;
+    crate::track::register(m)
+}

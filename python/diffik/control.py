@@ -1,0 +1,200 @@
+"""Cartesian control: the lecture notes' loop ``desired pose -> error -> J# -> joint rates -> integrate``.
+
+Every controller is built once and stepped many times (nothing is allocated per step in Rust):
+
+- ``ResolvedRate(robot)``: ``q_dot = J# x_dot_d``, open loop; its Euler-integrated pose drifts.
+- ``CLIK(robot)``: ``q_dot = J# (x_dot_d + K e)``, ``e = [p_d - p; e_o]``: the error decays as ``exp(-K t)``.
+- ``JacobianTranspose(robot)``: ``q_dot = alpha J^T (x_dot_d + K e)``, no inverse at all.
+
+``step(q, target, target_twist=None, dt=0.01)`` returns the rates (n,) (or (N, n) for N robots at
+once); ``solve(...)`` the full ``ControlResult``. ``track(robot, trajectory, controller, dt, q0)`` runs a
+whole path. Units are SI; twists are ``[v; w]`` in base axes; poses (4, 4) in the base frame.
+
+Options (keywords; each class takes those its law uses and refuses the others by name):
+
+==================  =========================================================================
+``gain``            ``K`` (1/s), a number or (6,); default 10. Keep ``K dt`` well below 1.
+``inverse``         ``"pinv"`` (default of ResolvedRate), ``"dls"`` (default), ``"adaptive"``,
+                    ``"selective"``, ``"weighted"``
+``damping``         DLS ``lambda`` (default 0.05), or the largest damping of ``"adaptive"``
+``threshold``       ``sigma_min`` below which ``"adaptive"`` damps (default 0.05)
+``joint_weights``   (n,) weights of ``"weighted"``: heavier joints move less
+``alpha``           fixed step of the transpose law; default: the best step along ``J^T v``
+``task``            ``"pose"`` (default), ``"position"``, ``"orientation"``, or six booleans
+``error``           orientation error: ``"axis_angle"`` (default), ``"quaternion"``, ``"zyz"``, ``"rpy"``
+``velocity_limits`` (n,) joint speed limits; default the model's. Rates above them are scaled down
+                    uniformly, so the tip keeps its direction (``ControlResult.scale``).
+``nullspace``       list of ``NullspaceTask``: secondary objectives through ``I - J^+ J``
+==================  =========================================================================
+
+>>> import numpy as np, diffik as dk
+>>> robot = dk.robots.panda()
+>>> ctrl = dk.control.CLIK(robot, gain=5.0)
+>>> q = robot.neutral()
+>>> target = robot.fk(q)
+>>> target[0, 3] += 0.01                       # 1 cm ahead
+>>> q_dot = ctrl.step(q, target, dt=0.01)
+>>> q_dot.shape
+(7,)
+>>> bool(np.allclose(robot.jacobian(q)[:3] @ q_dot, [0.05, 0, 0], atol=1e-3))   # K e = 5 * 0.01 m
+True
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from . import _diffik
+from ._diffik import Controller, ControlResult, NullspaceTask, TrackResult
+
+__all__ = [
+    "CLIK",
+    "ControlResult",
+    "Controller",
+    "JacobianTranspose",
+    "NullspaceTask",
+    "ResolvedRate",
+    "TrackResult",
+    "track",
+]
+
+
+def _given(**options: Any) -> dict[str, Any]:
+    """The options the caller set (None means: the default)."""
+    return {k: v for k, v in options.items() if v is not None}
+
+
+class ResolvedRate(Controller):
+    """Open-loop resolved-rate control ``q_dot = J# x_dot_d`` of ``frame`` (default: the tip).
+
+    Integrated with Euler steps, the pose drifts from the path (the notes' reason for CLIK).
+    """
+
+    def __new__(
+        cls,
+        robot: _diffik.Model,
+        frame: str | None = None,
+        *,
+        inverse: str | None = None,
+        damping: float | None = None,
+        threshold: float | None = None,
+        joint_weights: ArrayLike | None = None,
+        task: Any = None,
+        velocity_limits: ArrayLike | None = None,
+        nullspace: list[NullspaceTask] | None = None,
+    ) -> ResolvedRate:
+        options = _given(
+            inverse=inverse,
+            damping=damping,
+            threshold=threshold,
+            joint_weights=joint_weights,
+            task=task,
+            velocity_limits=velocity_limits,
+            nullspace=nullspace,
+        )
+        return super().__new__(cls, "resolved_rate", robot, frame, options)
+
+
+class CLIK(Controller):
+    """Closed-loop inverse kinematics ``q_dot = J# (x_dot_d + K e)`` of ``frame`` (default: the tip)."""
+
+    def __new__(
+        cls,
+        robot: _diffik.Model,
+        frame: str | None = None,
+        *,
+        gain: float | ArrayLike | None = None,
+        inverse: str | None = None,
+        damping: float | None = None,
+        threshold: float | None = None,
+        joint_weights: ArrayLike | None = None,
+        task: Any = None,
+        error: str | None = None,
+        velocity_limits: ArrayLike | None = None,
+        nullspace: list[NullspaceTask] | None = None,
+    ) -> CLIK:
+        options = _given(
+            gain=gain,
+            inverse=inverse,
+            damping=damping,
+            threshold=threshold,
+            joint_weights=joint_weights,
+            task=task,
+            error=error,
+            velocity_limits=velocity_limits,
+            nullspace=nullspace,
+        )
+        return super().__new__(cls, "clik", robot, frame, options)
+
+
+class JacobianTranspose(Controller):
+    """Jacobian-transpose control ``q_dot = alpha J^T (x_dot_d + K e)`` of ``frame``.
+
+    With ``alpha=None`` each step takes ``alpha = (v . J J^T v) / |J J^T v|^2``: the rate along ``J^T v``
+    whose tip velocity is closest to ``v``. At a fixed target ``d/dt |e|^2 / 2 = -alpha |J^T K e|^2 <= 0``
+    for a scalar gain, so the error never grows; the tip path is curved, not the straight line of
+    the pseudo-inverse.
+    """
+
+    def __new__(
+        cls,
+        robot: _diffik.Model,
+        frame: str | None = None,
+        *,
+        gain: float | ArrayLike | None = None,
+        alpha: float | None = None,
+        task: Any = None,
+        error: str | None = None,
+        velocity_limits: ArrayLike | None = None,
+        nullspace: list[NullspaceTask] | None = None,
+    ) -> JacobianTranspose:
+        options = _given(
+            gain=gain, alpha=alpha, task=task, error=error, velocity_limits=velocity_limits, nullspace=nullspace
+        )
+        return super().__new__(cls, "transpose", robot, frame, options)
+
+
+def track(
+    robot: _diffik.Model,
+    trajectory: _diffik.Trajectory,
+    controller: Controller,
+    dt: float,
+    q0: ArrayLike,
+    progress: bool = False,
+) -> TrackResult:
+    """Runs ``controller`` along ``trajectory`` from ``q0`` (n,) with period ``dt`` (s).
+
+    At each ``t_k = k dt`` up to the trajectory's duration the target is the trajectory's pose and
+    twist at ``t_k``; the rates are computed at ``q_k`` and ``q_{k+1} = q_k + dt q_dot_k``. Returns a
+    ``TrackResult`` (arrays ``t``, ``q``, ``q_dot``, ``pose``, ``desired``, ``position_error``, ...,
+    and ``summary()``). ``progress=True`` shows a bar (tqdm, if installed). Ctrl-C stops the run.
+    """
+    if controller.robot.name != robot.name or controller.robot.nq != robot.nq:
+        raise _diffik_error("the controller was built for another robot; build it with this one")
+    bar = None
+    callback = None
+    if progress:
+        try:
+            from tqdm import tqdm  # type: ignore[import-untyped]
+        except ImportError:  # pragma: no cover - optional
+            tqdm = None
+        if tqdm is not None:
+            bar = tqdm(total=int(trajectory.duration / dt) + 1, unit="step", leave=False)
+
+            def callback(done: int, total: int) -> None:
+                bar.update(done - bar.n)
+
+    try:
+        return _diffik._track(trajectory, controller, float(dt), np.asarray(q0, dtype=float), callback)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _diffik_error(message: str) -> Exception:
+    from ._errors import InvalidParameterError
+
+    return InvalidParameterError(message)
