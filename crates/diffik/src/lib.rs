@@ -34,6 +34,8 @@ pub mod statics;
 
 pub use analysis::{Report, SingularityKind};
 pub use data::Data;
+/// The dense quadratic-program solver; see [`qp::QpWorkspace`].
+pub use dense::qp;
 pub use error::{Error, Result};
 pub use jacobian::Reference;
 /// The [`linalg`] operations on row-major batches; see [`linalg::batch`].

@@ -13,6 +13,7 @@
 //!   well-conditioned matrix through its Gram matrix) with its one
 //!   acceptance test.
 //! - [`scale`]: exact power-of-two scaling.
+//! - [`qp`]: the dense dual active-set QP solver (box, general and equality rows; an elastic mode).
 //!
 //! Everything here works in caller-given buffers; nothing allocates except
 //! the explicitly named `*_alloc` helpers.
@@ -21,6 +22,7 @@ pub(crate) mod cholesky;
 pub(crate) mod eigen;
 pub(crate) mod gram;
 pub(crate) mod lu;
+pub mod qp;
 pub(crate) mod scale;
 pub(crate) mod svd;
 #[cfg(test)]
