@@ -10,12 +10,12 @@
 //! *A numerically stable dual method for solving strictly convex quadratic
 //! programs*, Math. Programming 27, 1983).
 //!
-//! Constraint ids: general rows `0..m`, lower bounds `m..m + n`, upper bounds
-//! `m + n..m + 2n`, equality rows `m + 2n..m + 2n + p`. A fixed variable
-//! (`lower == upper`) enters once, as an equality under its lower-bound id.
+//! A fixed variable (`lower == upper`) enters once, as an equality under its
+//! lower-bound id (ids in [`super::view`]).
 
 use nalgebra::DMatrix;
 
+use super::view::{Con, View};
 use super::QpStatus;
 use crate::dense::cholesky::cholesky_solve;
 
@@ -38,207 +38,6 @@ const DEP_TOL: f64 = 1e-10;
 const R_TOL: f64 = 1e-12;
 /// Refinement passes on the final active set.
 const POLISH_PASSES: usize = 2;
-
-/// One constraint, decoded from its id.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) enum Con {
-    Row(usize),
-    Lower(usize),
-    Upper(usize),
-    Eq(usize),
-}
-
-/// The validated problem, borrowed: column-major slices, sizes checked by
-/// the caller (`h`: `n x n`, `c`: `m x n`, `e`: `p x n`).
-pub(super) struct View<'a> {
-    pub n: usize,
-    pub m: usize,
-    pub p: usize,
-    pub h: &'a [f64],
-    pub g: &'a [f64],
-    pub lower: &'a [f64],
-    pub upper: &'a [f64],
-    pub c: &'a [f64],
-    pub d: &'a [f64],
-    pub e: &'a [f64],
-    pub f: &'a [f64],
-    /// Elastic mode: `2 rho`, the curvature of every slack (slack `i` is
-    /// variable `n + i`, soft row `i` reads `c_i x - s_i <= d_i`).
-    pub slack_curvature: Option<f64>,
-}
-
-impl View<'_> {
-    pub(super) fn dim(&self) -> usize {
-        self.n + if self.slack_curvature.is_some() { self.m } else { 0 }
-    }
-
-    pub(super) fn decode(&self, id: usize) -> Con {
-        decode(id, self.m, self.n)
-    }
-
-    /// Entry `(i, k)` of `C`.
-    fn c_at(&self, i: usize, k: usize) -> f64 {
-        self.c[k * self.m + i]
-    }
-
-    fn e_at(&self, i: usize, k: usize) -> f64 {
-        self.e[k * self.p + i]
-    }
-
-    /// `(n^T y - b, |n|^T |y| + |b|)`: the constraint's value (negative when
-    /// violated) and the scale of its rounding error.
-    pub(super) fn value(&self, con: Con, y: &[f64]) -> (f64, f64) {
-        match con {
-            Con::Row(i) => {
-                let (mut s, mut a) = (self.d[i], self.d[i].abs());
-                for (k, &yk) in y.iter().take(self.n).enumerate() {
-                    let cik = self.c_at(i, k);
-                    s -= cik * yk;
-                    a += (cik * yk).abs();
-                }
-                if self.slack_curvature.is_some() {
-                    let si = y[self.n + i];
-                    s += si;
-                    a += si.abs();
-                }
-                (s, a)
-            }
-            Con::Lower(j) => (y[j] - self.lower[j], y[j].abs() + self.lower[j].abs()),
-            Con::Upper(j) => (self.upper[j] - y[j], y[j].abs() + self.upper[j].abs()),
-            Con::Eq(k) => {
-                let (mut s, mut a) = (-self.f[k], self.f[k].abs());
-                for (i, &yi) in y.iter().take(self.n).enumerate() {
-                    let eki = self.e_at(k, i);
-                    s += eki * yi;
-                    a += (eki * yi).abs();
-                }
-                (s, a)
-            }
-        }
-    }
-
-    /// `n^T v`.
-    fn dot_normal(&self, con: Con, v: &[f64]) -> f64 {
-        match con {
-            Con::Row(i) => {
-                let mut s: f64 = v.iter().take(self.n).enumerate().map(|(k, vk)| -self.c_at(i, k) * vk).sum();
-                if self.slack_curvature.is_some() {
-                    s += v[self.n + i];
-                }
-                s
-            }
-            Con::Lower(j) => v[j],
-            Con::Upper(j) => -v[j],
-            Con::Eq(k) => v.iter().take(self.n).enumerate().map(|(i, vi)| self.e_at(k, i) * vi).sum(),
-        }
-    }
-
-    /// `out += alpha n`.
-    fn add_normal(&self, con: Con, alpha: f64, out: &mut [f64]) {
-        match con {
-            Con::Row(i) => {
-                for (k, o) in out.iter_mut().take(self.n).enumerate() {
-                    *o -= alpha * self.c_at(i, k);
-                }
-                if self.slack_curvature.is_some() {
-                    out[self.n + i] += alpha;
-                }
-            }
-            Con::Lower(j) => out[j] += alpha,
-            Con::Upper(j) => out[j] -= alpha,
-            Con::Eq(k) => {
-                for (i, o) in out.iter_mut().take(self.n).enumerate() {
-                    *o += alpha * self.e_at(k, i);
-                }
-            }
-        }
-    }
-
-    /// `d = J^T n` for the `nn x nn` column-major `j`; `nx` is `n`-vector
-    /// scratch for the dense part of a row's normal.
-    fn j_transpose_normal(&self, con: Con, j: &[f64], nn: usize, nx: &mut [f64], d: &mut [f64]) {
-        let n = self.n;
-        let cols = j.chunks_exact(nn).zip(d.iter_mut());
-        match con {
-            Con::Lower(v) => cols.for_each(|(col, dk)| *dk = col[v]),
-            Con::Upper(v) => cols.for_each(|(col, dk)| *dk = -col[v]),
-            Con::Row(i) => {
-                for (k, x) in nx.iter_mut().enumerate() {
-                    *x = -self.c_at(i, k);
-                }
-                let slack = self.slack_curvature.map(|_| n + i);
-                for (col, dk) in cols {
-                    let mut s: f64 = col.iter().zip(nx.iter()).map(|(a, b)| a * b).sum();
-                    if let Some(si) = slack {
-                        s += col[si];
-                    }
-                    *dk = s;
-                }
-            }
-            Con::Eq(k) => {
-                for (i, x) in nx.iter_mut().enumerate() {
-                    *x = self.e_at(k, i);
-                }
-                for (col, dk) in cols {
-                    *dk = col.iter().zip(nx.iter()).map(|(a, b)| a * b).sum();
-                }
-            }
-        }
-    }
-
-    /// `out = G y + a`: `H` read from its lower triangle, plus the slacks'
-    /// curvature.
-    fn gradient(&self, y: &[f64], out: &mut [f64]) {
-        let n = self.n;
-        if n == 0 {
-            return;
-        }
-        out[..n].copy_from_slice(self.g);
-        for (jc, col) in self.h.chunks_exact(n).enumerate() {
-            let yj = y[jc];
-            out[jc] += col[jc] * yj;
-            for i in jc + 1..n {
-                out[i] += col[i] * yj;
-                out[jc] += col[i] * y[i];
-            }
-        }
-        if let Some(w) = self.slack_curvature {
-            for (o, s) in out[n..].iter_mut().zip(&y[n..]) {
-                *o = w * s;
-            }
-        }
-    }
-
-    /// `1/2 x^T H x + g^T x` (lower triangle of `H`).
-    pub(super) fn objective(&self, x: &[f64]) -> f64 {
-        let n = self.n;
-        let mut f = 0.0;
-        if n == 0 {
-            return f;
-        }
-        for (jc, col) in self.h.chunks_exact(n).enumerate() {
-            let xj = x[jc];
-            let mut s = 0.5 * col[jc] * xj;
-            for i in jc + 1..n {
-                s += col[i] * x[i];
-            }
-            f += xj * (s + self.g[jc]);
-        }
-        f
-    }
-}
-
-pub(super) fn decode(id: usize, m: usize, n: usize) -> Con {
-    if id < m {
-        Con::Row(id)
-    } else if id < m + n {
-        Con::Lower(id - m)
-    } else if id < m + 2 * n {
-        Con::Upper(id - m - n)
-    } else {
-        Con::Eq(id - m - 2 * n)
-    }
-}
 
 /// What the final checks found.
 enum Finish {
@@ -347,7 +146,7 @@ impl Engine {
         let y = &mut self.y[..nn];
         y.fill(0.0);
         for (yi, gi) in y.iter_mut().zip(v.g) {
-            *yi = -gi;
+            *yi = -gi * v.h_scale;
         }
         cholesky_solve(l, &mut y[..n]);
         for (i, rn) in self.row_norm[..v.m].iter_mut().enumerate() {
@@ -437,8 +236,14 @@ impl Engine {
             }
             self.r[i] = s / self.rm[i * nn + i];
         }
-        let all: f64 = d.iter().map(|x| x * x).sum();
-        let tail: f64 = d[q..].iter().map(|x| x * x).sum();
+        // sums of squares relative to the largest entry: no overflow or underflow
+        let dmax = d.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
+        if dmax == 0.0 {
+            return true;
+        }
+        let inv = 1.0 / dmax;
+        let all: f64 = d.iter().map(|x| (x * inv).powi(2)).sum();
+        let tail: f64 = d[q..].iter().map(|x| (x * inv).powi(2)).sum();
         tail <= DEP_TOL * DEP_TOL * all
     }
 
@@ -599,9 +404,10 @@ impl Engine {
         cabs.fill(0.0);
         if m > 0 {
             for (col, &xk) in v.c.chunks_exact(m).zip(y) {
-                for ((a, b), c) in cx.iter_mut().zip(cabs.iter_mut()).zip(col) {
-                    *a += c * xk;
-                    *b += (c * xk).abs();
+                for (((a, b), c), sc) in cx.iter_mut().zip(cabs.iter_mut()).zip(col).zip(v.row_scale) {
+                    let t = c * sc * xk;
+                    *a += t;
+                    *b += t.abs();
                 }
             }
         }
@@ -611,9 +417,10 @@ impl Engine {
             if self.in_active[i] {
                 continue;
             }
-            let s = if v.slack_curvature.is_some() { y[n + i] } else { 0.0 };
-            let viol = cx[i] - s - v.d[i];
-            if viol > SCAN_TOL * (cabs[i] + s.abs() + v.d[i].abs()) {
+            let s = if v.slack_curvature.is_some() { y[n + i] * v.row_scale[i] } else { 0.0 };
+            let di = v.d_at(i);
+            let viol = cx[i] - s - di;
+            if viol > SCAN_TOL * (cabs[i] + s.abs() + di.abs()) {
                 let score = viol / self.row_norm[i].max(f64::MIN_POSITIVE);
                 if score > best_score {
                     best_score = score;
@@ -776,7 +583,7 @@ impl Engine {
         for (a, col_a) in jm.chunks_exact(nn).enumerate() {
             v.gradient(col_a, &mut gj);
             for (gi, g0) in gj.iter_mut().zip(v.g) {
-                *gi -= g0;
+                *gi -= g0 * v.h_scale;
             }
             for (b, col_b) in jm.chunks_exact(nn).enumerate() {
                 let e: f64 = col_b.iter().zip(&gj).map(|(x, y)| x * y).sum();

@@ -18,6 +18,26 @@
 //! rather than the `O(n^2)` of a general row. Each iteration costs
 //! `O(n^2 + m n)`; everything lives in a [`QpWorkspace`] made once.
 //!
+//! ```
+//! use diffik::qp::{QpProblem, QpStatus, QpWorkspace, Side};
+//! use nalgebra::{DMatrix, DVector};
+//! // minimise |x - (2, 1)|^2 / 2 subject to x_0 <= 1 and x_0 + x_1 <= 1.5
+//! let (h, g) = (DMatrix::identity(2, 2), DVector::from_vec(vec![-2.0, -1.0]));
+//! let c = DMatrix::from_row_slice(1, 2, &[1.0, 1.0]);
+//! let (lower, upper) = ([f64::NEG_INFINITY; 2], [1.0, f64::INFINITY]);
+//! let problem = QpProblem { h: &h, g: &g, lower: &lower, upper: &upper, c: &c, d: &[1.5], e: None };
+//! let mut ws = QpWorkspace::new(2, 1, 0); // n, max_rows, max_eq
+//! let mut x = DVector::zeros(2);
+//! let solution = ws.solve(&problem, &mut x)?;
+//! assert_eq!(solution.status, QpStatus::Solved);
+//! assert_eq!(x[0], 1.0); // an active bound holds exactly
+//! assert!((x[1] - 0.5).abs() <= 1e-15);
+//! let (j, side, lambda) = ws.active_bounds().next().unwrap();
+//! assert_eq!((j, side), (0, Side::Upper));
+//! assert!((lambda - 0.5).abs() <= 1e-15);
+//! # Ok::<(), diffik::Error>(())
+//! ```
+//!
 //! # Accuracy
 //!
 //! On return with [`QpStatus::Solved`]:
@@ -55,12 +75,15 @@
 //! `H x + g + A^T lambda + E^T mu = 0`.
 
 mod engine;
+mod view;
 
 use nalgebra::{DMatrix, DVector};
 
 use crate::dense::cholesky::cholesky_in_place;
+use crate::dense::scale::pow2_near;
 use crate::error::{check_finite, readable, Error, Result};
-use engine::{decode, Con, Engine, View};
+use engine::Engine;
+use view::{decode, Con, View};
 
 /// The relative bound of every general and equality row on return with
 /// [`QpStatus::Solved`] (see the [module](self) documentation).
@@ -145,15 +168,47 @@ pub struct QpWorkspace {
     max_eq: usize,
     l: DMatrix<f64>,
     engine: Engine,
+    scales: Scales,
     /// `m` of the last solve, to decode the active set.
     last_m: usize,
+}
+
+/// Exact power-of-two scales of the last solve: each row of `C` with its
+/// `d_i` and each row of `E` with its `f_k` brought near unit size, and the
+/// objective near unit curvature, so that no sum of squares in the
+/// iteration overflows or underflows. The multipliers are reported unscaled.
+#[derive(Debug, Clone)]
+struct Scales {
+    row: Vec<f64>,
+    eq: Vec<f64>,
+    h: f64,
+}
+
+impl Scales {
+    fn compute(&mut self, p: &QpProblem, m: usize, pe: usize) {
+        // 2^-900 |d_i| keeps the scaled right-hand side finite for a row of tiny entries
+        let tiny = 2f64.powi(-900);
+        for (i, sc) in self.row[..m].iter_mut().enumerate() {
+            let amax = p.c.row(i).iter().fold(tiny * p.d[i].abs(), |a, b| a.max(b.abs()));
+            *sc = 1.0 / pow2_near(amax);
+        }
+        if let Some((e, f)) = p.e {
+            for (k, sc) in self.eq[..pe].iter_mut().enumerate() {
+                let amax = e.row(k).iter().fold(tiny * f[k].abs(), |a, b| a.max(b.abs()));
+                *sc = 1.0 / pow2_near(amax);
+            }
+        }
+        let hmax = p.h.diagonal().iter().fold(0.0_f64, |a, b| a.max(*b));
+        self.h = 1.0 / pow2_near(hmax);
+    }
 }
 
 impl QpWorkspace {
     /// A workspace for `n` variables, at most `max_rows` rows of `C` and at
     /// most `max_eq` rows of `E`.
     pub fn new(n: usize, max_rows: usize, max_eq: usize) -> Self {
-        QpWorkspace { n, max_eq, l: DMatrix::zeros(n, n), engine: Engine::new(n, max_rows), last_m: 0 }
+        let scales = Scales { row: vec![1.0; max_rows], eq: vec![1.0; max_eq], h: 1.0 };
+        QpWorkspace { n, max_eq, l: DMatrix::zeros(n, n), engine: Engine::new(n, max_rows), scales, last_m: 0 }
     }
 
     /// Number of variables.
@@ -194,27 +249,29 @@ impl QpWorkspace {
                 format!("the penalty of the slacks must be positive and finite, got {}", readable(rho)),
             ));
         }
-        self.run(p, Some(2.0 * rho), x, None)
+        self.run(p, Some(rho), x, None)
     }
 
     /// The active box bounds after the last solve: `(variable, side,
     /// multiplier >= 0)`. A fixed variable (`lower == upper`) is reported on
     /// the side its multiplier's sign selects.
     pub fn active_bounds(&self) -> impl Iterator<Item = (usize, Side, f64)> + '_ {
-        let (m, n, q_eq) = (self.last_m, self.n, self.engine.q_eq);
-        self.active().filter_map(move |(pos, id, u)| match decode(id, m, n) {
-            Con::Lower(j) if pos < q_eq => Some(if u >= 0.0 { (j, Side::Lower, u) } else { (j, Side::Upper, -u) }),
-            Con::Lower(j) => Some((j, Side::Lower, u.max(0.0))),
-            Con::Upper(j) => Some((j, Side::Upper, u.max(0.0))),
-            _ => None,
+        let (m, n, q_eq, hs) = (self.last_m, self.n, self.engine.q_eq, self.scales.h);
+        self.active().map(move |(pos, id, u)| (pos, id, u / hs)).filter_map(move |(pos, id, u)| {
+            match decode(id, m, n) {
+                Con::Lower(j) if pos < q_eq => Some(if u >= 0.0 { (j, Side::Lower, u) } else { (j, Side::Upper, -u) }),
+                Con::Lower(j) => Some((j, Side::Lower, u.max(0.0))),
+                Con::Upper(j) => Some((j, Side::Upper, u.max(0.0))),
+                _ => None,
+            }
         })
     }
 
     /// The active rows of `C` after the last solve: `(row, multiplier >= 0)`.
     pub fn active_rows(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let (m, n) = (self.last_m, self.n);
+        let (m, n, sc) = (self.last_m, self.n, &self.scales);
         self.active().filter_map(move |(_, id, u)| match decode(id, m, n) {
-            Con::Row(i) => Some((i, u.max(0.0))),
+            Con::Row(i) => Some((i, (u * sc.row[i] / sc.h).max(0.0))),
             _ => None,
         })
     }
@@ -223,9 +280,9 @@ impl QpWorkspace {
     /// multipliers `mu` (any sign). A row left out was dependent on the
     /// others (and consistent with them); its multiplier is 0.
     pub fn active_equalities(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let (m, n) = (self.last_m, self.n);
+        let (m, n, sc) = (self.last_m, self.n, &self.scales);
         self.active().filter_map(move |(_, id, u)| match decode(id, m, n) {
-            Con::Eq(k) => Some((k, -u)),
+            Con::Eq(k) => Some((k, -u * sc.eq[k] / sc.h)),
             _ => None,
         })
     }
@@ -235,16 +292,19 @@ impl QpWorkspace {
         self.engine.active.iter().zip(&self.engine.u).take(q).enumerate().map(|(pos, (&id, &u))| (pos, id, u))
     }
 
-    /// The solve, with the iteration cap `max_iter` when given (tests).
+    /// The solve (elastic with penalty `rho` when given), with the iteration
+    /// cap `max_iter` when given (tests).
     fn run(
         &mut self,
         p: &QpProblem,
-        slack_curvature: Option<f64>,
+        rho: Option<f64>,
         x: &mut DVector<f64>,
         max_iter: Option<usize>,
     ) -> Result<QpSolution> {
         let (m, pe) = self.validate(p, x)?;
+        self.scales.compute(p, m, pe);
         self.l.copy_from(p.h);
+        self.l *= self.scales.h;
         if !cholesky_in_place(&mut self.l) {
             return Err(Error::invalid(
                 "H",
@@ -255,33 +315,36 @@ impl QpWorkspace {
                 ),
             ));
         }
-        let view = view(p, self.n, m, pe, slack_curvature);
-        let f = view.f;
+        let view = view(p, &self.scales, m, pe, rho);
         self.last_m = m;
         let max_iter = max_iter.unwrap_or(10 * (3 * self.n + m + pe) + 50);
-        let status = if self.n == 0 {
+        let mut status = if self.n == 0 {
             self.engine.q = 0;
             self.engine.q_eq = 0;
-            let feasible = p.d.iter().all(|&di| di >= 0.0) && f.iter().all(|&fk| fk == 0.0);
-            (if feasible || slack_curvature.is_some() { QpStatus::Solved } else { QpStatus::Infeasible }, 0)
+            let feasible = p.d.iter().all(|&di| di >= 0.0) && view.f.iter().all(|&fk| fk == 0.0);
+            (if feasible || rho.is_some() { QpStatus::Solved } else { QpStatus::Infeasible }, 0)
         } else {
             self.engine.start(&view, &self.l);
             self.engine.run(&view, max_iter)
         };
+        if !self.engine.y[..self.n].iter().all(|v| v.is_finite()) {
+            // overflow on extreme data: the point of the box nearest the origin instead
+            self.engine.y[..self.n].fill(0.0);
+            status.0 = QpStatus::IterationLimit;
+        }
         self.engine.clamp(&view);
         x.as_mut_slice().copy_from_slice(&self.engine.y[..self.n]);
         let mut objective = view.objective(x.as_slice());
         let mut max_violation = 0.0_f64;
         for i in 0..m {
-            let s = row_value(&view, i, x.as_slice());
+            let s = view.row_residual(i, x.as_slice());
             max_violation = max_violation.max(s);
-            if let Some(w) = slack_curvature {
-                objective += 0.5 * w * s.max(0.0).powi(2);
+            if let Some(rho) = rho {
+                objective += rho * s.max(0.0).powi(2);
             }
         }
-        for (k, fk) in f.iter().enumerate() {
-            let s: f64 = x.iter().enumerate().map(|(i, xi)| view.e[i * pe + k] * xi).sum::<f64>() - fk;
-            max_violation = max_violation.max(s.abs());
+        for k in 0..pe {
+            max_violation = max_violation.max(view.eq_residual(k, x.as_slice()).abs());
         }
         Ok(QpSolution { status: status.0, iterations: status.1, objective, max_violation })
     }
@@ -385,14 +448,14 @@ impl QpWorkspace {
 }
 
 /// The engine's view of a validated problem with `m` general and `pe`
-/// equality rows.
-fn view<'a>(p: &QpProblem<'a>, n: usize, m: usize, pe: usize, slack_curvature: Option<f64>) -> View<'a> {
+/// equality rows, scaled by `scales` (elastic with penalty `rho` when given).
+fn view<'a>(p: &QpProblem<'a>, scales: &'a Scales, m: usize, pe: usize, rho: Option<f64>) -> View<'a> {
     let (e, f): (&[f64], &[f64]) = match p.e {
         Some((e, f)) if pe > 0 => (e.as_slice(), f),
         _ => (&[], &[]),
     };
     View {
-        n,
+        n: p.g.len(),
         m,
         p: pe,
         h: p.h.as_slice(),
@@ -403,13 +466,11 @@ fn view<'a>(p: &QpProblem<'a>, n: usize, m: usize, pe: usize, slack_curvature: O
         d: p.d,
         e,
         f,
-        slack_curvature,
+        slack_curvature: rho.map(|rho| 2.0 * rho * scales.h),
+        row_scale: &scales.row[..m],
+        eq_scale: &scales.eq[..pe],
+        h_scale: scales.h,
     }
-}
-
-/// `c_i^T x - d_i`.
-fn row_value(v: &View, i: usize, x: &[f64]) -> f64 {
-    x.iter().enumerate().map(|(k, xk)| v.c[k * v.m + i] * xk).sum::<f64>() - v.d[i]
 }
 
 #[cfg(test)]

@@ -56,12 +56,12 @@ fn the_factorisation_keeps_its_invariants() {
         let prob = Owned::random(&mut rng, n, m, p);
         let mut ws = QpWorkspace::new(n, m, p);
         let mut x = DVector::zeros(n);
-        for slack in [None, Some(2.0 * 10f64.powi(case as i32 % 5))] {
-            let sol = ws.run(&prob.problem(), slack, &mut x, None).unwrap();
+        for rho in [None, Some(10f64.powi(case as i32 % 5))] {
+            let sol = ws.run(&prob.problem(), rho, &mut x, None).unwrap();
             assert_eq!(sol.status, QpStatus::Solved, "case {case}");
             // iterations = additions + removals, and the additions less the removals remain active
             drops += (sol.iterations - (ws.engine.q - ws.engine.q_eq)) / 2;
-            let v = view(&prob.problem(), n, m, p, slack);
+            let v = view(&prob.problem(), &ws.scales, m, p, rho);
             let (metric, normals) = ws.engine.factorisation_errors(&v);
             // J^T G J = I and J^T N_A = [R; 0] to a few hundred eps after O(n + m) rotations
             assert!(metric <= 1e-11, "case {case}: |J^T G J - I| = {metric:e}");
@@ -120,10 +120,10 @@ fn more_variables_than_the_stack_reciprocals_of_the_cholesky_solve() {
         let prob = Owned::random(&mut rng, n, 2 * n, 4);
         let mut ws = QpWorkspace::new(n, 2 * n, 4);
         let mut x = DVector::zeros(n);
-        for slack in [None, Some(2e4)] {
-            let sol = ws.run(&prob.problem(), slack, &mut x, None).unwrap();
+        for rho in [None, Some(1e4)] {
+            let sol = ws.run(&prob.problem(), rho, &mut x, None).unwrap();
             assert_eq!(sol.status, QpStatus::Solved, "n {n}");
-            let v = view(&prob.problem(), n, 2 * n, 4, slack);
+            let v = view(&prob.problem(), &ws.scales, 2 * n, 4, rho);
             let (metric, normals) = ws.engine.factorisation_errors(&v);
             assert!(metric <= 1e-10 && normals <= 1e-10, "n {n}: {metric:e} {normals:e}");
         }
