@@ -772,22 +772,123 @@ fn bad_input_is_an_error_that_says_how_to_fix_it() {
 }
 
 #[test]
-fn iteration_results_are_never_nan() {
-    // badly scaled but valid data: huge and tiny entries
+fn scaling_rows_or_the_objective_changes_nothing() {
+    // scaled by powers of two the solver sees the same problem (it scales by
+    // powers of two itself): the same x bit for bit; scaled by powers of ten,
+    // the same bounds hold
     let mut rng = Rng::new(common::SEED ^ 0x6);
     for case in 0..cases().div_ceil(10) {
         let n = rng.int(1, 10);
-        let (mut qp, _) = random_feasible(&mut rng, n, false);
-        let s = 10f64.powf(rng.uniform(-100.0, 100.0));
-        qp.c *= s;
-        for d in &mut qp.d {
-            *d *= s;
-        }
+        let (qp, _) = random_feasible(&mut rng, n, case % 3 == 0);
         let (sol, x, ws) = qp.solve();
-        assert!(x.iter().all(|v| v.is_finite()), "case {case}: {sol:?}");
-        assert!(sol.objective.is_finite());
-        if sol.status == QpStatus::Solved {
-            assert_feasible(&qp, &x, &ws, &format!("case {case} scaled by {s:e}"));
+        let what = format!("case {case} (n {n})");
+        assert_eq!(sol.status, QpStatus::Solved, "{what}");
+        let pow2 = case % 2 == 0;
+        let mut factor = |range: f64| {
+            let e = rng.uniform(-range, range).round();
+            if pow2 {
+                2f64.powf(e)
+            } else {
+                10f64.powf(e * 0.3)
+            }
+        };
+        let mut scaled = qp.clone();
+        let fh = factor(900.0);
+        scaled.h *= fh;
+        scaled.g *= fh;
+        let fr: Vec<f64> = (0..qp.c.nrows()).map(|_| factor(900.0)).collect();
+        for (i, f) in fr.iter().enumerate() {
+            scaled.c.row_mut(i).scale_mut(*f);
+            scaled.d[i] *= f;
         }
+        if let Some((e, f)) = &mut scaled.e {
+            let fe = factor(900.0);
+            *e *= fe;
+            f.iter_mut().for_each(|v| *v *= fe);
+        }
+        let what = format!("{what}: objective x {fh:e}, rows x {fr:?}");
+        let (ssol, sx, sws) = scaled.solve();
+        assert_eq!(ssol.status, QpStatus::Solved, "{what}");
+        if pow2 {
+            assert_eq!(sx, x, "{what}");
+            assert_eq!(ssol.iterations, sol.iterations);
+            // multipliers scale with the objective and against the rows
+            for ((i, l), (si, sl)) in ws.active_rows().zip(sws.active_rows()) {
+                assert_eq!((si, sl), (i, l * fh / fr[i]), "{what}");
+            }
+        } else {
+            assert_feasible(&scaled, &sx, &sws, &what);
+            let dx = (&sx - &x).amax();
+            assert!(dx <= 1e-6 * (1.0 + x.amax()), "{what}: x moved by {dx:e}");
+        }
+    }
+}
+
+#[test]
+fn an_unconstrained_minimum_beyond_f64_gives_a_finite_point() {
+    // -H^-1 g overflows: the dual method has no starting point, so the
+    // result is the iteration limit with a finite point of the box, not NaN
+    let mut rng = Rng::new(common::SEED ^ 0x9);
+    for case in 0..cases().div_ceil(20) {
+        let n = rng.int(1, 10);
+        let (mut qp, _) = random_feasible(&mut rng, n, false);
+        qp.h *= 1e-150;
+        qp.g *= 1e200;
+        let (sol, x, _) = qp.solve();
+        assert!(x.iter().all(|v| v.is_finite()), "case {case}: {sol:?}");
+        assert!(!sol.objective.is_nan());
+        assert_eq!(sol.status, QpStatus::IterationLimit);
+        for j in 0..n {
+            assert!(qp.lower[j] <= x[j] && x[j] <= qp.upper[j]);
+        }
+    }
+}
+
+#[test]
+fn many_rows_agree_with_clarabel() {
+    // a controller's n = 7 with a few hundred rows, and larger n
+    let mut rng = Rng::new(common::SEED ^ 0x7);
+    for case in 0..cases().div_ceil(40) {
+        let n = if case % 2 == 0 { 7 } else { rng.int(13, 40) };
+        let (mut qp, x0) = random_feasible(&mut rng, n, case % 3 == 0);
+        let m = rng.int(50, 300);
+        qp.c = DMatrix::from_fn(m, n, |_, _| rng.normal());
+        qp.d = (0..m).map(|i| qp.c.row(i).dot(&x0.transpose()) + rng.uniform(0.0, 0.3) * qp.c.row(i).norm()).collect();
+        compare(&qp, &format!("case {case} (n {n}, m {m})"));
+        // and the elastic mode with slacks for all of them
+        let mut ws = qp.workspace();
+        let mut x = DVector::zeros(n);
+        let sol = ws.solve_elastic(&qp.view(), 1e3, &mut x).unwrap();
+        assert_eq!(sol.status, QpStatus::Solved, "case {case} elastic");
+        let (status, fc) = clarabel_elastic(&qp, 1e3);
+        if status == SolverStatus::Solved {
+            let df = ((sol.objective - fc).abs() - CLARABEL_GAP_ABS).max(0.0) / sol.objective.abs().max(1e-9);
+            assert!(df <= OBJECTIVE_TOL * 10.0, "case {case} elastic: {} vs {fc}", sol.objective);
+        }
+    }
+}
+
+#[test]
+fn nearly_parallel_rows() {
+    // rows at angles down to 1e-15 from each other, both through the interior point or one redundant
+    let mut rng = Rng::new(common::SEED ^ 0x8);
+    for case in 0..cases().div_ceil(5) {
+        let n = rng.int(2, 8);
+        let (mut qp, x0) = random_feasible(&mut rng, n, false);
+        let a = DVector::from_fn(n, |_, _| rng.normal());
+        let tilt = 10f64.powf(-rng.uniform(3.0, 15.0));
+        let b = &a + DVector::from_fn(n, |_, _| tilt * rng.normal());
+        let m = qp.c.nrows();
+        let mut c = qp.c.clone().resize_vertically(m + 2, 0.0);
+        c.row_mut(m).copy_from(&a.transpose());
+        c.row_mut(m + 1).copy_from(&b.transpose());
+        qp.c = c;
+        qp.d.push(a.dot(&x0));
+        qp.d.push(b.dot(&x0) + if case % 2 == 0 { 0.0 } else { tilt });
+        let what = format!("case {case} (n {n}, tilt {tilt:e})");
+        let (sol, x, ws) = qp.solve();
+        assert_eq!(sol.status, QpStatus::Solved, "{what}: {sol:?}\n{qp:?}");
+        assert_feasible(&qp, &x, &ws, &what);
+        assert_kkt(&qp, &x, &ws, &what);
     }
 }
