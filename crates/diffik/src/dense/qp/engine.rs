@@ -34,6 +34,11 @@ pub(super) const DEPENDENT_EQ_TOL: f64 = 1e-9;
 /// A constraint whose `d2 = J2^T n` is below `DEP_TOL |J^T n|` lies in the
 /// span of the active normals (to working precision).
 const DEP_TOL: f64 = 1e-10;
+/// The same for a softened row in elastic mode: its own slack keeps it
+/// independent of every other normal, and the part of `d2` that its slack
+/// contributes, about `|J^T n| / sqrt(2 rho |J^T n|^2)`, is no rounding
+/// artefact however small; only below a few `eps` is it lost.
+const DEP_TOL_SOFT: f64 = 1e-14;
 /// Entries of the dual step `r` at most `R_TOL max|r|` count as zero.
 const R_TOL: f64 = 1e-12;
 /// Refinement passes on the final active set.
@@ -244,7 +249,8 @@ impl Engine {
         let inv = 1.0 / dmax;
         let all: f64 = d.iter().map(|x| (x * inv).powi(2)).sum();
         let tail: f64 = d[q..].iter().map(|x| (x * inv).powi(2)).sum();
-        tail <= DEP_TOL * DEP_TOL * all
+        let tol = if v.slack_curvature.is_some() && matches!(con, Con::Row(_)) { DEP_TOL_SOFT } else { DEP_TOL };
+        tail <= tol * tol * all
     }
 
     /// `y += t z` (when `primal`), `u[..q] -= t r`, `u[q] += t`.

@@ -57,13 +57,29 @@
 //!   complementary (non-zero only on active constraints, which hold with
 //!   equality to the bound above), and `x` is stationary,
 //!   `H x + g + A^T lambda = 0`, to the rounding of an equality-constrained
-//!   solve refined twice: about `n eps cond(H)` relative to
-//!   `|H| |x| + |g| + |A^T| |lambda|` (the tests hold it to `1e-9`).
+//!   solve refined twice (two steps of iterative refinement through the
+//!   factorisation). The tests assert `1e-9` componentwise relative to
+//!   `|H| |x| + |g| + |A^T| |lambda|`; on their random problems (condition
+//!   of `H` up to `1e6`) the largest seen is `3e-16`.
 //!
 //! A constraint whose normal lies within a relative `1e-10` of the span of
 //! the active normals (in the metric of `H^-1`) is treated as dependent:
 //! duplicates and redundant rows are harmless, a conflicting one makes the
-//! problem [`QpStatus::Infeasible`].
+//! problem [`QpStatus::Infeasible`]. An inactive constraint counts as
+//! violated when it is off by more than `1e-13` in the measure above, so a
+//! problem infeasible by less than that may be solved to within
+//! [`FEASIBILITY_TOLERANCE`] instead.
+//!
+//! # Scaling
+//!
+//! Each row of `C` (with its `d_i`) and of `E` (with its `f_k`) and the
+//! objective are scaled internally by exact powers of two (the largest entry
+//! of a row, resp. of `diag H`, brought near 1): scaling any of them by a
+//! power of two changes `x` by not one bit (barring subnormal numbers), and
+//! data of any magnitude is
+//! fine as long as the unconstrained minimum `-H^-1 g` is representable
+//! (when it overflows the result is [`QpStatus::IterationLimit`] with the
+//! point of the box nearest the origin).
 //!
 //! # Multipliers
 //!
@@ -101,9 +117,9 @@ pub enum QpStatus {
     /// No `x` satisfies the constraints (in elastic mode: the box and the
     /// equalities). `x` is the last iterate, clamped into the box.
     Infeasible,
-    /// The iteration cap `10 (n + m + 2n + p) + 50` was reached (or the
-    /// final accuracy check failed); `x` is the last iterate, finite,
-    /// clamped into the box, but not optimal.
+    /// The iteration cap `10 (n + m + 2n + p) + 50` was reached, the final
+    /// accuracy check failed, or the iteration overflowed; `x` is the last
+    /// finite iterate, clamped into the box, but not optimal.
     IterationLimit,
 }
 
@@ -237,11 +253,13 @@ impl QpWorkspace {
     /// [`QpSolution::max_violation`], and the multiplier of row `i` is
     /// `2 rho s_i`. `rho` must be positive and finite; as `rho` grows the
     /// solution tends to the hard one (when that exists) with
-    /// `|s| = O(|lambda| / rho)`, and the problem's conditioning grows like
-    /// `rho |C H^-1 C^T|` (keep `rho` below about `1e10` times that norm's
-    /// inverse). Each iteration costs `O((n + m) n)` plus `O(q^2)` for `q`
-    /// active constraints; same accuracy bounds as [`QpWorkspace::solve`] on
-    /// the softened rows `c_i^T x - s_i <= d_i`.
+    /// `|s| = O(|lambda| / rho)`. The tests cover `rho / max(diag H)` up to
+    /// `1e12`; near `1e16` the softened rows become dependent to working
+    /// precision and the result may be `Infeasible` or `IterationLimit`.
+    /// The iterate has `n + m` entries (one slack per row) and an iteration
+    /// costs `O((n + m)(n + q))` for `q` active constraints; same accuracy
+    /// bounds as [`QpWorkspace::solve`] on the softened rows
+    /// `c_i^T x - s_i <= d_i`.
     pub fn solve_elastic(&mut self, p: &QpProblem, rho: f64, x: &mut DVector<f64>) -> Result<QpSolution> {
         if !(rho.is_finite() && rho > 0.0) {
             return Err(Error::invalid(
