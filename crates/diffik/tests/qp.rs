@@ -574,7 +574,7 @@ fn elastic_mode_on_infeasible_problems_reports_its_violation() {
         qp.c = c;
         qp.d.push(-rng.uniform(0.1, 2.0));
         qp.d.push(-rng.uniform(0.1, 2.0));
-        let rho = 10f64.powf(rng.uniform(0.0, 4.0));
+        let rho = 10f64.powf(rng.uniform(0.0, 12.0));
         let what = format!("case {case} (n {n}, rho {rho:e})");
         let mut ws = qp.workspace();
         let mut x = DVector::zeros(n);
@@ -589,8 +589,10 @@ fn elastic_mode_on_infeasible_problems_reports_its_violation() {
         assert!((sol.max_violation - actual).abs() <= 1e-14 * actual, "{what}: {} vs {actual}", sol.max_violation);
         // the multipliers of the rows are 2 rho s_i
         for (i, lambda) in ws.active_rows() {
-            let s = row(&qp.c, i, &x, qp.d[i]).0.max(0.0);
-            assert!((lambda - 2.0 * rho * s).abs() <= 1e-8 * (lambda + 1.0), "{what}: row {i}: {lambda} vs {s}");
+            // s itself is known to the rounding of c_i x - d_i
+            let (s, scale) = row(&qp.c, i, &x, qp.d[i]);
+            let tol = 2.0 * rho * FEASIBILITY_TOLERANCE * scale + 1e-9 * lambda;
+            assert!((lambda - 2.0 * rho * s.max(0.0)).abs() <= tol, "{what}: row {i}: {lambda} vs s {s}");
         }
         // the same optimum as clarabel on the problem with explicit slacks
         let (status, fc) = clarabel_elastic(&qp, rho);
