@@ -76,10 +76,10 @@
 //! objective are scaled internally by exact powers of two (the largest entry
 //! of a row, resp. of `diag H`, brought near 1): scaling any of them by a
 //! power of two changes `x` by not one bit (barring subnormal numbers), and
-//! data of any magnitude is
-//! fine as long as the unconstrained minimum `-H^-1 g` is representable
-//! (when it overflows the result is [`QpStatus::IterationLimit`] with the
-//! point of the box nearest the origin).
+//! data of any magnitude is fine as long as the unconstrained minimum
+//! `-H^-1 g` is representable (when it overflows the result is
+//! [`QpStatus::IterationLimit`] with the point of the box nearest the
+//! origin).
 //!
 //! # Multipliers
 //!
