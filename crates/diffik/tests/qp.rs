@@ -31,6 +31,10 @@ fn cases() -> usize {
 const STATIONARITY_TOL: f64 = 1e-9;
 /// Objective agreement with clarabel, relative to `max(|f|, 1/2 |x^T H x|, |g^T x|)`.
 const OBJECTIVE_TOL: f64 = 1e-9;
+/// `|x - x_clarabel|_H` relative to `sqrt(max(|f|, ...)) + (1 + |x|) sqrt(max |H|)`:
+/// clarabel's x is an interior-point iterate, accurate to about the square
+/// root of its gap tolerance in the directions where the objective is flat.
+const X_TOL: f64 = 1e-6;
 /// clarabel's absolute gap tolerance (its relative one is `1e-12`).
 const CLARABEL_GAP_ABS: f64 = 1e-12;
 
@@ -323,7 +327,7 @@ fn assert_kkt(qp: &Qp, x: &DVector<f64>, ws: &QpWorkspace, what: &str) -> f64 {
 
 /// Our answer against clarabel's: objective, `x`, and that clarabel agrees
 /// the problem is feasible.
-fn compare(qp: &Qp, what: &str) -> (f64, f64) {
+fn compare(qp: &Qp, what: &str) -> (f64, f64, f64) {
     let (sol, x, ws) = qp.solve();
     assert_eq!(sol.status, QpStatus::Solved, "{what}: {sol:?}\n{qp:?}");
     assert_feasible(qp, &x, &ws, what);
@@ -344,7 +348,7 @@ fn compare(qp: &Qp, what: &str) -> (f64, f64) {
             ),
             "{what}: clarabel says {status:?}"
         );
-        return (kkt, f64::NAN);
+        return (kkt, f64::NAN, f64::NAN);
     }
     // clarabel's duality gap is within 1e-12 absolute (its tolerance), besides the relative one
     let df = ((f - fc).abs() - CLARABEL_GAP_ABS).max(0.0) / fscale.max(f64::MIN_POSITIVE);
@@ -354,11 +358,9 @@ fn compare(qp: &Qp, what: &str) -> (f64, f64) {
     let dx = &x - &xc;
     let h_dist = dx.dot(&(&qp.h * &dx)).abs().sqrt();
     let xscale = 1.0 + x.amax();
-    assert!(
-        h_dist <= 1e-4 * (fscale.sqrt() + xscale * qp.h.amax().sqrt()),
-        "{what}: |x - x_clarabel|_H = {h_dist:e}\nours {x}\nclarabel {xc}"
-    );
-    (kkt, df)
+    let dx = h_dist / (fscale.sqrt() + xscale * qp.h.amax().sqrt());
+    assert!(dx <= X_TOL, "{what}: |x - x_clarabel|_H = {h_dist:e} ({dx:e} relative)\nours {x}\nclarabel {xc}");
+    (kkt, df, dx)
 }
 
 // ---------------------------------------------------------------- tests
@@ -366,25 +368,26 @@ fn compare(qp: &Qp, what: &str) -> (f64, f64) {
 #[test]
 fn random_feasible_problems_agree_with_clarabel() {
     let mut rng = Rng::new(common::SEED);
-    let (mut worst_kkt, mut worst_f) = (0.0_f64, 0.0_f64);
+    let (mut worst_kkt, mut worst_f, mut worst_x) = (0.0_f64, 0.0_f64, 0.0_f64);
     let (mut active, mut unsolved) = (0, 0);
     for case in 0..cases() {
         let n = rng.int(1, 12);
         let with_eq = case % 3 == 0;
         let (qp, _) = random_feasible(&mut rng, n, with_eq);
-        let (kkt, df) = compare(&qp, &format!("case {case} (n {n})"));
+        let (kkt, df, dx) = compare(&qp, &format!("case {case} (n {n})"));
         worst_kkt = worst_kkt.max(kkt);
         if df.is_nan() {
             unsolved += 1;
         } else {
             worst_f = worst_f.max(df);
+            worst_x = worst_x.max(dx);
         }
         let (_, _, ws) = qp.solve();
         active += ws.active_bounds().count() + ws.active_rows().count();
     }
     eprintln!(
-        "worst stationarity {worst_kkt:e}, worst objective difference {worst_f:e}, {active} active in all, \
-         clarabel short of its tolerances on {unsolved}"
+        "worst stationarity {worst_kkt:e}, worst objective difference {worst_f:e}, worst x distance {worst_x:e}, \
+         {active} active in all, clarabel short of its tolerances on {unsolved}"
     );
     assert!(active > cases(), "the problems should have active constraints");
     assert!(unsolved <= cases() / 50, "clarabel solved too few: {unsolved} of {}", cases());
