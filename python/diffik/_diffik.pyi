@@ -61,6 +61,13 @@ __all__ = [
     "NullspaceTask",
     "TrackResult",
     "_track",
+    "FrameTask",
+    "PostureTask",
+    "DampingTask",
+    "ManipulabilityTask",
+    "PositionLimit",
+    "VelocityLimit",
+    "AccelerationLimit",
 ]
 
 _F64: TypeAlias = NDArray[np.float64]
@@ -620,3 +627,52 @@ def _track(
     q0: ArrayLike,
     progress: Callable[[int, int], None] | None = None,
 ) -> TrackResult: ...
+
+@final
+class FrameTask:
+    """A frame following a target: weighted rows of its world Jacobian toward ``x_dot_d + K e``."""
+
+    def __new__(
+        cls,
+        frame: str | None = None,
+        position_cost: float | ArrayLike | None = None,
+        orientation_cost: float | ArrayLike | None = None,
+        gain: float = 10.0,
+        error: str = "axis_angle",
+    ) -> Self: ...
+
+@final
+class PostureTask:
+    """``cost |q_dot - gain (q_ref - q)|^2``; ``q_ref=None`` is the neutral pose."""
+
+    def __new__(cls, q_ref: ArrayLike | None = None, cost: float = 1e-3, gain: float = 1.0) -> Self: ...
+
+@final
+class DampingTask:
+    """``cost |q_dot|^2``."""
+
+    def __new__(cls, cost: float = 1e-2) -> Self: ...
+
+@final
+class ManipulabilityTask:
+    """A linear term ``-gain dw/dq . q_dot`` that raises the manipulability of ``frame``."""
+
+    def __new__(cls, frame: str | None = None, gain: float = 0.1) -> Self: ...
+
+@final
+class PositionLimit:
+    """Joint positions as rate bounds covering at most ``gain`` of the distance to a limit per step."""
+
+    def __new__(cls, gain: float = 0.5) -> Self: ...
+
+@final
+class VelocityLimit:
+    """``|q_dot_i| <= limits_i``; ``None`` takes the model's."""
+
+    def __new__(cls, limits: ArrayLike | None = None) -> Self: ...
+
+@final
+class AccelerationLimit:
+    """``|q_dot_i - q_dot_prev_i| <= limits_i dt``."""
+
+    def __new__(cls, limits: ArrayLike) -> Self: ...

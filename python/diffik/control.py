@@ -48,9 +48,29 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _diffik
-from ._diffik import Controller, ControlResult, NullspaceTask, TrackResult
+from ._diffik import (
+    AccelerationLimit,
+    Controller,
+    ControlResult,
+    DampingTask,
+    FrameTask,
+    ManipulabilityTask,
+    NullspaceTask,
+    PositionLimit,
+    PostureTask,
+    TrackResult,
+    VelocityLimit,
+)
 
 __all__ = [
+    "QP",
+    "AccelerationLimit",
+    "DampingTask",
+    "FrameTask",
+    "ManipulabilityTask",
+    "PositionLimit",
+    "PostureTask",
+    "VelocityLimit",
     "CLIK",
     "ControlResult",
     "Controller",
@@ -155,6 +175,28 @@ class JacobianTranspose(Controller):
             gain=gain, alpha=alpha, task=task, error=error, velocity_limits=velocity_limits, nullspace=nullspace
         )
         return super().__new__(cls, "transpose", robot, frame, options)
+
+
+class QP(Controller):
+    """The QP controller: the rates that best meet weighted ``tasks`` within hard ``limits``.
+
+    ``QP(robot)`` alone is the safe default: ``FrameTask()`` on the tip (cost 1, gain 10/s), a light
+    ``PostureTask()`` toward the neutral pose, and the model's ``PositionLimit()`` and ``VelocityLimit()``.
+    ``tasks`` is a list (one level) or a list of lists (priority levels, highest first: a lower level
+    cannot change the task velocities of a higher one). ``step(q, target, ...)`` sets the first
+    ``FrameTask``'s target. ``damping`` (default 1e-6) weights ``|q_dot|^2`` in every level. A step whose
+    hard limits conflict (an acceleration limit against braking at a position limit) reports
+    ``status == "infeasible"`` and returns the safe rates that violate the acceleration limit least.
+    """
+
+    def __new__(
+        cls,
+        robot: _diffik.Model,
+        tasks: list[Any] | None = None,
+        limits: list[Any] | None = None,
+        damping: float | None = None,
+    ) -> QP:
+        return super().__new__(cls, "qp", robot, None, _given(tasks=tasks, limits=limits, damping=damping))
 
 
 def track(

@@ -4,9 +4,10 @@
 use std::sync::Arc;
 
 use diffik::control::{
-    step_batch, CartesianController, ControlOptions, ControlResult, Controller, Inverse, Law, NullspaceTask, TaskMask,
+    step_batch, CartesianController, ControlOptions, ControlResult, Controller, Inverse, Law, NullspaceTask,
+    QpController, TaskMask,
 };
-use diffik::spatial::{OrientationErrorKind, SE3};
+use diffik::spatial::OrientationErrorKind;
 use diffik::Model;
 use nalgebra::{Vector3, Vector6};
 use pyo3::prelude::*;
@@ -214,16 +215,20 @@ fn options(
     Ok((law, o))
 }
 
-/// Every Rust controller behind the one Python base class.
+/// Every Rust controller behind the one Python base class (one per Python
+/// object, so their sizes need no boxing).
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone)]
 pub(crate) enum Inner {
     Cartesian(CartesianController),
+    Qp(QpController),
 }
 
 impl Inner {
     pub(crate) fn get(&mut self) -> &mut dyn Controller {
         match self {
             Inner::Cartesian(c) => c,
+            Inner::Qp(c) => c,
         }
     }
 }
@@ -343,11 +348,21 @@ impl PyController {
                 let (law, o) = self::options(py, &model, law, frame.as_deref(), kwargs)?;
                 Inner::Cartesian(CartesianController::new(model, law, o).py(py)?)
             }
+            "qp" => {
+                if frame.is_some() {
+                    return Err(raise(
+                        py,
+                        "InvalidParameterError",
+                        "QP takes its frames in its tasks (FrameTask(frame))".into(),
+                    ));
+                }
+                Inner::Qp(QpController::new(model.clone(), crate::qp::qp_options(py, &model, kwargs)?).py(py)?)
+            }
             _ => {
                 return Err(raise(
                     py,
                     "InvalidParameterError",
-                    format!("unknown controller law '{law}'; valid: resolved_rate, clik, transpose"),
+                    format!("unknown controller law '{law}'; valid: resolved_rate, clik, transpose, qp"),
                 ))
             }
         };
@@ -429,14 +444,10 @@ impl PyController {
     ) -> PyResult<Bound<'py, PyAny>> {
         let ta = f64_array(target, "target")?;
         let tshape = shape_of(&ta);
-        let poses: Vec<SE3> = match tshape.as_slice() {
-            [4, 4] => vec![pose_from_numpy(target, "target")?],
-            [k, 4, 4] if *k == rows => {
-                let v = slice(&ta)?;
-                (0..rows)
-                    .map(|i| diffik::spatial::pose_from_row_major(&v[16 * i..16 * i + 16], "target").py(py))
-                    .collect::<PyResult<_>>()?
-            }
+        let raw = slice(&ta)?;
+        match tshape.as_slice() {
+            [4, 4] => {}
+            [k, 4, 4] if *k == rows => {}
             _ => {
                 return Err(raise(
                     py,
@@ -444,21 +455,32 @@ impl PyController {
                     format!("expected target of shape (4, 4) or ({rows}, 4, 4), got {}", shape_str(&tshape)),
                 ))
             }
-        };
-        let twists: Vec<f64> = match target_twist {
+        }
+        let twist_array = match target_twist {
             Some(t) if !t.is_none() => {
                 let a = f64_array(t, "target_twist")?;
                 if shape_of(&a) != [rows, 6] {
                     return Err(raise(py, "ShapeError", format!("expected target_twist of shape ({rows}, 6)")));
                 }
-                slice(&a)?.to_vec()
+                Some(a)
             }
-            _ => Vec::new(),
+            _ => None,
+        };
+        let twists: &[f64] = match &twist_array {
+            Some(a) => slice(a)?,
+            None => &[],
         };
         let n = self.inner.get().model().nv();
         let inner = &self.inner;
+        let shared = tshape.len() == 2;
+        // each target is checked (rigid, orthonormalised) on the worker that steps it
+        let target = |r: usize| {
+            let at = if shared { 0 } else { 16 * r };
+            diffik::spatial::pose_from_row_major(&raw[at..at + 16], "target")
+        };
         filled_array(py, &[rows, n], |out| match inner {
-            Inner::Cartesian(c) => step_batch(c, qs, &poses, &twists, dt, out),
+            Inner::Cartesian(c) => step_batch(c, qs, &target, twists, dt, out),
+            Inner::Qp(c) => step_batch(c, qs, &target, twists, dt, out),
         })?
         .py(py)
     }
@@ -468,5 +490,6 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyController>()?;
     m.add_class::<PyControlResult>()?;
     m.add_class::<PyNullspaceTask>()?;
+    crate::qp::register(m)?;
     crate::track::register(m)
 }

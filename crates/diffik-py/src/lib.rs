@@ -11,6 +11,7 @@ mod ik_options;
 mod linalg;
 mod model;
 mod orientation;
+mod qp;
 mod spatial;
 mod statics;
 mod track;

@@ -9,14 +9,16 @@ use super::result::Controller;
 use crate::error::{Error, Result};
 use crate::spatial::SE3;
 
-/// Steps `controller` once per row: `qs` is `N x n` row-major, `targets`
-/// `N` poses (or one, shared), `twists` `N x 6` (or empty: zero), `out`
-/// `N x n`. Rows are split over rayon's threads in chunks; each chunk works
-/// on its own clone, so `controller` itself is not changed.
+/// Steps `controller` once per row: `qs` is `N x n` row-major, `target(r)`
+/// the target pose of row `r` (called on the worker threads, so a check or
+/// conversion of the targets runs in parallel too), `twists` `N x 6` (or
+/// empty: zero), `out` `N x n`. Rows are split over rayon's threads in
+/// chunks; each chunk works on its own clone, so `controller` itself is not
+/// changed, and the rates equal `N` single steps.
 pub fn step_batch<C: Controller + Clone + Sync>(
     controller: &C,
     qs: &[f64],
-    targets: &[SE3],
+    target: &(dyn Fn(usize) -> Result<SE3> + Sync),
     twists: &[f64],
     dt: f64,
     out: &mut [f64],
@@ -32,9 +34,6 @@ pub fn step_batch<C: Controller + Clone + Sync>(
     };
     size("joint values (N x n)", rows * n, qs.len())?;
     size("output values (N x n)", rows * n, out.len())?;
-    if targets.len() != 1 {
-        size("targets (one per row, or one for all)", rows, targets.len())?;
-    }
     if !twists.is_empty() {
         size("twist values (N x 6)", rows * 6, twists.len())?;
     }
@@ -44,7 +43,7 @@ pub fn step_batch<C: Controller + Clone + Sync>(
         |c, (chunk, o)| -> Result<()> {
             for (i, row) in o.chunks_mut(n.max(1)).enumerate() {
                 let r = chunk * CHUNK + i;
-                let target = if targets.len() == 1 { targets[0] } else { targets[r] };
+                let target = target(r)?;
                 let twist = if twists.is_empty() {
                     Vector6::zeros()
                 } else {

@@ -10,6 +10,8 @@
 //! - [`controller`]: resolved rate, CLIK and Jacobian transpose, with
 //!   velocity limits met by uniform scaling.
 //! - [`nullspace`]: secondary objectives projected through `I - J^+ J`.
+//! - [`qp`]: the QP controller over [`qp_tasks`] (soft) and [`limits`] (hard),
+//!   with priority levels.
 //! - [`result`]: [`ControlResult`] and the [`Controller`] trait.
 //! - [`track`](mod@track): a whole path, logged.
 //! - [`batch`]: many robots stepped at once on all cores.
@@ -17,7 +19,10 @@
 pub mod batch;
 pub mod controller;
 pub mod inverse;
+pub mod limits;
 pub mod nullspace;
+pub mod qp;
+pub mod qp_tasks;
 pub mod result;
 pub mod task;
 pub mod track;
@@ -26,7 +31,10 @@ pub mod trajectory;
 pub use batch::step_batch;
 pub use controller::{CartesianController, ControlOptions, Law, DEFAULT_GAIN};
 pub use inverse::{Inverse, DEFAULT_DAMPING, DEFAULT_THRESHOLD};
+pub use limits::QpLimit;
 pub use nullspace::NullspaceTask;
+pub use qp::{QpController, QpOptions, DEFAULT_QP_DAMPING};
+pub use qp_tasks::QpTask;
 pub use result::{ActiveConstraint, ConstraintKind, ControlResult, ControlStatus, Controller};
 pub use task::{FrameTask, TaskMask, TaskState};
 pub use track::{track, TrackLog, TrackSummary, MAX_TRACK_STEPS};

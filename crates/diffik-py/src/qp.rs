@@ -1,0 +1,252 @@
+//! `diffik.control` QP pieces: the soft tasks and hard limits given to `QP`,
+//! kept with frame names until the robot resolves them.
+
+use diffik::control::{FrameTask, QpLimit, QpOptions, QpTask, DEFAULT_QP_DAMPING};
+use diffik::spatial::OrientationErrorKind;
+use diffik::Model;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{f64_array, shape_of, slice};
+use crate::errors::{raise, IntoPyResult};
+
+fn three_costs(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 3]> {
+    if let Ok(c) = obj.extract::<f64>() {
+        return Ok([c; 3]);
+    }
+    let a = f64_array(obj, what)?;
+    match (shape_of(&a).as_slice(), slice(&a)?) {
+        ([3], &[x, y, z]) => Ok([x, y, z]),
+        _ => Err(raise(py, "ShapeError", format!("{what} must be a number or of shape (3,)"))),
+    }
+}
+
+/// A frame following a target: cost `position_cost |J_v q_dot - v_d - K e_p|^2 + orientation_cost |...|^2`.
+#[pyclass(name = "FrameTask", module = "diffik.control", frozen)]
+#[derive(Clone)]
+pub struct PyFrameTask {
+    frame: Option<String>,
+    cost: [f64; 6],
+    gain: f64,
+    error: OrientationErrorKind,
+}
+
+#[pymethods]
+impl PyFrameTask {
+    #[new]
+    #[pyo3(signature = (frame=None, position_cost=None, orientation_cost=None, gain=10.0, error="axis_angle"))]
+    fn new(
+        py: Python<'_>,
+        frame: Option<String>,
+        position_cost: Option<&Bound<'_, PyAny>>,
+        orientation_cost: Option<&Bound<'_, PyAny>>,
+        gain: f64,
+        error: &str,
+    ) -> PyResult<Self> {
+        let cost = |obj: Option<&Bound<'_, PyAny>>, what| obj.map_or(Ok([1.0; 3]), |c| three_costs(py, c, what));
+        let (p, o) = (cost(position_cost, "position_cost")?, cost(orientation_cost, "orientation_cost")?);
+        let error = OrientationErrorKind::parse(error).py(py)?;
+        Ok(Self { frame, cost: [p[0], p[1], p[2], o[0], o[1], o[2]], gain, error })
+    }
+    fn __repr__(&self) -> String {
+        format!("FrameTask({:?}, cost={:?}, gain={})", self.frame.as_deref().unwrap_or("tip"), self.cost, self.gain)
+    }
+}
+
+/// `cost |q_dot - gain (q_ref - q)|^2`; `q_ref=None` is the neutral pose.
+#[pyclass(name = "PostureTask", module = "diffik.control", frozen)]
+#[derive(Clone)]
+pub struct PyPostureTask {
+    q_ref: Option<Vec<f64>>,
+    cost: f64,
+    gain: f64,
+}
+
+#[pymethods]
+impl PyPostureTask {
+    #[new]
+    #[pyo3(signature = (q_ref=None, cost=1e-3, gain=1.0))]
+    fn new(q_ref: Option<&Bound<'_, PyAny>>, cost: f64, gain: f64) -> PyResult<Self> {
+        let q_ref = q_ref.map(|q| f64_array(q, "q_ref").and_then(|a| Ok(slice(&a)?.to_vec()))).transpose()?;
+        Ok(Self { q_ref, cost, gain })
+    }
+}
+
+/// `cost |q_dot|^2`.
+#[pyclass(name = "DampingTask", module = "diffik.control", frozen)]
+#[derive(Clone)]
+pub struct PyDampingTask {
+    cost: f64,
+}
+
+#[pymethods]
+impl PyDampingTask {
+    #[new]
+    #[pyo3(signature = (cost=1e-2))]
+    fn new(cost: f64) -> Self {
+        Self { cost }
+    }
+}
+
+/// A linear term `-gain dw/dq . q_dot` that raises the manipulability of `frame` (NEO).
+#[pyclass(name = "ManipulabilityTask", module = "diffik.control", frozen)]
+#[derive(Clone)]
+pub struct PyManipulabilityTask {
+    frame: Option<String>,
+    gain: f64,
+}
+
+#[pymethods]
+impl PyManipulabilityTask {
+    #[new]
+    #[pyo3(signature = (frame=None, gain=0.1))]
+    fn new(frame: Option<String>, gain: f64) -> Self {
+        Self { frame, gain }
+    }
+}
+
+/// Hard limit: joint positions, as rates covering at most `gain` of the distance to a limit per step.
+#[pyclass(name = "PositionLimit", module = "diffik.control", frozen)]
+#[derive(Clone)]
+pub struct PyPositionLimit {
+    gain: f64,
+}
+
+#[pymethods]
+impl PyPositionLimit {
+    #[new]
+    #[pyo3(signature = (gain=0.5))]
+    fn new(gain: f64) -> Self {
+        Self { gain }
+    }
+}
+
+/// Hard limit: `|q_dot_i| <= limits_i`; `limits=None` takes the model's.
+#[pyclass(name = "VelocityLimit", module = "diffik.control", frozen)]
+#[derive(Clone)]
+pub struct PyVelocityLimit {
+    limits: Option<Vec<f64>>,
+}
+
+#[pymethods]
+impl PyVelocityLimit {
+    #[new]
+    #[pyo3(signature = (limits=None))]
+    fn new(limits: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let limits = limits.map(|l| f64_array(l, "limits").and_then(|a| Ok(slice(&a)?.to_vec()))).transpose()?;
+        Ok(Self { limits })
+    }
+}
+
+/// Hard limit: `|q_dot_i - q_dot_prev_i| <= limits_i dt` (rad/s^2 or m/s^2).
+#[pyclass(name = "AccelerationLimit", module = "diffik.control", frozen)]
+#[derive(Clone)]
+pub struct PyAccelerationLimit {
+    limits: Vec<f64>,
+}
+
+#[pymethods]
+impl PyAccelerationLimit {
+    #[new]
+    fn new(limits: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self { limits: slice(&f64_array(limits, "limits")?)?.to_vec() })
+    }
+}
+
+fn frame_id(py: Python<'_>, model: &Model, frame: &Option<String>) -> PyResult<diffik::FrameId> {
+    match frame {
+        None => Ok(model.tip()),
+        Some(f) => model.frame_id(f).py(py),
+    }
+}
+
+fn task(py: Python<'_>, model: &Model, obj: &Bound<'_, PyAny>) -> PyResult<QpTask> {
+    if let Ok(t) = obj.cast::<PyFrameTask>() {
+        let t = t.get();
+        let frame = frame_id(py, model, &t.frame)?;
+        let target = model.fk_frame(&mut model.data(), &model.neutral(), frame).py(py)?;
+        let mut task = FrameTask::new(frame, target, t.gain);
+        task.error = t.error;
+        return Ok(QpTask::Frame { task, cost: t.cost });
+    }
+    if let Ok(t) = obj.cast::<PyPostureTask>() {
+        let t = t.get();
+        return Ok(QpTask::Posture {
+            q_ref: t.q_ref.clone().unwrap_or_else(|| model.neutral()),
+            cost: t.cost,
+            gain: t.gain,
+        });
+    }
+    if let Ok(t) = obj.cast::<PyDampingTask>() {
+        return Ok(QpTask::Damping { cost: t.get().cost });
+    }
+    if let Ok(t) = obj.cast::<PyManipulabilityTask>() {
+        let t = t.get();
+        return Ok(QpTask::Manipulability { frame: frame_id(py, model, &t.frame)?, gain: t.gain });
+    }
+    Err(raise(
+        py,
+        "InvalidParameterError",
+        "tasks must be FrameTask, PostureTask, DampingTask or ManipulabilityTask (or lists of them, one per \
+         priority level)"
+            .into(),
+    ))
+}
+
+fn limit(py: Python<'_>, model: &Model, obj: &Bound<'_, PyAny>) -> PyResult<QpLimit> {
+    if let Ok(l) = obj.cast::<PyPositionLimit>() {
+        return Ok(QpLimit::Position { gain: l.get().gain });
+    }
+    if let Ok(l) = obj.cast::<PyVelocityLimit>() {
+        return Ok(QpLimit::Velocity { limits: l.get().limits.clone().unwrap_or_else(|| model.velocity_limit()) });
+    }
+    if let Ok(l) = obj.cast::<PyAccelerationLimit>() {
+        return Ok(QpLimit::Acceleration { limits: l.get().limits.clone() });
+    }
+    Err(raise(py, "InvalidParameterError", "limits must be PositionLimit, VelocityLimit or AccelerationLimit".into()))
+}
+
+/// The QP options from `QP(robot, tasks=..., limits=..., damping=...)`: `tasks` a list of
+/// tasks (one level) or a list of lists (levels, highest first); `None` takes the defaults.
+pub(crate) fn qp_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDict>) -> PyResult<QpOptions> {
+    for key in kwargs.keys() {
+        let key: String = key.extract()?;
+        if !["tasks", "limits", "damping"].contains(&key.as_str()) {
+            return Err(raise(
+                py,
+                "InvalidParameterError",
+                format!("unknown option '{key}' for QP; valid options: tasks, limits, damping"),
+            ));
+        }
+    }
+    let mut o = QpOptions::defaults(model).py(py)?;
+    let get = |k: &str| kwargs.get_item(k).ok().flatten().filter(|v| !v.is_none());
+    if let Some(tasks) = get("tasks") {
+        let items: Vec<Bound<'_, PyAny>> = tasks.try_iter()?.collect::<PyResult<_>>()?;
+        let nested =
+            items.iter().any(|i| i.cast::<pyo3::types::PyList>().is_ok() || i.cast::<pyo3::types::PyTuple>().is_ok());
+        o.levels = if nested {
+            items
+                .iter()
+                .map(|level| level.try_iter()?.map(|t| task(py, model, &t?)).collect::<PyResult<Vec<_>>>())
+                .collect::<PyResult<_>>()?
+        } else {
+            vec![items.iter().map(|t| task(py, model, t)).collect::<PyResult<_>>()?]
+        };
+    }
+    if let Some(limits) = get("limits") {
+        o.limits = limits.try_iter()?.map(|l| limit(py, model, &l?)).collect::<PyResult<_>>()?;
+    }
+    o.damping = get("damping").map(|d| d.extract::<f64>()).transpose()?.unwrap_or(DEFAULT_QP_DAMPING);
+    Ok(o)
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyFrameTask>()?;
+    m.add_class::<PyPostureTask>()?;
+    m.add_class::<PyDampingTask>()?;
+    m.add_class::<PyManipulabilityTask>()?;
+    m.add_class::<PyPositionLimit>()?;
+    m.add_class::<PyVelocityLimit>()?;
+    m.add_class::<PyAccelerationLimit>()
+}
