@@ -178,6 +178,17 @@ class Trajectory:
         v_max: float | None = None,
         a_max: float | None = None,
     ) -> Trajectory: ...
+    @staticmethod
+    def waypoints(
+        poses: ArrayLike,
+        *,
+        duration: float | None = None,
+        v_max: float | None = None,
+        a_max: float | None = None,
+        w_max: float | None = None,
+        alpha_max: float | None = None,
+    ) -> Trajectory:
+        """Straight segments through ``poses`` (K, 4, 4), each timed on its own: at rest at every via point."""
     @property
     def duration(self) -> float:
         """Time from start to end, s."""

@@ -69,3 +69,23 @@ def test_errors():
         traj.sample([0.1, np.nan])
     with pytest.raises(dk.ShapeError):
         traj.sample(np.zeros((2, 2)))
+
+
+def test_waypoints_visit_every_pose_at_rest_and_track():
+    robot = dk.robots.panda()
+    q = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8])
+    a = robot.fk(q)
+    b, c = a.copy(), a.copy()
+    b[:3, 3] += [0.1, 0.0, 0.0]
+    c[:3, 3] += [0.1, 0.1, -0.05]
+    path = dk.Trajectory.waypoints(np.stack([a, b, c]), duration=1.0)
+    assert path.duration == pytest.approx(2.0)
+    poses, twists, _ = path.sample(np.array([0.0, 1.0, 2.0]))
+    np.testing.assert_allclose(poses, np.stack([a, b, c]), atol=1e-12)
+    np.testing.assert_allclose(twists, 0, atol=1e-12)
+    log = dk.control.track(robot, path, dk.control.CLIK(robot), 0.01, q)
+    assert log.summary()["max_position_error"] < 2e-3
+    with pytest.raises(dk.ShapeError):
+        dk.Trajectory.waypoints(a, duration=1.0)
+    with pytest.raises(dk.InvalidParameterError, match="at least two"):
+        dk.Trajectory.waypoints(a[None], duration=1.0)

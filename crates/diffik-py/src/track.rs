@@ -133,7 +133,6 @@ fn _track(
         return Err(raise(py, "ShapeError", format!("expected q0 of shape ({n},)")));
     }
     let q0 = slice(&qa)?.to_vec();
-    let traj = *trajectory.inner();
     let pending: std::sync::Mutex<Option<PyErr>> = std::sync::Mutex::new(None);
     let keep = |e: PyErr| {
         if let Ok(mut p) = pending.lock() {
@@ -159,7 +158,7 @@ fn _track(
         }
     };
     let inner = c.inner.get();
-    let outcome = py.detach(|| track(inner, &traj, dt, &q0, &interrupted, &mut on_progress));
+    let outcome = py.detach(|| track(inner, trajectory.timed(), dt, &q0, &interrupted, &mut on_progress));
     if let Ok(mut p) = pending.lock() {
         if let Some(e) = p.take() {
             return Err(e);

@@ -1,7 +1,7 @@
 //! `diffik.Trajectory`: Cartesian paths timed in seconds, sampled at one or
 //! many times.
 
-use diffik::control::{Path, TimeScaling, Trajectory};
+use diffik::control::{Path, TimeScaling, Timed, Trajectory, Waypoints};
 use nalgebra::Vector3;
 use pyo3::prelude::*;
 
@@ -9,10 +9,16 @@ use crate::convert::{f64_array, shape_of, slice, to_numpy, zeros};
 use crate::errors::{raise, IntoPyResult};
 use crate::model::pose_from_numpy;
 
-/// A straight line or a circle followed with a trapezoidal or quintic profile.
+/// A straight line or a circle followed with a trapezoidal or quintic profile, or
+/// straight segments through via points.
 #[pyclass(name = "Trajectory", module = "diffik", frozen)]
 pub struct PyTrajectory {
-    inner: Trajectory,
+    inner: Inner,
+}
+
+enum Inner {
+    One(Trajectory),
+    Through(Waypoints),
 }
 
 fn three(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vector3<f64>> {
@@ -50,8 +56,11 @@ fn timing(
 }
 
 impl PyTrajectory {
-    pub(crate) fn inner(&self) -> &Trajectory {
-        &self.inner
+    pub(crate) fn timed(&self) -> &dyn Timed {
+        match &self.inner {
+            Inner::One(t) => t,
+            Inner::Through(w) => w,
+        }
     }
 }
 
@@ -74,7 +83,7 @@ impl PyTrajectory {
     ) -> PyResult<Self> {
         let path = Path::Line { start: pose_from_numpy(start, "start")?, end: pose_from_numpy(end, "end")? };
         let timing = timing(py, duration, v_max, a_max, w_max, alpha_max)?;
-        Ok(Self { inner: Trajectory::new(path, timing).py(py)? })
+        Ok(Self { inner: Inner::One(Trajectory::new(path, timing).py(py)?) })
     }
 
     /// An arc from pose `start` about the axis through `center` (3,) along `axis` (3,),
@@ -99,13 +108,42 @@ impl PyTrajectory {
             angle,
         };
         let timing = timing(py, duration, v_max, a_max, None, None)?;
-        Ok(Self { inner: Trajectory::new(path, timing).py(py)? })
+        Ok(Self { inner: Inner::One(Trajectory::new(path, timing).py(py)?) })
+    }
+
+    /// Straight segments through `poses` (K, 4, 4), K >= 2, the orientation by slerp on
+    /// each; every segment is timed on its own (a quintic of `duration` s, or a trapezoid),
+    /// so the tool comes to rest at each via point.
+    #[staticmethod]
+    #[pyo3(signature = (poses, *, duration=None, v_max=None, a_max=None, w_max=None, alpha_max=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn waypoints(
+        py: Python<'_>,
+        poses: &Bound<'_, PyAny>,
+        duration: Option<f64>,
+        v_max: Option<f64>,
+        a_max: Option<f64>,
+        w_max: Option<f64>,
+        alpha_max: Option<f64>,
+    ) -> PyResult<Self> {
+        let a = f64_array(poses, "poses")?;
+        let shape = shape_of(&a);
+        let k = match shape.as_slice() {
+            [k, 4, 4] => *k,
+            _ => return Err(raise(py, "ShapeError", "expected poses of shape (K, 4, 4)".into())),
+        };
+        let v = slice(&a)?;
+        let list = (0..k)
+            .map(|i| diffik::spatial::pose_from_row_major(&v[16 * i..16 * i + 16], "poses").py(py))
+            .collect::<PyResult<Vec<_>>>()?;
+        let timing = timing(py, duration, v_max, a_max, w_max, alpha_max)?;
+        Ok(Self { inner: Inner::Through(Waypoints::new(&list, timing).py(py)?) })
     }
 
     /// Time from start to end, s.
     #[getter]
     fn duration(&self) -> f64 {
-        self.inner.duration()
+        self.timed().duration()
     }
 
     /// (pose, twist, acceleration) at `t`: a number gives (4, 4), (6,), (6,); an array
@@ -126,7 +164,7 @@ impl PyTrajectory {
         let k = times.len();
         let (mut poses, mut twists, mut accs) = (zeros(16 * k)?, zeros(6 * k)?, zeros(6 * k)?);
         for (i, &ti) in times.iter().enumerate() {
-            let s = self.inner.sample(ti).py(py)?;
+            let s = self.timed().sample(ti).py(py)?;
             s.pose.write_row_major(&mut poses[16 * i..16 * i + 16]);
             twists[6 * i..6 * i + 6].copy_from_slice(s.twist.as_slice());
             accs[6 * i..6 * i + 6].copy_from_slice(s.acceleration.as_slice());
@@ -137,10 +175,13 @@ impl PyTrajectory {
     }
 
     fn __repr__(&self) -> String {
-        let kind = match self.inner.path() {
-            Path::Line { .. } => "line",
-            Path::Circle { .. } => "circle",
+        let kind = match &self.inner {
+            Inner::One(t) => match t.path() {
+                Path::Line { .. } => "line".to_string(),
+                Path::Circle { .. } => "circle".to_string(),
+            },
+            Inner::Through(w) => format!("{} segments through via points", w.segments().len()),
         };
-        format!("Trajectory({kind}, duration={:.6} s)", self.inner.duration())
+        format!("Trajectory({kind}, duration={:.6} s)", self.timed().duration())
     }
 }

@@ -164,3 +164,37 @@ fn bad_paths_and_bounds_are_errors_that_say_what_to_give() {
     assert_eq!(t.sample(0.5).unwrap().twist, Vector6::zeros());
     assert!(t.sample(f64::NAN).unwrap_err().to_string().contains("t must be finite"));
 }
+
+#[test]
+fn waypoints_pass_every_via_point_at_rest_with_the_twist_of_the_pose() {
+    use diffik::control::{Timed, Waypoints};
+    let poses = [
+        pose([0.4, -0.2, 0.5], [0.1, 0.2, -0.3]),
+        pose([0.3, 0.3, 0.6], [0.9, -0.4, 0.5]),
+        pose([0.5, 0.1, 0.3], [0.0, 0.3, 0.0]),
+    ];
+    for timing in [TimeScaling::Quintic { duration: 1.5 }, TRAPEZOID] {
+        let w = Waypoints::new(&poses, timing).unwrap();
+        assert_eq!(w.segments().len(), 2);
+        let total: f64 = w.segments().iter().map(|s| s.duration()).sum();
+        assert!((w.duration() - total).abs() < 1e-12);
+        // at each via point: the pose, at rest
+        let mut t = 0.0;
+        for (k, p) in poses.iter().enumerate() {
+            let s = w.sample(t).unwrap();
+            assert!((s.pose.translation - p.translation).norm() < 1e-12, "via point {k}");
+            assert!(log_so3(&(s.pose.rotation.transpose() * p.rotation)).norm() < 1e-12, "via point {k}");
+            assert!(s.twist.norm() < 1e-12, "at rest at via point {k}: {}", s.twist.norm());
+            t += w.segments().get(k).map_or(0.0, |s| s.duration());
+        }
+        // between them: the twist is the derivative of the pose, as for one segment
+        let h = 1e-6;
+        for i in 1..40 {
+            let at = w.duration() * i as f64 / 40.0;
+            let (a, b) = (w.sample(at - h).unwrap().pose, w.sample(at + h).unwrap().pose);
+            let v = (b.translation - a.translation) / (2.0 * h);
+            assert!((w.sample(at).unwrap().twist.fixed_rows::<3>(0) - v).norm() < 1e-6, "t = {at}");
+        }
+    }
+    assert!(Waypoints::new(&poses[..1], TRAPEZOID).unwrap_err().to_string().contains("at least two"));
+}

@@ -3,7 +3,8 @@
 //!
 //! - [`trajectory`]: straight lines (orientation by slerp) and circles in
 //!   Cartesian space, timed by a trapezoidal or quintic profile, sampled at
-//!   `t` for the pose, the twist `[v; w]` and its derivative.
+//!   `t` for the pose, the twist `[v; w]` and its derivative; [`waypoints`]:
+//!   straight segments through via points, at rest at each.
 //! - [`task`]: the frame task `v = x_dot_d + K e` every controller shares.
 //! - [`inverse`]: the `J#` of `q_dot = J# v` (pinv, DLS, adaptive, selective,
 //!   weighted), on [`crate::linalg::LinalgWorkspace`].
@@ -27,6 +28,7 @@ pub mod result;
 pub mod task;
 pub mod track;
 pub mod trajectory;
+pub mod waypoints;
 
 pub use batch::step_batch;
 pub use controller::{CartesianController, ControlOptions, Law, DEFAULT_GAIN};
@@ -39,3 +41,4 @@ pub use result::{ActiveConstraint, ConstraintKind, ControlResult, ControlStatus,
 pub use task::{FrameTask, TaskMask, TaskState};
 pub use track::{track, TrackLog, TrackSummary, MAX_TRACK_STEPS};
 pub use trajectory::{Path, Sample, TimeScaling, Trajectory};
+pub use waypoints::{Timed, Waypoints};

@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use super::result::{check_dt, ActiveConstraint, ControlStatus, Controller};
-use super::trajectory::Trajectory;
+use super::waypoints::Timed;
 use crate::error::{try_vec, Error, Result};
 use crate::spatial::SE3;
 
@@ -108,7 +108,7 @@ impl TrackLog {
 /// (Ctrl-C); `progress(done, total)` is called as often.
 pub fn track(
     controller: &mut dyn Controller,
-    trajectory: &Trajectory,
+    trajectory: &dyn Timed,
     dt: f64,
     q0: &[f64],
     interrupted: &dyn Fn() -> bool,
