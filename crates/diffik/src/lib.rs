@@ -20,6 +20,7 @@
 
 pub mod analysis;
 pub mod batch;
+pub mod collision;
 pub mod control;
 mod data;
 mod dense;
@@ -33,6 +34,7 @@ pub mod spatial;
 pub mod statics;
 
 pub use analysis::{Report, SingularityKind};
+pub use collision::{CollisionData, CollisionModel};
 pub use data::Data;
 pub use error::{Error, Result};
 pub use jacobian::Reference;

@@ -18,6 +18,7 @@ pub use joint::{Joint, JointKind};
 pub(crate) use rng::Rng;
 pub use screws::ScrewAxis;
 pub use urdf::UrdfOptions;
+pub(crate) use xml_guard::check as check_urdf_text;
 pub use xml_guard::MAX_URDF_DEPTH;
 
 use crate::error::{try_vec, Error, Result};

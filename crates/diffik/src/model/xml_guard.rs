@@ -15,7 +15,7 @@ use crate::error::{short, Error, Result};
 pub const MAX_URDF_DEPTH: usize = 64;
 
 /// Checks `text` as described in the module docs; the error names the line.
-pub(super) fn check(text: &str) -> Result<()> {
+pub(crate) fn check(text: &str) -> Result<()> {
     if let Some(at) = text.find("<!ENTITY") {
         return Err(Error::Urdf(format!(
             "line {}: entity declarations (<!ENTITY ...>) are not supported in URDF; \
