@@ -18,13 +18,13 @@ fn panda(c: &mut Criterion) {
     let robot = robots::panda().expect("built-in Panda");
     let mut cm = CollisionModel::builtin(&robot).expect("capsules");
     let at = |x: f64, y: f64, z: f64| SE3::from_translation(Vector3::new(x, y, z));
-    cm.add_obstacle("ball", Shape::sphere(0.1).unwrap(), at(0.45, 0.2, 0.5)).unwrap();
+    cm.add_obstacle("ball", Shape::sphere(0.1).unwrap(), at(0.45, 0.3, 0.55)).unwrap();
     cm.add_obstacle("crate", Shape::cuboid(Vector3::new(0.15, 0.1, 0.1)).unwrap(), at(0.5, -0.3, 0.2)).unwrap();
-    cm.add_obstacle("floor", Shape::half_space(Vector3::z(), -0.05).unwrap(), SE3::identity()).unwrap();
+    cm.add_obstacle("floor", Shape::half_space(Vector3::z(), -0.1).unwrap(), SE3::identity()).unwrap();
     let mut data = robot.data();
     let mut cdata = cm.data(&robot);
-    // A configuration with the hand above the table, near the ball.
-    let q = [0.3, 0.4, 0.0, -1.8, 0.0, 2.0, 0.8];
+    // A configuration with the wrist near the ball, nothing in contact.
+    let q = [0.0, 0.3, 0.0, -2.0, 0.0, 2.3, 0.8];
     robot.forward_kinematics(&mut data, &q).unwrap();
     cm.compute(&robot, &data, &mut cdata, f64::INFINITY).unwrap();
     let near = cdata.results().iter().filter(|r| r.distance <= 0.1).count();

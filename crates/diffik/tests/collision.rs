@@ -491,9 +491,9 @@ fn builtin_capsules_are_apart_at_the_neutral_pose_and_hold_the_joint_origins() {
         assert!(!cdata.in_collision(), "{}: in collision at neutral", robot.name());
         assert!(cdata.min_distance() >= collision::NEUTRAL_EXCLUSION_DISTANCE);
         assert!(cm.pairs().len() >= 10, "{}: {} pairs", robot.name(), cm.pairs().len());
-        // Every moving frame's origin (a joint, which connects two links) lies inside
-        // a capsule of its own body, its parent's or its child's. franka_description's capsules are cut tight: the origins of
-        // link 3 and link 5 lie up to 1 cm outside them, which is allowed for.
+        // Every moving frame's origin (a joint, which connects two links) lies inside a
+        // capsule of its own body, its parent's or its child's. franka_description's
+        // capsules are cut tight: the origin of link 3 lies 1 cm outside them.
         let slack = if robot.name() == "panda" { 0.012 } else { 0.0 };
         let poses = cdata.geometry_poses();
         for frame in robot.frames() {
