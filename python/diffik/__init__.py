@@ -10,7 +10,7 @@
 
 from __future__ import annotations
 
-from . import linalg, robots, spatial, statics
+from . import collision, linalg, robots, spatial, statics
 from ._diffik import Model, ModelBuilder, Trajectory, __version__, orientation_error
 from ._diffik import from_dh as _from_dh
 from ._diffik import from_screws as _from_screws
@@ -51,6 +51,7 @@ Model.from_screws = staticmethod(from_screws)
 
 __all__ = [
     "BatchReport",
+    "collision",
     "FeltSingularity",
     "Report",
     "analyze",

@@ -5,12 +5,13 @@ Poses are (4, 4) homogeneous matrices of a frame in the base frame (m). Jacobian
 J), "body" = the same twist in tip axes, "space" = the twist at the base origin in base axes.
 """
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
+from os import PathLike
 from typing import NoReturn, TypeAlias, TypedDict, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from typing_extensions import Unpack
+from typing_extensions import Unpack, disjoint_base
 
 __version__: str
 # Every name the extension registers (PyO3 fills the runtime __all__ with them).
@@ -55,6 +56,14 @@ __all__ = [
     "_spatial_rodrigues",
     "_spatial_axis_angle",
     "Trajectory",
+    "Shape",
+    "Sphere",
+    "Capsule",
+    "Box",
+    "HalfSpace",
+    "ConvexHull",
+    "Distances",
+    "CollisionModel",
     "orientation_error",
 ]
 
@@ -512,3 +521,120 @@ def _statics_ellipsoid(jacobian: ArrayLike, force: bool = True) -> tuple[_F64, _
 def _spatial_map(name: str, x: ArrayLike, what: str) -> _F64: ...
 def _spatial_rodrigues(axis: Sequence[float], angle: float) -> _F64: ...
 def _spatial_axis_angle(r: ArrayLike) -> tuple[_F64, float]: ...
+
+# collision (documented in diffik/collision.py)
+@disjoint_base
+class Shape:
+    """A collision shape in its own frame (m); made by one of the subclasses."""
+
+    @property
+    def kind(self) -> str:
+        """ "sphere", "capsule", "box", "half-space" or "convex hull"."""
+
+@final
+class Sphere(Shape):
+    """A ball of radius (m) about the frame's origin."""
+
+    def __new__(cls, radius: float) -> Sphere: ...
+    @property
+    def radius(self) -> float: ...
+
+@final
+class Capsule(Shape):
+    """A capsule of radius (m): along z, centred, length between its end-cap centres; or around the
+    segment from a to b (m)."""
+
+    def __new__(
+        cls, radius: float, length: float | None = None, *, a: ArrayLike | None = None, b: ArrayLike | None = None
+    ) -> Capsule: ...
+    @property
+    def radius(self) -> float: ...
+    @property
+    def a(self) -> _F64: ...
+    @property
+    def b(self) -> _F64: ...
+    @property
+    def length(self) -> float: ...
+
+@final
+class Box(Shape):
+    """A box centred on the frame's origin with half side lengths half_extents (3,), m."""
+
+    def __new__(cls, half_extents: ArrayLike) -> Box: ...
+    @property
+    def half_extents(self) -> _F64: ...
+
+@final
+class HalfSpace(Shape):
+    """The points x with normal . x <= offset (m); normal points out of the solid side. Obstacles only."""
+
+    def __new__(cls, normal: ArrayLike, offset: float = 0.0) -> HalfSpace: ...
+    @property
+    def normal(self) -> _F64: ...
+    @property
+    def offset(self) -> float: ...
+
+@final
+class ConvexHull(Shape):
+    """The convex hull of points (k, 3), m; they must span a volume."""
+
+    def __new__(cls, points: ArrayLike) -> ConvexHull: ...
+    @property
+    def vertices(self) -> _F64: ...
+
+@final
+class Distances:
+    """The distances of one query, one entry per pair (P pairs)."""
+
+    @property
+    def names(self) -> list[tuple[str, str]]:
+        """(side a, side b) of each pair; side a is a robot geometry."""
+    @property
+    def distance(self) -> _F64:
+        """(P,) signed distances, m; negative = penetration depth; a lower bound where not computed."""
+    @property
+    def points_a(self) -> _F64:
+        """(P, 3) witness points on side a, base frame, m."""
+    @property
+    def points_b(self) -> _F64:
+        """(P, 3) witness points on side b, base frame, m."""
+    @property
+    def normals(self) -> _F64:
+        """(P, 3) unit normals from a to b: points_b - points_a = distance * normals."""
+    @property
+    def computed(self) -> list[bool]:
+        """Which pairs were computed; the others are farther than max_distance."""
+    def __len__(self) -> int: ...
+
+@final
+class CollisionModel:
+    """Geometries on a robot's frames, world obstacles, and the pairs a query computes."""
+
+    def __new__(
+        cls,
+        robot: Model,
+        geometries: Iterable[tuple[str, Shape] | tuple[str, Shape, ArrayLike]] | None = None,
+        urdf: str | PathLike[str] | None = None,
+        package_dirs: Sequence[str | PathLike[str]] | None = None,
+        pairs: Iterable[tuple[str, str]] | None = None,
+        mesh: str = "hull",
+    ) -> CollisionModel: ...
+    @staticmethod
+    def builtin(robot: Model) -> CollisionModel: ...
+    def add_obstacle(self, name: str, shape: Shape, pose: ArrayLike | None = None) -> None: ...
+    def set_obstacle_pose(self, name: str, pose: ArrayLike) -> None: ...
+    def distances(self, q: ArrayLike, max_distance: float = ...) -> Distances: ...
+    def min_distance(self, q: ArrayLike) -> float: ...
+    def in_collision(self, q: ArrayLike) -> bool: ...
+    def distance_jacobian(self, q: ArrayLike, max_distance: float = ...) -> _F64:
+        """(P, nv): row p is d(distance_p)/dq = n^T (J_b(p_b) - J_a(p_a)); zero rows beyond max_distance."""
+    @property
+    def pairs(self) -> list[tuple[str, str]]: ...
+    @property
+    def excluded_pairs(self) -> list[tuple[str, str, float]]: ...
+    @property
+    def geometry_names(self) -> list[str]: ...
+    @property
+    def obstacle_names(self) -> list[str]: ...
+    @property
+    def skipped_links(self) -> list[str]: ...

@@ -2,6 +2,7 @@
 //! only; all kinematics lives in the `diffik` crate.
 
 mod analysis;
+mod collision;
 mod constructors;
 mod convert;
 mod errors;
@@ -34,6 +35,7 @@ fn _diffik(m: &Bound<'_, PyModule>) -> PyResult<()> {
     linalg::register(m)?;
     analysis::register(m)?;
     statics::register(m)?;
+    collision::register(m)?;
     spatial::register(m)?;
     m.add_class::<trajectory::PyTrajectory>()?;
     m.add_function(wrap_pyfunction!(orientation::orientation_error, m)?)?;

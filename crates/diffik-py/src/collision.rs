@@ -1,0 +1,638 @@
+//! `diffik.collision`: shapes, the collision model of a robot, distances,
+//! witness points and distance Jacobians. Conversion only; the geometry is
+//! `diffik::collision`.
+
+use std::sync::{Arc, Mutex};
+
+use diffik::collision::{CollisionData, CollisionModel, CollisionUrdfOptions, Geometry, MeshMode, Shape};
+use diffik::{Data, Error, Model, SE3};
+use nalgebra::Vector3;
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+
+use crate::convert::{f64_array, shape_of, shape_str, slice, to_numpy, zeros};
+use crate::errors::{raise, to_py, IntoPyResult};
+use crate::model::{pose_from_numpy, PyModel};
+
+fn three(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vector3<f64>> {
+    let a = f64_array(obj, what)?;
+    let shape = shape_of(&a);
+    match (shape.as_slice(), slice(&a)?) {
+        ([3], &[x, y, z]) => Ok(Vector3::new(x, y, z)),
+        _ => Err(raise(
+            obj.py(),
+            "ShapeError",
+            format!("expected {what} of shape (3,), got shape {}", shape_str(&shape)),
+        )),
+    }
+}
+
+fn vec3<'py>(py: Python<'py>, v: &Vector3<f64>) -> PyResult<Bound<'py, PyAny>> {
+    to_numpy(py, &[3], vec![v.x, v.y, v.z])
+}
+
+/// A collision shape in its own frame (m); made by one of the subclasses.
+#[pyclass(name = "Shape", module = "diffik.collision", subclass, frozen)]
+pub struct PyShape {
+    pub(crate) inner: Shape,
+}
+
+#[pymethods]
+impl PyShape {
+    /// "sphere", "capsule", "box", "half-space" or "convex hull".
+    #[getter]
+    fn kind(&self) -> &'static str {
+        self.inner.kind().name()
+    }
+
+    fn __repr__(&self) -> String {
+        match &self.inner {
+            Shape::Sphere { radius } => format!("Sphere(radius={radius})"),
+            Shape::Capsule { a, b, radius } => {
+                format!("Capsule(radius={radius}, a=[{}, {}, {}], b=[{}, {}, {}])", a.x, a.y, a.z, b.x, b.y, b.z)
+            }
+            Shape::Box { half_extents: h } => format!("Box(half_extents=[{}, {}, {}])", h.x, h.y, h.z),
+            Shape::HalfSpace { normal: n, offset } => {
+                format!("HalfSpace(normal=[{}, {}, {}], offset={offset})", n.x, n.y, n.z)
+            }
+            Shape::ConvexHull(h) => format!("ConvexHull({} vertices)", h.vertices().len()),
+        }
+    }
+}
+
+fn base(py: Python<'_>, shape: diffik::Result<Shape>) -> PyResult<PyShape> {
+    Ok(PyShape { inner: shape.py(py)? })
+}
+
+/// A ball of `radius` (m) about the frame's origin.
+#[pyclass(name = "Sphere", module = "diffik.collision", extends = PyShape, frozen)]
+pub struct PySphere;
+
+#[pymethods]
+impl PySphere {
+    #[new]
+    fn new(py: Python<'_>, radius: f64) -> PyResult<PyClassInitializer<Self>> {
+        Ok(PyClassInitializer::from(base(py, Shape::sphere(radius))?).add_subclass(PySphere))
+    }
+
+    /// Radius, m.
+    #[getter]
+    fn radius(slf: PyRef<'_, Self>) -> f64 {
+        match slf.as_super().inner {
+            Shape::Sphere { radius } => radius,
+            _ => 0.0,
+        }
+    }
+}
+
+/// A capsule of `radius` (m): along z, centred, with `length` between the centres of its end caps
+/// (the whole is `length + 2 radius` long), or around the segment from `a` to `b` (m).
+#[pyclass(name = "Capsule", module = "diffik.collision", extends = PyShape, frozen)]
+pub struct PyCapsule;
+
+#[pymethods]
+impl PyCapsule {
+    #[new]
+    #[pyo3(signature = (radius, length=None, *, a=None, b=None))]
+    fn new(
+        py: Python<'_>,
+        radius: f64,
+        length: Option<f64>,
+        a: Option<&Bound<'_, PyAny>>,
+        b: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyClassInitializer<Self>> {
+        let shape = match (length, a, b) {
+            (Some(l), None, None) => Shape::capsule(radius, l),
+            (None, Some(a), Some(b)) => Shape::capsule_between(three(a, "a")?, three(b, "b")?, radius),
+            _ => {
+                return Err(raise(
+                    py,
+                    "InvalidParameterError",
+                    "give a capsule either length= (along z, centred) or both a= and b= (the segment's ends), \
+                     not both"
+                        .into(),
+                ))
+            }
+        };
+        Ok(PyClassInitializer::from(base(py, shape)?).add_subclass(PyCapsule))
+    }
+
+    /// Radius, m.
+    #[getter]
+    fn radius(slf: PyRef<'_, Self>) -> f64 {
+        match slf.as_super().inner {
+            Shape::Capsule { radius, .. } => radius,
+            _ => 0.0,
+        }
+    }
+
+    /// One end of the segment (3,), m.
+    #[getter]
+    fn a<'py>(slf: PyRef<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        let v = match slf.as_super().inner {
+            Shape::Capsule { a, .. } => a,
+            _ => Vector3::zeros(),
+        };
+        vec3(slf.py(), &v)
+    }
+
+    /// The other end of the segment (3,), m.
+    #[getter]
+    fn b<'py>(slf: PyRef<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        let v = match slf.as_super().inner {
+            Shape::Capsule { b, .. } => b,
+            _ => Vector3::zeros(),
+        };
+        vec3(slf.py(), &v)
+    }
+
+    /// Length of the segment between the end-cap centres, m.
+    #[getter]
+    fn length(slf: PyRef<'_, Self>) -> f64 {
+        match slf.as_super().inner {
+            Shape::Capsule { a, b, .. } => (b - a).norm(),
+            _ => 0.0,
+        }
+    }
+}
+
+/// A box centred on the frame's origin with these half side lengths (3,), m.
+#[pyclass(name = "Box", module = "diffik.collision", extends = PyShape, frozen)]
+pub struct PyBox;
+
+#[pymethods]
+impl PyBox {
+    #[new]
+    fn new(py: Python<'_>, half_extents: &Bound<'_, PyAny>) -> PyResult<PyClassInitializer<Self>> {
+        let shape = Shape::cuboid(three(half_extents, "half_extents")?);
+        Ok(PyClassInitializer::from(base(py, shape)?).add_subclass(PyBox))
+    }
+
+    /// Half side lengths (3,), m.
+    #[getter]
+    fn half_extents<'py>(slf: PyRef<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        let v = match slf.as_super().inner {
+            Shape::Box { half_extents } => half_extents,
+            _ => Vector3::zeros(),
+        };
+        vec3(slf.py(), &v)
+    }
+}
+
+/// The points x with `normal . x <= offset` (m): `normal` points out of the solid side (a floor
+/// is `HalfSpace([0, 0, 1], 0)`). Only for obstacles.
+#[pyclass(name = "HalfSpace", module = "diffik.collision", extends = PyShape, frozen)]
+pub struct PyHalfSpace;
+
+#[pymethods]
+impl PyHalfSpace {
+    #[new]
+    #[pyo3(signature = (normal, offset=0.0))]
+    fn new(py: Python<'_>, normal: &Bound<'_, PyAny>, offset: f64) -> PyResult<PyClassInitializer<Self>> {
+        Ok(PyClassInitializer::from(base(py, Shape::half_space(three(normal, "normal")?, offset))?)
+            .add_subclass(PyHalfSpace))
+    }
+
+    /// Outward unit normal (3,).
+    #[getter]
+    fn normal<'py>(slf: PyRef<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        let v = match slf.as_super().inner {
+            Shape::HalfSpace { normal, .. } => normal,
+            _ => Vector3::zeros(),
+        };
+        vec3(slf.py(), &v)
+    }
+
+    /// Offset along the normal, m.
+    #[getter]
+    fn offset(slf: PyRef<'_, Self>) -> f64 {
+        match slf.as_super().inner {
+            Shape::HalfSpace { offset, .. } => offset,
+            _ => 0.0,
+        }
+    }
+}
+
+/// The convex hull of `points` (k, 3), m; they must span a volume.
+#[pyclass(name = "ConvexHull", module = "diffik.collision", extends = PyShape, frozen)]
+pub struct PyConvexHull;
+
+#[pymethods]
+impl PyConvexHull {
+    #[new]
+    fn new(py: Python<'_>, points: &Bound<'_, PyAny>) -> PyResult<PyClassInitializer<Self>> {
+        let a = f64_array(points, "points")?;
+        let shape = shape_of(&a);
+        if shape.len() != 2 || shape[1] != 3 {
+            return Err(raise(
+                py,
+                "ShapeError",
+                format!("expected points of shape (k, 3), got shape {}", shape_str(&shape)),
+            ));
+        }
+        let pts: Vec<Vector3<f64>> = slice(&a)?.chunks_exact(3).map(|p| Vector3::new(p[0], p[1], p[2])).collect();
+        let hull = py.detach(|| Shape::convex_hull(&pts));
+        Ok(PyClassInitializer::from(base(py, hull)?).add_subclass(PyConvexHull))
+    }
+
+    /// The hull's vertices (m, 3), m.
+    #[getter]
+    fn vertices<'py>(slf: PyRef<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        let v: Vec<f64> = match &slf.as_super().inner {
+            Shape::ConvexHull(h) => h.vertices().iter().flat_map(|p| [p.x, p.y, p.z]).collect(),
+            _ => Vec::new(),
+        };
+        let n = v.len() / 3;
+        to_numpy(slf.py(), &[n, 3], v)
+    }
+}
+
+/// The distances of one query, one entry per pair.
+#[pyclass(name = "Distances", module = "diffik.collision", frozen)]
+pub struct PyDistances {
+    names: Vec<(String, String)>,
+    values: Vec<f64>,
+    points: Vec<f64>,
+    computed: Vec<bool>,
+}
+
+#[pymethods]
+impl PyDistances {
+    /// (name of side a, name of side b) of each pair; side a is a robot geometry.
+    #[getter]
+    fn names(&self) -> Vec<(String, String)> {
+        self.names.clone()
+    }
+
+    /// Signed distance (P,), m; negative = penetration depth. For a pair not computed (farther
+    /// than max_distance by the bounding spheres) a lower bound above max_distance.
+    #[getter]
+    fn distance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_numpy(py, &[self.values.len()], self.values.clone())
+    }
+
+    /// Witness points on side a (P, 3), base frame, m (zero where not computed).
+    #[getter]
+    fn points_a<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.column(py, 0)
+    }
+
+    /// Witness points on side b (P, 3), base frame, m (zero where not computed).
+    #[getter]
+    fn points_b<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.column(py, 1)
+    }
+
+    /// Unit normals from a to b (P, 3); points_b - points_a = distance * normals (zero where not
+    /// computed).
+    #[getter]
+    fn normals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.column(py, 2)
+    }
+
+    /// Which pairs were computed (P,) bool; the others are farther than max_distance.
+    #[getter]
+    fn computed(&self) -> Vec<bool> {
+        self.computed.clone()
+    }
+
+    fn __len__(&self) -> usize {
+        self.values.len()
+    }
+
+    fn __repr__(&self) -> String {
+        let min = self.values.iter().copied().fold(f64::INFINITY, f64::min);
+        format!("Distances({} pairs, min {min:.4} m)", self.values.len())
+    }
+}
+
+impl PyDistances {
+    fn column<'py>(&self, py: Python<'py>, which: usize) -> PyResult<Bound<'py, PyAny>> {
+        let p = self.values.len();
+        let mut out = zeros(3 * p)?;
+        for i in 0..p {
+            out[3 * i..3 * i + 3].copy_from_slice(&self.points[9 * i + 3 * which..9 * i + 3 * which + 3]);
+        }
+        to_numpy(py, &[p, 3], out)
+    }
+}
+
+struct State {
+    cm: CollisionModel,
+    cdata: CollisionData,
+    data: Data,
+}
+
+/// The collision description of a robot: geometries on its frames, world obstacles, and the pairs
+/// a query computes.
+#[pyclass(name = "CollisionModel", module = "diffik.collision", frozen)]
+pub struct PyCollisionModel {
+    model: Arc<Model>,
+    state: Mutex<State>,
+}
+
+impl PyCollisionModel {
+    fn wrap(model: Arc<Model>, cm: CollisionModel) -> Self {
+        let cdata = cm.data(&model);
+        let data = model.data();
+        Self { model, state: Mutex::new(State { cm, cdata, data }) }
+    }
+
+    fn with<R>(&self, py: Python<'_>, f: impl FnOnce(&mut State) -> R) -> PyResult<R> {
+        match self.state.lock() {
+            Ok(mut s) => Ok(f(&mut s)),
+            Err(_) => Err(raise(py, "DiffikError", "internal error: the collision model's lock was poisoned".into())),
+        }
+    }
+
+    /// FK at q and every pair's distance, with the GIL released.
+    fn query(&self, py: Python<'_>, q: &Bound<'_, PyAny>, max_distance: f64, jacobians: bool) -> PyResult<Output> {
+        let qa = self.one_q(q)?;
+        let qv = slice(&qa)?.to_vec();
+        let model = self.model.clone();
+        let out = py.detach(|| -> diffik::Result<Output> {
+            let mut guard = self.state.lock().map_err(|_| Error::InvalidParameter {
+                name: "collision model".into(),
+                reason: "internal error: its lock was poisoned".into(),
+            })?;
+            let State { cm, cdata, data } = &mut *guard;
+            model.forward_kinematics(data, &qv)?;
+            cm.compute(&model, data, cdata, max_distance)?;
+            let mut out = Output::default();
+            if jacobians {
+                cm.compute_jacobians(&model, data, cdata, f64::INFINITY)?;
+                out.jacobians = cdata.jacobians().to_vec();
+            }
+            for r in cdata.results() {
+                out.values.push(r.distance);
+                out.points.extend(r.point_a.iter().chain(r.point_b.iter()).chain(r.normal.iter()));
+                out.computed.push(r.computed);
+            }
+            out.min = cdata.min_distance();
+            out.in_collision = cdata.in_collision();
+            Ok(out)
+        });
+        out.py(py)
+    }
+
+    fn one_q<'py>(&self, q: &Bound<'py, PyAny>) -> PyResult<numpy::PyReadonlyArrayDyn<'py, f64>> {
+        let a = f64_array(q, "q")?;
+        let shape = shape_of(&a);
+        let nq = self.model.nq();
+        if shape.as_slice() != [nq] {
+            return Err(raise(
+                q.py(),
+                "ShapeError",
+                format!("expected q of shape ({nq},) (one configuration), got shape {}", shape_str(&shape)),
+            ));
+        }
+        Ok(a)
+    }
+
+    fn pair_names(cm: &CollisionModel) -> Vec<(String, String)> {
+        (0..cm.pairs().len()).filter_map(|i| cm.pair_names(i)).map(|(a, b)| (a.to_string(), b.to_string())).collect()
+    }
+}
+
+#[derive(Default)]
+struct Output {
+    values: Vec<f64>,
+    points: Vec<f64>,
+    computed: Vec<bool>,
+    jacobians: Vec<f64>,
+    min: f64,
+    in_collision: bool,
+}
+
+fn check_max_distance(py: Python<'_>, max_distance: f64) -> PyResult<()> {
+    if max_distance.is_nan() {
+        return Err(to_py(
+            py,
+            Error::InvalidParameter {
+                name: "max_distance".into(),
+                reason: "got nan; give a distance in m, or inf for every pair".into(),
+            },
+        ));
+    }
+    Ok(())
+}
+
+/// `(frame, shape)` or `(frame, shape, pose)` items into geometries named `FRAME_K`.
+fn geometries(py: Python<'_>, model: &Model, items: &Bound<'_, PyAny>) -> PyResult<Vec<Geometry>> {
+    let mut out: Vec<Geometry> = Vec::new();
+    for (i, item) in items.try_iter()?.enumerate() {
+        let item = item?;
+        let bad = || {
+            raise(
+                py,
+                "InvalidParameterError",
+                format!(
+                    "geometries[{i}] must be a tuple (frame name, shape) or (frame name, shape, pose (4, 4)), got {}",
+                    item.repr().map(|r| r.to_string()).unwrap_or_default()
+                ),
+            )
+        };
+        let tuple = item.cast::<PyTuple>().map_err(|_| bad())?;
+        if !(tuple.len() == 2 || tuple.len() == 3) {
+            return Err(bad());
+        }
+        let frame_name: String = tuple.get_item(0)?.extract().map_err(|_| bad())?;
+        let shape: PyRef<'_, PyShape> = tuple.get_item(1)?.extract().map_err(|_| bad())?;
+        let placement = match tuple.len() {
+            3 => pose_from_numpy(&tuple.get_item(2)?, &format!("geometries[{i}] pose"))?,
+            _ => SE3::identity(),
+        };
+        let frame = model.frame_id(&frame_name).py(py)?;
+        let k = out.iter().filter(|g| g.frame == frame).count();
+        out.push(Geometry { name: format!("{frame_name}_{k}"), frame, placement, shape: shape.inner.clone() });
+    }
+    Ok(out)
+}
+
+fn pair_list(py: Python<'_>, pairs: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Vec<(String, String)>>> {
+    let Some(pairs) = pairs else { return Ok(None) };
+    let mut out = Vec::new();
+    for (i, p) in pairs.try_iter()?.enumerate() {
+        let p = p?;
+        let pair: (String, String) = p.extract().map_err(|_| {
+            raise(py, "InvalidParameterError", format!("pairs[{i}] must be a pair of geometry names (str, str)"))
+        })?;
+        out.push(pair);
+    }
+    Ok(Some(out))
+}
+
+#[pymethods]
+impl PyCollisionModel {
+    #[new]
+    #[pyo3(signature = (robot, geometries=None, urdf=None, package_dirs=None, pairs=None, mesh="hull"))]
+    fn new(
+        py: Python<'_>,
+        robot: PyRef<'_, PyModel>,
+        geometries: Option<&Bound<'_, PyAny>>,
+        urdf: Option<std::path::PathBuf>,
+        package_dirs: Option<Vec<std::path::PathBuf>>,
+        pairs: Option<&Bound<'_, PyAny>>,
+        mesh: &str,
+    ) -> PyResult<Self> {
+        let model = robot.inner.clone();
+        let mesh = MeshMode::parse(mesh).py(py)?;
+        let pairs = pair_list(py, pairs)?;
+        let cm = match (geometries, urdf) {
+            (Some(items), None) => {
+                let geoms = self::geometries(py, &model, items)?;
+                py.detach(|| CollisionModel::new(&model, geoms, pairs.as_deref())).py(py)?
+            }
+            (None, Some(path)) => {
+                let options = CollisionUrdfOptions {
+                    package_dirs: package_dirs.unwrap_or_default(),
+                    base_dir: None,
+                    mesh,
+                    pairs,
+                };
+                py.detach(|| CollisionModel::from_urdf_file(&model, &path, &options)).py(py)?
+            }
+            _ => {
+                return Err(raise(
+                    py,
+                    "InvalidParameterError",
+                    "give either geometries=[(frame, shape, pose), ...] or urdf=path, not both \
+                     (CollisionModel.builtin(robot) has capsules for the built-in arms)"
+                        .into(),
+                ))
+            }
+        };
+        Ok(Self::wrap(model, cm))
+    }
+
+    /// The built-in capsule set of a built-in robot ("panda", "ur5", "iiwa14").
+    #[staticmethod]
+    fn builtin(py: Python<'_>, robot: PyRef<'_, PyModel>) -> PyResult<Self> {
+        let model = robot.inner.clone();
+        let cm = CollisionModel::builtin(&model).py(py)?;
+        Ok(Self::wrap(model, cm))
+    }
+
+    /// Adds an obstacle fixed in the base frame at `pose` (4, 4) (identity when None), paired with
+    /// every robot geometry.
+    #[pyo3(signature = (name, shape, pose=None))]
+    fn add_obstacle(
+        &self,
+        py: Python<'_>,
+        name: &str,
+        shape: PyRef<'_, PyShape>,
+        pose: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let pose = match pose {
+            Some(p) => pose_from_numpy(p, "pose")?,
+            None => SE3::identity(),
+        };
+        let model = self.model.clone();
+        self.with(py, |s| {
+            s.cm.add_obstacle(name, shape.inner.clone(), pose)?;
+            s.cdata = s.cm.data(&model);
+            Ok(())
+        })?
+        .py(py)
+    }
+
+    /// Moves obstacle `name` to `pose` (4, 4), base frame.
+    fn set_obstacle_pose(&self, py: Python<'_>, name: &str, pose: &Bound<'_, PyAny>) -> PyResult<()> {
+        let pose = pose_from_numpy(pose, "pose")?;
+        self.with(py, |s| s.cm.set_obstacle_pose(name, pose))?.py(py)
+    }
+
+    /// Distances of every pair at q (nq,): names, distance (P,), points_a, points_b, normals (P, 3)
+    /// and computed (P,). Pairs whose bounding spheres are farther apart than max_distance (m) are
+    /// skipped (computed False).
+    #[pyo3(signature = (q, max_distance=f64::INFINITY))]
+    fn distances(&self, py: Python<'_>, q: &Bound<'_, PyAny>, max_distance: f64) -> PyResult<PyDistances> {
+        check_max_distance(py, max_distance)?;
+        let out = self.query(py, q, max_distance, false)?;
+        let names = self.with(py, |s| Self::pair_names(&s.cm))?;
+        Ok(PyDistances { names, values: out.values, points: out.points, computed: out.computed })
+    }
+
+    /// The smallest signed distance over the pairs at q, m (inf without pairs).
+    fn min_distance(&self, py: Python<'_>, q: &Bound<'_, PyAny>) -> PyResult<f64> {
+        Ok(self.query(py, q, f64::INFINITY, false)?.min)
+    }
+
+    /// True when a pair touches or overlaps at q (distance <= 0).
+    fn in_collision(&self, py: Python<'_>, q: &Bound<'_, PyAny>) -> PyResult<bool> {
+        Ok(self.query(py, q, 0.0, false)?.in_collision)
+    }
+
+    /// Distance Jacobians at q: (P, nv), row p is d(distance_p)/dq = n^T (J_b(p_b) - J_a(p_a));
+    /// rows of pairs farther than max_distance are zero.
+    #[pyo3(signature = (q, max_distance=f64::INFINITY))]
+    fn distance_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        max_distance: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        check_max_distance(py, max_distance)?;
+        let out = self.query(py, q, max_distance, true)?;
+        to_numpy(py, &[out.values.len(), self.model.nv()], out.jacobians)
+    }
+
+    /// (name a, name b) of each pair, in the order of the results.
+    #[getter]
+    fn pairs(&self, py: Python<'_>) -> PyResult<Vec<(String, String)>> {
+        self.with(py, |s| Self::pair_names(&s.cm))
+    }
+
+    /// Self-collision pairs left out because they are closer than 5 mm at the neutral
+    /// configuration: (name a, name b, distance there, m).
+    #[getter]
+    fn excluded_pairs(&self, py: Python<'_>) -> PyResult<Vec<(String, String, f64)>> {
+        self.with(py, |s| {
+            let g = s.cm.geometries();
+            s.cm.excluded_pairs().iter().map(|e| (g[e.a].name.clone(), g[e.b].name.clone(), e.distance)).collect()
+        })
+    }
+
+    /// Names of the robot geometries.
+    #[getter]
+    fn geometry_names(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+        self.with(py, |s| s.cm.geometries().iter().map(|g| g.name.clone()).collect())
+    }
+
+    /// Names of the obstacles.
+    #[getter]
+    fn obstacle_names(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+        self.with(py, |s| s.cm.obstacles().iter().map(|o| o.name.clone()).collect())
+    }
+
+    /// URDF links whose collision elements were skipped (not frames of the robot).
+    #[getter]
+    fn skipped_links(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+        self.with(py, |s| s.cm.skipped_links().to_vec())
+    }
+
+    fn __repr__(&self) -> String {
+        match self.state.lock() {
+            Ok(s) => format!(
+                "CollisionModel('{}': {} geometries, {} obstacles, {} pairs)",
+                self.model.name(),
+                s.cm.geometries().len(),
+                s.cm.obstacles().len(),
+                s.cm.pairs().len()
+            ),
+            Err(_) => "CollisionModel()".into(),
+        }
+    }
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyShape>()?;
+    m.add_class::<PySphere>()?;
+    m.add_class::<PyCapsule>()?;
+    m.add_class::<PyBox>()?;
+    m.add_class::<PyHalfSpace>()?;
+    m.add_class::<PyConvexHull>()?;
+    m.add_class::<PyDistances>()?;
+    m.add_class::<PyCollisionModel>()?;
+    Ok(())
+}

@@ -1,0 +1,213 @@
+"""dk.collision: shapes, distances checked by hand and against their definitions, distance Jacobians
+against central differences, URDF collision elements with STL meshes, errors."""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+import pytest
+from conftest import CASES
+
+import diffik as dk
+from diffik import collision as dc
+
+
+def translation(x, y, z):
+    t = np.eye(4)
+    t[:3, 3] = [x, y, z]
+    return t
+
+
+def one_joint_arm():
+    """A single revolute joint about z at the origin, link1 along x."""
+    b = dk.ModelBuilder("arm", "base")
+    b.joint("j1", "revolute", "base", "link1", np.eye(4), [0, 0, 1], lower=-3, upper=3)
+    b.frame("tip", "link1", translation(1.0, 0, 0))
+    return b.build("tip")
+
+
+def test_shapes_keep_their_parameters():
+    assert dc.Sphere(0.2).radius == 0.2 and dc.Sphere(0.2).kind == "sphere"
+    c = dc.Capsule(0.1, 0.4)
+    assert c.length == pytest.approx(0.4) and np.allclose(c.a, [0, 0, -0.2]) and np.allclose(c.b, [0, 0, 0.2])
+    c = dc.Capsule(0.1, a=[0, 0, 0], b=[1, 0, 0])
+    assert c.length == pytest.approx(1.0)
+    assert np.allclose(dc.Box([0.1, 0.2, 0.3]).half_extents, [0.1, 0.2, 0.3])
+    h = dc.HalfSpace([0, 0, 2.0], 0.5)
+    assert np.allclose(h.normal, [0, 0, 1]) and h.offset == 0.5
+    cube = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+    assert dc.ConvexHull(cube).vertices.shape == (8, 3)
+    assert isinstance(dc.Sphere(1.0), dc.Shape)
+
+
+def test_two_spheres_by_hand():
+    # A sphere of radius 0.1 on a one-joint arm's tip and an obstacle sphere of radius 0.2.
+    robot = one_joint_arm()
+    cm = dc.CollisionModel(robot, geometries=[("tip", dc.Sphere(0.1))])
+    cm.add_obstacle("ball", dc.Sphere(0.2), translation(2.0, 0.0, 0.0))
+    d = cm.distances([0.0])
+    assert d.names == [("tip_0", "ball")]
+    assert d.distance[0] == pytest.approx(0.7, abs=1e-15)
+    assert np.allclose(d.points_a[0], [1.1, 0, 0]) and np.allclose(d.points_b[0], [1.8, 0, 0])
+    assert np.allclose(d.normals[0], [1, 0, 0])
+    # At q = pi/2 the tip is at (0, 1, 0): the centres are sqrt(5) apart.
+    assert cm.min_distance([np.pi / 2]) == pytest.approx(np.sqrt(5.0) - 0.3, abs=1e-14)
+    # d/dq of |c(q) - (2, 0, 0)| at q = 0 is 0 (moving perpendicular); at pi/2 it is 2 / sqrt(5).
+    assert cm.distance_jacobian([0.0])[0, 0] == pytest.approx(0.0, abs=1e-15)
+    assert cm.distance_jacobian([np.pi / 2])[0, 0] == pytest.approx(2.0 / np.sqrt(5.0), abs=1e-14)
+    cm.set_obstacle_pose("ball", translation(1.2, 0.0, 0.0))
+    assert cm.in_collision([0.0]) and cm.min_distance([0.0]) == pytest.approx(-0.1, abs=1e-15)
+
+
+def test_witness_points_satisfy_the_sign_convention(rng):
+    robot = dk.robots.panda()
+    cm = dc.CollisionModel.builtin(robot)
+    cm.add_obstacle("crate", dc.Box([0.2, 0.1, 0.1]), translation(0.5, 0.0, 0.3))
+    cm.add_obstacle("floor", dc.HalfSpace([0, 0, 1], -0.1))
+    lo, hi = robot.lower, robot.upper
+    for _ in range(CASES):
+        d = cm.distances(rng.uniform(lo, hi))
+        assert np.allclose(d.points_b - d.points_a, d.distance[:, None] * d.normals, atol=1e-12)
+        assert np.allclose(np.linalg.norm(d.normals, axis=1), 1.0)
+
+
+def test_distance_jacobian_matches_central_differences(rng):
+    robot = dk.robots.panda()
+    cm = dc.CollisionModel.builtin(robot)
+    cm.add_obstacle("ball", dc.Sphere(0.15), translation(0.4, 0.2, 0.5))
+    cm.add_obstacle("floor", dc.HalfSpace([0, 0, 1], -0.1))
+    lo, hi = robot.lower, robot.upper
+    h = 1e-6
+    checked = 0
+    for _ in range(max(CASES // 2, 3)):
+        q = rng.uniform(lo, hi)
+        jac = cm.distance_jacobian(q)
+        d0 = cm.distances(q).distance
+        fd = np.empty_like(jac)
+        fd2 = np.empty_like(jac)
+        for j in range(robot.nv):
+            e = np.zeros(robot.nv)
+            e[j] = h
+            fd[:, j] = (cm.distances(q + e).distance - cm.distances(q - e).distance) / (2 * h)
+            fd2[:, j] = (cm.distances(q + 2 * e).distance - cm.distances(q - 2 * e).distance) / (4 * h)
+        smooth = (d0 > 5e-3) & (np.abs(fd - fd2).max(axis=1) < 1e-6)
+        assert np.abs(jac[smooth] - fd[smooth]).max(initial=0.0) < 1e-6
+        checked += int(smooth.sum())
+    assert checked > 20
+
+
+def test_the_broad_phase_skips_far_pairs_with_a_lower_bound():
+    robot = dk.robots.panda()
+    cm = dc.CollisionModel.builtin(robot)
+    cm.add_obstacle("far", dc.Sphere(0.1), translation(5.0, 0.0, 0.0))
+    q = robot.neutral()
+    every = cm.distances(q)
+    near = cm.distances(q, max_distance=0.05)
+    skipped = ~np.array(near.computed)
+    assert skipped.any() and all(every.computed)
+    assert np.all(near.distance[skipped] > 0.05) and np.all(near.distance[skipped] <= every.distance[skipped])
+    assert np.array_equal(near.distance[~skipped], every.distance[~skipped])
+    jac = cm.distance_jacobian(q, max_distance=0.05)
+    assert np.all(jac[skipped] == 0.0)
+
+
+def test_builtin_sets_and_their_pairs():
+    for name in ["panda", "ur5", "iiwa14"]:
+        robot = dk.robots.load(name)
+        cm = dc.CollisionModel.builtin(robot)
+        assert len(cm.pairs) >= 10
+        assert not cm.in_collision(robot.neutral())
+        for a, b, dist in cm.excluded_pairs:
+            assert dist < 0.005 and (a, b) not in cm.pairs
+    with pytest.raises(dk.UnknownNameError, match="iiwa14"):
+        dc.CollisionModel.builtin(dk.robots.planar2())
+
+
+def test_given_pairs_replace_the_default_ones():
+    robot = dk.robots.panda()
+    cm = dc.CollisionModel(
+        robot,
+        geometries=[("panda_link1", dc.Capsule(0.06, 0.2)), ("panda_hand", dc.Sphere(0.05), translation(0, 0, 0.05))],
+        pairs=[("panda_link1_0", "panda_hand_0")],
+    )
+    assert cm.pairs == [("panda_link1_0", "panda_hand_0")] and cm.geometry_names == ["panda_link1_0", "panda_hand_0"]
+
+
+def binary_stl(triangles) -> bytes:
+    out = bytearray(80) + struct.pack("<I", len(triangles))
+    for t in triangles:
+        out += struct.pack("<3f", 0, 0, 0)
+        for v in t:
+            out += struct.pack("<3f", *v)
+        out += b"\0\0"
+    return bytes(out)
+
+
+def tetrahedron(s):
+    p = [(0, 0, 0), (s, 0, 0), (0, s, 0), (0, 0, s)]
+    return [(p[0], p[1], p[2]), (p[0], p[1], p[3]), (p[0], p[2], p[3]), (p[1], p[2], p[3])]
+
+
+URDF = """<robot name="arm">
+  <link name="base"><collision><geometry><box size="0.2 0.2 0.1"/></geometry></collision></link>
+  <link name="l1"><collision><origin xyz="0 0 0.2"/><geometry><cylinder radius="0.05" length="0.3"/></geometry></collision></link>
+  <link name="l2"><collision><geometry><mesh filename="package://pkg/meshes/tet.stl"/></geometry></collision></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.5"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+</robot>"""
+
+
+def test_urdf_collision_elements_with_a_mesh(tmp_path):
+    (tmp_path / "pkg" / "meshes").mkdir(parents=True)
+    (tmp_path / "pkg" / "meshes" / "tet.stl").write_bytes(binary_stl(tetrahedron(0.1)))
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(URDF)
+    robot = dk.Model.from_urdf(str(urdf))
+    cm = dc.CollisionModel(robot, urdf=urdf, package_dirs=[tmp_path])
+    assert cm.geometry_names == ["base_0", "l1_0", "l2_0"]
+    assert cm.pairs == [("base_0", "l2_0")]
+    capsules = dc.CollisionModel(robot, urdf=str(urdf), package_dirs=[str(tmp_path)], mesh="capsule")
+    assert capsules.min_distance([0.0, 0.0]) > cm.min_distance([0.0, 0.0]) - 0.1
+    with pytest.raises(dk.UrdfError, match="package_dirs"):
+        dc.CollisionModel(robot, urdf=urdf)
+    with pytest.raises(dk.UnknownNameError, match="capsule"):
+        dc.CollisionModel(robot, urdf=urdf, package_dirs=[tmp_path], mesh="cylinder")
+
+
+def test_bad_input_says_how_to_fix_it():
+    robot = dk.robots.panda()
+    with pytest.raises(dk.InvalidParameterError, match="positive"):
+        dc.Sphere(-1.0)
+    with pytest.raises(dk.ShapeError, match=r"\(3,\)"):
+        dc.Box([1.0, 2.0])
+    with pytest.raises(dk.InvalidParameterError, match="length= .* a= and b="):
+        dc.Capsule(0.1)
+    with pytest.raises(dk.InvalidParameterError, match="volume"):
+        dc.ConvexHull(np.zeros((5, 3)))
+    with pytest.raises(dk.InvalidParameterError, match="half-space"):
+        dc.CollisionModel(robot, geometries=[("panda_link1", dc.HalfSpace([0, 0, 1]))])
+    with pytest.raises(dk.UnknownNameError, match="panda_link1"):
+        dc.CollisionModel(robot, geometries=[("panda_linkX", dc.Sphere(0.1))])
+    with pytest.raises(dk.InvalidParameterError, match=r"geometries\[0\]"):
+        dc.CollisionModel(robot, geometries=[("panda_link1",)])
+    with pytest.raises(dk.InvalidParameterError, match="geometries="):
+        dc.CollisionModel(robot)
+    cm = dc.CollisionModel.builtin(robot)
+    cm.add_obstacle("ball", dc.Sphere(0.1))
+    with pytest.raises(dk.UnknownNameError, match="ball"):
+        cm.set_obstacle_pose("bal", np.eye(4))
+    with pytest.raises(dk.InvalidParameterError, match="exists"):
+        cm.add_obstacle("ball", dc.Sphere(0.1))
+    with pytest.raises(dk.ShapeError, match=r"\(4, 4\)"):
+        cm.set_obstacle_pose("ball", np.eye(3))
+    with pytest.raises(dk.ShapeError, match=r"\(7,\)"):
+        cm.distances(np.zeros(6))
+    with pytest.raises(dk.NonFiniteError):
+        cm.distances(np.full(7, np.nan))
+    with pytest.raises(dk.InvalidParameterError, match="max_distance"):
+        cm.distances(robot.neutral(), max_distance=float("nan"))
+    with pytest.raises(dk.InvalidParameterError, match="real numbers"):
+        cm.distances(["a"] * 7)
