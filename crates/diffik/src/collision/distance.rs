@@ -143,24 +143,40 @@ fn parry_distance(a: &Shape, pose_a: &SE3, b: &Shape, pose_b: &SE3) -> Result<Co
 fn parry_in_order(a: &Shape, pose_a: &SE3, b: &Shape, pose_b: &SE3) -> Result<Contact> {
     let unsupported =
         || Error::invalid("pair", format!("no distance between a {} and a {}", a.kind().name(), b.kind().name()));
-    let found = with_parry(a, pose_a, |ga, pa| {
-        with_parry(b, pose_b, |gb, pb| parry3d_f64::query::contact(pa, ga, pb, gb, f64::MAX).ok())
-    })
-    .ok_or_else(unsupported)?;
+    // parry asserts on cases it thinks unreachable; such a failure is taken as
+    // "no contact found" and answered by the closest points below, not a crash.
+    let contact = || {
+        with_parry(a, pose_a, |ga, pa| {
+            with_parry(b, pose_b, |gb, pb| parry3d_f64::query::contact(pa, ga, pb, gb, f64::MAX).ok())
+        })
+    };
+    let found = std::panic::catch_unwind(std::panic::AssertUnwindSafe(contact))
+        .unwrap_or(Some(None))
+        .ok_or_else(unsupported)?;
     if let Some(c) = found {
         let contact = Contact { distance: c.dist, point_a: na(c.point1), point_b: na(c.point2), normal: na(c.normal1) };
-        if contact.distance.is_finite() && contact.normal.iter().all(|v| v.is_finite()) {
+        let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
+        if contact.distance.is_finite()
+            && finite(&contact.normal)
+            && finite(&contact.point_a)
+            && finite(&contact.point_b)
+        {
             return Ok(contact);
         }
     }
     // The penetration search found nothing (a degenerate overlap): the
     // shapes touch or overlap by a negligible depth; take the closest points.
-    let points = with_parry(a, pose_a, |ga, pa| {
-        with_parry(b, pose_b, |gb, pb| parry3d_f64::query::closest_points(pa, ga, pb, gb, f64::MAX).ok())
-    })
-    .ok_or_else(unsupported)?;
+    let closest = || {
+        with_parry(a, pose_a, |ga, pa| {
+            with_parry(b, pose_b, |gb, pb| parry3d_f64::query::closest_points(pa, ga, pb, gb, f64::MAX).ok())
+        })
+    };
+    let points =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(closest)).ok().flatten().ok_or_else(unsupported)?;
     let (pa, pb) = match points {
-        parry3d_f64::query::ClosestPoints::WithinMargin(p1, p2) => (na(p1), na(p2)),
+        parry3d_f64::query::ClosestPoints::WithinMargin(p1, p2) if na(p1 - p2).iter().all(|v| v.is_finite()) => {
+            (na(p1), na(p2))
+        }
         _ => (pose_a.translation, pose_a.translation),
     };
     let d = pb - pa;
