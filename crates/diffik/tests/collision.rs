@@ -288,7 +288,7 @@ fn segment_segment_is_the_minimum_over_both_segments() {
 
 #[test]
 fn the_gjk_shapes_agree_with_their_closed_form_twins() {
-    // A convex hull of a box's corners is that box; a capsule of length 0 is a sphere.
+    // A convex hull of a box's corners is that box: GJK (on the capsule's segment) against the closed forms.
     let mut rng = Rng::new(SEED ^ 5);
     for _ in 0..cases() * 5 {
         let h = rng.vector3(0.05, 0.3);
@@ -298,10 +298,16 @@ fn the_gjk_shapes_agree_with_their_closed_form_twins() {
         let cuboid = Shape::cuboid(h).unwrap();
         let ball = random_shape(&mut rng, "sphere");
         let (pa, pb) = (random_pose(&mut rng, 0.6), random_pose(&mut rng, 0.6));
-        let exact = collision::distance(&ball, &pa, &cuboid, &pb).unwrap();
-        let gjk = collision::distance(&ball, &pa, &hull, &pb).unwrap();
-        let tol = if exact.distance > 0.0 { 1e-9 } else { 1e-6 };
-        assert!((exact.distance - gjk.distance).abs() < tol, "{exact:?} vs {gjk:?}");
+        let capsule = random_shape(&mut rng, "capsule");
+        for other in [&ball, &capsule] {
+            let exact = collision::distance(other, &pa, &cuboid, &pb).unwrap();
+            let gjk = collision::distance(other, &pa, &hull, &pb).unwrap();
+            let tol = if exact.distance > 0.0 { 1e-9 } else { 1e-6 };
+            assert!((exact.distance - gjk.distance).abs() < tol, "{exact:?} vs {gjk:?}");
+            if exact.distance > 1e-3 {
+                assert!((exact.normal - gjk.normal).norm() < 1e-6, "{exact:?} vs {gjk:?}");
+            }
+        }
     }
 }
 
@@ -370,11 +376,9 @@ fn check_jacobians(model: &Model, cm: &CollisionModel, seed: u64, trials: usize)
             if !smooth {
                 continue;
             }
-            // Pairs that go through parry's GJK carry its witness-point error (about 1e-5).
-            let tol = if gjk_pair(cm, p) { 1e-4 } else { 1e-6 };
             for (j, (got, want)) in rows[r.clone()].iter().zip(&f1[r.clone()]).enumerate() {
                 assert!(
-                    (got - want).abs() < tol,
+                    (got - want).abs() < 1e-6,
                     "pair {p} {:?}, joint {j}: dd/dq = {got}, central difference {want}",
                     cm.pair_names(p)
                 );
@@ -383,20 +387,6 @@ fn check_jacobians(model: &Model, cm: &CollisionModel, seed: u64, trials: usize)
         }
     }
     checked
-}
-
-/// True for the pairs without a closed form (box or hull against anything but a sphere).
-fn gjk_pair(cm: &CollisionModel, p: usize) -> bool {
-    use collision::ShapeKind as K;
-    let pair = cm.pairs()[p];
-    let ka = cm.geometries()[pair.a].shape.kind();
-    let kb = match pair.b {
-        Side::Robot(j) => cm.geometries()[j].shape.kind(),
-        Side::Obstacle(k) => cm.obstacles()[k].shape.kind(),
-    };
-    let hard = |k: K| matches!(k, K::Box | K::ConvexHull);
-    let exact_with_box = |k: K| matches!(k, K::Sphere | K::Capsule);
-    (hard(ka) || hard(kb)) && !(ka == K::Box && exact_with_box(kb)) && !(kb == K::Box && exact_with_box(ka))
 }
 
 /// A Panda with one geometry of every kind on its links and obstacles of every kind.

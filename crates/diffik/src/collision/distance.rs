@@ -4,7 +4,7 @@
 
 use nalgebra::Vector3;
 use parry3d_f64::math::{Mat3, Pose, Rotation, Vector as PVec};
-use parry3d_f64::shape::{Ball, Capsule, Cuboid, HalfSpace};
+use parry3d_f64::shape::{Ball, Capsule, Cuboid, HalfSpace, Segment};
 
 use super::closed_form::{self as cf, Contact};
 use super::shapes::Shape;
@@ -120,6 +120,7 @@ fn na(v: PVec) -> Vector3<f64> {
 fn with_parry<R>(shape: &Shape, pose: &SE3, f: impl FnOnce(&dyn parry3d_f64::shape::Shape, &Pose) -> R) -> R {
     match shape {
         Shape::Sphere { radius } => f(&Ball::new(*radius), &parry_pose(pose)),
+        Shape::Capsule { a, b, radius } if *radius == 0.0 => f(&Segment::new(v3(a), v3(b)), &parry_pose(pose)),
         Shape::Capsule { a, b, radius } => f(&Capsule::new(v3(a), v3(b), *radius), &parry_pose(pose)),
         Shape::Box { half_extents } => f(&Cuboid::new(v3(half_extents)), &parry_pose(pose)),
         Shape::HalfSpace { normal, offset } => {
@@ -131,11 +132,28 @@ fn with_parry<R>(shape: &Shape, pose: &SE3, f: impl FnOnce(&dyn parry3d_f64::sha
 }
 
 /// The signed distance by parry's contact query (GJK, EPA inside). A
-/// half-space goes first: parry 0.31's (shape, half-space) order places the
-/// half-space at the inverse of its relative pose.
+/// capsule enters as its segment and the radius is added afterwards (exact:
+/// a convex core grown by `r` is `r` closer, or `r` deeper), because parry's
+/// GJK stops early on rounded shapes (errors near 1e-5 m) and is far tighter
+/// on polytopes. A half-space goes first: parry 0.31's (shape, half-space)
+/// order places the half-space at the inverse of its relative pose.
 fn parry_distance(a: &Shape, pose_a: &SE3, b: &Shape, pose_b: &SE3) -> Result<Contact> {
     if matches!(b, Shape::HalfSpace { .. }) && !matches!(a, Shape::HalfSpace { .. }) {
-        return parry_in_order(b, pose_b, a, pose_a).map(|c| c.flipped());
+        return parry_distance(b, pose_b, a, pose_a).map(|c| c.flipped());
+    }
+    let core = |s: &Shape| match s {
+        Shape::Capsule { a, b, radius } => (Shape::Capsule { a: *a, b: *b, radius: 0.0 }, *radius),
+        other => (other.clone(), 0.0),
+    };
+    if let (Shape::Capsule { .. }, _) | (_, Shape::Capsule { .. }) = (a, b) {
+        let ((ca, ra), (cb, rb)) = (core(a), core(b));
+        let c = parry_in_order(&ca, pose_a, &cb, pose_b)?;
+        return Ok(Contact {
+            distance: c.distance - ra - rb,
+            point_a: c.point_a + c.normal * ra,
+            point_b: c.point_b - c.normal * rb,
+            normal: c.normal,
+        });
     }
     parry_in_order(a, pose_a, b, pose_b)
 }
