@@ -10,8 +10,10 @@ use parry3d_f64::shape::ConvexPolyhedron;
 
 use crate::error::{readable, Error, Result};
 
-/// Most points a convex hull is built from (after duplicates are merged).
-pub const MAX_HULL_POINTS: usize = 1_000_000;
+/// Most points a convex hull is built from (after duplicates are merged):
+/// the hull's time grows faster than linearly with the points on it (about
+/// 1.4 s for 100,000 points on a sphere), and a collision mesh needs far fewer.
+pub const MAX_HULL_POINTS: usize = 100_000;
 
 /// A collision shape in its geometry frame (metres).
 #[derive(Debug, Clone)]
@@ -158,7 +160,8 @@ impl Shape {
             return Err(Error::invalid(
                 "convex hull",
                 format!(
-                    "{} distinct points; at most {MAX_HULL_POINTS} are accepted (simplify the mesh first)",
+                    "{} distinct points; at most {MAX_HULL_POINTS} are accepted (simplify the mesh first, or load meshes \
+                     as fitted capsules)",
                     pts.len()
                 ),
             ));

@@ -133,6 +133,14 @@ fn hostile_stl_files_are_errors() {
     assert!(collision::read_stl(b"solid x\n vertex 1 2 3\n", "t").unwrap_err().to_string().contains("whole number"));
     assert!(collision::read_stl(b"solid x\n vertex 1 2", "t").is_err());
     assert!(collision::read_stl(&[0xff; 200], "t").is_err());
+    // Too many points for a hull (on a sphere, where every point is a vertex).
+    let many: Vec<Vector3<f64>> = (0..collision::MAX_HULL_POINTS + 1)
+        .map(|i| {
+            let (a, b) = (i as f64 * 0.618_034, i as f64 * 0.1);
+            Vector3::new(a.cos() * b.sin(), a.sin() * b.sin(), b.cos())
+        })
+        .collect();
+    assert!(Shape::convex_hull(&many).unwrap_err().to_string().contains("at most"));
     // A flat mesh has no convex hull.
     let flat = collision::read_stl(&binary_stl(&[[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]]), "t").unwrap();
     assert!(Shape::convex_hull(&flat).unwrap_err().to_string().contains("volume"));

@@ -6,11 +6,18 @@ use super::*;
 
 /// Central differences of every computed pair's distance; rows compared
 /// where the distance is smooth (apart by 5 mm, and the two step sizes agree).
-fn check_jacobians(model: &Model, cm: &CollisionModel, seed: u64, trials: usize) -> usize {
+/// Returns the number of rows checked and the (kind a, kind b, obstacle?) of the pairs checked.
+fn check_jacobians(
+    model: &Model,
+    cm: &CollisionModel,
+    seed: u64,
+    trials: usize,
+) -> (usize, std::collections::BTreeSet<(&'static str, &'static str, bool)>) {
     let mut rng = Rng::new(seed);
     let mut data = model.data();
     let mut cdata = cm.data(model);
     let mut checked = 0;
+    let mut kinds = std::collections::BTreeSet::new();
     let distances = |q: &[f64], data: &mut diffik::Data, cdata: &mut collision::CollisionData| {
         model.forward_kinematics(data, q).unwrap();
         cm.compute(model, data, cdata, f64::INFINITY).unwrap();
@@ -53,16 +60,32 @@ fn check_jacobians(model: &Model, cm: &CollisionModel, seed: u64, trials: usize)
                 );
             }
             checked += 1;
+            let pair = cm.pairs()[p];
+            let (kb, obstacle) = match pair.b {
+                Side::Robot(j) => (cm.geometries()[j].shape.kind(), false),
+                Side::Obstacle(k) => (cm.obstacles()[k].shape.kind(), true),
+            };
+            kinds.insert((cm.geometries()[pair.a].shape.kind().name(), kb.name(), obstacle));
         }
     }
-    checked
+    (checked, kinds)
 }
 
 #[test]
 fn distance_jacobians_match_central_differences_for_every_shape_kind() {
     let (robot, cm) = every_kind_on_panda();
-    let checked = check_jacobians(&robot, &cm, SEED ^ 11, cases().min(200));
-    assert!(checked > 5 * cases().min(200), "only {checked} rows were smooth enough to check");
+    let trials = cases().clamp(10, 200);
+    let (checked, kinds) = check_jacobians(&robot, &cm, SEED ^ 11, trials);
+    assert!(checked > 5 * trials, "only {checked} rows were smooth enough to check");
+    // Every robot kind against every obstacle kind, and the robot kinds among themselves.
+    let robot_kinds = ["capsule", "convex hull", "box", "sphere"];
+    for a in robot_kinds {
+        for b in ["sphere", "capsule", "box", "half-space", "convex hull"] {
+            assert!(kinds.contains(&(a, b, true)), "no {a}-{b} obstacle pair was checked: {kinds:?}");
+        }
+    }
+    let self_pairs = kinds.iter().filter(|k| !k.2).count();
+    assert_eq!(self_pairs, 6, "self-collision kinds checked: {kinds:?}");
 }
 
 #[test]
@@ -71,7 +94,7 @@ fn distance_jacobians_of_the_builtin_capsules_match_central_differences() {
         let mut cm = CollisionModel::builtin(&robot).unwrap();
         cm.add_obstacle("ball", Shape::sphere(0.15).unwrap(), SE3::from_translation(Vector3::new(0.4, 0.2, 0.5)))
             .unwrap();
-        let checked = check_jacobians(&robot, &cm, SEED ^ 13, (cases() / 2).clamp(2, 100));
+        let (checked, _) = check_jacobians(&robot, &cm, SEED ^ 13, (cases() / 2).clamp(2, 100));
         assert!(checked > 10, "{}: {checked} rows checked", robot.name());
     }
 }

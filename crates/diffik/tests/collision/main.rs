@@ -126,7 +126,11 @@ fn every_kind_on_panda() -> (Model, CollisionModel) {
             shape: Shape::sphere(0.05).unwrap(),
         },
     ];
-    let mut cm = CollisionModel::new(&robot, geometries, None).unwrap();
+    // Every pair of the four, given by name: the neutral-pose rule would drop the hand-link 5 pair.
+    let names = ["l1", "l3", "l5", "hand"];
+    let pairs: Vec<(String, String)> =
+        (0..4).flat_map(|i| (i + 1..4).map(move |j| (names[i].to_string(), names[j].to_string()))).collect();
+    let mut cm = CollisionModel::new(&robot, geometries, Some(&pairs)).unwrap();
     let t = |x: f64, y: f64, z: f64| SE3::from_xyz_rpy([x, y, z], [0.1, 0.2, 0.3]);
     cm.add_obstacle("ball", Shape::sphere(0.1).unwrap(), t(0.5, 0.3, 0.5)).unwrap();
     cm.add_obstacle("bar", Shape::capsule(0.05, 0.6).unwrap(), t(-0.4, 0.4, 0.6)).unwrap();
