@@ -211,3 +211,64 @@ def test_bad_input_says_how_to_fix_it():
         cm.distances(robot.neutral(), max_distance=float("nan"))
     with pytest.raises(dk.InvalidParameterError, match="real numbers"):
         cm.distances(["a"] * 7)
+
+
+#: coal's GJK on the hulls against diffik's (parry's GJK, certified below).
+TOL_COAL = 1e-6
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5"])
+def test_urdf_mesh_hulls_against_coal_with_a_certificate(name):
+    """A real URDF's STL collision meshes as convex hulls, against Pinocchio's geometry model with coal's
+    (qhull's) convex hulls of the same meshes, read by their own loaders. Each distance is also certified: the
+    witness points lie on the supporting planes of the mesh vertices along the normal, and the gap of
+    the vertex sets along it (a lower bound of the distance) equals the distance."""
+    pin = pytest.importorskip("pinocchio")
+    coal = pytest.importorskip("coal")
+    from conftest import reference_urdf
+
+    path, base, tip, _ = reference_urdf(name)
+    share = path.parents[4]
+    robot = dk.Model.from_urdf(str(path), base=base, tip=tip)
+    cm = dc.CollisionModel(robot, urdf=path, package_dirs=[share])
+    model = pin.buildModelFromUrdf(str(path))
+    gm = pin.buildGeomFromUrdf(model, str(path), pin.COLLISION, package_dirs=[str(share)])
+    for g in gm.geometryObjects:
+        if hasattr(g.geometry, "buildConvexHull"):
+            g.geometry.buildConvexHull(True, "Qt")  # qhull's hull of the mesh vertices
+            g.geometry = g.geometry.convex
+    data, gdata = model.createData(), pin.GeometryData(gm)
+    idx = [model.joints[model.getJointId(n)].idx_q for n in robot.joint_names]
+    rng = np.random.default_rng(7)
+    compared = 0
+    for _ in range(max(CASES // 2, 5)):
+        q = rng.uniform(robot.lower, robot.upper)
+        full = pin.neutral(model)
+        full[idx] = q
+        pin.updateGeometryPlacements(model, data, gm, gdata, full)
+        d = cm.distances(q)
+        for (a, b), dist, pa, pb, n in zip(d.names, d.distance, d.points_a, d.points_b, d.normals, strict=True):
+            ia, ib = gm.getGeometryId(a), gm.getGeometryId(b)
+            ga, gb = gm.geometryObjects[ia].geometry, gm.geometryObjects[ib].geometry
+            if not (hasattr(ga, "points") and hasattr(gb, "points")):
+                continue
+            oa, ob = gdata.oMg[ia], gdata.oMg[ib]
+            req, res = coal.DistanceRequest(), coal.DistanceResult()
+            req.gjk_tolerance = 1e-9
+            ref = coal.distance(
+                ga,
+                coal.Transform3s(oa.rotation, oa.translation),
+                gb,
+                coal.Transform3s(ob.rotation, ob.translation),
+                req,
+                res,
+            )
+            if ref < 1e-3 or dist < 1e-3:
+                continue
+            compared += 1
+            va = np.asarray(ga.points()) @ oa.rotation.T + oa.translation
+            vb = np.asarray(gb.points()) @ ob.rotation.T + ob.translation
+            assert abs((va @ n).max() - pa @ n) < 1e-9 and abs((vb @ n).min() - pb @ n) < 1e-9, (a, b)
+            assert abs(((vb @ n).min() - (va @ n).max()) - dist) < 1e-9, (a, b, "not certified")
+            assert abs(ref - dist) < TOL_COAL, (a, b, dist, ref)
+    assert compared > 20
