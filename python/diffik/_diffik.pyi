@@ -602,8 +602,8 @@ class Distances:
     def normals(self) -> _F64:
         """(P, 3) unit normals from a to b: points_b - points_a = distance * normals."""
     @property
-    def computed(self) -> list[bool]:
-        """Which pairs were computed; the others are farther than max_distance."""
+    def computed(self) -> NDArray[np.bool_]:
+        """(P,) bool: which pairs were computed; the others are farther than max_distance."""
     def __len__(self) -> int: ...
 
 @final

@@ -104,8 +104,8 @@ def test_the_broad_phase_skips_far_pairs_with_a_lower_bound():
     q = robot.neutral()
     every = cm.distances(q)
     near = cm.distances(q, max_distance=0.05)
-    skipped = ~np.array(near.computed)
-    assert skipped.any() and all(every.computed)
+    skipped = ~near.computed
+    assert near.computed.dtype == bool and skipped.any() and every.computed.all()
     assert np.all(near.distance[skipped] > 0.05) and np.all(near.distance[skipped] <= every.distance[skipped])
     assert np.array_equal(near.distance[~skipped], every.distance[~skipped])
     jac = cm.distance_jacobian(q, max_distance=0.05)

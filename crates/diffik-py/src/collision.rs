@@ -60,10 +60,10 @@ impl PyDistances {
         self.column(py, 2)
     }
 
-    /// Which pairs were computed (P,) bool; the others are farther than max_distance.
+    /// Which pairs were computed, (P,) bool array; the others are farther than max_distance.
     #[getter]
-    fn computed(&self) -> Vec<bool> {
-        self.computed.clone()
+    fn computed<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        numpy::PyArray1::from_vec(py, self.computed.clone()).into_any()
     }
 
     fn __len__(&self) -> usize {
