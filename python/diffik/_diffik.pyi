@@ -77,6 +77,7 @@ __all__ = [
     "PositionLimit",
     "VelocityLimit",
     "AccelerationLimit",
+    "CollisionLimit",
 ]
 
 _F64: TypeAlias = NDArray[np.float64]
@@ -608,6 +609,11 @@ class Controller:
     def solve(
         self, q: ArrayLike, target: ArrayLike, target_twist: ArrayLike | None = None, dt: float = 0.01
     ) -> ControlResult: ...
+    def set_obstacle_pose(self, name: str, pose: ArrayLike) -> None:
+        """Moves obstacle ``name`` of a QP's collision limit to ``pose`` (4, 4)."""
+    @property
+    def min_distance(self) -> float:
+        """Smallest distance of the last step's collision query (m; inf without a collision limit)."""
 
 @final
 class TrackResult:
@@ -813,3 +819,12 @@ class CollisionModel:
     def obstacle_names(self) -> list[str]: ...
     @property
     def skipped_links(self) -> list[str]: ...
+
+@final
+class CollisionLimit:
+    """Velocity dampers ``d_dot >= -gain (d - safety) / (influence - safety)`` for the pairs of
+    ``collision`` closer than ``influence`` (m); the model is copied."""
+
+    def __new__(
+        cls, collision: CollisionModel, influence: float = 0.1, safety: float = 0.02, gain: float = 0.5
+    ) -> Self: ...

@@ -50,6 +50,7 @@ from numpy.typing import ArrayLike
 from . import _diffik
 from ._diffik import (
     AccelerationLimit,
+    CollisionLimit,
     Controller,
     ControlResult,
     DampingTask,
@@ -65,6 +66,7 @@ from ._diffik import (
 __all__ = [
     "QP",
     "AccelerationLimit",
+    "CollisionLimit",
     "DampingTask",
     "FrameTask",
     "ManipulabilityTask",
@@ -187,6 +189,8 @@ class QP(Controller):
     ``FrameTask``'s target. ``damping`` (default 1e-6) weights ``|q_dot|^2`` in every level. A step whose
     hard limits conflict (an acceleration limit against braking at a position limit) reports
     ``status == "infeasible"`` and returns the safe rates that violate the acceleration limit least.
+    A ``CollisionLimit(collision_model, influence, safety, gain)`` in ``limits`` adds velocity dampers
+    for every pair closer than ``influence``; move its obstacles with ``set_obstacle_pose(name, pose)``.
     """
 
     def __new__(

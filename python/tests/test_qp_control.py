@@ -124,3 +124,39 @@ def test_bad_input_lists_the_valid_names(panda):
         dk.control.QP(panda, tasks=[[]])
     with pytest.raises(dk.ShapeError):
         dk.control.QP(panda, limits=[dk.control.AccelerationLimit(np.ones(3))])
+
+
+def test_collision_limit_keeps_the_arm_off_a_ball_on_its_path(panda):
+    q = np.array([0.0, -0.2, 0.0, -2.0, 0.0, 1.9, 0.8])
+    start = panda.fk(q)
+    target = start.copy()
+    target[:3, 3] += [0.0, 0.5, 0.0]
+    ball = np.eye(4)
+    ball[:3, 3] = start[:3, 3] + [0.0, 0.25, 0.0]
+    cm = dk.collision.CollisionModel.builtin(panda)
+    cm.add_obstacle("ball", dk.collision.Sphere(0.05), ball)
+
+    def clearance(q: np.ndarray) -> float:
+        d = cm.distances(q)
+        return min(dist for (_, b), dist in zip(d.names, d.distance, strict=True) if b == "ball")
+
+    assert clearance(q) > 0.1
+    limits = [dk.control.PositionLimit(), dk.control.VelocityLimit(), dk.control.CollisionLimit(cm, 0.1, 0.02, 0.5)]
+    guarded, free = dk.control.QP(panda, limits=limits), dk.control.QP(panda)
+    closest = {}
+    for name, ctrl in [("guarded", guarded), ("free", free)]:
+        qq, d = q.copy(), np.inf
+        for _ in range(150):
+            qq = qq + DT * ctrl.step(qq, target, dt=DT)
+            d = min(d, clearance(qq))
+        closest[name] = d
+    assert closest["guarded"] >= 0.02, closest
+    assert closest["free"] < 0.0, closest
+    # the obstacle moves through the controller's own copy
+    away = ball.copy()
+    away[:3, 3] += [2.0, 0.0, 0.0]
+    guarded.set_obstacle_pose("ball", away)
+    with pytest.raises(dk.UnknownNameError, match="ball"):
+        guarded.set_obstacle_pose("cube", away)
+    with pytest.raises(dk.InvalidParameterError, match="no CollisionLimit"):
+        free.set_obstacle_pose("ball", away)

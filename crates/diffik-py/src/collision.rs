@@ -108,6 +108,11 @@ impl PyCollisionModel {
         Self { model, state: Mutex::new(State { cm, cdata, data }) }
     }
 
+    /// A copy of the Rust collision model (for a controller's collision limit).
+    pub(crate) fn snapshot(&self, py: Python<'_>) -> PyResult<CollisionModel> {
+        self.with(py, |s| s.cm.clone())
+    }
+
     fn with<R>(&self, py: Python<'_>, f: impl FnOnce(&mut State) -> R) -> PyResult<R> {
         match self.state.lock() {
             Ok(mut s) => Ok(f(&mut s)),

@@ -408,6 +408,29 @@ impl PyController {
         }
     }
 
+    /// Moves obstacle `name` of the QP's collision limit to `pose` (4, 4) for the next steps.
+    fn set_obstacle_pose(&mut self, py: Python<'_>, name: &str, pose: &Bound<'_, PyAny>) -> PyResult<()> {
+        let pose = pose_from_numpy(pose, "pose")?;
+        match &mut self.inner {
+            Inner::Qp(c) => match c.collision_mut() {
+                Some(cm) => cm.set_obstacle_pose(name, pose).py(py),
+                None => Err(raise(py, "InvalidParameterError", "this QP has no CollisionLimit".into())),
+            },
+            Inner::Cartesian(_) => {
+                Err(raise(py, "InvalidParameterError", "only a QP with a CollisionLimit has obstacles".into()))
+            }
+        }
+    }
+
+    /// Smallest distance of the last step's collision query (m; inf without a collision limit).
+    #[getter]
+    fn min_distance(&self) -> f64 {
+        match &self.inner {
+            Inner::Qp(c) => c.min_distance(),
+            Inner::Cartesian(_) => f64::INFINITY,
+        }
+    }
+
     /// The full result of one step: rates, error, sigma_min, scale, status, active constraints.
     #[pyo3(signature = (q, target, target_twist=None, dt=0.01))]
     fn solve(

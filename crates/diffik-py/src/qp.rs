@@ -1,7 +1,7 @@
 //! `diffik.control` QP pieces: the soft tasks and hard limits given to `QP`,
 //! kept with frame names until the robot resolves them.
 
-use diffik::control::{FrameTask, QpLimit, QpOptions, QpTask, DEFAULT_QP_DAMPING};
+use diffik::control::{CollisionLimit, FrameTask, QpLimit, QpOptions, QpTask, DEFAULT_QP_DAMPING};
 use diffik::spatial::OrientationErrorKind;
 use diffik::Model;
 use pyo3::prelude::*;
@@ -153,6 +153,35 @@ impl PyAccelerationLimit {
     }
 }
 
+/// Hard limit: velocity dampers `d_dot >= -gain (d - safety) / (influence - safety)` for every
+/// pair of `collision` closer than `influence` (m). The model is copied: move its obstacles
+/// through the controller (`QP.set_obstacle_pose`).
+#[pyclass(name = "CollisionLimit", module = "diffik.control", frozen)]
+pub struct PyCollisionLimit {
+    collision: diffik::collision::CollisionModel,
+    influence: f64,
+    safety: f64,
+    gain: f64,
+}
+
+#[pymethods]
+impl PyCollisionLimit {
+    #[new]
+    #[pyo3(signature = (collision, influence=0.1, safety=0.02, gain=0.5))]
+    fn new(
+        py: Python<'_>,
+        collision: &Bound<'_, crate::collision::PyCollisionModel>,
+        influence: f64,
+        safety: f64,
+        gain: f64,
+    ) -> PyResult<Self> {
+        Ok(Self { collision: collision.get().snapshot(py)?, influence, safety, gain })
+    }
+    fn __repr__(&self) -> String {
+        format!("CollisionLimit(influence={} m, safety={} m, gain={} m/s)", self.influence, self.safety, self.gain)
+    }
+}
+
 fn frame_id(py: Python<'_>, model: &Model, frame: &Option<String>) -> PyResult<diffik::FrameId> {
     match frame {
         None => Ok(model.tip()),
@@ -203,7 +232,11 @@ fn limit(py: Python<'_>, model: &Model, obj: &Bound<'_, PyAny>) -> PyResult<QpLi
     if let Ok(l) = obj.cast::<PyAccelerationLimit>() {
         return Ok(QpLimit::Acceleration { limits: l.get().limits.clone() });
     }
-    Err(raise(py, "InvalidParameterError", "limits must be PositionLimit, VelocityLimit or AccelerationLimit".into()))
+    Err(raise(
+        py,
+        "InvalidParameterError",
+        "limits must be PositionLimit, VelocityLimit, AccelerationLimit or CollisionLimit".into(),
+    ))
 }
 
 /// The QP options from `QP(robot, tasks=..., limits=..., damping=...)`: `tasks` a list of
@@ -235,7 +268,24 @@ pub(crate) fn qp_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDic
         };
     }
     if let Some(limits) = get("limits") {
-        o.limits = limits.try_iter()?.map(|l| limit(py, model, &l?)).collect::<PyResult<_>>()?;
+        o.limits.clear();
+        for l in limits.try_iter()? {
+            let l = l?;
+            if let Ok(c) = l.cast::<PyCollisionLimit>() {
+                if o.collision.is_some() {
+                    return Err(raise(py, "InvalidParameterError", "give at most one CollisionLimit".into()));
+                }
+                let c = c.get();
+                o.collision = Some(CollisionLimit {
+                    collision: c.collision.clone(),
+                    influence: c.influence,
+                    safety: c.safety,
+                    gain: c.gain,
+                });
+            } else {
+                o.limits.push(limit(py, model, &l)?);
+            }
+        }
     }
     o.damping = get("damping").map(|d| d.extract::<f64>()).transpose()?.unwrap_or(DEFAULT_QP_DAMPING);
     Ok(o)
@@ -248,5 +298,6 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyManipulabilityTask>()?;
     m.add_class::<PyPositionLimit>()?;
     m.add_class::<PyVelocityLimit>()?;
-    m.add_class::<PyAccelerationLimit>()
+    m.add_class::<PyAccelerationLimit>()?;
+    m.add_class::<PyCollisionLimit>()
 }

@@ -37,8 +37,12 @@ fn random_target(rng: &mut Rng, reach: f64) -> SE3 {
 fn without_limits_the_qp_equals_damped_least_squares() {
     let model = panda();
     let lambda: f64 = 0.05;
-    let options =
-        QpOptions { levels: vec![vec![frame_task(&model, [1.0; 6])]], limits: vec![], damping: lambda * lambda };
+    let options = QpOptions {
+        levels: vec![vec![frame_task(&model, [1.0; 6])]],
+        limits: vec![],
+        damping: lambda * lambda,
+        collision: None,
+    };
     let mut qp = QpController::new(model.clone(), options).unwrap();
     let dls_options = ControlOptions {
         inverse: Inverse::Dls { damping: lambda },
@@ -165,4 +169,80 @@ fn a_second_level_never_disturbs_the_first() {
         moved = moved.max((&qa - &qb).amax());
     }
     assert!(moved > 1e-3, "the second level should change the rates ({moved})");
+}
+
+/// Randomised scenes: a sphere obstacle somewhere on the straight line from
+/// the tool to a target on the far side of it; the QP with the collision
+/// limit keeps every robot capsule outside the safety distance at every
+/// step, and the same QP without it comes closer (in most scenes, it hits).
+#[test]
+fn the_collision_limit_keeps_every_capsule_outside_the_safety_distance() {
+    use diffik::collision::{CollisionModel, Shape};
+    use diffik::control::CollisionLimit;
+    let model = panda();
+    let mut rng = Rng::new(SEED ^ 34);
+    let (influence, safety, gain, dt) = (0.10, 0.02, 0.5, 0.01);
+    let scenes = cases().div_ceil(10).clamp(4, 40);
+    let (mut worst, mut free_hits) = (f64::INFINITY, 0);
+    let mut scene = 0;
+    while scene < scenes {
+        let q0 = vec![rng.uniform(-0.5, 0.5), rng.uniform(-0.3, 0.3), 0.0, -2.0, 0.0, 1.9, 0.8];
+        let start = model.fk(&mut model.data(), &q0).unwrap();
+        let shift = Vector3::new(rng.uniform(-0.1, 0.1), rng.uniform(0.3, 0.45), rng.uniform(-0.1, 0.05));
+        let mut target = start;
+        target.translation += shift;
+        let ball = start.translation + 0.5 * shift + Vector3::new(0.0, 0.0, rng.uniform(-0.02, 0.02));
+        let mut cm = CollisionModel::builtin(&model).unwrap();
+        cm.add_obstacle("ball", Shape::sphere(0.05).unwrap(), SE3::new(nalgebra::Matrix3::identity(), ball)).unwrap();
+        // scenes start clear of the obstacle's influence (the damper's promise is about approaching)
+        let mut data = model.data();
+        model.forward_kinematics(&mut data, &q0).unwrap();
+        let mut cdata = cm.data(&model);
+        cm.compute(&model, &data, &mut cdata, f64::INFINITY).unwrap();
+        let start_clearance = cm
+            .pairs()
+            .iter()
+            .zip(cdata.results())
+            .filter(|(p, _)| matches!(p.b, diffik::collision::Side::Obstacle(_)))
+            .map(|(_, r)| r.distance)
+            .fold(f64::INFINITY, f64::min);
+        if start_clearance <= influence {
+            continue;
+        }
+        scene += 1;
+        let probe = cm.clone();
+        let limit = CollisionLimit { collision: cm, influence, safety, gain };
+        let with = QpOptions { collision: Some(limit), ..QpOptions::defaults(&model).unwrap() };
+        let run = |options: QpOptions| {
+            let mut qp = QpController::new(model.clone(), options).unwrap();
+            qp.set_target(target, Vector6::zeros());
+            let (mut q, mut data) = (q0.clone(), model.data());
+            let mut cdata = probe.data(&model);
+            let mut closest = f64::INFINITY;
+            for _ in 0..200 {
+                let r = qp.solve(&q, dt).unwrap();
+                for (qi, v) in q.iter_mut().zip(r.q_dot.iter()) {
+                    *qi += dt * v;
+                }
+                // an independent query at the new q: every robot-obstacle pair
+                model.forward_kinematics(&mut data, &q).unwrap();
+                probe.compute(&model, &data, &mut cdata, f64::INFINITY).unwrap();
+                for (p, d) in cdata.results().iter().enumerate() {
+                    if matches!(probe.pairs()[p].b, diffik::collision::Side::Obstacle(_)) {
+                        closest = closest.min(d.distance);
+                    }
+                }
+            }
+            closest
+        };
+        let guarded = run(with);
+        let free = run(QpOptions::defaults(&model).unwrap());
+        println!("scene {scene}: closest {guarded:.4} m with the limit, {free:.4} m without");
+        worst = worst.min(guarded);
+        if free < safety {
+            free_hits += 1;
+        }
+    }
+    assert!(worst >= safety, "a capsule came within {worst} m of the obstacle (safety {safety} m)");
+    assert!(free_hits * 2 >= scenes, "without the limit most scenes should come within d_s: {free_hits}/{scenes}");
 }

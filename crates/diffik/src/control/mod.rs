@@ -12,12 +12,13 @@
 //!   velocity limits met by uniform scaling.
 //! - [`nullspace`]: secondary objectives projected through `I - J^+ J`.
 //! - [`qp`]: the QP controller over [`qp_tasks`] (soft) and [`limits`] (hard),
-//!   with priority levels.
+//!   with priority levels, and [`collision_limit`] (velocity dampers).
 //! - [`result`]: [`ControlResult`] and the [`Controller`] trait.
 //! - [`track`](mod@track): a whole path, logged.
 //! - [`batch`]: many robots stepped at once on all cores.
 
 pub mod batch;
+pub mod collision_limit;
 pub mod controller;
 pub mod inverse;
 pub mod limits;
@@ -31,6 +32,7 @@ pub mod trajectory;
 pub mod waypoints;
 
 pub use batch::step_batch;
+pub use collision_limit::CollisionLimit;
 pub use controller::{CartesianController, ControlOptions, Law, DEFAULT_GAIN};
 pub use inverse::{Inverse, DEFAULT_DAMPING, DEFAULT_THRESHOLD};
 pub use limits::QpLimit;

@@ -4,6 +4,7 @@
 //! ```text
 //! minimise    sum_tasks |A_t q_dot - b_t|^2 + damping |q_dot|^2 + lin . q_dot
 //! subject to  bounds from the joint position, speed and acceleration limits
+//!             velocity dampers of the collision pairs (see [`super::collision_limit`])
 //! ```
 //!
 //! with the tasks in priority levels solved one after another: level `k`
@@ -14,6 +15,7 @@ use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVector, Vector6};
 
+use super::collision_limit::{CollisionLimit, CollisionRows};
 use super::limits::{Bounds, QpLimit};
 use super::qp_tasks::{fill, QpTask, TaskScratch};
 use super::result::{check_dt, ActiveConstraint, ConstraintKind, ControlResult, ControlStatus, Controller};
@@ -28,7 +30,7 @@ use crate::{Data, Model};
 pub const DEFAULT_QP_DAMPING: f64 = 1e-6;
 
 /// Everything a [`QpController`] is built with.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct QpOptions {
     /// Priority levels, highest first; each a list of soft tasks.
     pub levels: Vec<Vec<QpTask>>,
@@ -36,7 +38,13 @@ pub struct QpOptions {
     pub limits: Vec<QpLimit>,
     /// Weight of `|q_dot|^2` in every level (> 0: keeps each QP strictly convex).
     pub damping: f64,
+    /// Collision avoidance (hard rows), if any.
+    pub collision: Option<CollisionLimit>,
 }
+
+/// Penalty of the elastic fallback's slacks: rows are broken by at most
+/// about `|multiplier| / rho` where they conflict with the bounds.
+const ELASTIC_RHO: f64 = 1e8;
 
 impl QpOptions {
     /// The safe default: the tip follows a target (cost 1 on every
@@ -52,6 +60,7 @@ impl QpOptions {
             ]],
             limits: QpLimit::defaults(model),
             damping: DEFAULT_QP_DAMPING,
+            collision: None,
         })
     }
 }
@@ -83,6 +92,7 @@ pub struct QpController {
     first_j: nalgebra::Matrix6xX<f64>,
     x_try: DVector<f64>,
     no_rows: DMatrix<f64>,
+    collision: Option<CollisionRows>,
     solver: QpWorkspace,
     x: DVector<f64>,
     prev: Vec<f64>,
@@ -127,6 +137,8 @@ impl QpController {
             acc += l.a.nrows();
         }
         let max_eq = eq_rows.last().copied().unwrap_or(0);
+        let collision = options.collision.map(|c| CollisionRows::new(&model, c)).transpose()?;
+        let rows = collision.as_ref().map_or(0, |c| c.c.nrows());
         Ok(Self {
             levels,
             limits: options.limits,
@@ -141,7 +153,8 @@ impl QpController {
             first_j: nalgebra::Matrix6xX::zeros(n),
             x_try: DVector::zeros(n),
             no_rows: DMatrix::zeros(0, n),
-            solver: QpWorkspace::new(n, 0, max_eq),
+            collision,
+            solver: QpWorkspace::new(n, rows, max_eq),
             x: DVector::zeros(n),
             prev: vec![0.0; n],
             ws: LinalgWorkspace::new(6, n),
@@ -161,6 +174,18 @@ impl QpController {
         crate::error::check_vector("previous rates", q_dot, self.model.nv())?;
         self.prev.copy_from_slice(q_dot);
         Ok(())
+    }
+
+    /// The collision model of the collision limit, to move its obstacles
+    /// between steps; `None` without one.
+    pub fn collision_mut(&mut self) -> Option<&mut crate::collision::CollisionModel> {
+        self.collision.as_mut().map(|c| &mut c.limit.collision)
+    }
+
+    /// The smallest distance of the last step's collision query (m;
+    /// infinity without a collision limit).
+    pub fn min_distance(&self) -> f64 {
+        self.collision.as_ref().map_or(f64::INFINITY, |c| c.min_distance())
     }
 
     /// The tasks of each level.
@@ -232,20 +257,27 @@ impl Controller for QpController {
         self.model.forward_kinematics(&mut self.data, q)?;
         let state = self.evaluate(q)?;
         self.bounds.compute(&self.model, &self.limits, q, &self.prev, dt);
+        if let Some(c) = &mut self.collision {
+            c.fill(&self.model, &self.data, dt)?;
+        }
         let mut status = if self.bounds.conflicts.is_empty() { ControlStatus::Ok } else { ControlStatus::Infeasible };
         for k in 0..self.levels.len() {
             self.objective(k);
             let e = (k > 0).then(|| (&self.e[k], self.f[k].as_slice()));
-            let problem = QpProblem {
-                h: &self.h,
-                g: &self.g,
-                lower: &self.bounds.lower,
-                upper: &self.bounds.upper,
-                c: &self.no_rows,
-                d: &[],
-                e,
+            let (c, d) = match &self.collision {
+                Some(rows) => (&rows.c, rows.d.as_slice()),
+                None => (&self.no_rows, &[][..]),
             };
-            let solution = self.solver.solve(&problem, &mut self.x_try)?;
+            let problem =
+                QpProblem { h: &self.h, g: &self.g, lower: &self.bounds.lower, upper: &self.bounds.upper, c, d, e };
+            let mut solution = self.solver.solve(&problem, &mut self.x_try)?;
+            if solution.status == QpStatus::Infeasible && k == 0 && !d.is_empty() {
+                // the dampers conflict with the bounds: keep the bounds, break the rows least
+                solution = self.solver.solve_elastic(&problem, ELASTIC_RHO, &mut self.x_try)?;
+                if solution.status == QpStatus::Solved {
+                    status = ControlStatus::Infeasible;
+                }
+            }
             match solution.status {
                 QpStatus::Solved => self.x.copy_from(&self.x_try),
                 // a lower level that cannot be solved keeps the higher levels' answer
@@ -284,6 +316,9 @@ impl Controller for QpController {
             if let Some(a) = self.bounds.active(joint, side == Side::Upper) {
                 r.active.push(a);
             }
+        }
+        for (row, _) in self.solver.active_rows() {
+            r.active.push(ActiveConstraint { kind: ConstraintKind::Collision, index: row });
         }
         for &joint in &self.bounds.conflicts {
             r.active.push(ActiveConstraint { kind: ConstraintKind::Acceleration, index: joint });
