@@ -47,7 +47,8 @@ from _robots import reference_robots  # noqa: E402
 from _timing import cpu_name, once, per_call  # noqa: E402
 
 NOISE = 0.01  # rad per joint between a sample's configuration and the one its target comes from
-TARGETS = {"clik_us": 2.0, "qp_us": 3.0, "pink_ratio": 25.0, "batch_per_s": 1e6}
+COLLISION = "QP + self-collision + 3 obstacles (collision limit)"
+TARGETS = {"clik_us": 2.0, "qp_us": 3.0, "collision_us": 20.0, "pink_ratio": 25.0, "batch_per_s": 1e6}
 
 
 def samples(robot, n: int, seed: int, noise: float = NOISE):
@@ -69,6 +70,27 @@ def qp_controller(robot):
     return c.QP(robot, tasks=tasks, limits=limits, damping=cp.DAMPING)
 
 
+def collision_qp(robot):
+    """The same QP with a collision limit: the Panda's built-in capsules (self-collision pairs) and three
+    obstacles about the workspace the samples reach (a ball, a box, a capsule), influence 0.1 m."""
+    c, col = dk.control, dk.collision
+    cm = col.CollisionModel.builtin(robot)
+    for name, shape, xyz in [
+        ("ball", col.Sphere(0.06), [0.45, 0.25, 0.35]),
+        ("box", col.Box([0.05, 0.05, 0.05]), [0.3, -0.35, 0.5]),
+        ("post", col.Capsule(0.04, 0.4), [-0.35, 0.2, 0.4]),
+    ]:
+        pose = np.eye(4)
+        pose[:3, 3] = xyz
+        cm.add_obstacle(name, shape, pose)
+    tasks = [
+        c.FrameTask(frame=cp.TIP, position_cost=1.0, orientation_cost=1.0, gain=cp.GAIN),
+        c.PostureTask(cost=cp.POSTURE_COST, gain=cp.POSTURE_GAIN),
+    ]
+    limits = [c.PositionLimit(gain=cp.LIMIT_GAIN), c.VelocityLimit(), c.CollisionLimit(cm, 0.1, 0.02, 0.5)]
+    return c.QP(robot, tasks=tasks, limits=limits, damping=cp.DAMPING)
+
+
 def controllers(robot) -> dict:
     c = dk.control
     return {
@@ -78,6 +100,7 @@ def controllers(robot) -> dict:
         "CLIK (adaptive)": c.CLIK(robot, inverse="adaptive"),
         "JacobianTranspose": c.JacobianTranspose(robot),
         "QP (frame + posture, position + velocity limits)": qp_controller(robot),
+        COLLISION: collision_qp(robot),
     }
 
 
@@ -184,7 +207,7 @@ def main() -> None:
         else:
             fn = lambda a, s=ctrl.step: s(a[0], a[1], None, cp.DT)  # noqa: E731
         us[name] = per_call(fn, items, args.repeat) * 1e6
-    qp_name = list(us)[-1]
+    qp_name = "QP (frame + posture, position + velocity limits)"
     qp = qp_controller(robot)
     ours = np.array([qp.step(q, T, dt=cp.DT) for q, T in zip(Q, targets, strict=True)])
     default = dk.control.QP(robot).step(Q, targets, dt=cp.DT)
@@ -248,6 +271,11 @@ def report(us: dict, qp_name: str, batch: dict, peers: list[dict]) -> None:
     checks = [
         (f"CLIK (dls) step <= {TARGETS['clik_us']} us", clik <= TARGETS["clik_us"], f"{clik:.2f} us"),
         (f"QP step <= {TARGETS['qp_us']} us", qp <= TARGETS["qp_us"], f"{qp:.2f} us"),
+        (
+            f"QP with collisions <= {TARGETS['collision_us']} us",
+            us[COLLISION] <= TARGETS["collision_us"],
+            f"{us[COLLISION]:.2f} us",
+        ),
         ("QP step <= placo's", by["placo"] >= qp if "placo" in by else None, f"placo {by.get('placo', nan):.2f} us"),
         (
             f"QP >= {TARGETS['pink_ratio']:.0f}x faster than pink",

@@ -57,6 +57,23 @@ fn bench_control(c: &mut Criterion) {
     if let Ok(mut qp) = QpController::with_defaults(model.clone()) {
         run(c, "qp_default", &mut qp, &inputs);
     }
+    if let Ok(mut qp) = collision_qp(&model) {
+        run(c, "qp_self_collision_3_obstacles", &mut qp, &inputs);
+    }
+}
+
+/// The default QP with a collision limit on the Panda's built-in capsules
+/// (self-collision pairs) and three obstacles, influence 0.1 m.
+fn collision_qp(model: &Arc<diffik::Model>) -> diffik::Result<QpController> {
+    use diffik::collision::{CollisionModel, Shape};
+    use diffik::control::{CollisionLimit, QpOptions};
+    let mut cm = CollisionModel::builtin(model)?;
+    let at = |x, y, z| SE3::new(nalgebra::Matrix3::identity(), Vector3::new(x, y, z));
+    cm.add_obstacle("ball", Shape::sphere(0.06)?, at(0.45, 0.25, 0.35))?;
+    cm.add_obstacle("box", Shape::cuboid(Vector3::new(0.05, 0.05, 0.05))?, at(0.3, -0.35, 0.5))?;
+    cm.add_obstacle("post", Shape::capsule(0.04, 0.4)?, at(-0.35, 0.2, 0.4))?;
+    let limit = CollisionLimit { collision: cm, influence: 0.1, safety: 0.02, gain: 0.5 };
+    QpController::new(model.clone(), QpOptions { collision: Some(limit), ..QpOptions::defaults(model)? })
 }
 
 criterion_group!(benches, bench_control);

@@ -73,25 +73,60 @@ impl CollisionLimit {
 }
 
 /// The limit with its query workspace and rows.
+///
+/// Only the pairs within the influence distance become rows; they are
+/// packed into the smallest of a few preallocated matrices (1, 2, 4, ...
+/// up to the number of pairs rows), the rest padded with `0 <= 1`, so the
+/// QP pays for the close pairs only and nothing is allocated per step.
 #[derive(Debug, Clone)]
 pub(crate) struct CollisionRows {
     pub limit: CollisionLimit,
     cdata: CollisionData,
-    /// `P x n` rows `-J_d` and right-hand sides (zero rows, `1` for pairs out of range).
-    pub c: DMatrix<f64>,
-    pub d: DVector<f64>,
+    /// Row buffers of sizes 0, 1, 2, 4, ... and their right-hand sides.
+    buffers: Vec<(DMatrix<f64>, DVector<f64>)>,
+    /// Which buffer holds this step's rows.
+    current: usize,
+    /// The pair of each packed row.
+    pair_of_row: Vec<usize>,
 }
 
 impl CollisionRows {
     pub fn new(model: &Model, limit: CollisionLimit) -> Result<Self> {
         limit.check(model)?;
         let pairs = limit.collision.pairs().len();
+        let mut sizes = vec![0];
+        let mut k = 1;
+        while k < pairs {
+            sizes.push(k);
+            k *= 2;
+        }
+        if pairs > 0 {
+            sizes.push(pairs);
+        }
+        let buffers = sizes.iter().map(|&m| (DMatrix::zeros(m, model.nv()), DVector::from_element(m, 1.0))).collect();
         Ok(Self {
             cdata: limit.collision.data(model),
-            c: DMatrix::zeros(pairs, model.nv()),
-            d: DVector::from_element(pairs, 1.0),
+            buffers,
+            current: 0,
+            pair_of_row: Vec::with_capacity(pairs),
             limit,
         })
+    }
+
+    /// The most rows a step can have (the number of pairs).
+    pub fn max_rows(&self) -> usize {
+        self.buffers.last().map_or(0, |b| b.0.nrows())
+    }
+
+    /// This step's rows `C q_dot <= d`.
+    pub fn rows(&self) -> (&DMatrix<f64>, &[f64]) {
+        let (c, d) = &self.buffers[self.current];
+        (c, d.as_slice())
+    }
+
+    /// The collision pair behind packed row `row`.
+    pub fn pair(&self, row: usize) -> usize {
+        self.pair_of_row.get(row).copied().unwrap_or(row)
     }
 
     /// Fills the rows at the joint poses in `data`.
@@ -100,18 +135,26 @@ impl CollisionRows {
         let CollisionLimit { collision, influence, safety, gain } = &self.limit;
         collision.compute(model, data, &mut self.cdata, *influence)?;
         collision.compute_jacobians(model, data, &mut self.cdata, *influence)?;
+        self.pair_of_row.clear();
         for (p, r) in self.cdata.results().iter().enumerate() {
-            let row = self.cdata.jacobian_row(p).filter(|_| r.computed && r.distance < *influence);
-            match row {
-                Some(j) => {
-                    for (c, v) in j.iter().enumerate() {
-                        self.c[(p, c)] = -v;
+            if r.computed && r.distance < *influence {
+                self.pair_of_row.push(p);
+            }
+        }
+        let rows = self.pair_of_row.len();
+        self.current = self.buffers.iter().position(|b| b.0.nrows() >= rows).unwrap_or(self.buffers.len() - 1);
+        let (c, d) = &mut self.buffers[self.current];
+        for i in 0..c.nrows() {
+            match self.pair_of_row.get(i).and_then(|&p| Some((p, self.cdata.jacobian_row(p)?))) {
+                Some((p, j)) => {
+                    for (k, v) in j.iter().enumerate() {
+                        c[(i, k)] = -v;
                     }
-                    self.d[p] = gain * (r.distance - safety) / (influence - safety);
+                    d[i] = gain * (self.cdata.results()[p].distance - safety) / (influence - safety);
                 }
                 None => {
-                    self.c.row_mut(p).fill(0.0);
-                    self.d[p] = 1.0;
+                    c.row_mut(i).fill(0.0);
+                    d[i] = 1.0;
                 }
             }
         }

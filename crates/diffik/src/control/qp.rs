@@ -138,7 +138,7 @@ impl QpController {
         }
         let max_eq = eq_rows.last().copied().unwrap_or(0);
         let collision = options.collision.map(|c| CollisionRows::new(&model, c)).transpose()?;
-        let rows = collision.as_ref().map_or(0, |c| c.c.nrows());
+        let rows = collision.as_ref().map_or(0, |c| c.max_rows());
         Ok(Self {
             levels,
             limits: options.limits,
@@ -265,7 +265,7 @@ impl Controller for QpController {
             self.objective(k);
             let e = (k > 0).then(|| (&self.e[k], self.f[k].as_slice()));
             let (c, d) = match &self.collision {
-                Some(rows) => (&rows.c, rows.d.as_slice()),
+                Some(rows) => rows.rows(),
                 None => (&self.no_rows, &[][..]),
             };
             let problem =
@@ -317,8 +317,10 @@ impl Controller for QpController {
                 r.active.push(a);
             }
         }
-        for (row, _) in self.solver.active_rows() {
-            r.active.push(ActiveConstraint { kind: ConstraintKind::Collision, index: row });
+        if let Some(rows) = &self.collision {
+            for (row, _) in self.solver.active_rows() {
+                r.active.push(ActiveConstraint { kind: ConstraintKind::Collision, index: rows.pair(row) });
+            }
         }
         for &joint in &self.bounds.conflicts {
             r.active.push(ActiveConstraint { kind: ConstraintKind::Acceleration, index: joint });

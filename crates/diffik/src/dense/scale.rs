@@ -5,7 +5,17 @@
 /// The exponent `e = round(log2(amax))` of a positive finite `amax`; `None`
 /// for zero, negative or non-finite values.
 fn nearest_exponent(amax: f64) -> Option<f64> {
-    (amax > 0.0 && amax.is_finite()).then(|| amax.log2().round())
+    if !(amax > 0.0 && amax.is_finite()) {
+        return None;
+    }
+    if amax < f64::MIN_POSITIVE {
+        return Some(amax.log2().round()); // subnormal: no implicit bit to read
+    }
+    // normal: amax = m 2^e with m in [1, 2); log2(amax) rounds up when m >= sqrt(2)
+    let bits = amax.to_bits();
+    let e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+    Some((e + i64::from(m >= std::f64::consts::SQRT_2)) as f64)
 }
 
 /// A power of two `c` with `c * amax` within a factor `sqrt(2)` of 1
@@ -24,7 +34,7 @@ pub(crate) fn pow2_scale(amax: f64) -> Option<f64> {
 /// (1 for zero or non-finite `amax`): dividing by it brings the largest
 /// entry near 1, exactly.
 pub(crate) fn pow2_near(amax: f64) -> f64 {
-    nearest_exponent(amax).map_or(1.0, |e| e.clamp(-1000.0, 1000.0).exp2())
+    nearest_exponent(amax).map_or(1.0, |e| f64::from_bits(((1023 + e.clamp(-1000.0, 1000.0) as i64) as u64) << 52))
 }
 
 /// The binary exponent of `amax` when it lies outside `[2^-500, 2^500]`
@@ -75,5 +85,21 @@ mod tests {
         assert_eq!(extreme_exponent(1.0), 0);
         assert_eq!(extreme_exponent(2f64.powi(600) * 1.5), 600);
         assert_eq!(extreme_exponent(2f64.powi(-600) * 1.999), -600);
+    }
+
+    #[test]
+    fn the_exponent_from_the_bits_is_the_rounded_log2() {
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = f64::from_bits(x >> 1); // any positive double, subnormals and infinities included
+            let expected = (v > 0.0 && v.is_finite()).then(|| v.log2().round());
+            let got = nearest_exponent(v);
+            // the two may differ only where log2 rounds within an ulp of the sqrt(2) midpoint
+            let near_mid = v.is_finite() && (v.log2().fract().abs() - 0.5).abs() < 1e-12;
+            assert!(got == expected || near_mid, "{v:e}: {got:?} vs {expected:?}");
+        }
     }
 }
