@@ -79,6 +79,7 @@ __all__ = [
     "JacobianTranspose",
     "NullspaceTask",
     "ResolvedRate",
+    "TaskPriority",
     "TrackResult",
     "track",
 ]
@@ -201,6 +202,38 @@ class QP(Controller):
         damping: float | None = None,
     ) -> QP:
         return super().__new__(cls, "qp", robot, None, _given(tasks=tasks, limits=limits, damping=damping))
+
+
+class TaskPriority(Controller):
+    """Frame tasks in strict priority by the recursive formula, highest first:
+    ``q_dot_k = q_dot_{k-1} + (J_k P_{k-1})# (v_k - J_k q_dot_{k-1})``, ``P_k = P_{k-1} - (J_k P_{k-1})^+ J_k P_{k-1}``.
+
+    Each ``FrameTask(frame, position_cost, orientation_cost, gain)`` controls the components whose cost is
+    not zero (the costs are not weights here). ``step(q, target, ...)`` sets the first task's target;
+    ``set_task_target(k, pose, twist=None)`` the others'. A lower task acts only in the null space of the
+    higher ones and never changes their velocities.
+    """
+
+    def __new__(
+        cls,
+        robot: _diffik.Model,
+        tasks: list[FrameTask],
+        *,
+        inverse: str | None = None,
+        damping: float | None = None,
+        threshold: float | None = None,
+        joint_weights: ArrayLike | None = None,
+        velocity_limits: ArrayLike | None = None,
+    ) -> TaskPriority:
+        options = _given(
+            tasks=tasks,
+            inverse=inverse,
+            damping=damping,
+            threshold=threshold,
+            joint_weights=joint_weights,
+            velocity_limits=velocity_limits,
+        )
+        return super().__new__(cls, "priority", robot, None, options)
 
 
 def track(

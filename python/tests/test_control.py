@@ -133,3 +133,24 @@ def test_errors_name_the_valid_options(panda):
         dk.control.CLIK(
             panda, nullspace=[dk.control.NullspaceTask.avoid_point("panda_link4", [0, 0, 0], influence=-1.0)]
         )
+
+
+def test_task_priority_keeps_the_first_task_and_serves_the_second(panda):
+    tip = dk.control.FrameTask(position_cost=1.0, orientation_cost=0.0, gain=5.0)
+    elbow = dk.control.FrameTask("panda_link4", position_cost=1.0, orientation_cost=0.0, gain=5.0)
+    one = dk.control.TaskPriority(panda, [tip], inverse="pinv", velocity_limits=np.full(7, np.inf))
+    two = dk.control.TaskPriority(panda, [tip, elbow], inverse="pinv", velocity_limits=np.full(7, np.inf))
+    T = target_near(panda, Q)
+    knee = panda.fk(Q, frame="panda_link4")
+    knee[2, 3] += 0.05
+    two.set_task_target(1, knee)
+    a, b = one.step(Q, T), two.step(Q, T)
+    Jp = panda.jacobian(Q)[:3]
+    np.testing.assert_allclose(Jp @ b, Jp @ a, atol=1e-10)
+    Je = panda.jacobian(Q, frame="panda_link4")[:3]
+    want = 5.0 * (knee[:3, 3] - panda.fk(Q, frame="panda_link4")[:3, 3])
+    assert np.linalg.norm(Je @ b - want) < np.linalg.norm(Je @ a - want)
+    with pytest.raises(dk.InvalidParameterError, match="task 2 does not exist"):
+        two.set_task_target(2, knee)
+    with pytest.raises(dk.InvalidParameterError, match="only TaskPriority"):
+        dk.control.CLIK(panda).set_task_target(1, knee)

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use diffik::control::{
     step_batch, CartesianController, ControlOptions, ControlResult, Controller, Inverse, Law, NullspaceTask,
-    QpController, TaskMask,
+    PriorityController, QpController, TaskMask,
 };
 use diffik::spatial::OrientationErrorKind;
 use diffik::Model;
@@ -113,13 +113,14 @@ impl PyNullspaceTask {
 }
 
 /// The options each law takes (the keyword names of the Python classes).
-const LAW_OPTIONS: [(&str, &[&str]); 3] = [
+const LAW_OPTIONS: [(&str, &[&str]); 4] = [
     ("resolved_rate", &["inverse", "damping", "threshold", "joint_weights", "task", "velocity_limits", "nullspace"]),
     (
         "clik",
         &["gain", "inverse", "damping", "threshold", "joint_weights", "task", "error", "velocity_limits", "nullspace"],
     ),
     ("transpose", &["gain", "alpha", "task", "error", "velocity_limits", "nullspace"]),
+    ("priority", &["tasks", "inverse", "damping", "threshold", "joint_weights", "velocity_limits"]),
 ];
 
 fn mask(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<TaskMask> {
@@ -222,6 +223,7 @@ fn options(
 pub(crate) enum Inner {
     Cartesian(CartesianController),
     Qp(QpController),
+    Priority(PriorityController),
 }
 
 impl Inner {
@@ -229,6 +231,7 @@ impl Inner {
         match self {
             Inner::Cartesian(c) => c,
             Inner::Qp(c) => c,
+            Inner::Priority(c) => c,
         }
     }
 }
@@ -358,11 +361,19 @@ impl PyController {
                 }
                 Inner::Qp(QpController::new(model.clone(), crate::qp::qp_options(py, &model, kwargs)?).py(py)?)
             }
+            "priority" => {
+                let (_, o) = self::options(py, &model, "priority", None, kwargs)?;
+                let tasks = match kwargs.get_item("tasks")? {
+                    Some(t) if !t.is_none() => crate::qp::priority_tasks(py, &model, &t)?,
+                    _ => return Err(raise(py, "InvalidParameterError", "TaskPriority needs tasks=[FrameTask, ...]".into())),
+                };
+                Inner::Priority(PriorityController::new(model, tasks, o.inverse, o.velocity_limits).py(py)?)
+            }
             _ => {
                 return Err(raise(
                     py,
                     "InvalidParameterError",
-                    format!("unknown controller law '{law}'; valid: resolved_rate, clik, transpose, qp"),
+                    format!("unknown controller law '{law}'; valid: resolved_rate, clik, transpose, qp, priority"),
                 ))
             }
         };
@@ -416,9 +427,24 @@ impl PyController {
                 Some(cm) => cm.set_obstacle_pose(name, pose).py(py),
                 None => Err(raise(py, "InvalidParameterError", "this QP has no CollisionLimit".into())),
             },
-            Inner::Cartesian(_) => {
-                Err(raise(py, "InvalidParameterError", "only a QP with a CollisionLimit has obstacles".into()))
-            }
+            _ => Err(raise(py, "InvalidParameterError", "only a QP with a CollisionLimit has obstacles".into())),
+        }
+    }
+
+    /// Sets the target of task `k` of a TaskPriority (0 is the highest; `step` sets task 0's).
+    #[pyo3(signature = (k, pose, twist=None))]
+    fn set_task_target(
+        &mut self,
+        py: Python<'_>,
+        k: usize,
+        pose: &Bound<'_, PyAny>,
+        twist: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let pose = pose_from_numpy(pose, "pose")?;
+        let tw = self::twist(py, twist)?;
+        match &mut self.inner {
+            Inner::Priority(c) => c.set_task_target(k, pose, tw).py(py),
+            _ => Err(raise(py, "InvalidParameterError", "only TaskPriority has several task targets".into())),
         }
     }
 
@@ -427,7 +453,7 @@ impl PyController {
     fn min_distance(&self) -> f64 {
         match &self.inner {
             Inner::Qp(c) => c.min_distance(),
-            Inner::Cartesian(_) => f64::INFINITY,
+            _ => f64::INFINITY,
         }
     }
 
@@ -504,6 +530,7 @@ impl PyController {
         filled_array(py, &[rows, n], |out| match inner {
             Inner::Cartesian(c) => step_batch(c, qs, &target, twists, dt, out),
             Inner::Qp(c) => step_batch(c, qs, &target, twists, dt, out),
+            Inner::Priority(c) => step_batch(c, qs, &target, twists, dt, out),
         })?
         .py(py)
     }

@@ -291,6 +291,25 @@ pub(crate) fn qp_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDic
     Ok(o)
 }
 
+/// The frame tasks of `TaskPriority(robot, tasks=[FrameTask, ...])`, highest first: a
+/// component with cost 0 is left out of the task, the other costs are not weights here.
+pub(crate) fn priority_tasks(py: Python<'_>, model: &Model, tasks: &Bound<'_, PyAny>) -> PyResult<Vec<FrameTask>> {
+    let mut out = Vec::new();
+    for item in tasks.try_iter()? {
+        let item = item?;
+        match task(py, model, &item)? {
+            QpTask::Frame { mut task, cost } => {
+                task.mask = diffik::control::TaskMask::new(cost.map(|c| c > 0.0)).py(py)?;
+                out.push(task);
+            }
+            _ => {
+                return Err(raise(py, "InvalidParameterError", "TaskPriority takes FrameTask objects only".into()));
+            }
+        }
+    }
+    Ok(out)
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyFrameTask>()?;
     m.add_class::<PyPostureTask>()?;

@@ -323,3 +323,49 @@ fn nullspace_objectives_leave_the_tip_motion_unchanged_and_lower_their_cost() {
         }
     }
 }
+
+#[test]
+fn a_second_priority_task_never_changes_the_first_and_gets_what_is_left() {
+    use diffik::control::{FrameTask, PriorityController};
+    let model = panda();
+    let position = TaskMask::parse("position").unwrap();
+    let elbow = model.frame_id("panda_link4").unwrap();
+    let mut rng = common::Rng::new(common::SEED ^ 41);
+    let mut data = model.data();
+    let mut helped = 0;
+    for _ in 0..common::cases() {
+        let q = common::random_q(&model, &mut rng);
+        let mut tip = model.fk(&mut data, &q).unwrap();
+        tip.translation += Vector3::new(rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05));
+        let mut knee = model.fk_frame(&mut data, &q, elbow).unwrap();
+        knee.translation += Vector3::new(0.0, 0.0, 0.05);
+        let task = |frame, target| FrameTask { mask: position, ..FrameTask::new(frame, target, 5.0) };
+        let inverse = Inverse::Pinv { rcond: 1e-10 };
+        let unlimited = Some(vec![f64::INFINITY; 7]);
+        let mut one =
+            PriorityController::new(model.clone(), vec![task(model.tip(), tip)], inverse.clone(), unlimited.clone())
+                .unwrap();
+        let mut two =
+            PriorityController::new(model.clone(), vec![task(model.tip(), tip), task(elbow, knee)], inverse, unlimited)
+                .unwrap();
+        let a = one.solve(&q, 0.01).unwrap().q_dot.clone();
+        let b = two.solve(&q, 0.01).unwrap().q_dot.clone();
+        let j_tip = model.jacobian(&mut data, &q, diffik::Reference::World).unwrap().fixed_rows::<3>(0).clone_owned();
+        let j_elbow = model
+            .frame_jacobian(&mut data, &q, elbow, diffik::Reference::World)
+            .unwrap()
+            .fixed_rows::<3>(0)
+            .clone_owned();
+        let (ta, tb) = (&j_tip * &a, &j_tip * &b);
+        assert!((ta - tb).amax() < 1e-9 * (1.0 + ta.amax()), "task 1 changed");
+        // the elbow's velocity error is no larger with its own task (it gets the best of what task 1 leaves)
+        let pose = model.fk_frame(&mut data, &q, elbow).unwrap();
+        let want = (knee.translation - pose.translation) * 5.0;
+        let (ea, eb) = ((&j_elbow * &a - want).norm(), (&j_elbow * &b - want).norm());
+        assert!(eb <= ea * (1.0 + 1e-9) + 1e-12, "elbow: {eb} vs {ea}");
+        if eb < 0.5 * ea {
+            helped += 1;
+        }
+    }
+    assert!(helped * 2 > common::cases(), "the second task should help in most configurations ({helped})");
+}

@@ -10,7 +10,8 @@
 //!   weighted), on [`crate::linalg::LinalgWorkspace`].
 //! - [`controller`]: resolved rate, CLIK and Jacobian transpose, with
 //!   velocity limits met by uniform scaling.
-//! - [`nullspace`]: secondary objectives projected through `I - J^+ J`.
+//! - [`nullspace`]: secondary objectives projected through `I - J^+ J`;
+//!   [`priority`]: Cartesian tasks in strict priority (the recursive formula).
 //! - [`qp`]: the QP controller over [`qp_tasks`] (soft) and [`limits`] (hard),
 //!   with priority levels, and [`collision_limit`] (velocity dampers).
 //! - [`result`]: [`ControlResult`] and the [`Controller`] trait.
@@ -23,6 +24,7 @@ pub mod controller;
 pub mod inverse;
 pub mod limits;
 pub mod nullspace;
+pub mod priority;
 pub mod qp;
 pub mod qp_tasks;
 pub mod result;
@@ -37,6 +39,7 @@ pub use controller::{CartesianController, ControlOptions, Law, DEFAULT_GAIN};
 pub use inverse::{Inverse, DEFAULT_DAMPING, DEFAULT_THRESHOLD};
 pub use limits::QpLimit;
 pub use nullspace::NullspaceTask;
+pub use priority::PriorityController;
 pub use qp::{QpController, QpOptions, DEFAULT_QP_DAMPING};
 pub use qp_tasks::QpTask;
 pub use result::{ActiveConstraint, ConstraintKind, ControlResult, ControlStatus, Controller};
