@@ -685,7 +685,7 @@ class DampingTask:
 class ManipulabilityTask:
     """A linear term ``-gain dw/dq . q_dot`` that raises the manipulability of ``frame``."""
 
-    def __new__(cls, frame: str | None = None, gain: float = 0.1) -> Self: ...
+    def __new__(cls, frame: str | None = None, gain: float = 0.01) -> Self: ...
 
 @final
 class PositionLimit:

@@ -160,3 +160,34 @@ def test_collision_limit_keeps_the_arm_off_a_ball_on_its_path(panda):
         guarded.set_obstacle_pose("cube", away)
     with pytest.raises(dk.InvalidParameterError, match="no CollisionLimit"):
         free.set_obstacle_pose("ball", away)
+
+
+def test_manipulability_and_damping_tasks_do_what_they_say(panda):
+    """At a fixed position target, a ManipulabilityTask (NEO's linear term) ends with more manipulability
+    than the same QP without it, and a DampingTask gives smaller rates."""
+    position = dk.control.FrameTask(position_cost=1.0, orientation_cost=0.0)
+    q0 = np.array([0.3, 0.2, -0.2, -2.4, 0.1, 2.0, 0.4])
+    target = panda.fk(q0)
+
+    def run(tasks):
+        qp, q = dk.control.QP(panda, tasks=tasks), q0.copy()
+        rates = []
+        for _ in range(200):
+            q_dot = qp.step(q, target, dt=DT)
+            rates.append(np.abs(q_dot).max())
+            q = q + DT * q_dot
+        return q, max(rates)
+
+    def w(q):
+        return float(np.sqrt(np.linalg.det(panda.jacobian(q) @ panda.jacobian(q).T)))
+
+    plain, _ = run([position])
+    lifted, _ = run([position, dk.control.ManipulabilityTask(gain=0.01)])
+    assert w(lifted) > w(plain) * 1.05, (w(plain), w(lifted))
+    assert np.linalg.norm(panda.fk(lifted)[:3, 3] - target[:3, 3]) < 1e-3
+
+    far = target.copy()
+    far[:3, 3] += [0.1, 0.1, 0.0]
+    free = dk.control.QP(panda, tasks=[position]).step(q0, far, dt=DT)
+    damped = dk.control.QP(panda, tasks=[position, dk.control.DampingTask(1.0)]).step(q0, far, dt=DT)
+    assert np.linalg.norm(damped) < np.linalg.norm(free)

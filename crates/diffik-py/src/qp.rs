@@ -99,7 +99,7 @@ pub struct PyManipulabilityTask {
 #[pymethods]
 impl PyManipulabilityTask {
     #[new]
-    #[pyo3(signature = (frame=None, gain=0.1))]
+    #[pyo3(signature = (frame=None, gain=0.01))]
     fn new(frame: Option<String>, gain: f64) -> Self {
         Self { frame, gain }
     }
