@@ -179,6 +179,12 @@ def _miss_hint(robot, frame, target: np.ndarray, res) -> str:
     return f"{best} (the target is within the arm's reach sphere, {distance:.3f} of {radius:.3f} m)"
 
 
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from . import demo
+
+    return demo.command(args.out, robot=args.robot, quick=args.quick, plots=not args.no_plots)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="diffik",
@@ -226,6 +232,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--degrees", action="store_true", help="read --rpy and --q0 and print q in degrees")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(run=_cmd_ik)
+
+    p = sub.add_parser(
+        "demo",
+        help="the lecture notes' control scenarios: a table and figures",
+        description="Runs the lecture notes' Cartesian-control scenarios on the built-in robots (nothing to "
+        "download): a line through a wrist singularity (pseudo-inverse, DLS, adaptive damping, transpose, QP), "
+        "resolved-rate drift against CLIK, a ball the QP avoids, the planar arm's velocity ellipses, and the "
+        "singular values along the line. Prints a table and writes PNG figures (matplotlib: "
+        'pip install "diffik[demo]").',
+    )
+    p.add_argument("--out", default="diffik-demo", metavar="DIR", help="where the figures go (default ./diffik-demo)")
+    p.add_argument("--robot", default="panda", choices=["panda"], help="the arm of scenarios 1-3 and 5 (default panda)")
+    p.add_argument("--quick", action="store_true", help="coarser time steps and smaller figures (a few seconds)")
+    p.add_argument("--no-plots", action="store_true", help="print the table only")
+    p.set_defaults(run=_cmd_demo)
     return parser
 
 
