@@ -172,17 +172,24 @@ def _sigma(plt: Any, sc: Scenario) -> Figure:
 
 
 def _drift(plt: Any, sc: Scenario) -> Figure:
-    fig, (plane, err) = plt.subplots(1, 2, figsize=(11.0, 4.8), layout="constrained")
+    fig = plt.figure(figsize=(11.0, 4.8), layout="constrained")
+    grid = fig.add_gridspec(1, 2, width_ratios=[1.0, 1.1])
+    plane = fig.add_subplot(grid[0], projection="3d")
+    err = fig.add_subplot(grid[1])
     magnify = 20.0
     centre, radius = sc.data["centre"], sc.data["radius"]
     a = np.linspace(0.0, 2.0 * np.pi, 200)
-    plane.plot(centre[1] + radius * np.cos(a), centre[2] + radius * np.sin(a), label="desired circle", **DESIRED)
+    circle = np.stack([np.zeros_like(a), radius * np.cos(a), radius * np.sin(a)], axis=1)  # about the base x axis
+    plane.plot(*(1e3 * circle).T, label="desired circle", **DESIRED)
     for name, r in sc.runs.items():
         c = COLORS[name]
-        d = r.log.pose[:, :3, 3] - centre  # the circle lies in the y-z plane through centre (axis x)
+        d = r.log.pose[:, :3, 3] - centre
         rho, angle = np.hypot(d[:, 1], d[:, 2]), np.arctan2(d[:, 2], d[:, 1])
-        shown = radius + magnify * (rho - radius)
-        plane.plot(centre[1] + shown * np.cos(angle), centre[2] + shown * np.sin(angle), color=c, lw=1.5, label=name)
+        # the distance from the circle (radial and along its axis) magnified, the position along it kept
+        shown_r, shown_x = radius + magnify * (rho - radius), magnify * d[:, 0]
+        path = np.stack([shown_x, shown_r * np.cos(angle), shown_r * np.sin(angle)], axis=1)
+        plane.plot(*(1e3 * path).T, color=c, lw=1.5, label=name)
+        plane.plot(*(1e3 * path[-1]), "s", color=c, ms=4)
         off_path = np.hypot(rho - radius, d[:, 0])
         t = r.log.t[1:]
         err.semilogy(
@@ -193,12 +200,14 @@ def _drift(plt: Any, sc: Scenario) -> Figure:
             label=f"{name}: from the moving target",
         )
         err.semilogy(t, 1e3 * np.maximum(off_path[1:], 1e-6), color=c, lw=1.4, ls="--", label=f"{name}: off the circle")
-    start = sc.runs["CLIK pinv"].log.desired[0, :3, 3]
-    plane.plot(start[1], start[2], "o", color="black", ms=4, label="start and end")
-    plane.set(xlabel="y (m)", ylabel="z (m)", aspect="equal")
-    plane.set_title(f"tip path in the y-z plane, distance from the circle magnified x{magnify:g}", fontsize=10)
-    plane.grid(True, alpha=0.3)
-    _legend(plane, loc="center")
+    start = next(iter(sc.runs.values())).log.desired[0, :3, 3] - centre
+    plane.plot(*(1e3 * start), "o", color="black", ms=4, label="start (squares: where each ends)")
+    plane.set(xlabel="x (mm)", ylabel="y (mm)", zlabel="z (mm)")
+    plane.locator_params(axis="x", nbins=3)
+    plane.set_title(f"tip path about the circle's centre; distance from the circle x{magnify:g}", fontsize=10)
+    plane.set_aspect("equal")
+    plane.view_init(elev=15, azim=-35)
+    plane.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.06), ncol=2)
     err.set(xlabel="time (s)", ylabel="tip position error (mm)", ylim=(1e-2, None))
     err.set_title("RMRC drifts off the circle and stays off; CLIK lags, then catches up", fontsize=10)
     err.grid(True, which="both", alpha=0.3)
