@@ -69,7 +69,7 @@ def draw_all(
         ),
         ("demo_sigma.png", "singular values along the line; joint rates against sigma_min", s["singularity"], _sigma),
         ("demo_drift.png", "RMRC drift vs CLIK on the circle", s["drift"], _drift),
-        ("demo_obstacle.png", "forearm paths and clearance to the ball", s["obstacle"], _obstacle),
+        ("demo_obstacle.png", "the arm's point nearest the ball; clearance over time", s["obstacle"], _obstacle),
         ("demo_planar.png", "planar arm with its velocity ellipses", s["planar"], _planar),
     ]
     written = []
