@@ -365,7 +365,13 @@ impl PyController {
                 let (_, o) = self::options(py, &model, "priority", None, kwargs)?;
                 let tasks = match kwargs.get_item("tasks")? {
                     Some(t) if !t.is_none() => crate::qp::priority_tasks(py, &model, &t)?,
-                    _ => return Err(raise(py, "InvalidParameterError", "TaskPriority needs tasks=[FrameTask, ...]".into())),
+                    _ => {
+                        return Err(raise(
+                            py,
+                            "InvalidParameterError",
+                            "TaskPriority needs tasks=[FrameTask, ...]".into(),
+                        ))
+                    }
                 };
                 Inner::Priority(PriorityController::new(model, tasks, o.inverse, o.velocity_limits).py(py)?)
             }
