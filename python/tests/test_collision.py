@@ -119,7 +119,7 @@ def test_builtin_sets_and_their_pairs():
         assert len(cm.pairs) >= 10
         assert not cm.in_collision(robot.neutral())
         for a, b, dist in cm.excluded_pairs:
-            assert dist < 0.005 and (a, b) not in cm.pairs
+            assert dist < 0.05 and (a, b) not in cm.pairs  # touching at neutral, or never apart
     with pytest.raises(dk.UnknownNameError, match="iiwa14"):
         dc.CollisionModel.builtin(dk.robots.planar2())
 

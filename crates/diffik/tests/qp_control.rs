@@ -184,6 +184,7 @@ fn the_collision_limit_keeps_every_capsule_outside_the_safety_distance() {
     let (influence, safety, gain, dt) = (0.10, 0.02, 0.5, 0.01);
     let scenes = cases().div_ceil(10).clamp(4, 40);
     let (mut worst, mut free_hits) = (f64::INFINITY, 0);
+    let capsules = CollisionModel::builtin(&model).unwrap();
     let mut scene = 0;
     while scene < scenes {
         let q0 = vec![rng.uniform(-0.5, 0.5), rng.uniform(-0.3, 0.3), 0.0, -2.0, 0.0, 1.9, 0.8];
@@ -192,7 +193,7 @@ fn the_collision_limit_keeps_every_capsule_outside_the_safety_distance() {
         let mut target = start;
         target.translation += shift;
         let ball = start.translation + 0.5 * shift + Vector3::new(0.0, 0.0, rng.uniform(-0.02, 0.02));
-        let mut cm = CollisionModel::builtin(&model).unwrap();
+        let mut cm = capsules.clone();
         cm.add_obstacle("ball", Shape::sphere(0.05).unwrap(), SE3::new(nalgebra::Matrix3::identity(), ball)).unwrap();
         // scenes start clear of the obstacle's influence (the damper's promise is about approaching)
         let mut data = model.data();

@@ -42,7 +42,10 @@ pub use builtin::BUILTIN_CAPSULE_ROBOTS;
 pub use closed_form::{segment_segment, Contact};
 pub use distance::distance;
 pub use fit::fit_capsule;
-pub use model::{CollisionModel, ExcludedPair, Geometry, Obstacle, Pair, Side, NEUTRAL_EXCLUSION_DISTANCE};
+pub use model::{
+    CollisionModel, ExcludedPair, Geometry, Obstacle, Pair, Side, NEUTRAL_EXCLUSION_DISTANCE,
+    PERMANENT_PROXIMITY_DISTANCE, PROXIMITY_SAMPLES,
+};
 pub use query::{CollisionData, PairDistance};
 pub use shapes::{ConvexHull, Shape, ShapeKind, MAX_HULL_POINTS};
 pub use stl::{read_stl, read_stl_file, MAX_STL_BYTES, MAX_STL_TRIANGLES};

@@ -16,6 +16,18 @@ use crate::Model;
 /// housing inside its neighbour) and would always report a collision.
 pub const NEUTRAL_EXCLUSION_DISTANCE: f64 = 0.005;
 
+/// Pairs of robot geometries that stay closer than this (m) at every one of
+/// [`PROXIMITY_SAMPLES`] configurations drawn within the limits are left
+/// out too: the joints between them cannot separate them (the Panda's
+/// link 1 and link 3 stay within 26 mm whatever joint 2 does), so a
+/// collision limit would hold them at its safety distance and lock the
+/// joints. Listed in [`CollisionModel::excluded_pairs`] with their largest
+/// sampled distance.
+pub const PERMANENT_PROXIMITY_DISTANCE: f64 = 0.05;
+
+/// Configurations drawn (with a fixed seed) to find permanently close pairs.
+pub const PROXIMITY_SAMPLES: usize = 64;
+
 /// A shape attached to a frame of the robot.
 #[derive(Debug, Clone)]
 pub struct Geometry {
@@ -60,14 +72,16 @@ pub struct Pair {
 }
 
 /// A self-collision pair left out because its geometries are closer than
-/// [`NEUTRAL_EXCLUSION_DISTANCE`] at the neutral configuration.
+/// [`NEUTRAL_EXCLUSION_DISTANCE`] at the neutral configuration, or closer
+/// than [`PERMANENT_PROXIMITY_DISTANCE`] at every sampled configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExcludedPair {
     /// Robot geometry index.
     pub a: usize,
     /// Robot geometry index.
     pub b: usize,
-    /// Their signed distance at the neutral configuration, m.
+    /// Their signed distance at the neutral configuration (m), or for a
+    /// permanently close pair the largest distance sampled.
     pub distance: f64,
 }
 
@@ -144,7 +158,8 @@ impl CollisionModel {
     }
 
     /// All pairs of geometries on bodies neither equal nor adjacent, less
-    /// those in contact at the neutral configuration.
+    /// those in contact at the neutral configuration and those that stay
+    /// close at every sampled configuration.
     fn default_pairs(&mut self, model: &Model) -> Result<()> {
         let body = |g: &Geometry| model.frames()[g.frame.index()].parent_joint.map_or(-1i64, |j| j as i64);
         let mut data = model.data();
@@ -165,6 +180,40 @@ impl CollisionModel {
                 }
             }
         }
+        self.drop_permanently_close(model)
+    }
+
+    /// Moves the self pairs closer than [`PERMANENT_PROXIMITY_DISTANCE`] at
+    /// every one of [`PROXIMITY_SAMPLES`] seeded configurations to the
+    /// excluded list.
+    fn drop_permanently_close(&mut self, model: &Model) -> Result<()> {
+        let mut widest = vec![f64::NEG_INFINITY; self.pairs.len()];
+        let mut draws = model.random_draws(0x5EED_C011);
+        let mut data = model.data();
+        let mut poses = vec![SE3::identity(); self.geometries.len()];
+        for _ in 0..PROXIMITY_SAMPLES {
+            model.forward_kinematics(&mut data, draws.next_configuration())?;
+            for (pose, g) in poses.iter_mut().zip(&self.geometries) {
+                *pose = model.frame_pose_unchecked(&data, g.frame).mul(&g.placement);
+            }
+            for (w, pair) in widest.iter_mut().zip(&self.pairs) {
+                if let Side::Robot(j) = pair.b {
+                    let (ga, gb) = (&self.geometries[pair.a], &self.geometries[j]);
+                    let c = super::distance::distance(&ga.shape, &poses[pair.a], &gb.shape, &poses[j])?;
+                    *w = w.max(c.distance);
+                }
+            }
+        }
+        let mut kept = Vec::with_capacity(self.pairs.len());
+        for (pair, w) in self.pairs.iter().zip(widest) {
+            match pair.b {
+                Side::Robot(j) if w < PERMANENT_PROXIMITY_DISTANCE => {
+                    self.excluded.push(ExcludedPair { a: pair.a, b: j, distance: w });
+                }
+                _ => kept.push(*pair),
+            }
+        }
+        self.pairs = kept;
         Ok(())
     }
 

@@ -162,3 +162,28 @@ fn bad_input_is_an_error_that_says_how_to_fix_it() {
     assert!(cm.distance_jacobian(&robot, &data, &mut cdata, 10_000, &mut row).is_err());
     assert!(cm.distance_jacobian(&robot, &data, &mut cdata, 0, &mut row[..3]).is_err());
 }
+
+#[test]
+fn pairs_the_joints_cannot_separate_are_left_out_and_listed() {
+    let robot = robots::panda().unwrap();
+    let cm = CollisionModel::builtin(&robot).unwrap();
+    let name = |i: usize| cm.geometries()[i].name.clone();
+    let excluded: Vec<(String, String, f64)> =
+        cm.excluded_pairs().iter().map(|e| (name(e.a), name(e.b), e.distance)).collect();
+    // the Panda's link 1 and link 3 stay within 26 mm whatever joint 2 does
+    let link13 = excluded.iter().find(|(a, b, _)| a.starts_with("panda_link1") && b.starts_with("panda_link3"));
+    let (_, _, widest) = link13.unwrap_or_else(|| panic!("link1-link3 should be excluded: {excluded:?}"));
+    assert!(*widest < collision::PERMANENT_PROXIMITY_DISTANCE);
+    // and no kept self pair is that close at every sample: some sample puts each farther apart
+    let mut draws_far = vec![false; cm.pairs().len()];
+    let mut rng = Rng::new(SEED ^ 99);
+    let (mut data, mut cdata) = (robot.data(), cm.data(&robot));
+    for _ in 0..200 {
+        robot.forward_kinematics(&mut data, &common::random_q(&robot, &mut rng)).unwrap();
+        cm.compute(&robot, &data, &mut cdata, f64::INFINITY).unwrap();
+        for (far, r) in draws_far.iter_mut().zip(cdata.results()) {
+            *far |= r.distance >= collision::PERMANENT_PROXIMITY_DISTANCE;
+        }
+    }
+    assert!(draws_far.iter().all(|f| *f), "a kept pair never separated");
+}
