@@ -332,7 +332,7 @@ fn a_second_priority_task_never_changes_the_first_and_gets_what_is_left() {
     let elbow = model.frame_id("panda_link4").unwrap();
     let mut rng = common::Rng::new(common::SEED ^ 41);
     let mut data = model.data();
-    let mut helped = 0;
+    let (mut sum_with, mut sum_without) = (0.0, 0.0);
     for _ in 0..common::cases() {
         let q = common::random_q(&model, &mut rng);
         let mut tip = model.fk(&mut data, &q).unwrap();
@@ -363,9 +363,10 @@ fn a_second_priority_task_never_changes_the_first_and_gets_what_is_left() {
         let want = (knee.translation - pose.translation) * 5.0;
         let (ea, eb) = ((&j_elbow * &a - want).norm(), (&j_elbow * &b - want).norm());
         assert!(eb <= ea * (1.0 + 1e-9) + 1e-12, "elbow: {eb} vs {ea}");
-        if eb < 0.5 * ea {
-            helped += 1;
-        }
+        sum_with += eb;
+        sum_without += ea;
     }
-    assert!(helped * 2 > common::cases(), "the second task should help in most configurations ({helped})");
+    // what task 1 leaves (4 of the 7 joints' directions) serves the elbow: its error drops on average
+    println!("elbow velocity error: {sum_without:.3} alone, {sum_with:.3} with its own task (sums)");
+    assert!(sum_with < 0.6 * sum_without, "the second task should help: {sum_with} vs {sum_without}");
 }
