@@ -132,7 +132,25 @@ impl CollisionRows {
     /// Fills the rows at the joint poses in `data`.
     pub fn fill(&mut self, model: &Model, data: &Data, dt: f64) -> Result<()> {
         self.limit.check_dt(dt)?;
-        let CollisionLimit { collision, influence, safety, gain } = &self.limit;
+        let (influence, safety, gain) = (self.limit.influence, self.limit.safety, self.limit.gain);
+        self.fill_with(model, data, |d| gain * (d - safety) / (influence - safety))
+    }
+
+    /// Fills position-level rows at the joint poses in `data`: `-J_d dq <=
+    /// d - d_s`, the linearised `d + J_d dq >= d_s` of a step `dq` from
+    /// there (the MPC's form).
+    pub fn fill_distance(&mut self, model: &Model, data: &Data) -> Result<()> {
+        let safety = self.limit.safety;
+        self.fill_with(model, data, |d| d - safety)
+    }
+
+    /// Rows of the last fill that belong to a pair (the rest is padding).
+    pub fn count(&self) -> usize {
+        self.pair_of_row.len()
+    }
+
+    fn fill_with(&mut self, model: &Model, data: &Data, rhs: impl Fn(f64) -> f64) -> Result<()> {
+        let CollisionLimit { collision, influence, .. } = &self.limit;
         collision.compute(model, data, &mut self.cdata, *influence)?;
         collision.compute_jacobians(model, data, &mut self.cdata, *influence)?;
         self.pair_of_row.clear();
@@ -150,7 +168,7 @@ impl CollisionRows {
                     for (k, v) in j.iter().enumerate() {
                         c[(i, k)] = -v;
                     }
-                    d[i] = gain * (self.cdata.results()[p].distance - safety) / (influence - safety);
+                    d[i] = rhs(self.cdata.results()[p].distance);
                 }
                 None => {
                     c.row_mut(i).fill(0.0);

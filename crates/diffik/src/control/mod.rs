@@ -14,6 +14,8 @@
 //!   [`priority`]: Cartesian tasks in strict priority (the recursive formula).
 //! - [`qp`]: the QP controller over [`qp_tasks`] (soft) and [`limits`] (hard),
 //!   with priority levels, and [`collision_limit`] (velocity dampers).
+//! - [`mpc`]: a receding-horizon kinematic MPC over the same tasks, limits
+//!   and solver, planning `N` steps of rates at once.
 //! - [`result`]: [`ControlResult`] and the [`Controller`] trait.
 //! - [`track`](mod@track): a whole path, logged.
 //! - [`batch`]: many robots stepped at once on all cores.
@@ -23,6 +25,7 @@ pub mod collision_limit;
 pub mod controller;
 pub mod inverse;
 pub mod limits;
+pub mod mpc;
 pub mod nullspace;
 pub mod priority;
 pub mod qp;
@@ -38,6 +41,7 @@ pub use collision_limit::CollisionLimit;
 pub use controller::{CartesianController, ControlOptions, Law, DEFAULT_GAIN};
 pub use inverse::{Inverse, DEFAULT_DAMPING, DEFAULT_THRESHOLD};
 pub use limits::QpLimit;
+pub use mpc::{MpcController, MpcOptions, MpcPlan, DEFAULT_HORIZON, DEFAULT_MPC_DT};
 pub use nullspace::NullspaceTask;
 pub use priority::PriorityController;
 pub use qp::{QpController, QpOptions, DEFAULT_QP_DAMPING};

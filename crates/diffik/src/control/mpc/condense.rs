@@ -1,0 +1,338 @@
+//! The condensed QP of the MPC in the inputs `u = (u_0, .., u_{N-1})`, with
+//! `q_k = q_0 + dt sum_{j<k} u_j`: the objective from the tasks filled at
+//! each predicted configuration, the box, and the rows (positions and
+//! accelerations, fixed at construction but for their right-hand sides, and
+//! the collision rows of each step).
+
+use nalgebra::{DMatrix, DVector};
+
+use super::super::collision_limit::CollisionRows;
+use super::super::limits::Bounds;
+use super::super::qp_tasks::{fill, QpTask, TaskScratch};
+use super::super::result::{ActiveConstraint, ConstraintKind};
+use crate::error::Result;
+use crate::spatial::SE3;
+use crate::{Data, Model};
+
+/// What the objective is filled from.
+pub(super) struct Inputs<'a> {
+    pub model: &'a Model,
+    pub data: &'a mut Data,
+    pub scratch: &'a mut TaskScratch,
+    pub tasks: &'a mut [QpTask],
+    /// The reference at `t + k dt`, `k = 0 ..= N`.
+    pub refs: &'a [SE3],
+    pub collision: Option<&'a mut CollisionRows>,
+    pub min_distance: &'a mut f64,
+}
+
+/// The weights of the objective.
+pub(super) struct Costs {
+    pub input: f64,
+    pub rate: f64,
+    pub terminal: f64,
+}
+
+#[derive(Debug, Clone)]
+pub(super) struct Condensed {
+    n: usize,
+    steps: usize,
+    dt: f64,
+    pub h: DMatrix<f64>,
+    pub g: DVector<f64>,
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    pub c: DMatrix<f64>,
+    pub d: DVector<f64>,
+    /// Position rows (2 per joint and step, `k = 1..=N`), then acceleration
+    /// rows (2 per joint and step, `k = 1..N`), then collision rows (`pairs`
+    /// per step).
+    pos_rows: usize,
+    coll_start: usize,
+    pairs: usize,
+    /// The limit behind each fixed row (None: padding).
+    row_kind: Vec<Option<ActiveConstraint>>,
+    /// The pair behind each collision row of this step.
+    coll_pair: Vec<Option<usize>>,
+    /// One task stack at one configuration.
+    a: DMatrix<f64>,
+    b: DVector<f64>,
+    lin: DVector<f64>,
+    /// Suffix sums `sum_{k>m} w_k A_k^T A_k` and of the gradient terms.
+    p: DMatrix<f64>,
+    r: DVector<f64>,
+    ata: DMatrix<f64>,
+    tmp: DVector<f64>,
+    ck: DVector<f64>,
+    /// Predicted configurations `qbar_0 .. qbar_N`, row-major.
+    qbar: Vec<f64>,
+}
+
+impl Condensed {
+    /// Rows of `c` for these sizes.
+    pub fn rows(n: usize, steps: usize, position: bool, acceleration: bool, pairs: usize) -> usize {
+        let pos = if position { 2 * steps * n } else { 0 };
+        let acc = if acceleration { 2 * (steps - 1) * n } else { 0 };
+        pos + acc + steps * pairs
+    }
+
+    pub fn new(
+        model: &Model,
+        steps: usize,
+        dt: f64,
+        position: bool,
+        amax: Option<&[f64]>,
+        pairs: usize,
+        task_rows: usize,
+    ) -> Self {
+        let n = model.nv();
+        let nn = steps * n;
+        let pos_rows = if position { 2 * steps * n } else { 0 };
+        let acc_rows = if amax.is_some() { 2 * (steps - 1) * n } else { 0 };
+        let coll_start = pos_rows + acc_rows;
+        let rows = coll_start + steps * pairs;
+        let mut c = DMatrix::zeros(rows, nn);
+        let mut d = DVector::from_element(rows, 1.0);
+        let mut row_kind = vec![None; coll_start];
+        if position {
+            let (lo, hi) = (model.lower(), model.upper());
+            for k in 1..=steps {
+                for i in 0..n {
+                    let row = 2 * ((k - 1) * n + i);
+                    if hi[i].is_finite() {
+                        for j in 0..k {
+                            c[(row, j * n + i)] = dt;
+                        }
+                        row_kind[row] = Some(ActiveConstraint { kind: ConstraintKind::PositionUpper, index: i });
+                    }
+                    if lo[i].is_finite() {
+                        for j in 0..k {
+                            c[(row + 1, j * n + i)] = -dt;
+                        }
+                        row_kind[row + 1] = Some(ActiveConstraint { kind: ConstraintKind::PositionLower, index: i });
+                    }
+                }
+            }
+        }
+        if let Some(a) = amax {
+            for k in 1..steps {
+                for i in 0..n {
+                    let row = pos_rows + 2 * ((k - 1) * n + i);
+                    if a[i].is_finite() {
+                        c[(row, k * n + i)] = 1.0;
+                        c[(row, (k - 1) * n + i)] = -1.0;
+                        c[(row + 1, k * n + i)] = -1.0;
+                        c[(row + 1, (k - 1) * n + i)] = 1.0;
+                        d[row] = a[i] * dt;
+                        d[row + 1] = a[i] * dt;
+                        let kind = Some(ActiveConstraint { kind: ConstraintKind::Acceleration, index: i });
+                        row_kind[row] = kind;
+                        row_kind[row + 1] = kind;
+                    }
+                }
+            }
+        }
+        Self {
+            n,
+            steps,
+            dt,
+            h: DMatrix::zeros(nn, nn),
+            g: DVector::zeros(nn),
+            lower: vec![f64::NEG_INFINITY; nn],
+            upper: vec![f64::INFINITY; nn],
+            c,
+            d,
+            pos_rows,
+            coll_start,
+            pairs,
+            row_kind,
+            coll_pair: vec![None; steps * pairs],
+            a: DMatrix::zeros(task_rows, n),
+            b: DVector::zeros(task_rows),
+            lin: DVector::zeros(n),
+            p: DMatrix::zeros(n, n),
+            r: DVector::zeros(n),
+            ata: DMatrix::zeros(n, n),
+            tmp: DVector::zeros(n),
+            ck: DVector::zeros(n),
+            qbar: vec![0.0; (steps + 1) * n],
+        }
+    }
+
+    /// The box: the first step's from `bounds0` (speed and acceleration
+    /// from the rates applied last), the others the speed limits.
+    pub fn set_box(&mut self, bounds0: &Bounds, vmax: &[f64]) {
+        let n = self.n;
+        self.lower[..n].copy_from_slice(&bounds0.lower);
+        self.upper[..n].copy_from_slice(&bounds0.upper);
+        for k in 1..self.steps {
+            for (i, v) in vmax.iter().enumerate().take(n) {
+                self.lower[k * n + i] = -v;
+                self.upper[k * n + i] = *v;
+            }
+        }
+    }
+
+    /// Right-hand sides of the position rows at `q0`; a joint outside a
+    /// limit may come back at its speed limit.
+    pub fn set_position_rhs(&mut self, model: &Model, q0: &[f64], vmax: &[f64]) {
+        if self.pos_rows == 0 {
+            return;
+        }
+        let joints = model.joints();
+        for k in 1..=self.steps {
+            let reach = k as f64 * self.dt;
+            for (i, j) in joints.iter().enumerate().take(self.n) {
+                let row = 2 * ((k - 1) * self.n + i);
+                if j.upper.is_finite() {
+                    self.d[row] = (j.upper - q0[i]).max(-reach * vmax[i]);
+                }
+                if j.lower.is_finite() {
+                    self.d[row + 1] = (q0[i] - j.lower).max(-reach * vmax[i]);
+                }
+            }
+        }
+    }
+
+    /// The limit behind row `row` of `c`.
+    pub fn row_constraint(&self, row: usize) -> Option<ActiveConstraint> {
+        if row < self.coll_start {
+            self.row_kind.get(row).copied().flatten()
+        } else {
+            let pair = self.coll_pair.get(row - self.coll_start).copied().flatten()?;
+            Some(ActiveConstraint { kind: ConstraintKind::Collision, index: pair })
+        }
+    }
+
+    /// The objective and the collision rows, linearised along `ubar` from
+    /// `q0`; `prev` is `u_{-1}`.
+    pub fn fill(
+        &mut self,
+        inputs: Inputs<'_>,
+        q0: &[f64],
+        prev: &[f64],
+        ubar: &DVector<f64>,
+        costs: Costs,
+    ) -> Result<()> {
+        let Inputs { model, data, scratch, tasks, refs, mut collision, min_distance } = inputs;
+        let (n, steps, dt) = (self.n, self.steps, self.dt);
+        self.qbar[..n].copy_from_slice(q0);
+        for k in 0..steps {
+            for i in 0..n {
+                self.qbar[(k + 1) * n + i] = self.qbar[k * n + i] + dt * ubar[k * n + i];
+            }
+        }
+        self.p.fill(0.0);
+        self.r.fill(0.0);
+        for k in (1..=steps).rev() {
+            let w = if k == steps { costs.terminal } else { 1.0 };
+            let qk = &self.qbar[k * n..(k + 1) * n];
+            model.forward_kinematics(data, qk)?;
+            self.lin.fill(0.0);
+            let mut row = 0;
+            let mut aimed = false;
+            for task in tasks.iter_mut() {
+                if let QpTask::Frame { task: frame, .. } = task {
+                    if !aimed {
+                        frame.target = refs[k];
+                        aimed = true;
+                    }
+                }
+                fill(task, model, data, qk, scratch, &mut self.a, &mut self.b, row, &mut self.lin)?;
+                row += task.rows(n);
+            }
+            // c_k = qbar_k - q0; residual A (dt L_k u - c_k) - b
+            for i in 0..n {
+                self.ck[i] = qk[i] - q0[i];
+            }
+            self.a.tr_mul_to(&self.a, &mut self.ata);
+            self.p.zip_apply(&self.ata, |p, a| *p += w * a);
+            // r += -w (A^T A c_k + A^T b + lin)
+            self.ata.mul_to(&self.ck, &mut self.tmp);
+            self.r.axpy(-w, &self.tmp, 1.0);
+            self.a.tr_mul_to(&self.b, &mut self.tmp);
+            self.r.axpy(-w, &self.tmp, 1.0);
+            self.r.axpy(-w, &self.lin, 1.0);
+            let m = k - 1;
+            let dt2 = dt * dt;
+            for col in 0..=m {
+                for a in 0..n {
+                    for b in 0..n {
+                        let v = dt2 * self.p[(a, b)];
+                        self.h[(m * n + a, col * n + b)] = v;
+                        self.h[(col * n + b, m * n + a)] = v;
+                    }
+                }
+            }
+            for a in 0..n {
+                self.g[m * n + a] = dt * self.r[a];
+            }
+            if let Some(rows) = collision.as_deref_mut() {
+                rows.fill_distance(model, data)?;
+                *min_distance = min_distance.min(rows.min_distance());
+                let (cr, dr) = rows.rows();
+                let count = rows.count().min(self.pairs);
+                for slot in 0..self.pairs {
+                    let row = self.coll_start + (k - 1) * self.pairs + slot;
+                    if slot < count {
+                        let mut shift = 0.0;
+                        for i in 0..n {
+                            shift += cr[(slot, i)] * self.ck[i];
+                        }
+                        for j in 0..steps {
+                            for i in 0..n {
+                                self.c[(row, j * n + i)] = if j < k { dt * cr[(slot, i)] } else { 0.0 };
+                            }
+                        }
+                        self.d[row] = dr[slot] + shift;
+                        self.coll_pair[(k - 1) * self.pairs + slot] = Some(rows.pair(slot));
+                    } else {
+                        self.c.row_mut(row).fill(0.0);
+                        self.d[row] = 1.0;
+                        self.coll_pair[(k - 1) * self.pairs + slot] = None;
+                    }
+                }
+            }
+        }
+        for i in 0..steps * n {
+            self.h[(i, i)] += costs.input;
+        }
+        if costs.rate > 0.0 {
+            for k in 0..steps {
+                for (i, p) in prev.iter().enumerate().take(n) {
+                    let v = k * n + i;
+                    self.h[(v, v)] += costs.rate;
+                    if k == 0 {
+                        self.g[v] -= costs.rate * p;
+                    } else {
+                        let u = (k - 1) * n + i;
+                        self.h[(u, u)] += costs.rate;
+                        self.h[(v, u)] -= costs.rate;
+                        self.h[(u, v)] -= costs.rate;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The fallback: `u` made finite and clamped into the box; the first
+    /// step also into the position limits when the box leaves room.
+    pub fn clamp(&self, u: &mut DVector<f64>, model: &Model, q0: &[f64], position: bool) {
+        for (v, (lo, hi)) in u.iter_mut().zip(self.lower.iter().zip(&self.upper)) {
+            if !v.is_finite() {
+                *v = 0.0;
+            }
+            *v = v.max(*lo).min(*hi);
+        }
+        if position {
+            for (i, j) in model.joints().iter().enumerate().take(self.n) {
+                let lo = self.lower[i].max((j.lower - q0[i]) / self.dt);
+                let hi = self.upper[i].min((j.upper - q0[i]) / self.dt);
+                if lo <= hi {
+                    u[i] = u[i].max(lo).min(hi);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,654 @@
+//! A receding-horizon kinematic MPC: the joint rates of the next `N` steps
+//! that best follow the reference over the horizon within every limit at
+//! every step, one dense QP per control step on [`crate::qp`]; the first
+//! rates are applied, the rest start the next step's plan.
+//!
+//! The model is the QP controller's own: joint rates `u_k` are the inputs
+//! and `q_{k+1} = q_k + dt u_k`. With rates as variables the acceleration
+//! limits are linear difference bounds `|u_k - u_{k-1}| <= a dt` (`u_{-1}`
+//! the rates applied last), the position limits are linear rows
+//! `lower <= q_0 + dt sum_{j<k} u_j <= upper`, and the problem stays a QP.
+//! Condensed (the `q_k` eliminated), the variables are `u_0 .. u_{N-1}`:
+//!
+//! ```text
+//! minimise    sum_{k=1..N} w_k sum_tasks 1/2 |A_k (q_k - qbar_k) - b_k|^2
+//!             + input_cost/2 sum_k |u_k|^2 + rate_cost/2 sum_k |u_k - u_{k-1}|^2
+//! subject to  |u_k| <= v, |u_0 - u_{-1}| <= a dt          (box)
+//!             lower <= q_k <= upper, |u_k - u_{k-1}| <= a dt  (rows)
+//!             d_k + J_d,k (q_k - qbar_k) >= d_s            (collision rows, pairs within influence)
+//! ```
+//!
+//! The tasks are the QP controller's [`QpTask`]s, filled by the same code
+//! at each predicted configuration `qbar_k` as position-level residuals
+//! (gain 1, no feedforward): the first frame task's rows are `J_k (q_k -
+//! qbar_k) ~ e_k`, the error to the reference at `t + k dt`, and a posture
+//! task's `q_k - q_ref`. `w_k = 1`, and `w_N` is the terminal weight.
+//!
+//! The nonlinear tip pose is linearised along the previous plan shifted by
+//! one step (real-time iteration: one QP per control step); with
+//! `iterations > 1` it is linearised again around each new plan
+//! (sequential QP), and [`MpcController::refine`] adds one such iteration
+//! to the last step.
+
+mod condense;
+
+use std::sync::Arc;
+
+use nalgebra::{DVector, Matrix6xX, Vector3, Vector6};
+
+use super::collision_limit::{CollisionLimit, CollisionRows};
+use super::limits::{Bounds, QpLimit};
+use super::qp_tasks::{QpTask, TaskScratch};
+use super::result::{check_dt, ActiveConstraint, ConstraintKind, ControlResult, ControlStatus, Controller};
+use super::task::FrameTask;
+use super::waypoints::Timed;
+use crate::error::{readable, Error, Result};
+use crate::linalg::LinalgWorkspace;
+use crate::qp::{QpProblem, QpStatus, QpWorkspace, Side};
+use crate::spatial::{exp_so3, SE3};
+use crate::{Data, FrameId, Model, Reference};
+
+/// Default number of steps of the horizon.
+pub const DEFAULT_HORIZON: usize = 20;
+/// Default step of the horizon (s).
+pub const DEFAULT_MPC_DT: f64 = 0.01;
+/// Most steps a horizon may have.
+pub const MAX_HORIZON: usize = 200;
+
+/// Most memory the condensed problem and its solver may take (bytes).
+const MAX_BYTES: f64 = 1024.0 * 1024.0 * 1024.0;
+
+/// Penalty of the elastic fallback's slacks (as in the QP controller).
+const ELASTIC_RHO: f64 = 1e8;
+
+/// Everything an [`MpcController`] is built with.
+#[derive(Debug, Clone)]
+pub struct MpcOptions {
+    /// Steps `N` of the horizon (>= 1).
+    pub horizon: usize,
+    /// Step of the horizon (s); the controller should be stepped at this period.
+    pub dt: f64,
+    /// Soft tasks, one level (at least one [`QpTask::Frame`]; the first one
+    /// follows the target). Their gains and feedforward are not used: the
+    /// horizon does the error correction.
+    pub tasks: Vec<QpTask>,
+    /// Hard limits: [`QpLimit::Position`] (its gain unused: the predicted
+    /// positions themselves are bounded), velocity and acceleration.
+    pub limits: Vec<QpLimit>,
+    /// Weight of `|u_k|^2` ((rad/s)^-2 relative to m^2 of tip error); > 0.
+    pub input_cost: f64,
+    /// Weight of `|u_k - u_{k-1}|^2`; >= 0.
+    pub rate_cost: f64,
+    /// Weight of the tasks at the last step, relative to the others; > 0.
+    pub terminal_weight: f64,
+    /// QPs per control step: 1 is real-time iteration, more re-linearise (SQP).
+    pub iterations: usize,
+    /// Collision avoidance (hard rows at every predicted configuration).
+    pub collision: Option<CollisionLimit>,
+}
+
+impl MpcOptions {
+    /// The tip follows the target (cost 1 on every component), a light
+    /// posture cost toward the neutral pose (1e-6: the costs are on
+    /// positions here, so a posture cost competes with the tip's), input
+    /// cost 1e-5 (an error decay of about `1/sqrt(1e-5) = 300/s` without
+    /// limits), rate cost 1e-6, terminal weight 10, the
+    /// model's position and velocity limits, horizon 20 steps of 10 ms.
+    pub fn defaults(model: &Model) -> Result<Self> {
+        let neutral = model.neutral();
+        let target = model.fk(&mut model.data(), &neutral)?;
+        Ok(Self {
+            horizon: DEFAULT_HORIZON,
+            dt: DEFAULT_MPC_DT,
+            tasks: vec![
+                QpTask::Frame { task: FrameTask::new(model.tip(), target, 1.0), cost: [1.0; 6] },
+                QpTask::Posture { q_ref: neutral, cost: 1e-6, gain: 1.0 },
+            ],
+            limits: QpLimit::defaults(model),
+            input_cost: 1e-5,
+            rate_cost: 1e-6,
+            terminal_weight: 10.0,
+            iterations: 1,
+            collision: None,
+        })
+    }
+}
+
+/// The plan of the last step: `q_0 .. q_N`, `u_0 .. u_{N-1}` and the
+/// controlled frame's predicted positions (forward kinematics at each `q_k`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcPlan {
+    /// Step of the horizon (s).
+    pub dt: f64,
+    /// Joints.
+    pub nv: usize,
+    /// `(N + 1) x n`, row-major; `q_0` is the measured configuration.
+    pub q: Vec<f64>,
+    /// `N x n`, row-major.
+    pub u: Vec<f64>,
+    /// `N + 1` positions of the first frame task's frame (m, base frame).
+    pub tip: Vec<Vector3<f64>>,
+}
+
+/// Where the reference comes from.
+#[derive(Clone)]
+enum Source {
+    /// The target of [`Controller::set_target`], moved on with its twist.
+    Target { pose: SE3, twist: Vector6<f64> },
+    /// A trajectory sampled at `clock + k dt`.
+    Timed { trajectory: Arc<dyn Timed + Send>, clock: f64 },
+}
+
+/// The MPC controller: options, the condensed problem and the plan.
+#[derive(Clone)]
+pub struct MpcController {
+    model: Arc<Model>,
+    horizon: usize,
+    dt: f64,
+    tasks: Vec<QpTask>,
+    frame: FrameId,
+    input_cost: f64,
+    rate_cost: f64,
+    terminal_weight: f64,
+    iterations: usize,
+    /// The velocity and acceleration limits, for the first step's box.
+    box_limits: Vec<QpLimit>,
+    /// Speed limit per joint (inf for none).
+    vmax: Vec<f64>,
+    has_position: bool,
+    source: Source,
+    data: Data,
+    scratch: TaskScratch,
+    problem: condense::Condensed,
+    bounds0: Bounds,
+    collision: Option<CollisionRows>,
+    min_distance: f64,
+    solver: QpWorkspace,
+    /// The plan (N n) and the one the problem is linearised around.
+    plan: DVector<f64>,
+    ubar: DVector<f64>,
+    x: DVector<f64>,
+    have_plan: bool,
+    /// The rates applied last (`u_{-1}`).
+    prev: Vec<f64>,
+    /// The last step's measured `q`, its `u_{-1}` and its time, for `refine`.
+    last_q: Vec<f64>,
+    last_prev: Vec<f64>,
+    last_t: f64,
+    refs: Vec<SE3>,
+    j0: Matrix6xX<f64>,
+    ws: LinalgWorkspace,
+    result: ControlResult,
+    /// QP solves of the last step, and their total active-set iterations.
+    solves: usize,
+    qp_iterations: usize,
+}
+
+impl std::fmt::Debug for MpcController {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MpcController")
+            .field("horizon", &self.horizon)
+            .field("dt", &self.dt)
+            .field("tasks", &self.tasks)
+            .field("iterations", &self.iterations)
+            .finish_non_exhaustive()
+    }
+}
+
+fn positive(name: &str, x: f64, what: &str) -> Result<()> {
+    if x.is_finite() && x > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, format!("{what} must be finite and > 0, got {}", readable(x))))
+    }
+}
+
+impl MpcController {
+    /// A controller for `model` with `options` (checked here).
+    pub fn new(model: Arc<Model>, options: MpcOptions) -> Result<Self> {
+        let n = model.nv();
+        let big = options.horizon.checked_mul(n.max(1)).filter(|_| options.horizon <= MAX_HORIZON);
+        let nn = match big {
+            Some(v) if options.horizon >= 1 => v,
+            _ => {
+                return Err(Error::invalid(
+                    "horizon",
+                    format!("the horizon must have 1 to {MAX_HORIZON} steps, got {}", options.horizon),
+                ))
+            }
+        };
+        check_dt(options.dt)?;
+        positive("input_cost", options.input_cost, "the input cost (it keeps the QP strictly convex)")?;
+        positive("terminal_weight", options.terminal_weight, "the terminal weight")?;
+        if !(options.rate_cost.is_finite() && options.rate_cost >= 0.0) {
+            return Err(Error::invalid(
+                "rate_cost",
+                format!("the rate cost must be finite and >= 0, got {}", readable(options.rate_cost)),
+            ));
+        }
+        if options.iterations == 0 || options.iterations > 100 {
+            return Err(Error::invalid(
+                "iterations",
+                format!("give 1 (real-time iteration) to 100 QPs per step, got {}", options.iterations),
+            ));
+        }
+        let Some(frame) = options.tasks.iter().find_map(|t| match t {
+            QpTask::Frame { task, .. } => Some(task.frame),
+            _ => None,
+        }) else {
+            return Err(Error::invalid("tasks", "the MPC needs a frame task (FrameTask) to follow the target"));
+        };
+        for t in &options.tasks {
+            t.check(&model)?;
+        }
+        for l in &options.limits {
+            l.check(&model)?;
+        }
+        // every task as a position-level residual: unit gain, no feedforward
+        let tasks: Vec<QpTask> = options
+            .tasks
+            .into_iter()
+            .map(|t| match t {
+                QpTask::Frame { mut task, cost } => {
+                    task.gain = [1.0; 6];
+                    task.target_twist = Vector6::zeros();
+                    QpTask::Frame { task, cost }
+                }
+                QpTask::Posture { q_ref, cost, .. } => QpTask::Posture { q_ref, cost, gain: 1.0 },
+                other => other,
+            })
+            .collect();
+        let mut vmax = vec![f64::INFINITY; n];
+        let mut amax: Option<Vec<f64>> = None;
+        let mut has_position = false;
+        for l in &options.limits {
+            match l {
+                QpLimit::Velocity { limits } => {
+                    for (v, l) in vmax.iter_mut().zip(limits) {
+                        *v = v.min(*l);
+                    }
+                }
+                QpLimit::Acceleration { limits } => {
+                    let a = amax.get_or_insert_with(|| vec![f64::INFINITY; n]);
+                    for (v, l) in a.iter_mut().zip(limits) {
+                        *v = v.min(*l);
+                    }
+                }
+                QpLimit::Position { .. } => has_position = true,
+            }
+        }
+        let box_limits: Vec<QpLimit> =
+            options.limits.iter().filter(|l| !matches!(l, QpLimit::Position { .. })).cloned().collect();
+        let collision = options.collision.map(|c| CollisionRows::new(&model, c)).transpose()?;
+        if let Some(c) = &collision {
+            c.limit.check_dt(options.dt)?;
+        }
+        let pairs = collision.as_ref().map_or(0, |c| c.max_rows());
+        let rows: usize = tasks.iter().map(|t| t.rows(n)).sum();
+        let m = condense::Condensed::rows(n, options.horizon, has_position, amax.is_some(), pairs);
+        let (nf, mf) = (nn as f64, m as f64);
+        let bytes = 8.0 * (2.0 * (nf + mf) * (nf + mf) + 3.0 * nf * nf + mf * nf);
+        if bytes > MAX_BYTES {
+            return Err(Error::invalid(
+                "horizon",
+                format!(
+                    "a horizon of {} steps with {n} joints and {m} constraint rows needs about {:.0} MB; use a shorter \
+                     horizon or fewer collision pairs",
+                    options.horizon,
+                    bytes / 1e6
+                ),
+            ));
+        }
+        let problem =
+            condense::Condensed::new(&model, options.horizon, options.dt, has_position, amax.as_deref(), pairs, rows);
+        let solver = QpWorkspace::new(nn, problem.c.nrows(), 0);
+        let result = ControlResult::new(n);
+        Ok(Self {
+            horizon: options.horizon,
+            dt: options.dt,
+            tasks,
+            frame,
+            input_cost: options.input_cost,
+            rate_cost: options.rate_cost,
+            terminal_weight: options.terminal_weight,
+            iterations: options.iterations,
+            box_limits,
+            vmax,
+            has_position,
+            source: Source::Target {
+                pose: model.fk_frame(&mut model.data(), &model.neutral(), frame)?,
+                twist: Vector6::zeros(),
+            },
+            data: model.data(),
+            scratch: TaskScratch::new(n),
+            problem,
+            bounds0: Bounds::new(n),
+            collision,
+            min_distance: f64::INFINITY,
+            solver,
+            plan: DVector::zeros(nn),
+            ubar: DVector::zeros(nn),
+            x: DVector::zeros(nn),
+            have_plan: false,
+            prev: vec![0.0; n],
+            last_q: model.neutral(),
+            last_prev: vec![0.0; n],
+            last_t: 0.0,
+            refs: vec![SE3::identity(); options.horizon + 1],
+            j0: Matrix6xX::zeros(n),
+            ws: LinalgWorkspace::new(6, n),
+            result,
+            solves: 0,
+            qp_iterations: 0,
+            model,
+        })
+    }
+
+    /// The model's default controller ([`MpcOptions::defaults`]).
+    pub fn with_defaults(model: Arc<Model>) -> Result<Self> {
+        let options = MpcOptions::defaults(&model)?;
+        Self::new(model, options)
+    }
+
+    /// Steps of the horizon.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// Step of the horizon (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Follow `trajectory` from time `t0` (s): step `k` of the horizon is
+    /// its sample at `t + k dt`, and `t` advances by the control period at
+    /// each step; [`Controller::set_target`] is then ignored until
+    /// [`MpcController::clear_reference`].
+    pub fn set_reference(&mut self, trajectory: Arc<dyn Timed + Send>, t0: f64) -> Result<()> {
+        crate::error::check_finite("t0", &[t0])?;
+        self.source = Source::Timed { trajectory, clock: t0 };
+        Ok(())
+    }
+
+    /// Back to the target of [`Controller::set_target`] (held where the
+    /// trajectory's reference was last).
+    pub fn clear_reference(&mut self) {
+        if let Source::Timed { .. } = self.source {
+            self.source = Source::Target { pose: self.refs[0], twist: Vector6::zeros() };
+        }
+    }
+
+    /// Sets the rates the acceleration limits start from (zero at first).
+    pub fn set_previous_rates(&mut self, q_dot: &[f64]) -> Result<()> {
+        crate::error::check_vector("previous rates", q_dot, self.model.nv())?;
+        self.prev.copy_from_slice(q_dot);
+        Ok(())
+    }
+
+    /// Forgets the plan: the next step is linearised at rest.
+    pub fn reset(&mut self) {
+        self.have_plan = false;
+        self.plan.fill(0.0);
+    }
+
+    /// The collision model of the collision limit, to move its obstacles
+    /// between steps; `None` without one.
+    pub fn collision_mut(&mut self) -> Option<&mut crate::collision::CollisionModel> {
+        self.collision.as_mut().map(|c| &mut c.limit.collision)
+    }
+
+    /// The smallest distance the last step's collision queries found over
+    /// the predicted configurations (m; infinity without a collision limit).
+    pub fn min_distance(&self) -> f64 {
+        self.min_distance
+    }
+
+    /// QP solves of the last step and their active-set iterations.
+    pub fn solver_iterations(&self) -> (usize, usize) {
+        (self.solves, self.qp_iterations)
+    }
+
+    /// The plan of the last step (forward kinematics at each `q_k`).
+    pub fn plan(&self) -> Result<MpcPlan> {
+        let (n, big_n) = (self.model.nv(), self.horizon);
+        let mut q = Vec::with_capacity((big_n + 1) * n);
+        q.extend_from_slice(&self.last_q);
+        for k in 0..big_n {
+            for i in 0..n {
+                let next = q[k * n + i] + self.dt * self.plan[k * n + i];
+                q.push(next);
+            }
+        }
+        let mut data = self.model.data();
+        let mut tip = Vec::with_capacity(big_n + 1);
+        for k in 0..=big_n {
+            tip.push(self.model.fk_frame(&mut data, &q[k * n..k * n + n], self.frame)?.translation);
+        }
+        Ok(MpcPlan { dt: self.dt, nv: n, q, u: self.plan.as_slice().to_vec(), tip })
+    }
+
+    /// One more QP on the last step's problem (same `q`, time and previous
+    /// rates), linearised around the current plan: repeated, the real-time
+    /// iteration converges to the SQP solution of that problem.
+    pub fn refine(&mut self) -> Result<&ControlResult> {
+        self.ubar.copy_from(&self.plan);
+        self.run(1, true)?;
+        Ok(&self.result)
+    }
+
+    /// The reference at `t + k dt` for `k = 0 ..= N`.
+    fn references(&mut self, t: f64) -> Result<()> {
+        match &self.source {
+            Source::Target { pose, twist } => {
+                let (v, w) = (twist.fixed_rows::<3>(0).into_owned(), twist.fixed_rows::<3>(3).into_owned());
+                for (k, r) in self.refs.iter_mut().enumerate() {
+                    let s = k as f64 * self.dt;
+                    *r = SE3::new(exp_so3(&(w * s)) * pose.rotation, pose.translation + v * s);
+                }
+            }
+            Source::Timed { trajectory, .. } => {
+                for (k, r) in self.refs.iter_mut().enumerate() {
+                    *r = trajectory.sample(t + k as f64 * self.dt)?.pose;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Points the first frame task at `pose`.
+    fn aim(&mut self, pose: SE3) {
+        for t in &mut self.tasks {
+            if let QpTask::Frame { task, .. } = t {
+                task.target = pose;
+                return;
+            }
+        }
+    }
+
+    /// `iterations` QPs around `ubar` for the state in `last_*`; fills the
+    /// plan and the result.
+    fn run(&mut self, iterations: usize, analyse: bool) -> Result<()> {
+        let n = self.model.nv();
+        let q0 = std::mem::take(&mut self.last_q);
+        let out = self.run_at(&q0, iterations, analyse);
+        self.last_q = q0;
+        out?;
+        self.prev.copy_from_slice(&self.plan.as_slice()[..n]);
+        Ok(())
+    }
+
+    fn run_at(&mut self, q0: &[f64], iterations: usize, analyse: bool) -> Result<()> {
+        self.references(self.last_t)?;
+        // the first step's box: speed and acceleration limits from the rates applied last
+        self.bounds0.compute(&self.model, &self.box_limits, q0, &self.last_prev, self.dt);
+        self.problem.set_box(&self.bounds0, &self.vmax);
+        self.problem.set_position_rhs(&self.model, q0, &self.vmax);
+        let mut status = if self.bounds0.conflicts.is_empty() { ControlStatus::Ok } else { ControlStatus::Infeasible };
+        let (mut solves, mut its) = (0, 0);
+        let mut solved = false;
+        for _ in 0..iterations {
+            let mut min_d = f64::INFINITY;
+            let refs = std::mem::take(&mut self.refs);
+            let filled = self.problem.fill(
+                condense::Inputs {
+                    model: &self.model,
+                    data: &mut self.data,
+                    scratch: &mut self.scratch,
+                    tasks: &mut self.tasks,
+                    refs: &refs,
+                    collision: self.collision.as_mut(),
+                    min_distance: &mut min_d,
+                },
+                q0,
+                &self.last_prev,
+                &self.ubar,
+                condense::Costs { input: self.input_cost, rate: self.rate_cost, terminal: self.terminal_weight },
+            );
+            self.refs = refs;
+            filled?;
+            self.min_distance = min_d;
+            let p = &self.problem;
+            let qp =
+                QpProblem { h: &p.h, g: &p.g, lower: &p.lower, upper: &p.upper, c: &p.c, d: p.d.as_slice(), e: None };
+            let mut sol = self.solver.solve(&qp, &mut self.x)?;
+            solves += 1;
+            its += sol.iterations;
+            if sol.status == QpStatus::Infeasible {
+                // the rows conflict (braking too late for a limit, a collision): keep the box, break them least
+                sol = self.solver.solve_elastic(&qp, ELASTIC_RHO, &mut self.x)?;
+                solves += 1;
+                its += sol.iterations;
+                if sol.status == QpStatus::Solved {
+                    status = ControlStatus::Infeasible;
+                }
+            }
+            let finite = self.x.iter().all(|v| v.is_finite());
+            match sol.status {
+                QpStatus::Solved if finite => {
+                    self.ubar.copy_from(&self.x);
+                    solved = true;
+                }
+                QpStatus::IterationLimit | QpStatus::Solved => {
+                    status = ControlStatus::IterationLimit;
+                    break;
+                }
+                QpStatus::Infeasible => {
+                    status = ControlStatus::Infeasible;
+                    break;
+                }
+            }
+        }
+        if solved {
+            self.plan.copy_from(&self.ubar);
+        } else {
+            // fallback: the plan linearised around (the shifted previous plan), clamped into the box,
+            // the first step also into the position limits when the box allows it
+            self.plan.copy_from(&self.ubar);
+            self.problem.clamp(&mut self.plan, &self.model, q0, self.has_position);
+        }
+        self.have_plan = true;
+        self.solves = solves;
+        self.qp_iterations = its;
+        self.finish(q0, status, solved, analyse)
+    }
+
+    fn finish(&mut self, q0: &[f64], status: ControlStatus, solved: bool, analyse: bool) -> Result<()> {
+        let n = self.model.nv();
+        let r = &mut self.result;
+        r.q_dot.copy_from_slice(&self.plan.as_slice()[..n]);
+        r.status = status;
+        r.scale = 1.0;
+        r.damping = self.input_cost;
+        r.active.clear();
+        if solved {
+            let push = |r: &mut ControlResult, a: ActiveConstraint| {
+                if !r.active.contains(&a) {
+                    r.active.push(a);
+                }
+            };
+            for (var, side, _) in self.solver.active_bounds() {
+                let (k, joint) = (var / n, var % n);
+                let a = if k == 0 {
+                    self.bounds0.active(joint, side == Side::Upper)
+                } else {
+                    Some(ActiveConstraint { kind: ConstraintKind::Velocity, index: joint })
+                };
+                if let Some(a) = a {
+                    push(r, a);
+                }
+            }
+            for (row, _) in self.solver.active_rows() {
+                if let Some(a) = self.problem.row_constraint(row) {
+                    push(r, a);
+                }
+            }
+        }
+        for &joint in &self.bounds0.conflicts {
+            let a = ActiveConstraint { kind: ConstraintKind::Acceleration, index: joint };
+            if !r.active.contains(&a) {
+                r.active.push(a);
+            }
+        }
+        // the frame task's error at the measured q, to the reference now
+        let pose = self.refs[0];
+        self.aim(pose);
+        self.model.forward_kinematics(&mut self.data, q0)?;
+        let state = self.tasks.iter().find_map(|t| match t {
+            QpTask::Frame { task, .. } => Some(task.state(self.model.frame_pose_unchecked(&self.data, task.frame))),
+            _ => None,
+        });
+        if let Some(s) = state {
+            self.result.pose = s.pose;
+            self.result.error = s.error;
+        }
+        if analyse {
+            self.model.jacobian_from_poses(&mut self.data, self.frame, Reference::World);
+            self.j0.copy_from(self.data.jacobian());
+            self.ws.svd(&self.j0)?;
+            self.result.set_singular_values(self.ws.singular_values(), 6);
+        }
+        Ok(())
+    }
+}
+
+impl Controller for MpcController {
+    fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The target pose and twist: the reference at `t + k dt` is the pose
+    /// moved on with the twist (constant), unless a trajectory is set.
+    fn set_target(&mut self, pose: SE3, twist: Vector6<f64>) {
+        if let Source::Target { .. } = self.source {
+            self.source = Source::Target { pose, twist };
+        }
+    }
+
+    fn compute(&mut self, q: &[f64], dt: f64, analyse: bool) -> Result<&ControlResult> {
+        check_dt(dt)?;
+        self.model.check_configuration(q)?;
+        let n = self.model.nv();
+        // linearise along the previous plan shifted by one step (at rest, or the last rates, at first)
+        if self.have_plan {
+            let len = self.plan.len();
+            self.ubar.rows_mut(0, len - n).copy_from(&self.plan.rows(n, len - n));
+            let last = self.plan.rows(len - n, n).into_owned();
+            self.ubar.rows_mut(len - n, n).copy_from(&last);
+        } else {
+            for k in 0..self.horizon {
+                self.ubar.rows_mut(k * n, n).copy_from_slice(&self.prev);
+            }
+        }
+        self.last_q.copy_from_slice(q);
+        self.last_prev.copy_from_slice(&self.prev);
+        self.last_t = match &self.source {
+            Source::Timed { clock, .. } => *clock,
+            Source::Target { .. } => 0.0,
+        };
+        self.run(self.iterations, analyse)?;
+        if let Source::Timed { clock, .. } = &mut self.source {
+            *clock += dt;
+        }
+        Ok(&self.result)
+    }
+}

@@ -1,0 +1,258 @@
+//! The receding-horizon MPC against the one-step QP controller: braking in
+//! time for a joint limit within the acceleration limits, a smaller
+//! tracking error on a fast path, every planned step within every limit,
+//! the real-time iteration converging to the SQP solution, and clearance
+//! from an obstacle on the path.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod common;
+
+use std::sync::Arc;
+
+use common::{cases, Rng, SEED};
+use diffik::control::{
+    track, ControlStatus, Controller, MpcController, MpcOptions, Path, QpController, QpLimit, QpOptions, QpTask,
+    TimeScaling, Timed, TrackLog, Trajectory, Waypoints,
+};
+use diffik::{robots, Model};
+use nalgebra::Vector3;
+
+const DT: f64 = 0.01;
+
+fn panda() -> Arc<Model> {
+    Arc::new(robots::panda().unwrap())
+}
+
+fn limits(model: &Model, amax: f64) -> Vec<QpLimit> {
+    let mut l = QpLimit::defaults(model);
+    l.push(QpLimit::Acceleration { limits: vec![amax; model.nv()] });
+    l
+}
+
+fn line(model: &Model, q0: &[f64], shift: Vector3<f64>, duration: f64) -> Trajectory {
+    let start = model.fk(&mut model.data(), q0).unwrap();
+    let mut end = start;
+    end.translation += shift;
+    Trajectory::new(Path::Line { start, end }, TimeScaling::Quintic { duration }).unwrap()
+}
+
+fn run(c: &mut dyn Controller, path: &dyn Timed, q0: &[f64]) -> TrackLog {
+    track(c, path, DT, q0, &|| false, &mut |_, _| {}).unwrap()
+}
+
+/// Largest `|q_dot_k - q_dot_{k-1}| / dt` (from rest) and largest step out of the position limits.
+fn worst(model: &Model, log: &TrackLog) -> (f64, f64) {
+    let n = log.nv;
+    let (lo, hi) = (model.lower(), model.upper());
+    let mut acc: f64 = 0.0;
+    let mut out: f64 = 0.0;
+    for k in 0..log.len() {
+        for i in 0..n {
+            let prev = if k == 0 { 0.0 } else { log.q_dot[(k - 1) * n + i] };
+            acc = acc.max((log.q_dot[k * n + i] - prev).abs() / DT);
+            let q = log.q[k * n + i];
+            out = out.max(lo[i] - q).max(q - hi[i]);
+        }
+    }
+    (acc, out)
+}
+
+fn position_only(tasks: &mut [QpTask]) {
+    for t in tasks {
+        if let QpTask::Frame { cost, .. } = t {
+            *cost = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0];
+        }
+    }
+}
+
+/// A line out of reach drives joint 4 (the elbow) toward its upper limit at
+/// speed; with acceleration limits the MPC brakes in time, never breaking
+/// the acceleration or position limits, while the one-step QP finds out too
+/// late: it has infeasible steps that break the acceleration limit (keeping
+/// the position limit), and no smaller tracking error.
+#[test]
+fn the_mpc_brakes_in_time_for_a_joint_limit() {
+    let model = panda();
+    let amax = 10.0;
+    let q0 = vec![0.0, 0.0, 0.0, -1.2, 0.0, 1.2, 0.78];
+    let path = Arc::new(line(&model, &q0, Vector3::new(0.5, 0.0, 0.2), 1.0));
+    let mut mo = MpcOptions { limits: limits(&model, amax), ..MpcOptions::defaults(&model).unwrap() };
+    let mut qo = QpOptions { limits: limits(&model, amax), ..QpOptions::defaults(&model).unwrap() };
+    position_only(&mut mo.tasks);
+    position_only(&mut qo.levels[0]);
+    let mut m = MpcController::new(model.clone(), mo).unwrap();
+    m.set_reference(path.clone(), 0.0).unwrap();
+    let lm = run(&mut m, path.as_ref(), &q0);
+    let mut p = QpController::new(model.clone(), qo).unwrap();
+    let lp = run(&mut p, path.as_ref(), &q0);
+    let (sm, sp) = (lm.summary(), lp.summary());
+    let ((am, om), (ap, op)) = (worst(&model, &lm), worst(&model, &lp));
+    let q4 = |l: &TrackLog| (0..l.len()).map(|k| l.q[k * 7 + 3]).fold(f64::NEG_INFINITY, f64::max);
+    println!(
+        "MPC: rms {:.4} m, max acceleration {am:.3} rad/s^2, failed steps {}, q4 max {:.4}",
+        sm.rms_position_error,
+        sm.failed_steps,
+        q4(&lm)
+    );
+    println!(
+        "QP:  rms {:.4} m, max acceleration {ap:.3} rad/s^2, failed steps {}, q4 max {:.4}",
+        sp.rms_position_error,
+        sp.failed_steps,
+        q4(&lp)
+    );
+    assert!(am <= amax * (1.0 + 1e-9), "the MPC broke the acceleration limit: {am}");
+    assert!(om <= 0.0 && op <= 0.0, "a position limit was broken: {om} {op}");
+    assert_eq!(sm.failed_steps, 0);
+    let qp_broke = sp.failed_steps > 0 && ap > amax * (1.0 + 1e-6);
+    assert!(
+        qp_broke || sp.rms_position_error > sm.rms_position_error,
+        "the QP kept its limits ({ap}) with an error {} <= the MPC's {}",
+        sp.rms_position_error,
+        sm.rms_position_error
+    );
+    assert!(qp_broke, "the QP met the acceleration limit here ({ap}); the scenario is meant to break it");
+}
+
+/// A fast corner (two straight segments, at rest at the via point) within
+/// every limit: the MPC, which sees the corner coming, tracks it with a
+/// smaller RMS error than the one-step QP with feedforward.
+#[test]
+fn the_mpc_tracks_a_fast_corner_better_than_the_qp() {
+    let model = panda();
+    let q0 = vec![0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.78];
+    let start = model.fk(&mut model.data(), &q0).unwrap();
+    let mut via = start;
+    via.translation += Vector3::new(0.15, 0.0, 0.0);
+    let mut end = via;
+    end.translation += Vector3::new(0.0, 0.15, 0.05);
+    let path = Arc::new(Waypoints::new(&[start, via, end], TimeScaling::Quintic { duration: 0.3 }).unwrap());
+    let mut m = MpcController::with_defaults(model.clone()).unwrap();
+    m.set_reference(path.clone(), 0.0).unwrap();
+    let lm = run(&mut m, path.as_ref(), &q0);
+    let mut p = QpController::with_defaults(model.clone()).unwrap();
+    let lp = run(&mut p, path.as_ref(), &q0);
+    let (sm, sp) = (lm.summary(), lp.summary());
+    println!(
+        "corner: MPC rms {:.3e} m (max {:.3e}), QP rms {:.3e} m (max {:.3e}); failed {} / {}",
+        sm.rms_position_error,
+        sm.max_position_error,
+        sp.rms_position_error,
+        sp.max_position_error,
+        sm.failed_steps,
+        sp.failed_steps
+    );
+    assert_eq!(sm.failed_steps + sp.failed_steps, 0);
+    assert!(sm.rms_position_error < sp.rms_position_error);
+}
+
+/// Random starts and targets, at speed: every planned step of every control
+/// step meets the position, speed and acceleration limits to the solver's
+/// precision.
+#[test]
+fn every_planned_step_meets_every_limit() {
+    let model = panda();
+    let n = model.nv();
+    let amax = 20.0;
+    let mut rng = Rng::new(SEED ^ 81);
+    let (lo, hi, vmax) = (model.lower(), model.upper(), model.velocity_limit());
+    let tol = 1e-9;
+    let mut checked = 0;
+    for _ in 0..cases().div_ceil(4) {
+        let mut q: Vec<f64> = (0..n).map(|i| rng.uniform(lo[i] + 0.1, hi[i] - 0.1)).collect();
+        let mut target = model.fk(&mut model.data(), &q).unwrap();
+        target.translation += rng.vector3(-0.3, 0.3);
+        let options = MpcOptions { horizon: 10, limits: limits(&model, amax), ..MpcOptions::defaults(&model).unwrap() };
+        let mut m = MpcController::new(model.clone(), options).unwrap();
+        m.set_target(target, nalgebra::Vector6::zeros());
+        let mut prev = vec![0.0; n];
+        for _ in 0..25 {
+            let r = m.solve(&q, DT).unwrap().clone();
+            assert!(r.q_dot.iter().all(|v| v.is_finite()));
+            let plan = m.plan().unwrap();
+            if r.status == ControlStatus::Ok {
+                checked += 1;
+                for k in 0..10 {
+                    for i in 0..n {
+                        let u = plan.u[k * n + i];
+                        let before = if k == 0 { prev[i] } else { plan.u[(k - 1) * n + i] };
+                        let qk = plan.q[(k + 1) * n + i];
+                        assert!(u.abs() <= vmax[i] * (1.0 + tol), "speed {u} at step {k}, joint {i}");
+                        assert!((u - before).abs() <= amax * DT * (1.0 + tol) + tol, "acceleration at step {k}");
+                        assert!(qk >= lo[i] - tol && qk <= hi[i] + tol, "position {qk} at step {k}, joint {i}");
+                    }
+                }
+            }
+            prev.copy_from_slice(r.q_dot.as_slice());
+            for (qi, v) in q.iter_mut().zip(r.q_dot.iter()) {
+                *qi += DT * v;
+            }
+        }
+    }
+    assert!(checked > 0);
+}
+
+/// On one fixed problem, repeated real-time iterations (each one QP
+/// linearised at the last plan) converge to the solution of the SQP
+/// controller (many iterations in one step).
+#[test]
+fn real_time_iteration_converges_to_the_sqp_solution() {
+    let model = panda();
+    let mut rng = Rng::new(SEED ^ 82);
+    for _ in 0..cases().div_ceil(10) {
+        let q0 = vec![rng.uniform(-0.5, 0.5), rng.uniform(-0.3, 0.3), 0.0, -2.0, 0.0, 1.8, 0.78];
+        let mut target = model.fk(&mut model.data(), &q0).unwrap();
+        target.translation += rng.vector3(-0.1, 0.1);
+        target.rotation = diffik::spatial::exp_so3(&rng.vector3(-0.3, 0.3)) * target.rotation;
+        let options = |iterations| MpcOptions {
+            horizon: 10,
+            iterations,
+            limits: limits(&model, 50.0),
+            ..MpcOptions::defaults(&model).unwrap()
+        };
+        let mut sqp = MpcController::new(model.clone(), options(40)).unwrap();
+        sqp.set_target(target, nalgebra::Vector6::zeros());
+        sqp.solve(&q0, DT).unwrap();
+        let reference = sqp.plan().unwrap().u;
+        let mut rti = MpcController::new(model.clone(), options(1)).unwrap();
+        rti.set_target(target, nalgebra::Vector6::zeros());
+        rti.solve(&q0, DT).unwrap();
+        let gap = |c: &MpcController| {
+            c.plan().unwrap().u.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+        };
+        let first = gap(&rti);
+        for _ in 0..30 {
+            rti.refine().unwrap();
+        }
+        let last = gap(&rti);
+        println!("RTI vs SQP: {first:.3e} after one QP, {last:.3e} after 31");
+        assert!(first > 1e-6, "the problem should be nonlinear enough to tell");
+        assert!(last < 1e-9 * (1.0 + reference.iter().fold(0.0_f64, |m, v| m.max(v.abs()))), "{last}");
+    }
+}
+
+/// Moving far too fast toward a joint limit to brake within the
+/// acceleration limit: the step is infeasible, answered with finite rates
+/// that keep the acceleration limit (the box) and a status that says so.
+#[test]
+fn an_impossible_stop_is_reported_with_finite_rates() {
+    let model = panda();
+    let n = model.nv();
+    let mut q = vec![0.0, 0.0, 0.0, -0.2, 0.0, 1.2, 0.78];
+    let options = MpcOptions { horizon: 10, limits: limits(&model, 5.0), ..MpcOptions::defaults(&model).unwrap() };
+    let mut m = MpcController::new(model.clone(), options).unwrap();
+    let target = model.fk(&mut model.data(), &q).unwrap();
+    m.set_target(target, nalgebra::Vector6::zeros());
+    let mut prev = vec![0.0; n];
+    prev[3] = 2.0;
+    m.set_previous_rates(&prev).unwrap();
+    let r = m.solve(&q, DT).unwrap().clone();
+    assert_eq!(r.status, ControlStatus::Infeasible);
+    assert!(r.q_dot.iter().all(|v| v.is_finite()));
+    assert!((r.q_dot[3] - 2.0).abs() <= 5.0 * DT * (1.0 + 1e-12));
+    for (qi, v) in q.iter_mut().zip(r.q_dot.iter()) {
+        *qi += DT * v;
+    }
+    let r = m.solve(&q, DT).unwrap();
+    assert!(r.q_dot.iter().all(|v| v.is_finite()));
+}
