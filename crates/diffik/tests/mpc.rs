@@ -256,3 +256,72 @@ fn an_impossible_stop_is_reported_with_finite_rates() {
     let r = m.solve(&q, DT).unwrap();
     assert!(r.q_dot.iter().all(|v| v.is_finite()));
 }
+/// A ball just above the tool's straight path: with the collision rows at
+/// every predicted configuration the MPC keeps every robot capsule at least
+/// the safety distance from it (to the linearisation's error, 1 mm) and gets
+/// farther past it than the one-step QP with the velocity dampers, which
+/// stalls against it. (Both leave the line at about the same step: the MPC
+/// defers the detour, which costs tracking error, to the last step it can.)
+#[test]
+fn the_mpc_keeps_clear_of_an_obstacle_and_gets_past_it() {
+    let (dz, radius) = (0.06, 0.04);
+    use diffik::collision::{CollisionModel, Shape, Side};
+    use diffik::control::CollisionLimit;
+    let model = panda();
+    let (influence, safety, gain) = (0.10, 0.02, 0.5);
+    let q0 = vec![0.0, 0.0, 0.0, -2.0, 0.0, 1.9, 0.8];
+    let shift = Vector3::new(0.0, 0.4, 0.0);
+    let start = model.fk(&mut model.data(), &q0).unwrap();
+    let ball = start.translation + 0.5 * shift + Vector3::new(0.0, 0.0, dz);
+    // the robot's capsules against the ball only (no self-collision pairs)
+    let builtin = CollisionModel::builtin(&model).unwrap();
+    let mut cm = CollisionModel::new(&model, builtin.geometries().to_vec(), Some(&[])).unwrap();
+    cm.add_obstacle("ball", Shape::sphere(radius).unwrap(), diffik::SE3::new(nalgebra::Matrix3::identity(), ball))
+        .unwrap();
+    let limit = CollisionLimit { collision: cm.clone(), influence, safety, gain };
+    let path = Arc::new(line(&model, &q0, shift, 1.5));
+    let mut m = MpcController::new(
+        model.clone(),
+        MpcOptions { horizon: 15, collision: Some(limit.clone()), ..MpcOptions::defaults(&model).unwrap() },
+    )
+    .unwrap();
+    m.set_reference(path.clone(), 0.0).unwrap();
+    let lm = run(&mut m, path.as_ref(), &q0);
+    let mut p =
+        QpController::new(model.clone(), QpOptions { collision: Some(limit), ..QpOptions::defaults(&model).unwrap() })
+            .unwrap();
+    let lp = run(&mut p, path.as_ref(), &q0);
+    // an independent query at every logged q: the closest robot-obstacle pair, and the first step off the line
+    let measure = |log: &TrackLog| {
+        let (mut data, mut cdata) = (model.data(), cm.data(&model));
+        let mut closest = f64::INFINITY;
+        let mut first_off = None;
+        let n = log.nv;
+        for k in 0..log.len() {
+            let q = &log.q[k * n..k * n + n];
+            model.forward_kinematics(&mut data, q).unwrap();
+            cm.compute(&model, &data, &mut cdata, f64::INFINITY).unwrap();
+            for (pair, r) in cm.pairs().iter().zip(cdata.results()) {
+                if matches!(pair.b, Side::Obstacle(_)) {
+                    closest = closest.min(r.distance);
+                }
+            }
+            let off = log.pose[k].translation - start.translation;
+            let lateral = (off - shift.normalize() * off.dot(&shift.normalize())).norm();
+            if first_off.is_none() && lateral > 0.002 {
+                first_off = Some(k);
+            }
+        }
+        (closest, first_off.unwrap_or(usize::MAX))
+    };
+    let ((dm, km), (dp, kp)) = (measure(&lm), measure(&lp));
+    println!("MPC: closest {dm:.4} m, off the line from step {km}; QP: closest {dp:.4} m, from step {kp}");
+    println!(
+        "final errors: MPC {:.4} m, QP {:.4} m",
+        lm.position_error.last().unwrap(),
+        lp.position_error.last().unwrap()
+    );
+    assert!(dm >= safety - 1e-3, "the MPC came within {dm} m");
+    let (em, ep) = (lm.position_error.last().unwrap(), lp.position_error.last().unwrap());
+    assert!(em + 0.05 < *ep, "the MPC ended {em} m from the target, the QP {ep} m");
+}
