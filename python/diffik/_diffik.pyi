@@ -616,6 +616,13 @@ class Controller:
     @property
     def min_distance(self) -> float:
         """Smallest distance of the last step's collision query (m; inf without a collision limit)."""
+    def set_reference(self, trajectory: Trajectory, t0: float = 0.0) -> None:
+        """MPC: follow ``trajectory`` from time ``t0`` (s), previewing it over the horizon."""
+    def clear_reference(self) -> None:
+        """MPC: back to the target given to ``step``."""
+    def refine(self) -> ControlResult:
+        """MPC: one more QP on the last step's problem, linearised at the current plan."""
+    def _plan(self) -> tuple[_F64, _F64, _F64, float]: ...
 
 @final
 class TrackResult:

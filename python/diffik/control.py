@@ -42,7 +42,7 @@ True
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -64,6 +64,8 @@ from ._diffik import (
 )
 
 __all__ = [
+    "MPC",
+    "MPCPlan",
     "QP",
     "AccelerationLimit",
     "CollisionLimit",
@@ -202,6 +204,69 @@ class QP(Controller):
         damping: float | None = None,
     ) -> QP:
         return super().__new__(cls, "qp", robot, None, _given(tasks=tasks, limits=limits, damping=damping))
+
+
+class MPCPlan(NamedTuple):
+    """The plan of an MPC's last step: ``q`` (N+1, n) from the measured ``q_0``, the rates ``u``
+    (N, n), the controlled frame's predicted positions ``tip`` (N+1, 3) (forward kinematics at each
+    ``q_k``), and the horizon's step ``dt`` (s)."""
+
+    q: np.ndarray
+    u: np.ndarray
+    tip: np.ndarray
+    dt: float
+
+
+class MPC(Controller):
+    """Receding-horizon kinematic MPC: the rates of the next ``horizon`` steps of ``dt`` (s) that best
+    follow the target over the whole horizon within every limit at every step; the first rates are
+    applied.
+
+    The model is ``q_{k+1} = q_k + dt u_k`` (rates as inputs, as the QP's variables): the position
+    limits hold at every predicted ``q_k``, the speed limits on every ``u_k``, an
+    ``AccelerationLimit`` as ``|u_k - u_{k-1}| <= a dt``, and a ``CollisionLimit`` as
+    ``d + J_d (q_k - qbar_k) >= safety`` at every predicted configuration for the pairs within
+    ``influence``. ``tasks`` is one list (``FrameTask``, ``PostureTask``, ...) weighed at every step as
+    position-level residuals (their gains are not used; the first ``FrameTask`` follows the target);
+    ``MPC(robot)`` takes ``FrameTask()`` on the tip and ``PostureTask(cost=1e-6)``. ``input_cost``
+    (default 1e-5) weighs ``|u_k|^2``, ``rate_cost`` (1e-6) ``|u_k - u_{k-1}|^2``, ``terminal_weight``
+    (10) the last step. One QP per step, linearised along the shifted previous plan (real-time
+    iteration); ``iterations > 1`` re-linearises (SQP).
+
+    ``step(q, target, target_twist=None, dt=0.01)`` moves the reference on with the target's twist;
+    ``set_reference(trajectory, t0=0.0)`` previews a ``Trajectory`` instead (the horizon sees corners
+    and stops coming). Step it at the horizon's ``dt``. ``plan`` is the last ``MPCPlan``.
+    """
+
+    def __new__(
+        cls,
+        robot: _diffik.Model,
+        tasks: list[Any] | None = None,
+        limits: list[Any] | None = None,
+        horizon: int = 20,
+        dt: float = 0.01,
+        input_cost: float | None = None,
+        rate_cost: float | None = None,
+        terminal_weight: float | None = None,
+        iterations: int = 1,
+    ) -> MPC:
+        options = _given(
+            tasks=tasks,
+            limits=limits,
+            horizon=int(horizon),
+            dt=float(dt),
+            input_cost=input_cost,
+            rate_cost=rate_cost,
+            terminal_weight=terminal_weight,
+            iterations=int(iterations),
+        )
+        return super().__new__(cls, "mpc", robot, None, options)
+
+    @property
+    def plan(self) -> MPCPlan:
+        """The last step's plan (``q``, ``u``, ``tip``, ``dt``)."""
+        q, u, tip, dt = self._plan()
+        return MPCPlan(q, u, tip, dt)
 
 
 class TaskPriority(Controller):

@@ -4,8 +4,8 @@
 use std::sync::Arc;
 
 use diffik::control::{
-    step_batch, CartesianController, ControlOptions, ControlResult, Controller, Inverse, Law, NullspaceTask,
-    PriorityController, QpController, TaskMask,
+    step_batch, CartesianController, ControlOptions, ControlResult, Controller, Inverse, Law, MpcController,
+    NullspaceTask, PriorityController, QpController, TaskMask,
 };
 use diffik::spatial::OrientationErrorKind;
 use diffik::Model;
@@ -224,6 +224,7 @@ pub(crate) enum Inner {
     Cartesian(CartesianController),
     Qp(QpController),
     Priority(PriorityController),
+    Mpc(MpcController),
 }
 
 impl Inner {
@@ -232,6 +233,7 @@ impl Inner {
             Inner::Cartesian(c) => c,
             Inner::Qp(c) => c,
             Inner::Priority(c) => c,
+            Inner::Mpc(c) => c,
         }
     }
 }
@@ -365,15 +367,31 @@ impl PyController {
                 let (_, o) = self::options(py, &model, "priority", None, kwargs)?;
                 let tasks = match kwargs.get_item("tasks")? {
                     Some(t) if !t.is_none() => crate::qp::priority_tasks(py, &model, &t)?,
-                    _ => return Err(raise(py, "InvalidParameterError", "TaskPriority needs tasks=[FrameTask, ...]".into())),
+                    _ => {
+                        return Err(raise(
+                            py,
+                            "InvalidParameterError",
+                            "TaskPriority needs tasks=[FrameTask, ...]".into(),
+                        ))
+                    }
                 };
                 Inner::Priority(PriorityController::new(model, tasks, o.inverse, o.velocity_limits).py(py)?)
+            }
+            "mpc" => {
+                if frame.is_some() {
+                    return Err(raise(
+                        py,
+                        "InvalidParameterError",
+                        "MPC takes its frames in its tasks (FrameTask(frame))".into(),
+                    ));
+                }
+                Inner::Mpc(MpcController::new(model.clone(), crate::qp::mpc_options(py, &model, kwargs)?).py(py)?)
             }
             _ => {
                 return Err(raise(
                     py,
                     "InvalidParameterError",
-                    format!("unknown controller law '{law}'; valid: resolved_rate, clik, transpose, qp, priority"),
+                    format!("unknown controller law '{law}'; valid: resolved_rate, clik, transpose, qp, priority, mpc"),
                 ))
             }
         };
@@ -427,7 +445,15 @@ impl PyController {
                 Some(cm) => cm.set_obstacle_pose(name, pose).py(py),
                 None => Err(raise(py, "InvalidParameterError", "this QP has no CollisionLimit".into())),
             },
-            _ => Err(raise(py, "InvalidParameterError", "only a QP with a CollisionLimit has obstacles".into())),
+            Inner::Mpc(c) => match c.collision_mut() {
+                Some(cm) => cm.set_obstacle_pose(name, pose).py(py),
+                None => Err(raise(py, "InvalidParameterError", "this MPC has no CollisionLimit".into())),
+            },
+            _ => Err(raise(
+                py,
+                "InvalidParameterError",
+                "only a QP or an MPC with a CollisionLimit has obstacles".into(),
+            )),
         }
     }
 
@@ -453,7 +479,60 @@ impl PyController {
     fn min_distance(&self) -> f64 {
         match &self.inner {
             Inner::Qp(c) => c.min_distance(),
+            Inner::Mpc(c) => c.min_distance(),
             _ => f64::INFINITY,
+        }
+    }
+
+    /// MPC: follow `trajectory` from time `t0` (s), previewing it over the horizon.
+    #[pyo3(signature = (trajectory, t0=0.0))]
+    fn set_reference(
+        &mut self,
+        py: Python<'_>,
+        trajectory: &Bound<'_, crate::trajectory::PyTrajectory>,
+        t0: f64,
+    ) -> PyResult<()> {
+        match &mut self.inner {
+            Inner::Mpc(c) => c.set_reference(trajectory.get().shared(), t0).py(py),
+            _ => Err(raise(py, "InvalidParameterError", "only an MPC previews a trajectory".into())),
+        }
+    }
+
+    /// MPC: back to the target given to `step`.
+    fn clear_reference(&mut self, py: Python<'_>) -> PyResult<()> {
+        match &mut self.inner {
+            Inner::Mpc(c) => {
+                c.clear_reference();
+                Ok(())
+            }
+            _ => Err(raise(py, "InvalidParameterError", "only an MPC has a reference trajectory".into())),
+        }
+    }
+
+    /// MPC: one more QP on the last step's problem, linearised at the current plan.
+    fn refine(&mut self, py: Python<'_>) -> PyResult<PyControlResult> {
+        match &mut self.inner {
+            Inner::Mpc(c) => Ok(PyControlResult { inner: c.refine().py(py)?.clone() }),
+            _ => Err(raise(py, "InvalidParameterError", "only an MPC refines its plan".into())),
+        }
+    }
+
+    /// MPC: the last plan as (q (N+1, n), u (N, n), tip (N+1, 3), dt).
+    #[allow(clippy::type_complexity)]
+    fn _plan<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, f64)> {
+        match &self.inner {
+            Inner::Mpc(c) => {
+                let plan = c.plan().py(py)?;
+                let (n, steps) = (plan.nv, plan.u.len() / plan.nv.max(1));
+                let tip: Vec<f64> = plan.tip.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+                Ok((
+                    to_numpy(py, &[steps + 1, n], plan.q)?,
+                    to_numpy(py, &[steps, n], plan.u)?,
+                    to_numpy(py, &[steps + 1, 3], tip)?,
+                    plan.dt,
+                ))
+            }
+            _ => Err(raise(py, "InvalidParameterError", "only an MPC has a plan".into())),
         }
     }
 
@@ -531,6 +610,7 @@ impl PyController {
             Inner::Cartesian(c) => step_batch(c, qs, &target, twists, dt, out),
             Inner::Qp(c) => step_batch(c, qs, &target, twists, dt, out),
             Inner::Priority(c) => step_batch(c, qs, &target, twists, dt, out),
+            Inner::Mpc(c) => step_batch(c, qs, &target, twists, dt, out),
         })?
         .py(py)
     }

@@ -1,7 +1,7 @@
 //! `diffik.control` QP pieces: the soft tasks and hard limits given to `QP`,
 //! kept with frame names until the robot resolves them.
 
-use diffik::control::{CollisionLimit, FrameTask, QpLimit, QpOptions, QpTask, DEFAULT_QP_DAMPING};
+use diffik::control::{CollisionLimit, FrameTask, MpcOptions, QpLimit, QpOptions, QpTask, DEFAULT_QP_DAMPING};
 use diffik::spatial::OrientationErrorKind;
 use diffik::Model;
 use pyo3::prelude::*;
@@ -288,6 +288,64 @@ pub(crate) fn qp_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDic
         }
     }
     o.damping = get("damping").map(|d| d.extract::<f64>()).transpose()?.unwrap_or(DEFAULT_QP_DAMPING);
+    Ok(o)
+}
+
+/// The MPC options from `MPC(robot, tasks=..., limits=..., horizon=..., dt=..., ...)`: the tasks
+/// (one level) and limits as for QP; `None` takes the MPC's defaults.
+pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDict>) -> PyResult<MpcOptions> {
+    const KEYS: [&str; 8] =
+        ["tasks", "limits", "horizon", "dt", "input_cost", "rate_cost", "terminal_weight", "iterations"];
+    for key in kwargs.keys() {
+        let key: String = key.extract()?;
+        if !KEYS.contains(&key.as_str()) {
+            return Err(raise(
+                py,
+                "InvalidParameterError",
+                format!("unknown option '{key}' for MPC; valid options: {}", KEYS.join(", ")),
+            ));
+        }
+    }
+    let mut o = MpcOptions::defaults(model).py(py)?;
+    let get = |k: &str| kwargs.get_item(k).ok().flatten().filter(|v| !v.is_none());
+    let shared = PyDict::new(py);
+    for k in ["tasks", "limits"] {
+        if let Some(v) = get(k) {
+            shared.set_item(k, v)?;
+        }
+    }
+    let qp = qp_options(py, model, &shared)?;
+    if get("tasks").is_some() {
+        let mut levels = qp.levels;
+        if levels.len() != 1 {
+            return Err(raise(
+                py,
+                "InvalidParameterError",
+                "the MPC takes one list of tasks (no priority levels: the horizon weighs them together)".into(),
+            ));
+        }
+        o.tasks = levels.remove(0);
+    }
+    if get("limits").is_some() {
+        o.limits = qp.limits;
+        o.collision = qp.collision;
+    }
+    if let Some(v) = get("horizon") {
+        o.horizon = v.extract()?;
+    }
+    let float = |k: &str, into: &mut f64| -> PyResult<()> {
+        if let Some(v) = get(k) {
+            *into = v.extract()?;
+        }
+        Ok(())
+    };
+    float("dt", &mut o.dt)?;
+    float("input_cost", &mut o.input_cost)?;
+    float("rate_cost", &mut o.rate_cost)?;
+    float("terminal_weight", &mut o.terminal_weight)?;
+    if let Some(v) = get("iterations") {
+        o.iterations = v.extract()?;
+    }
     Ok(o)
 }
 

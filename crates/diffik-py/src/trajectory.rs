@@ -62,6 +62,14 @@ impl PyTrajectory {
             Inner::Through(w) => w,
         }
     }
+
+    /// A copy an MPC can keep as its reference.
+    pub(crate) fn shared(&self) -> std::sync::Arc<dyn Timed + Send> {
+        match &self.inner {
+            Inner::One(t) => std::sync::Arc::new(*t),
+            Inner::Through(w) => std::sync::Arc::new(w.clone()),
+        }
+    }
 }
 
 #[pymethods]

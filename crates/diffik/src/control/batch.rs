@@ -13,8 +13,9 @@ use crate::spatial::SE3;
 /// the target pose of row `r` (called on the worker threads, so a check or
 /// conversion of the targets runs in parallel too), `twists` `N x 6` (or
 /// empty: zero), `out` `N x n`. Rows are split over rayon's threads in
-/// chunks; each chunk works on its own clone, so `controller` itself is not
-/// changed, and the rates equal `N` single steps.
+/// chunks; each chunk works on its own clone, reset to `controller`'s state
+/// before each row, so `controller` itself is not changed and the rates
+/// equal `N` single steps.
 pub fn step_batch<C: Controller + Clone + Sync>(
     controller: &C,
     qs: &[f64],
@@ -49,6 +50,7 @@ pub fn step_batch<C: Controller + Clone + Sync>(
                 } else {
                     Vector6::from_column_slice(&twists[6 * r..6 * r + 6])
                 };
+                c.reset_from(controller);
                 c.set_target(target, twist);
                 row.copy_from_slice(c.step(&qs[r * n..r * n + n], dt)?.as_slice());
             }

@@ -252,6 +252,10 @@ impl Controller for QpController {
         }
     }
 
+    fn reset_from(&mut self, original: &Self) {
+        self.prev.copy_from_slice(&original.prev);
+    }
+
     fn compute(&mut self, q: &[f64], dt: f64, analyse: bool) -> Result<&ControlResult> {
         check_dt(dt)?;
         self.model.forward_kinematics(&mut self.data, q)?;

@@ -624,6 +624,15 @@ impl Controller for MpcController {
         }
     }
 
+    fn reset_from(&mut self, original: &Self) {
+        self.plan.copy_from(&original.plan);
+        self.have_plan = original.have_plan;
+        self.prev.copy_from_slice(&original.prev);
+        if let (Source::Timed { clock, .. }, Source::Timed { clock: from, .. }) = (&mut self.source, &original.source) {
+            *clock = *from;
+        }
+    }
+
     fn compute(&mut self, q: &[f64], dt: f64, analyse: bool) -> Result<&ControlResult> {
         check_dt(dt)?;
         self.model.check_configuration(q)?;

@@ -1,0 +1,82 @@
+"""dk.control.MPC from Python: it drives the tip to a target, its plan keeps the limits at every step,
+it previews a trajectory through ``track``, refining converges, batches equal single steps, and bad
+options are refused by name."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import diffik as dk
+
+DT = 0.01
+Q0 = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.78])
+
+
+@pytest.fixture(scope="module")
+def panda() -> dk.Model:
+    return dk.robots.panda()
+
+
+def test_reaches_a_target_within_the_limits(panda: dk.Model) -> None:
+    amax = 20.0
+    limits = [dk.control.PositionLimit(), dk.control.VelocityLimit(), dk.control.AccelerationLimit([amax] * 7)]
+    mpc = dk.control.MPC(panda, limits=limits, horizon=10)
+    target = panda.fk(Q0)
+    target[:3, 3] += [0.05, 0.03, -0.02]
+    q, prev = Q0.copy(), np.zeros(7)
+    for _ in range(60):
+        r = mpc.solve(q, target, dt=DT)
+        assert r.status == "ok"
+        plan = mpc.plan
+        assert plan.q.shape == (11, 7) and plan.u.shape == (10, 7) and plan.tip.shape == (11, 3)
+        np.testing.assert_allclose(plan.q[0], q)
+        u = np.vstack([prev, plan.u])
+        assert np.all(np.abs(np.diff(u, axis=0)) <= amax * DT * (1 + 1e-9) + 1e-12)
+        assert np.all(np.abs(plan.u) <= panda.velocity_limit * (1 + 1e-9))
+        assert np.all(plan.q >= panda.lower - 1e-9) and np.all(plan.q <= panda.upper + 1e-9)
+        np.testing.assert_allclose(plan.tip[0], panda.fk(q)[:3, 3], atol=1e-12)
+        prev = r.q_dot
+        q = q + DT * r.q_dot
+    assert np.linalg.norm(panda.fk(q)[:3, 3] - target[:3, 3]) < 1e-4
+
+
+def test_previews_a_trajectory_better_than_the_qp(panda: dk.Model) -> None:
+    start = panda.fk(Q0)
+    via, end = start.copy(), start.copy()
+    via[0, 3] += 0.15
+    end[:3, 3] = via[:3, 3] + [0.0, 0.15, 0.05]
+    path = dk.Trajectory.waypoints(np.array([start, via, end]), duration=0.3)
+    mpc = dk.control.MPC(panda)
+    mpc.set_reference(path)
+    with_preview = dk.control.track(panda, path, mpc, DT, Q0).summary()
+    qp = dk.control.track(panda, path, dk.control.QP(panda), DT, Q0).summary()
+    assert with_preview["failed_steps"] == 0
+    assert with_preview["rms_position_error"] < qp["rms_position_error"]
+
+
+def test_refine_converges_and_batches_equal_single_steps(panda: dk.Model) -> None:
+    target = panda.fk(Q0)
+    target[:3, 3] += [0.08, -0.05, 0.03]
+    sqp = dk.control.MPC(panda, horizon=8, iterations=30)
+    sqp.step(Q0, target)
+    rti = dk.control.MPC(panda, horizon=8)
+    rti.step(Q0, target)
+    for _ in range(30):
+        rti.refine()
+    np.testing.assert_allclose(rti.plan.u, sqp.plan.u, atol=1e-9)
+    qs = np.vstack([Q0, Q0 + 0.01])
+    batch = dk.control.MPC(panda, horizon=8).step(qs, target)
+    one = dk.control.MPC(panda, horizon=8).step(qs[1], target)
+    np.testing.assert_allclose(batch[1], one, atol=1e-12)
+
+
+def test_bad_options_are_refused(panda: dk.Model) -> None:
+    with pytest.raises(dk.InvalidParameterError, match="horizon"):
+        dk.control.MPC(panda, horizon=0)
+    with pytest.raises(dk.InvalidParameterError, match="input cost"):
+        dk.control.MPC(panda, input_cost=0.0)
+    with pytest.raises(dk.InvalidParameterError, match="one list of tasks"):
+        dk.control.MPC(panda, tasks=[[dk.control.FrameTask()], [dk.control.PostureTask()]])
+    with pytest.raises(dk.InvalidParameterError, match="only an MPC"):
+        dk.control.QP(panda).set_reference(dk.Trajectory.line(np.eye(4), np.eye(4), duration=1.0))
