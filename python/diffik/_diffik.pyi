@@ -616,6 +616,8 @@ class Controller:
     @property
     def min_distance(self) -> float:
         """Smallest distance of the last step's collision query (m; inf without a collision limit)."""
+    def set_obstacle_velocity(self, name: str, velocity: ArrayLike) -> None:
+        """MPC: predict obstacle ``name`` moving at ``velocity`` (3,) m/s (base frame) over the horizon."""
     def set_reference(self, trajectory: Trajectory, t0: float = 0.0) -> None:
         """MPC: follow ``trajectory`` from time ``t0`` (s), previewing it over the horizon."""
     def clear_reference(self) -> None:

@@ -78,5 +78,7 @@ def test_bad_options_are_refused(panda: dk.Model) -> None:
         dk.control.MPC(panda, input_cost=0.0)
     with pytest.raises(dk.InvalidParameterError, match="one list of tasks"):
         dk.control.MPC(panda, tasks=[[dk.control.FrameTask()], [dk.control.PostureTask()]])
+    with pytest.raises(dk.InvalidParameterError, match="no collision limit"):
+        dk.control.MPC(panda).set_obstacle_velocity("ball", [0.0, 0.1, 0.0])
     with pytest.raises(dk.InvalidParameterError, match="only an MPC"):
         dk.control.QP(panda).set_reference(dk.Trajectory.line(np.eye(4), np.eye(4), duration=1.0))

@@ -484,6 +484,15 @@ impl PyController {
         }
     }
 
+    /// MPC: predict obstacle `name` moving at `velocity` (3,) m/s (base frame) over the horizon.
+    fn set_obstacle_velocity(&mut self, py: Python<'_>, name: &str, velocity: &Bound<'_, PyAny>) -> PyResult<()> {
+        let v = three(velocity, "velocity")?;
+        match &mut self.inner {
+            Inner::Mpc(c) => c.set_obstacle_velocity(name, v).py(py),
+            _ => Err(raise(py, "InvalidParameterError", "only an MPC predicts moving obstacles".into())),
+        }
+    }
+
     /// MPC: follow `trajectory` from time `t0` (s), previewing it over the horizon.
     #[pyo3(signature = (trajectory, t0=0.0))]
     fn set_reference(

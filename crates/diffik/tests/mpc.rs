@@ -325,3 +325,57 @@ fn the_mpc_keeps_clear_of_an_obstacle_and_gets_past_it() {
     let (em, ep) = (lm.position_error.last().unwrap(), lp.position_error.last().unwrap());
     assert!(em + 0.05 < *ep, "the MPC ended {em} m from the target, the QP {ep} m");
 }
+
+/// A ball thrown at the held tool at 0.3 m/s: told the ball's velocity, the
+/// MPC predicts it at every step of the horizon and dodges it keeping the
+/// safety distance; predicting it at rest (the velocity unknown), it lets
+/// the ball come closer.
+#[test]
+fn a_moving_obstacle_is_dodged_when_its_velocity_is_known() {
+    use diffik::collision::{CollisionModel, Shape, Side};
+    use diffik::control::CollisionLimit;
+    let model = panda();
+    let (influence, safety) = (0.10, 0.02);
+    let q0 = vec![0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.78];
+    let hold = model.fk(&mut model.data(), &q0).unwrap();
+    let velocity = Vector3::new(0.0, -0.3, 0.0);
+    let ball0 = hold.translation + Vector3::new(0.0, 0.3, 0.0);
+    let builtin = CollisionModel::builtin(&model).unwrap();
+    let mut cm = CollisionModel::new(&model, builtin.geometries().to_vec(), Some(&[])).unwrap();
+    let at = |t: f64| diffik::SE3::new(nalgebra::Matrix3::identity(), ball0 + velocity * t);
+    cm.add_obstacle("ball", Shape::sphere(0.04).unwrap(), at(0.0)).unwrap();
+    let run = |informed: bool| {
+        let limit = CollisionLimit { collision: cm.clone(), influence, safety, gain: 0.5 };
+        let options = MpcOptions { horizon: 10, collision: Some(limit), ..MpcOptions::defaults(&model).unwrap() };
+        let mut m = MpcController::new(model.clone(), options).unwrap();
+        if informed {
+            m.set_obstacle_velocity("ball", velocity).unwrap();
+        }
+        m.set_target(hold, nalgebra::Vector6::zeros());
+        let mut probe = cm.clone();
+        let (mut data, mut cdata) = (model.data(), probe.data(&model));
+        let mut q = q0.clone();
+        let mut closest = f64::INFINITY;
+        for k in 0..100 {
+            let t = k as f64 * DT;
+            m.collision_mut().unwrap().set_obstacle_pose("ball", at(t)).unwrap();
+            let r = m.solve(&q, DT).unwrap();
+            for (qi, v) in q.iter_mut().zip(r.q_dot.iter()) {
+                *qi += DT * v;
+            }
+            probe.set_obstacle_pose("ball", at(t + DT)).unwrap();
+            model.forward_kinematics(&mut data, &q).unwrap();
+            probe.compute(&model, &data, &mut cdata, f64::INFINITY).unwrap();
+            for (pair, r) in probe.pairs().iter().zip(cdata.results()) {
+                if matches!(pair.b, Side::Obstacle(_)) {
+                    closest = closest.min(r.distance);
+                }
+            }
+        }
+        closest
+    };
+    let (known, unknown) = (run(true), run(false));
+    println!("closest approach: {known:.4} m with the velocity, {unknown:.4} m without");
+    assert!(known >= safety - 1e-3, "{known}");
+    assert!(unknown < known, "{unknown} vs {known}");
+}

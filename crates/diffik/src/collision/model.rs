@@ -203,6 +203,14 @@ impl CollisionModel {
         Ok(())
     }
 
+    /// Moves obstacle `index` (in range) to `translation`, its rotation
+    /// kept; for predictions along a checked velocity, without the pose check.
+    pub(crate) fn place_obstacle_unchecked(&mut self, index: usize, translation: Vector3<f64>) {
+        if let Some(o) = self.obstacles.get_mut(index) {
+            o.pose.translation = translation;
+        }
+    }
+
     /// Index of the obstacle `name`; the error lists the obstacles.
     pub fn obstacle_id(&self, name: &str) -> Result<usize> {
         self.obstacles.iter().position(|o| o.name == name).ok_or_else(|| Error::UnknownName {

@@ -4,7 +4,7 @@
 //! accelerations, fixed at construction but for their right-hand sides, and
 //! the collision rows of each step).
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::super::collision_limit::CollisionRows;
 use super::super::limits::Bounds;
@@ -24,6 +24,9 @@ pub(super) struct Inputs<'a> {
     pub refs: &'a [SE3],
     pub collision: Option<&'a mut CollisionRows>,
     pub min_distance: &'a mut f64,
+    /// Obstacle velocities (m/s, base frame) and a buffer for their present positions.
+    pub obstacle_velocity: &'a [Vector3<f64>],
+    pub obstacle_now: &'a mut [Vector3<f64>],
 }
 
 /// The weights of the objective.
@@ -214,7 +217,14 @@ impl Condensed {
         ubar: &DVector<f64>,
         costs: Costs,
     ) -> Result<()> {
-        let Inputs { model, data, scratch, tasks, refs, mut collision, min_distance } = inputs;
+        let Inputs { model, data, scratch, tasks, refs, mut collision, min_distance, obstacle_velocity, obstacle_now } =
+            inputs;
+        let moving = obstacle_velocity.iter().any(|v| v.norm_squared() > 0.0);
+        if let (Some(rows), true) = (collision.as_deref(), moving) {
+            for (now, o) in obstacle_now.iter_mut().zip(rows.limit.collision.obstacles()) {
+                *now = o.pose.translation;
+            }
+        }
         let (n, steps, dt) = (self.n, self.steps, self.dt);
         self.qbar[..n].copy_from_slice(q0);
         for k in 0..steps {
@@ -268,6 +278,12 @@ impl Condensed {
                 self.g[m * n + a] = dt * self.r[a];
             }
             if let Some(rows) = collision.as_deref_mut() {
+                if moving {
+                    // the obstacles where their velocities take them by step k
+                    for (i, (now, v)) in obstacle_now.iter().zip(obstacle_velocity).enumerate() {
+                        rows.limit.collision.place_obstacle_unchecked(i, now + v * (k as f64 * dt));
+                    }
+                }
                 rows.fill_distance(model, data)?;
                 *min_distance = min_distance.min(rows.min_distance());
                 let (cr, dr) = rows.rows();
@@ -292,6 +308,11 @@ impl Condensed {
                         self.coll_pair[(k - 1) * self.pairs + slot] = None;
                     }
                 }
+            }
+        }
+        if let (Some(rows), true) = (collision, moving) {
+            for (i, now) in obstacle_now.iter().enumerate() {
+                rows.limit.collision.place_obstacle_unchecked(i, *now);
             }
         }
         for i in 0..steps * n {

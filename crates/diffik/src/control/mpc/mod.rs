@@ -163,6 +163,9 @@ pub struct MpcController {
     bounds0: Bounds,
     collision: Option<CollisionRows>,
     min_distance: f64,
+    /// Velocity of each obstacle (m/s, base frame) over the horizon, and a buffer.
+    obstacle_velocity: Vec<Vector3<f64>>,
+    obstacle_now: Vec<Vector3<f64>>,
     solver: QpWorkspace,
     /// The plan (N n) and the one the problem is linearised around.
     plan: DVector<f64>,
@@ -284,6 +287,7 @@ impl MpcController {
             c.limit.check_dt(options.dt)?;
         }
         let pairs = collision.as_ref().map_or(0, |c| c.max_rows());
+        let obstacles = collision.as_ref().map_or(0, |c| c.limit.collision.obstacles().len());
         let rows: usize = tasks.iter().map(|t| t.rows(n)).sum();
         let m = condense::Condensed::rows(n, options.horizon, has_position, amax.is_some(), pairs);
         let (nf, mf) = (nn as f64, m as f64);
@@ -325,6 +329,8 @@ impl MpcController {
             bounds0: Bounds::new(n),
             collision,
             min_distance: f64::INFINITY,
+            obstacle_velocity: vec![Vector3::zeros(); obstacles],
+            obstacle_now: vec![Vector3::zeros(); obstacles],
             solver,
             plan: DVector::zeros(nn),
             ubar: DVector::zeros(nn),
@@ -395,6 +401,23 @@ impl MpcController {
     /// between steps; `None` without one.
     pub fn collision_mut(&mut self) -> Option<&mut crate::collision::CollisionModel> {
         self.collision.as_mut().map(|c| &mut c.limit.collision)
+    }
+
+    /// Predicts obstacle `name` of the collision limit moving at the
+    /// constant velocity `v` (m/s, base frame) over the horizon, from the
+    /// pose it has at each step (move it with [`MpcController::collision_mut`]).
+    pub fn set_obstacle_velocity(&mut self, name: &str, v: Vector3<f64>) -> Result<()> {
+        crate::error::check_finite("obstacle velocity", v.as_slice())?;
+        let Some(rows) = &self.collision else {
+            return Err(Error::invalid("obstacle", "this MPC has no collision limit"));
+        };
+        let index = rows.limit.collision.obstacle_id(name)?;
+        if let Some(slot) = self.obstacle_velocity.get_mut(index) {
+            *slot = v;
+            Ok(())
+        } else {
+            Err(Error::invalid("obstacle", "obstacles added after the MPC was built are not in its collision limit"))
+        }
     }
 
     /// The smallest distance the last step's collision queries found over
@@ -498,6 +521,8 @@ impl MpcController {
                     refs: &refs,
                     collision: self.collision.as_mut(),
                     min_distance: &mut min_d,
+                    obstacle_velocity: &self.obstacle_velocity,
+                    obstacle_now: &mut self.obstacle_now,
                 },
                 q0,
                 &self.last_prev,
