@@ -135,7 +135,7 @@ impl ControlResult {
 
 /// A controller stepped at a fixed period: built once, then given a target
 /// and the measured `q` each step. Implemented by the resolved-rate, CLIK
-/// and transpose controllers and by the QP controller.
+/// and transpose controllers, the QP controller and the MPC.
 pub trait Controller: Send {
     /// The robot.
     fn model(&self) -> &Model;
