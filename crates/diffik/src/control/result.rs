@@ -135,7 +135,7 @@ impl ControlResult {
 
 /// A controller stepped at a fixed period: built once, then given a target
 /// and the measured `q` each step. Implemented by the resolved-rate, CLIK
-/// and transpose controllers and by the QP controller.
+/// and transpose controllers, the QP controller and the MPC.
 pub trait Controller: Send {
     /// The robot.
     fn model(&self) -> &Model;
@@ -155,6 +155,17 @@ pub trait Controller: Send {
     /// The joint rates of one step, without the singular values.
     fn step(&mut self, q: &[f64], dt: f64) -> Result<&DVector<f64>> {
         Ok(&self.compute(q, dt, false)?.q_dot)
+    }
+
+    /// Takes back `original`'s state between steps (previous rates, a
+    /// plan) without reallocating, so that a copy stepping many robots in
+    /// turn answers each as `original` would. Nothing to do for a
+    /// controller without state.
+    fn reset_from(&mut self, original: &Self)
+    where
+        Self: Sized,
+    {
+        let _ = original;
     }
 }
 
