@@ -215,6 +215,10 @@ def test_bad_input_says_how_to_fix_it():
 
 #: coal's GJK on the hulls against diffik's (parry's GJK, certified below).
 TOL_COAL = 1e-6
+# parry's GJK on two hulls stops within about 1e-8 m of the support planes (its normal is good to about
+# 1e-6): the witness points and the certified gap are held to 1e-7 m (worst seen over 100 configurations of
+# each robot: 1.1e-8 m).
+HULL_TOL = 1e-7
 
 
 @pytest.mark.parametrize("name", ["panda", "ur5"])
@@ -240,7 +244,7 @@ def test_urdf_mesh_hulls_against_coal_with_a_certificate(name):
     data, gdata = model.createData(), pin.GeometryData(gm)
     idx = [model.joints[model.getJointId(n)].idx_q for n in robot.joint_names]
     rng = np.random.default_rng(7)
-    compared = 0
+    compared, worst = 0, (0.0, 0.0)
     for _ in range(max(CASES // 2, 5)):
         q = rng.uniform(robot.lower, robot.upper)
         full = pin.neutral(model)
@@ -268,7 +272,10 @@ def test_urdf_mesh_hulls_against_coal_with_a_certificate(name):
             compared += 1
             va = np.asarray(ga.points()) @ oa.rotation.T + oa.translation
             vb = np.asarray(gb.points()) @ ob.rotation.T + ob.translation
-            assert abs((va @ n).max() - pa @ n) < 1e-9 and abs((vb @ n).min() - pb @ n) < 1e-9, (a, b)
-            assert abs(((vb @ n).min() - (va @ n).max()) - dist) < 1e-9, (a, b, "not certified")
+            support = max(abs((va @ n).max() - pa @ n), abs((vb @ n).min() - pb @ n))
+            gap = abs(((vb @ n).min() - (va @ n).max()) - dist)
+            worst = (max(worst[0], support), max(worst[1], gap))
+            assert support < HULL_TOL and gap < HULL_TOL, (a, b, support, gap)
             assert abs(ref - dist) < TOL_COAL, (a, b, dist, ref)
+    print(f"worst support-plane offset {worst[0]:.1e} m, gap against distance {worst[1]:.1e} m")
     assert compared > 20
