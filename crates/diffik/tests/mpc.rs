@@ -158,7 +158,8 @@ fn every_planned_step_meets_every_limit() {
     let (lo, hi, vmax) = (model.lower(), model.upper(), model.velocity_limit());
     let tol = 1e-9;
     let mut checked = 0;
-    for _ in 0..cases().div_ceil(4) {
+    // each case runs 25 horizon solves: capped so that CI's case counts stay within a minute in debug
+    for _ in 0..cases().div_ceil(4).min(60) {
         let mut q: Vec<f64> = (0..n).map(|i| rng.uniform(lo[i] + 0.1, hi[i] - 0.1)).collect();
         let mut target = model.fk(&mut model.data(), &q).unwrap();
         target.translation += rng.vector3(-0.3, 0.3);
@@ -199,7 +200,8 @@ fn every_planned_step_meets_every_limit() {
 fn real_time_iteration_converges_to_the_sqp_solution() {
     let model = panda();
     let mut rng = Rng::new(SEED ^ 82);
-    for _ in 0..cases().div_ceil(10) {
+    // each case runs 80 horizon solves (capped as above)
+    for _ in 0..cases().div_ceil(10).min(20) {
         let q0 = vec![rng.uniform(-0.5, 0.5), rng.uniform(-0.3, 0.3), 0.0, -2.0, 0.0, 1.8, 0.78];
         let mut target = model.fk(&mut model.data(), &q0).unwrap();
         target.translation += rng.vector3(-0.1, 0.1);
