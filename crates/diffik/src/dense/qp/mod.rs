@@ -32,9 +32,9 @@
 //! assert_eq!(solution.status, QpStatus::Solved);
 //! assert_eq!(x[0], 1.0); // an active bound holds exactly
 //! assert!((x[1] - 0.5).abs() <= 1e-15);
-//! let (j, side, lambda) = ws.active_bounds().next().unwrap();
-//! assert_eq!((j, side), (0, Side::Upper));
-//! assert!((lambda - 0.5).abs() <= 1e-15);
+//! let active: Vec<(usize, Side, f64)> = ws.active_bounds().collect();
+//! assert_eq!((active[0].0, active[0].1), (0, Side::Upper));
+//! assert!((active[0].2 - 0.5).abs() <= 1e-15);
 //! # Ok::<(), diffik::Error>(())
 //! ```
 //!
