@@ -41,6 +41,23 @@ def test_reaches_a_target_within_the_limits(panda: dk.Model) -> None:
     assert np.linalg.norm(panda.fk(q)[:3, 3] - target[:3, 3]) < 1e-4
 
 
+def test_the_band_and_dense_solvers_agree(panda: dk.Model) -> None:
+    # the same QP in two formulations: predicted configurations on the band interior point, condensed
+    # rates on the dense active set; stepped together along a loop, their plans agree
+    limits = [dk.control.PositionLimit(), dk.control.VelocityLimit(), dk.control.AccelerationLimit([20.0] * 7)]
+    band = dk.control.MPC(panda, limits=limits, horizon=15)
+    dense = dk.control.MPC(panda, limits=limits, horizon=15, solver="dense")
+    target = panda.fk(Q0)
+    target[:3, 3] += [0.1, -0.05, 0.05]
+    q = Q0.copy()
+    for _ in range(30):
+        rb, rd = band.solve(q, target, dt=DT), dense.solve(q, target, dt=DT)
+        assert rb.status == rd.status == "ok"
+        ub, ud = band.plan.u, dense.plan.u
+        np.testing.assert_allclose(ub, ud, rtol=0, atol=1e-6 * max(1e-3, np.abs(ud).max()))
+        q = q + DT * rb.q_dot
+
+
 def test_previews_a_trajectory_better_than_the_qp(panda: dk.Model) -> None:
     start = panda.fk(Q0)
     via, end = start.copy(), start.copy()
@@ -78,6 +95,8 @@ def test_bad_options_are_refused(panda: dk.Model) -> None:
         dk.control.MPC(panda, input_cost=0.0)
     with pytest.raises(dk.InvalidParameterError, match="one list of tasks"):
         dk.control.MPC(panda, tasks=[[dk.control.FrameTask()], [dk.control.PostureTask()]])
+    with pytest.raises(dk.InvalidParameterError, match="valid: banded, dense"):
+        dk.control.MPC(panda, solver="osqp")
     with pytest.raises(dk.InvalidParameterError, match="no collision limit"):
         dk.control.MPC(panda).set_obstacle_velocity("ball", [0.0, 0.1, 0.0])
     with pytest.raises(dk.InvalidParameterError, match="only an MPC"):

@@ -1,7 +1,9 @@
 //! `diffik.control` QP pieces: the soft tasks and hard limits given to `QP`,
 //! kept with frame names until the robot resolves them.
 
-use diffik::control::{CollisionLimit, FrameTask, MpcOptions, QpLimit, QpOptions, QpTask, DEFAULT_QP_DAMPING};
+use diffik::control::{
+    CollisionLimit, FrameTask, MpcOptions, MpcSolver, QpLimit, QpOptions, QpTask, DEFAULT_QP_DAMPING,
+};
 use diffik::spatial::OrientationErrorKind;
 use diffik::Model;
 use pyo3::prelude::*;
@@ -294,8 +296,8 @@ pub(crate) fn qp_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDic
 /// The MPC options from `MPC(robot, tasks=..., limits=..., horizon=..., dt=..., ...)`: the tasks
 /// (one level) and limits as for QP; `None` takes the MPC's defaults.
 pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDict>) -> PyResult<MpcOptions> {
-    const KEYS: [&str; 8] =
-        ["tasks", "limits", "horizon", "dt", "input_cost", "rate_cost", "terminal_weight", "iterations"];
+    const KEYS: [&str; 9] =
+        ["tasks", "limits", "horizon", "dt", "input_cost", "rate_cost", "terminal_weight", "iterations", "solver"];
     for key in kwargs.keys() {
         let key: String = key.extract()?;
         if !KEYS.contains(&key.as_str()) {
@@ -345,6 +347,20 @@ pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDi
     float("terminal_weight", &mut o.terminal_weight)?;
     if let Some(v) = get("iterations") {
         o.iterations = v.extract()?;
+    }
+    if let Some(v) = get("solver") {
+        let name: String = v.extract()?;
+        o.solver = match name.as_str() {
+            "banded" => MpcSolver::Banded,
+            "dense" => MpcSolver::Dense,
+            _ => {
+                return Err(raise(
+                    py,
+                    "InvalidParameterError",
+                    format!("unknown MPC solver '{name}'; valid: banded, dense"),
+                ))
+            }
+        };
     }
     Ok(o)
 }

@@ -381,3 +381,69 @@ fn a_moving_obstacle_is_dodged_when_its_velocity_is_known() {
     assert!(known >= safety - 1e-3, "{known}");
     assert!(unknown < known, "{unknown} vs {known}");
 }
+
+/// The band interior-point solver (predicted configurations as variables)
+/// and the dense active-set solver (condensed rates) solve the same QP: on
+/// random targets with speed, acceleration and position limits and an
+/// obstacle near the path, stepped along a control loop, their rates agree
+/// to 1e-6 of the largest rate, and the band solver answered every step.
+#[test]
+fn the_band_and_dense_solvers_give_the_same_plan() {
+    use diffik::collision::{CollisionModel, Shape};
+    use diffik::control::{CollisionLimit, MpcSolver};
+    let model = panda();
+    let mut rng = Rng::new(SEED ^ 97);
+    let mut worst: f64 = 0.0;
+    let (mut skipped, count) = (0, cases().div_ceil(10).clamp(2, 6));
+    for case in 0..count {
+        let q0 = vec![rng.uniform(-0.5, 0.5), rng.uniform(-0.3, 0.3), 0.0, -2.0, 0.0, 1.8, 0.78];
+        let mut target = model.fk(&mut model.data(), &q0).unwrap();
+        target.translation += rng.vector3(-0.15, 0.15);
+        target.rotation = diffik::spatial::exp_so3(&rng.vector3(-0.3, 0.3)) * target.rotation;
+        // the robot's capsules against a ball (no self pairs)
+        let builtin = CollisionModel::builtin(&model).unwrap();
+        let mut collision = CollisionModel::new(&model, builtin.geometries().to_vec(), Some(&[])).unwrap();
+        // a ball 12 cm from the target, inside the influence distance of the tool on its way there
+        let mid = target.translation + 0.12 * rng.vector3(-1.0, 1.0).normalize();
+        collision.add_obstacle("ball", Shape::sphere(0.04).unwrap(), diffik::SE3::from_translation(mid)).unwrap();
+        let options = |solver| MpcOptions {
+            horizon: 15,
+            limits: limits(&model, 30.0),
+            collision: (case % 2 == 0).then(|| CollisionLimit {
+                collision: collision.clone(),
+                influence: 0.1,
+                safety: 0.02,
+                gain: 0.5,
+            }),
+            solver,
+            ..MpcOptions::defaults(&model).unwrap()
+        };
+        let mut band = MpcController::new(model.clone(), options(MpcSolver::Banded)).unwrap();
+        let mut dense = MpcController::new(model.clone(), options(MpcSolver::Dense)).unwrap();
+        let mut q = q0.clone();
+        for c in [&mut band, &mut dense] {
+            c.set_target(target, nalgebra::Vector6::zeros());
+        }
+        for _ in 0..10 {
+            let rb = band.solve(&q, DT).unwrap().clone();
+            let rd = dense.solve(&q, DT).unwrap().clone();
+            if rd.status != ControlStatus::Ok {
+                // the dense solver's elastic fallback answered (a ball on the arm): nothing to compare
+                skipped += 1;
+                break;
+            }
+            let (ub, ud) = (rb.q_dot, rd.q_dot);
+            assert_eq!(band.last_solver(), MpcSolver::Banded, "case {case}: the band solver fell back");
+            let (pb, pd) = (band.plan().unwrap().u, dense.plan().unwrap().u);
+            let scale = pd.iter().fold(1e-3_f64, |m, v| m.max(v.abs()));
+            let gap = pb.iter().zip(&pd).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale;
+            worst = worst.max(gap);
+            assert!(gap <= 1e-6, "case {case}: plans differ by {gap:.2e} of the largest rate");
+            for (qi, v) in q.iter_mut().zip(ub.iter().zip(&ud)) {
+                *qi += DT * 0.5 * (v.0 + v.1);
+            }
+        }
+    }
+    println!("band vs dense plans: worst relative difference {worst:.2e}, {skipped} of {count} cases infeasible");
+    assert!(skipped * 2 <= count, "{skipped} of {count} cases were infeasible: at least half should compare");
+}

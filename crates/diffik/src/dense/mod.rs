@@ -14,13 +14,17 @@
 //!   acceptance test.
 //! - [`scale`]: exact power-of-two scaling.
 //! - [`qp`]: the dense dual active-set QP solver (box, general and equality rows; an elastic mode).
+//! - [`banded`]: Cholesky of a symmetric positive definite band matrix;
+//!   [`ipm`]: the interior-point QP solver over it, for horizons of steps.
 //!
 //! Everything here works in caller-given buffers; nothing allocates except
 //! the explicitly named `*_alloc` helpers.
 
+pub(crate) mod banded;
 pub(crate) mod cholesky;
 pub(crate) mod eigen;
 pub(crate) mod gram;
+pub(crate) mod ipm;
 pub(crate) mod lu;
 pub mod qp;
 pub(crate) mod scale;

@@ -31,6 +31,7 @@
 //! to the last step.
 
 mod condense;
+mod stages;
 
 use std::sync::Arc;
 
@@ -42,6 +43,7 @@ use super::qp_tasks::{QpTask, TaskScratch};
 use super::result::{check_dt, ActiveConstraint, ConstraintKind, ControlResult, ControlStatus, Controller};
 use super::task::FrameTask;
 use super::waypoints::Timed;
+use crate::dense::ipm::IpmStatus;
 use crate::error::{readable, Error, Result};
 use crate::linalg::LinalgWorkspace;
 use crate::qp::{QpProblem, QpStatus, QpWorkspace, Side};
@@ -60,6 +62,20 @@ const MAX_BYTES: f64 = 1024.0 * 1024.0 * 1024.0;
 
 /// Penalty of the elastic fallback's slacks (as in the QP controller).
 const ELASTIC_RHO: f64 = 1e8;
+
+/// How the MPC solves its QP each step (both solve the same problem).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MpcSolver {
+    /// The predicted configurations as variables and the band interior-point
+    /// solver: a step costs `O(N)`; the default. A step it cannot solve falls
+    /// back to the dense solver (and its elastic mode).
+    #[default]
+    Banded,
+    /// The condensed problem (rates as variables) on the dense active-set
+    /// solver: warm-started along the shifted plan, exact active sets, a step
+    /// costs `O(N^3)`.
+    Dense,
+}
 
 /// Everything an [`MpcController`] is built with.
 #[derive(Debug, Clone)]
@@ -85,6 +101,8 @@ pub struct MpcOptions {
     pub iterations: usize,
     /// Collision avoidance (hard rows at every predicted configuration).
     pub collision: Option<CollisionLimit>,
+    /// The QP formulation and solver.
+    pub solver: MpcSolver,
 }
 
 impl MpcOptions {
@@ -110,6 +128,7 @@ impl MpcOptions {
             terminal_weight: 10.0,
             iterations: 1,
             collision: None,
+            solver: MpcSolver::Banded,
         })
     }
 }
@@ -160,6 +179,10 @@ pub struct MpcController {
     data: Data,
     scratch: TaskScratch,
     problem: condense::Condensed,
+    /// The same problem in the predicted configurations (band solver), if chosen.
+    stages: Option<stages::Stages>,
+    /// Whether the last QP was solved by the band solver.
+    banded: bool,
     bounds0: Bounds,
     collision: Option<CollisionRows>,
     min_distance: f64,
@@ -306,6 +329,10 @@ impl MpcController {
         let problem =
             condense::Condensed::new(&model, options.horizon, options.dt, has_position, amax.as_deref(), pairs, rows);
         let solver = QpWorkspace::new(nn, problem.c.nrows(), 0);
+        let stages = (options.solver == MpcSolver::Banded).then(|| {
+            let limits = stages::Limits { position: has_position, vmax: &vmax, amax: amax.as_deref() };
+            stages::Stages::new(&model, options.horizon, options.dt, limits, pairs, rows)
+        });
         let result = ControlResult::new(n);
         Ok(Self {
             horizon: options.horizon,
@@ -326,6 +353,8 @@ impl MpcController {
             data: model.data(),
             scratch: TaskScratch::new(n),
             problem,
+            stages,
+            banded: false,
             bounds0: Bounds::new(n),
             collision,
             min_distance: f64::INFINITY,
@@ -426,7 +455,17 @@ impl MpcController {
         self.min_distance
     }
 
-    /// QP solves of the last step and their active-set iterations.
+    /// The solver that answered the last step: [`MpcSolver::Dense`] also when
+    /// the band solver was chosen but could not solve it (the fallback).
+    pub fn last_solver(&self) -> MpcSolver {
+        if self.banded {
+            MpcSolver::Banded
+        } else {
+            MpcSolver::Dense
+        }
+    }
+
+    /// QP solves of the last step and their iterations (active-set or interior-point).
     pub fn solver_iterations(&self) -> (usize, usize) {
         (self.solves, self.qp_iterations)
     }
@@ -509,8 +548,43 @@ impl MpcController {
         let mut status = if self.bounds0.conflicts.is_empty() { ControlStatus::Ok } else { ControlStatus::Infeasible };
         let (mut solves, mut its) = (0, 0);
         let mut solved = false;
+        self.banded = false;
         for _ in 0..iterations {
             let mut min_d = f64::INFINITY;
+            if let Some(st) = self.stages.as_mut() {
+                let filled = st.fill(
+                    condense::Inputs {
+                        model: &self.model,
+                        data: &mut self.data,
+                        scratch: &mut self.scratch,
+                        tasks: &mut self.tasks,
+                        refs: &self.refs,
+                        collision: self.collision.as_mut(),
+                        min_distance: &mut min_d,
+                        obstacle_velocity: &self.obstacle_velocity,
+                        obstacle_now: &mut self.obstacle_now,
+                    },
+                    q0,
+                    &self.last_prev,
+                    &self.ubar,
+                    condense::Costs { input: self.input_cost, rate: self.rate_cost, terminal: self.terminal_weight },
+                    &self.bounds0,
+                );
+                filled?;
+                self.min_distance = min_d;
+                let ipm = st.solve(q0, &mut self.x);
+                solves += 1;
+                its += st.iterations();
+                if ipm == IpmStatus::Solved && self.x.iter().all(|v| v.is_finite()) {
+                    self.ubar.copy_from(&self.x);
+                    solved = true;
+                    self.banded = true;
+                    continue;
+                }
+                // not solved (conflicting rows, most often): the dense solver and its elastic mode
+                self.banded = false;
+                min_d = f64::INFINITY;
+            }
             let refs = std::mem::take(&mut self.refs);
             let filled = self.problem.fill(
                 condense::Inputs {
@@ -585,12 +659,16 @@ impl MpcController {
         r.scale = 1.0;
         r.damping = self.input_cost;
         r.active.clear();
-        if solved {
-            let push = |r: &mut ControlResult, a: ActiveConstraint| {
-                if !r.active.contains(&a) {
-                    r.active.push(a);
-                }
-            };
+        let push = |r: &mut ControlResult, a: ActiveConstraint| {
+            if !r.active.contains(&a) {
+                r.active.push(a);
+            }
+        };
+        if let (true, true, Some(st)) = (solved, self.banded, self.stages.as_ref()) {
+            for a in st.active(&self.bounds0) {
+                push(r, a);
+            }
+        } else if solved {
             for (var, side, _) in self.solver.active_bounds() {
                 let (k, joint) = (var / n, var % n);
                 let a = if k == 0 {

@@ -1,0 +1,220 @@
+//! Cholesky factorisation `M = L L^T` of a symmetric positive definite band
+//! matrix: `n x n` with half-bandwidth `b` (`M_ij = 0` for `|i - j| > b`),
+//! the lower band stored by rows, `b + 1` entries a row (the diagonal last).
+//! Factorisation costs `n b^2` multiply-adds and a solve `2 n b`, against
+//! `n^3 / 3` and `n^2` dense: the Newton systems of a horizon of `N` steps
+//! of `n` joints are such band matrices (`b = 2 n`), so their cost grows
+//! linearly in `N`.
+//!
+//! Error bound: the textbook one of Cholesky, with the band length in place
+//! of the order (Higham, *Accuracy and Stability of Numerical Algorithms*,
+//! 2nd ed., theorem 10.3): `|L L^T - M|_ij <= gamma_{b+1} sqrt(m_ii m_jj)`,
+//! tested below against that bound.
+
+/// The lower band of a symmetric `n x n` matrix and, after
+/// [`Band::factor`], its Cholesky factor in the same storage.
+#[derive(Debug, Clone)]
+pub(crate) struct Band {
+    n: usize,
+    b: usize,
+    /// Row `i` holds `M_{i, i-b} .. M_{i, i}` at `i (b + 1) .. (i + 1)(b + 1)`.
+    data: Vec<f64>,
+}
+
+impl Band {
+    /// A zero `n x n` band of half-bandwidth `b`.
+    pub(crate) fn new(n: usize, b: usize) -> Self {
+        Self { n, b, data: vec![0.0; n * (b + 1)] }
+    }
+
+    pub(crate) fn fill(&mut self, v: f64) {
+        self.data.fill(v);
+    }
+
+    pub(crate) fn copy_from(&mut self, other: &Band) {
+        self.data.copy_from_slice(&other.data);
+    }
+
+    /// Adds `v` to `M_ij` (and so to `M_ji`); `j <= i` and `i - j <= b`,
+    /// else nothing (the caller keeps to the band).
+    #[inline]
+    pub(crate) fn add(&mut self, i: usize, j: usize, v: f64) {
+        debug_assert!(j <= i && i - j <= self.b);
+        if let Some(slot) = self.data.get_mut(i * (self.b + 1) + self.b + j - i) {
+            *slot += v;
+        }
+    }
+
+    /// `M_ij` for `j <= i` (zero outside the band).
+    #[inline]
+    pub(crate) fn get(&self, i: usize, j: usize) -> f64 {
+        if j > i || i - j > self.b {
+            return 0.0;
+        }
+        self.data.get(i * (self.b + 1) + self.b + j - i).copied().unwrap_or(0.0)
+    }
+
+    /// `y += M x` with `M` symmetric from its lower band.
+    pub(crate) fn mul_add(&self, x: &[f64], y: &mut [f64]) {
+        let (n, b) = (self.n, self.b);
+        for i in 0..n.min(x.len()).min(y.len()) {
+            let row = &self.data[i * (b + 1)..(i + 1) * (b + 1)];
+            let j0 = i.saturating_sub(b);
+            let off = b + j0 - i;
+            let mut acc = row[b] * x[i];
+            for (k, &m) in row[off..b].iter().enumerate() {
+                let j = j0 + k;
+                acc += m * x[j];
+                y[j] += m * x[i];
+            }
+            y[i] += acc;
+        }
+    }
+
+    /// `M = L L^T` in place. Returns `false` when a pivot `l_ii^2` is not
+    /// above `(b + 1) eps m_ii`: not positive definite to working precision
+    /// (the test is row by row, so rows scaled far apart are fine).
+    pub(crate) fn factor(&mut self) -> bool {
+        let (n, b) = (self.n, self.b);
+        let w = b + 1;
+        let rel = w as f64 * f64::EPSILON;
+        for i in 0..n {
+            let j0 = i.saturating_sub(b);
+            for j in j0..=i {
+                // M_ij - sum_k L_ik L_jk over the columns both rows have
+                let k0 = j0.max(j.saturating_sub(b));
+                let (ri, rj) = (i * w + b - i, j * w + b - j);
+                let diag = self.data[ri + j];
+                let mut s = diag;
+                for k in k0..j {
+                    s -= self.data[ri + k] * self.data[rj + k];
+                }
+                if j < i {
+                    self.data[ri + j] = s / self.data[rj + j];
+                } else {
+                    if s.partial_cmp(&(rel * diag)) != Some(std::cmp::Ordering::Greater) {
+                        return false;
+                    }
+                    self.data[ri + i] = s.sqrt();
+                }
+            }
+        }
+        true
+    }
+
+    /// Solves `L L^T x = r` in place, `L` from [`Band::factor`].
+    #[allow(clippy::needless_range_loop)] // the substitutions index the band and the vector together
+    pub(crate) fn solve(&self, r: &mut [f64]) {
+        let (n, b) = (self.n.min(r.len()), self.b);
+        let w = b + 1;
+        for i in 0..n {
+            let j0 = i.saturating_sub(b);
+            let ri = i * w + b - i;
+            let mut s = r[i];
+            for k in j0..i {
+                s -= self.data[ri + k] * r[k];
+            }
+            r[i] = s / self.data[ri + i];
+        }
+        for i in (0..n).rev() {
+            let x = r[i] / self.data[i * w + b];
+            r[i] = x;
+            let j0 = i.saturating_sub(b);
+            let ri = i * w + b - i;
+            for k in j0..i {
+                r[k] -= self.data[ri + k] * x;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dense::test_util::Rng;
+    use nalgebra::{DMatrix, DVector};
+
+    /// A random symmetric positive definite band matrix (dense) of condition up to ~1e6.
+    fn random_band(rng: &mut Rng, n: usize, b: usize) -> DMatrix<f64> {
+        let mut a: DMatrix<f64> = DMatrix::zeros(n, n);
+        for i in 0..n {
+            for j in i.saturating_sub(b)..=i {
+                let v = rng.normal();
+                a[(i, j)] = v;
+                a[(j, i)] = v;
+            }
+        }
+        // shift the spectrum above zero, some rows scaled apart
+        let min = a.clone().symmetric_eigenvalues().min();
+        for i in 0..n {
+            a[(i, i)] += -min + 1e-5 * (1.0 + rng.normal().abs());
+        }
+        a
+    }
+
+    fn to_band(a: &DMatrix<f64>, b: usize) -> Band {
+        let n = a.nrows();
+        let mut band = Band::new(n, b);
+        for i in 0..n {
+            for j in i.saturating_sub(b)..=i {
+                band.add(i, j, a[(i, j)]);
+            }
+        }
+        band
+    }
+
+    #[test]
+    fn the_factor_meets_the_cholesky_bound_and_solves() {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        for case in 0..200 {
+            let n = 1 + case % 37;
+            let b = (case / 3) % (n + 2);
+            let a = random_band(&mut rng, n, b);
+            let mut band = to_band(&a, b);
+            let x = DVector::from_fn(n, |_, _| rng.normal());
+            let mut y = vec![0.0; n];
+            band.mul_add(x.as_slice(), &mut y);
+            let dense_y = &a * &x;
+            for i in 0..n {
+                assert!((y[i] - dense_y[i]).abs() <= 1e-12 * (1.0 + dense_y[i].abs()), "band product, case {case}");
+            }
+            assert!(band.factor(), "positive definite, case {case}");
+            let mut l = DMatrix::zeros(n, n);
+            for i in 0..n {
+                for j in i.saturating_sub(b)..=i {
+                    l[(i, j)] = band.get(i, j);
+                }
+            }
+            let llt = &l * l.transpose();
+            let gamma = |k: f64| k * f64::EPSILON / (1.0 - k * f64::EPSILON);
+            for i in 0..n {
+                for j in 0..n {
+                    let bound = gamma((b + 1) as f64) * (a[(i, i)] * a[(j, j)]).sqrt();
+                    assert!((llt[(i, j)] - a[(i, j)]).abs() <= bound, "case {case} ({i}, {j})");
+                }
+            }
+            let mut r = dense_y.as_slice().to_vec();
+            band.solve(&mut r);
+            // backward error of the solve, relative to |A| |x|
+            let xs = DVector::from_column_slice(&r);
+            let resid = &a * &xs - &dense_y;
+            let scale = a.abs() * xs.abs();
+            for i in 0..n {
+                assert!(resid[i].abs() <= 8.0 * (b + 2) as f64 * f64::EPSILON * (scale[i] + dense_y[i].abs()));
+            }
+        }
+    }
+
+    #[test]
+    fn an_indefinite_band_is_refused() {
+        let mut band = Band::new(3, 1);
+        band.add(0, 0, 1.0);
+        band.add(1, 0, 2.0);
+        band.add(1, 1, 1.0);
+        band.add(2, 2, 1.0);
+        assert!(!band.factor());
+        let mut nan = Band::new(2, 1);
+        nan.add(0, 0, f64::NAN);
+        assert!(!nan.factor());
+    }
+}

@@ -1,0 +1,616 @@
+//! An allocation-free primal-dual interior-point solver for strictly convex
+//! quadratic programs whose Hessian is a band matrix and whose rows are
+//! sparse, the shape of a horizon of steps where each step couples only to
+//! its neighbours:
+//!
+//! ```text
+//! minimise    1/2 z^T H z + g^T z          (H: n x n band, half-bandwidth b, positive definite)
+//! subject to  l_r <= a_r^T z <= u_r        (sparse rows; l_r may be -inf, u_r +inf)
+//! ```
+//!
+//! The method is Mehrotra's predictor-corrector: slacks and multipliers
+//! for each finite side, one Newton system `(H + sum_r w_r a_r a_r^T) dz =
+//! rhs` a iteration, factored once ([`Band`], `n b^2`) and solved twice
+//! (predictor and corrector) — provided every row spans at most `b + 1`
+//! consecutive variables, which the caller guarantees, the system keeps the
+//! band. Each row is scaled internally by its half-width (two-sided) or the
+//! length of its normal (one-sided), so the tolerances below are relative.
+//!
+//! On [`IpmStatus::Solved`]: every row holds to `1e-9` of its scale
+//! (half-width or normal length) and the solution's objective is within
+//! `1e-9 (1 + |objective|)` of the optimum by the duality gap; the tests
+//! compare with clarabel and with the dense active-set solver ([`crate::qp`]).
+//! The solver does not certify infeasibility: a problem it cannot solve in
+//! [`MAX_ITERATIONS`] ends as [`IpmStatus::Infeasible`] when its rows are
+//! still violated and [`IpmStatus::IterationLimit`] otherwise; callers fall
+//! back to an elastic solve.
+
+#[cfg(test)]
+mod tests;
+
+use super::banded::Band;
+
+/// Most interior-point iterations of one solve.
+pub(crate) const MAX_ITERATIONS: usize = 60;
+/// Row violation (relative to the row's scale) and duality gap (relative to
+/// `1 + |objective|`) accepted at the end.
+const TOLERANCE: f64 = 1e-9;
+/// The gap the solver goes on to while the iterates stay accurate: the
+/// solution's error is about `sqrt(gap / lambda_min(H))`, so the gap is
+/// driven well below the objective's tolerance.
+const TIGHT_GAP: f64 = 1e-14;
+/// Dual residual accepted at the end, componentwise relative to its rounding scale.
+const DUAL_TOLERANCE: f64 = 1e-8;
+/// Fraction of the distance to the boundary a step may go.
+const STEP_FRACTION: f64 = 0.995;
+/// Duality measure below which each Newton step is refined once.
+const REFINE_BELOW: f64 = 1e-6;
+/// Penalty of the polishing step, relative to `H`'s largest diagonal entry.
+const POLISH_PENALTY: f64 = 1e6;
+/// Solves of the polishing step's method of multipliers.
+const POLISH_ROUNDS: usize = 6;
+/// Row violation a polished point may have, relative to `1 + |a_r^T z|` in row scale.
+const POLISH_FEASIBILITY: f64 = 1e-10;
+/// Smallest starting slack (in row scale).
+const MIN_SLACK: f64 = 1.0;
+
+/// The problem: `H`'s band, `g` and the rows, filled by the caller.
+#[derive(Debug, Clone)]
+pub(crate) struct BandedQp {
+    pub h: Band,
+    pub g: Vec<f64>,
+    start: Vec<usize>,
+    col: Vec<usize>,
+    val: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+}
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum IpmStatus {
+    Solved,
+    IterationLimit,
+    Infeasible,
+}
+
+impl BandedQp {
+    /// `n` variables, half-bandwidth `b`, room for `rows` rows of `entries` non-zeros in all.
+    pub(crate) fn new(n: usize, b: usize, rows: usize, entries: usize) -> Self {
+        let mut start = Vec::with_capacity(rows + 1);
+        start.push(0);
+        Self {
+            h: Band::new(n, b),
+            g: vec![0.0; n],
+            start,
+            col: Vec::with_capacity(entries),
+            val: Vec::with_capacity(entries),
+            lower: Vec::with_capacity(rows),
+            upper: Vec::with_capacity(rows),
+        }
+    }
+
+    pub(crate) fn rows(&self) -> usize {
+        self.lower.len()
+    }
+
+    /// Removes every row.
+    pub(crate) fn clear_rows(&mut self) {
+        self.start.truncate(1);
+        self.col.clear();
+        self.val.clear();
+        self.lower.clear();
+        self.upper.clear();
+    }
+
+    /// Appends the row `lower <= sum a_j z_j <= upper` over `entries` `(j, a_j)`.
+    pub(crate) fn push_row(&mut self, entries: impl IntoIterator<Item = (usize, f64)>, lower: f64, upper: f64) {
+        for (j, a) in entries {
+            self.col.push(j);
+            self.val.push(a);
+        }
+        self.start.push(self.col.len());
+        self.lower.push(lower);
+        self.upper.push(upper);
+    }
+
+    /// `(j, a_j)` of row `r`.
+    pub(crate) fn row(&self, r: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let (a, b) = (self.start[r], self.start[r + 1]);
+        self.col[a..b].iter().copied().zip(self.val[a..b].iter().copied())
+    }
+
+    pub(crate) fn bounds(&self, r: usize) -> (f64, f64) {
+        (self.lower[r], self.upper[r])
+    }
+
+    fn dot(&self, r: usize, z: &[f64]) -> f64 {
+        self.row(r).map(|(j, a)| a * z[j]).sum()
+    }
+}
+
+/// `(j, a_j / tau_r)` of row `r`, from the scaled values `sval`.
+#[inline]
+fn scaled<'a>(qp: &'a BandedQp, sval: &'a [f64], r: usize) -> impl Iterator<Item = (usize, f64)> + 'a {
+    let (a, b) = (qp.start[r], qp.start[r + 1]);
+    qp.col[a..b].iter().copied().zip(sval[a..b].iter().copied())
+}
+
+/// Per-row state of one side (lower or upper) of the scaled rows.
+#[derive(Debug, Clone, Default)]
+struct Side {
+    /// Slack, multiplier, their steps and the affine steps.
+    s: Vec<f64>,
+    lam: Vec<f64>,
+    ds: Vec<f64>,
+    dlam: Vec<f64>,
+    /// Primal residual and complementarity right-hand side.
+    rp: Vec<f64>,
+    rc: Vec<f64>,
+    /// Whether the side exists (finite bound).
+    on: Vec<bool>,
+}
+
+impl Side {
+    fn reset(&mut self, rows: usize) {
+        for v in [&mut self.s, &mut self.lam, &mut self.ds, &mut self.dlam, &mut self.rp, &mut self.rc] {
+            v.clear();
+            v.resize(rows, 0.0);
+        }
+        self.on.clear();
+        self.on.resize(rows, false);
+    }
+}
+
+/// The solver's buffers, made once for a size and reused.
+#[derive(Debug, Clone)]
+pub(crate) struct IpmWorkspace {
+    /// The Newton matrix, factored, and as assembled (for refinement).
+    m: Band,
+    m0: Band,
+    fix: Vec<f64>,
+    /// The last iterate that met the tolerances.
+    best: Vec<f64>,
+    rd: Vec<f64>,
+    rhs: Vec<f64>,
+    dz: Vec<f64>,
+    /// Row scale, the rows' entries divided by it, and the scaled `a_r^T z`, `a_r^T dz`.
+    scale: Vec<f64>,
+    sval: Vec<f64>,
+    v: Vec<f64>,
+    dv: Vec<f64>,
+    lo: Side,
+    up: Side,
+    iterations: usize,
+}
+
+impl IpmWorkspace {
+    pub(crate) fn new(n: usize, b: usize, rows: usize) -> Self {
+        let side = || Side { on: Vec::with_capacity(rows), ..Side::default() };
+        let mut ws = Self {
+            m: Band::new(n, b),
+            m0: Band::new(n, b),
+            fix: vec![0.0; n],
+            best: vec![0.0; n],
+            rd: vec![0.0; n],
+            rhs: vec![0.0; n],
+            dz: vec![0.0; n],
+            scale: Vec::with_capacity(rows),
+            sval: Vec::new(),
+            v: Vec::with_capacity(rows),
+            dv: Vec::with_capacity(rows),
+            lo: side(),
+            up: side(),
+            iterations: 0,
+        };
+        ws.lo.reset(rows);
+        ws.up.reset(rows);
+        ws
+    }
+
+    /// Iterations of the last solve.
+    pub(crate) fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    /// Rows at a bound in the last solve: `(row, upper)`, the multiplier
+    /// larger than the slack.
+    pub(crate) fn active(&self) -> impl Iterator<Item = (usize, bool)> + '_ {
+        let side = |s: &Side, r: usize| s.on[r] && s.lam[r] > s.s[r];
+        (0..self.scale.len()).filter_map(move |r| {
+            if side(&self.lo, r) {
+                Some((r, false))
+            } else if side(&self.up, r) {
+                Some((r, true))
+            } else {
+                None
+            }
+        })
+    }
+
+    /// Solves `qp` from the starting point `z` (any; a good guess saves
+    /// iterations), leaving the solution (or the last iterate) in `z`.
+    pub(crate) fn solve(&mut self, qp: &BandedQp, z: &mut [f64]) -> IpmStatus {
+        let rows = qp.rows();
+        let n = qp.g.len();
+        self.iterations = 0;
+        self.lo.reset(rows);
+        self.up.reset(rows);
+        self.scale.clear();
+        self.sval.clear();
+        self.v.clear();
+        self.v.resize(rows, 0.0);
+        self.dv.clear();
+        self.dv.resize(rows, 0.0);
+        let mut sides = 0usize;
+        for r in 0..rows {
+            let (l, u) = qp.bounds(r);
+            if l > u || l.is_nan() || u.is_nan() {
+                return IpmStatus::Infeasible;
+            }
+            let norm = qp.row(r).map(|(_, a)| a * a).sum::<f64>().sqrt();
+            let width = u - l;
+            let tau = if width.is_finite() && width > 0.0 { 0.5 * width } else { norm };
+            let tau = if tau > 0.0 && tau.is_finite() { tau } else { 1.0 };
+            self.scale.push(tau);
+            let (a, b) = (qp.start[r], qp.start[r + 1]);
+            self.sval.extend(qp.val[a..b].iter().map(|v| v / tau));
+            self.lo.on[r] = l.is_finite();
+            self.up.on[r] = u.is_finite();
+            sides += usize::from(l.is_finite()) + usize::from(u.is_finite());
+        }
+        // starting slacks from the starting point, multipliers centred on a common product
+        self.scaled_products(qp, z);
+        for r in 0..rows {
+            let (l, u) = qp.bounds(r);
+            let tau = self.scale[r];
+            if self.lo.on[r] {
+                self.lo.s[r] = (self.v[r] - l / tau).max(MIN_SLACK);
+                self.lo.lam[r] = 1.0;
+            }
+            if self.up.on[r] {
+                self.up.s[r] = (u / tau - self.v[r]).max(MIN_SLACK);
+                self.up.lam[r] = 1.0;
+            }
+        }
+        if sides == 0 {
+            // unconstrained: one Newton step
+            self.m.copy_from(&qp.h);
+            if !self.m.factor() {
+                return IpmStatus::Infeasible;
+            }
+            for (r, g) in self.rhs.iter_mut().zip(&qp.g) {
+                *r = -g;
+            }
+            self.m.solve(&mut self.rhs);
+            z[..n].copy_from_slice(&self.rhs[..n]);
+            return IpmStatus::Solved;
+        }
+        let mut worst_rp = f64::INFINITY;
+        let mut accepted = false;
+        while self.iterations < MAX_ITERATIONS {
+            self.scaled_products(qp, z);
+            // residuals: dual r_d = H z + g - sum a_r (lam_lo - lam_up) / tau, primal per side
+            self.rd.copy_from_slice(&qp.g);
+            qp.h.mul_add(z, &mut self.rd);
+            // the rounding scale of r_d, componentwise: |g| + |H z| + |G^T lam| bounded by their sum
+            self.rhs.iter_mut().zip(&self.rd).for_each(|(s, r)| *s = r.abs());
+            let mut mu = 0.0;
+            worst_rp = 0.0_f64;
+            for r in 0..rows {
+                let (l, u) = qp.bounds(r);
+                let tau = self.scale[r];
+                let y = self.lo.lam[r] - self.up.lam[r];
+                if y != 0.0 {
+                    for (j, a) in scaled(qp, &self.sval, r) {
+                        self.rd[j] -= a * y;
+                        self.rhs[j] += (a * y).abs();
+                    }
+                }
+                if self.lo.on[r] {
+                    self.lo.rp[r] = self.v[r] - l / tau - self.lo.s[r];
+                    worst_rp = worst_rp.max(self.lo.rp[r].abs());
+                    mu += self.lo.s[r] * self.lo.lam[r];
+                }
+                if self.up.on[r] {
+                    self.up.rp[r] = u / tau - self.v[r] - self.up.s[r];
+                    worst_rp = worst_rp.max(self.up.rp[r].abs());
+                    mu += self.up.s[r] * self.up.lam[r];
+                }
+            }
+            mu /= sides as f64;
+            let worst_rd = self.rd.iter().zip(&self.rhs).fold(0.0_f64, |m, (v, s)| m.max(v.abs() / (1.0 + s)));
+            if !(mu.is_finite() && worst_rd.is_finite()) {
+                break;
+            }
+            let gap = mu * sides as f64;
+            let f = 1.0 + self.objective(qp, z).abs();
+            if worst_rp <= TOLERANCE && worst_rd <= DUAL_TOLERANCE && gap <= TOLERANCE * f {
+                accepted = true;
+                self.best[..n].copy_from_slice(&z[..n]);
+                if gap <= TIGHT_GAP * f {
+                    break;
+                }
+            } else if accepted {
+                // the iterates lost accuracy going on: the last accepted one is the answer
+                break;
+            }
+            self.iterations += 1;
+            // the Newton matrix H + sum_r (lam/s)_r a_r a_r^T / tau^2
+            self.m.copy_from(&qp.h);
+            for r in 0..rows {
+                let mut w = 0.0;
+                if self.lo.on[r] {
+                    w += self.lo.lam[r] / self.lo.s[r];
+                }
+                if self.up.on[r] {
+                    w += self.up.lam[r] / self.up.s[r];
+                }
+                for (i, ai) in scaled(qp, &self.sval, r) {
+                    for (j, aj) in scaled(qp, &self.sval, r) {
+                        if j <= i {
+                            self.m.add(i, j, w * ai * aj);
+                        }
+                    }
+                }
+            }
+            self.m0.copy_from(&self.m);
+            if !self.m.factor() {
+                break;
+            }
+            // predictor: complementarity to zero
+            for side in [&mut self.lo, &mut self.up] {
+                for r in 0..rows {
+                    side.rc[r] = if side.on[r] { side.s[r] * side.lam[r] } else { 0.0 };
+                }
+            }
+            self.direction(qp, mu < REFINE_BELOW);
+            let alpha = self.max_step();
+            let mut mu_aff = 0.0;
+            for side in [&self.lo, &self.up] {
+                for r in 0..rows {
+                    if side.on[r] {
+                        mu_aff += (side.s[r] + alpha * side.ds[r]) * (side.lam[r] + alpha * side.dlam[r]);
+                    }
+                }
+            }
+            mu_aff /= sides as f64;
+            let sigma = (mu_aff / mu).clamp(0.0, 1.0).powi(3);
+            // corrector: centring and the second-order term of the predictor
+            for side in [&mut self.lo, &mut self.up] {
+                for r in 0..rows {
+                    if side.on[r] {
+                        side.rc[r] = side.s[r] * side.lam[r] + side.ds[r] * side.dlam[r] - sigma * mu;
+                    }
+                }
+            }
+            self.direction(qp, mu < REFINE_BELOW);
+            let alpha = (STEP_FRACTION * self.max_step()).min(1.0);
+            for (zj, dj) in z.iter_mut().zip(&self.dz) {
+                *zj += alpha * dj;
+            }
+            for side in [&mut self.lo, &mut self.up] {
+                for r in 0..rows {
+                    if side.on[r] {
+                        side.s[r] += alpha * side.ds[r];
+                        side.lam[r] += alpha * side.dlam[r];
+                    }
+                }
+            }
+        }
+        if accepted {
+            z[..n].copy_from_slice(&self.best[..n]);
+            self.polish(qp, z);
+            IpmStatus::Solved
+        } else if worst_rp <= TOLERANCE {
+            IpmStatus::IterationLimit
+        } else {
+            IpmStatus::Infeasible
+        }
+    }
+
+    /// Polishing: the rows the interior point found active held as
+    /// equalities, the equality-constrained minimum found by the method of
+    /// multipliers from the interior point's multipliers (a penalty of
+    /// [`POLISH_PENALTY`] times `H`'s largest diagonal entry, one
+    /// factorisation, [`POLISH_ROUNDS`] solves). Kept only when every row
+    /// then holds to [`POLISH_FEASIBILITY`] of its scale and every
+    /// multiplier has its side's sign: the interior point's slow last digits
+    /// become an active-set solution's exact ones.
+    fn polish(&mut self, qp: &BandedQp, z: &mut [f64]) {
+        let n = qp.g.len();
+        let rows = qp.rows();
+        let rho = POLISH_PENALTY * (0..n).map(|i| qp.h.get(i, i)).fold(1.0_f64, f64::max);
+        // y: multiplier of the active side (>= 0 lower, <= 0 upper), 0 elsewhere; kept in lo.rc, bound in up.rc
+        let mut any = false;
+        for r in 0..rows {
+            let (l, u) = qp.bounds(r);
+            let tau = self.scale[r];
+            let (lo, up) =
+                (self.lo.on[r] && self.lo.lam[r] > self.lo.s[r], self.up.on[r] && self.up.lam[r] > self.up.s[r]);
+            self.lo.rc[r] = if lo {
+                self.lo.lam[r]
+            } else if up {
+                -self.up.lam[r]
+            } else {
+                0.0
+            };
+            self.up.rc[r] = if lo {
+                l / tau
+            } else if up {
+                u / tau
+            } else {
+                f64::NAN
+            };
+            any |= lo || up;
+        }
+        if !any {
+            return;
+        }
+        self.m.copy_from(&qp.h);
+        for r in 0..rows {
+            if self.up.rc[r].is_nan() {
+                continue;
+            }
+            let w = rho / (self.scale[r] * self.scale[r]);
+            for (i, ai) in qp.row(r) {
+                for (j, aj) in qp.row(r) {
+                    if j <= i {
+                        self.m.add(i, j, w * ai * aj);
+                    }
+                }
+            }
+        }
+        self.m0.copy_from(&self.m);
+        if !self.m.factor() {
+            return;
+        }
+        for _ in 0..POLISH_ROUNDS {
+            // (H + rho A^T A) z = -g + A^T (y + rho b), then y -= rho (A z - b)
+            for (r, g) in self.rhs.iter_mut().zip(&qp.g) {
+                *r = -g;
+            }
+            for r in 0..rows {
+                let b = self.up.rc[r];
+                if b.is_nan() {
+                    continue;
+                }
+                let tau = self.scale[r];
+                let t = self.lo.rc[r] + rho * b;
+                for (j, a) in qp.row(r) {
+                    self.rhs[j] += a / tau * t;
+                }
+            }
+            self.dz.copy_from_slice(&self.rhs);
+            self.m.solve(&mut self.dz);
+            // one refinement through the assembled matrix
+            self.dv.truncate(n);
+            self.dv.resize(n, 0.0);
+            for (f, r) in self.dv.iter_mut().zip(&self.rhs) {
+                *f = -r;
+            }
+            self.m0.mul_add(&self.dz, &mut self.dv);
+            self.m.solve(&mut self.dv);
+            for (d, f) in self.dz.iter_mut().zip(&self.dv) {
+                *d -= f;
+            }
+            for r in 0..rows {
+                let b = self.up.rc[r];
+                if !b.is_nan() {
+                    let v = qp.dot(r, &self.dz) / self.scale[r];
+                    self.lo.rc[r] -= rho * (v - b);
+                }
+            }
+        }
+        // accept only a feasible point with multipliers of the right signs
+        for r in 0..rows {
+            let (l, u) = qp.bounds(r);
+            let tau = self.scale[r];
+            let v = qp.dot(r, &self.dz) / tau;
+            let y = self.lo.rc[r];
+            let b = self.up.rc[r];
+            let sign_ok = b.is_nan() || (if b == l / tau { y >= 0.0 } else { y <= 0.0 });
+            let tol = POLISH_FEASIBILITY * (1.0 + v.abs());
+            if v < l / tau - tol || v > u / tau + tol || !sign_ok || !v.is_finite() {
+                return;
+            }
+        }
+        // and stationary: H z + g - sum_r a_r y_r / tau_r = 0, relative to the terms' sizes
+        self.rd.copy_from_slice(&qp.g);
+        qp.h.mul_add(&self.dz, &mut self.rd);
+        self.fix.iter_mut().zip(&self.rd).for_each(|(s, r)| *s = r.abs());
+        for r in 0..rows {
+            if !self.up.rc[r].is_nan() {
+                for (j, a) in qp.row(r) {
+                    let t = a / self.scale[r] * self.lo.rc[r];
+                    self.rd[j] -= t;
+                    self.fix[j] += t.abs();
+                }
+            }
+        }
+        if self.rd.iter().zip(&self.fix).any(|(r, s)| r.abs() > DUAL_TOLERANCE * (1.0 + s)) {
+            return;
+        }
+        z[..n].copy_from_slice(&self.dz[..n]);
+    }
+
+    fn objective(&mut self, qp: &BandedQp, z: &[f64]) -> f64 {
+        self.dz.fill(0.0);
+        qp.h.mul_add(z, &mut self.dz);
+        z.iter().zip(&self.dz).zip(&qp.g).map(|((z, hz), g)| z * (0.5 * hz + g)).sum()
+    }
+
+    /// `v_r = a_r^T z / tau_r`.
+    fn scaled_products(&mut self, qp: &BandedQp, z: &[f64]) {
+        for r in 0..qp.rows() {
+            self.v[r] = scaled(qp, &self.sval, r).map(|(j, a)| a * z[j]).sum();
+        }
+    }
+
+    /// The Newton step for the current `rc` (the matrix factored): `dz`,
+    /// then each side's `ds` and `dlam`.
+    fn direction(&mut self, qp: &BandedQp, refine: bool) {
+        let rows = qp.rows();
+        for (r, d) in self.rhs.iter_mut().zip(&self.rd) {
+            *r = -d;
+        }
+        for r in 0..rows {
+            // - G^T S^-1 (rc + Lam rp): lower side's row is +a/tau, upper side's -a/tau
+            let mut t = 0.0;
+            if self.lo.on[r] {
+                t += (self.lo.rc[r] + self.lo.lam[r] * self.lo.rp[r]) / self.lo.s[r];
+            }
+            if self.up.on[r] {
+                t -= (self.up.rc[r] + self.up.lam[r] * self.up.rp[r]) / self.up.s[r];
+            }
+            if t != 0.0 {
+                for (j, a) in scaled(qp, &self.sval, r) {
+                    self.rhs[j] -= a * t;
+                }
+            }
+        }
+        self.dz.copy_from_slice(&self.rhs);
+        self.m.solve(&mut self.dz);
+        // one step of iterative refinement once the matrix grows ill-conditioned (slacks vanishing)
+        if refine {
+            for (f, r) in self.fix.iter_mut().zip(&self.rhs) {
+                *f = -r;
+            }
+            self.m0.mul_add(&self.dz, &mut self.fix);
+            self.m.solve(&mut self.fix);
+            for (d, f) in self.dz.iter_mut().zip(&self.fix) {
+                *d -= f;
+            }
+        }
+        for r in 0..rows {
+            self.dv[r] = scaled(qp, &self.sval, r).map(|(j, a)| a * self.dz[j]).sum();
+        }
+        for (side, sign) in [(&mut self.lo, 1.0), (&mut self.up, -1.0)] {
+            for r in 0..rows {
+                if side.on[r] {
+                    side.ds[r] = sign * self.dv[r] + side.rp[r];
+                    side.dlam[r] = -(side.rc[r] + side.lam[r] * side.ds[r]) / side.s[r];
+                }
+            }
+        }
+    }
+
+    /// Largest step in (0, 1] keeping every slack and multiplier non-negative.
+    fn max_step(&self) -> f64 {
+        let mut alpha = 1.0_f64;
+        for side in [&self.lo, &self.up] {
+            for r in 0..side.on.len() {
+                if !side.on[r] {
+                    continue;
+                }
+                if side.ds[r] < 0.0 {
+                    alpha = alpha.min(-side.s[r] / side.ds[r]);
+                }
+                if side.dlam[r] < 0.0 {
+                    alpha = alpha.min(-side.lam[r] / side.dlam[r]);
+                }
+            }
+        }
+        alpha
+    }
+}
