@@ -625,6 +625,10 @@ class Controller:
     def refine(self) -> ControlResult:
         """MPC: one more QP on the last step's problem, linearised at the current plan."""
     def _plan(self) -> tuple[_F64, _F64, _F64, float]: ...
+    def last_qp(self) -> dict[str, _F64] | None:
+        """MPC: the last step's QP over the predicted configurations ``z = (q_1 .. q_N)`` (N n):
+        minimise ``1/2 z^T P z + q^T z`` subject to ``l <= A z <= u`` (dense arrays), with the band
+        solver's ``z``; ``None`` when the band solver did not answer the step."""
 
 @final
 class TrackResult:

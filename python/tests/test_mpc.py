@@ -58,6 +58,48 @@ def test_the_band_and_dense_solvers_agree(panda: dk.Model) -> None:
         q = q + DT * rb.q_dot
 
 
+def test_the_horizon_qp_matches_clarabel(panda: dk.Model) -> None:
+    # the band solver's answer against an independent interior-point solve of the exported QP
+    import clarabel
+    from scipy import sparse
+
+    limits = [dk.control.PositionLimit(), dk.control.VelocityLimit(), dk.control.AccelerationLimit([20.0] * 7)]
+    mpc = dk.control.MPC(panda, limits=limits, horizon=12)
+    assert dk.control.MPC(panda, solver="dense").last_qp() is None
+    target = panda.fk(Q0)
+    target[:3, 3] += [0.1, 0.05, -0.05]
+    q = Q0.copy()
+    for step in range(20):
+        r = mpc.solve(q, target, dt=DT)
+        qp = mpc.last_qp()
+        assert qp is not None and qp["P"].shape == (84, 84) and qp["A"].shape[1] == 84
+        A, l, u = qp["A"], qp["l"], qp["u"]
+        up, lo = np.isfinite(u), np.isfinite(l)
+        G = sparse.csc_matrix(np.vstack([A[up], -A[lo]]))
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-12
+        P = sparse.triu(sparse.csc_matrix(qp["P"])).tocsc()
+        cones = [clarabel.NonnegativeConeT(G.shape[0])]
+        solution = clarabel.DefaultSolver(P, qp["q"], G, np.r_[u[up], -l[lo]], cones, settings).solve()
+        assert str(solution.status) == "Solved"
+        z = np.array(solution.x)
+        # the plan's configurations are the QP's variables
+        np.testing.assert_allclose(qp["z"], mpc.plan.q[1:].ravel(), atol=1e-12)
+        assert np.all(A @ qp["z"] <= u + 1e-12) and np.all(A @ qp["z"] >= l - 1e-12)
+
+        def f(x: np.ndarray) -> float:
+            return 0.5 * x @ qp["P"] @ x + qp["q"] @ x
+
+        # no worse than clarabel's objective, and as close to its point as strong convexity
+        # (|z - z*|^2 <= 2 (f(z) - f(z*)) / lambda_min(P)) allows at clarabel's own gap
+        gap = f(z) - f(qp["z"])
+        assert gap >= -1e-10 * (1 + abs(f(z))), f"step {step}: objective above clarabel's by {-gap}"
+        allowed = np.sqrt(2 * max(gap, 1e-12 * abs(f(z))) / np.linalg.eigvalsh(qp["P"])[0])
+        assert np.abs(z - qp["z"]).max() <= 1.5 * allowed, f"step {step}" 
+        q = q + DT * r.q_dot
+
+
 def test_previews_a_trajectory_better_than_the_qp(panda: dk.Model) -> None:
     start = panda.fk(Q0)
     via, end = start.copy(), start.copy()

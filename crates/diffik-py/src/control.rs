@@ -545,6 +545,25 @@ impl PyController {
         }
     }
 
+    /// MPC: the last step's QP in the predicted configurations, as a dict of arrays (P, q, A, l, u,
+    /// z), or None when the band solver did not answer it.
+    fn last_qp<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Inner::Mpc(c) = &self.inner else {
+            return Err(raise(py, "InvalidParameterError", "only an MPC has a horizon QP".into()));
+        };
+        let Some(qp) = c.last_qp() else { return Ok(None) };
+        let (m, nn) = (qp.a.nrows(), qp.h.nrows());
+        let d = PyDict::new(py);
+        // nalgebra is column-major: transpose into row-major arrays
+        d.set_item("P", to_numpy(py, &[nn, nn], qp.h.transpose().as_slice().to_vec())?)?;
+        d.set_item("q", to_numpy(py, &[nn], qp.g.as_slice().to_vec())?)?;
+        d.set_item("A", to_numpy(py, &[m, nn], qp.a.transpose().as_slice().to_vec())?)?;
+        d.set_item("l", to_numpy(py, &[m], qp.lower)?)?;
+        d.set_item("u", to_numpy(py, &[m], qp.upper)?)?;
+        d.set_item("z", to_numpy(py, &[nn], qp.solution)?)?;
+        Ok(Some(d))
+    }
+
     /// The full result of one step: rates, error, sigma_min, scale, status, active constraints.
     #[pyo3(signature = (q, target, target_twist=None, dt=0.01))]
     fn solve(

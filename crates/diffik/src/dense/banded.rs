@@ -1,10 +1,12 @@
 //! Cholesky factorisation `M = L L^T` of a symmetric positive definite band
 //! matrix: `n x n` with half-bandwidth `b` (`M_ij = 0` for `|i - j| > b`),
-//! the lower band stored by rows, `b + 1` entries a row (the diagonal last).
-//! Factorisation costs `n b^2` multiply-adds and a solve `2 n b`, against
-//! `n^3 / 3` and `n^2` dense: the Newton systems of a horizon of `N` steps
-//! of `n` joints are such band matrices (`b = 2 n`), so their cost grows
-//! linearly in `N`.
+//! the lower band stored by columns, `b + 1` entries a column (the diagonal
+//! first). Factorisation costs `n b^2 / 2` multiply-adds and a solve `2 n b`,
+//! against `n^3 / 3` and `n^2` dense: the Newton systems of a horizon of `N`
+//! steps of `n` joints are such band matrices (`b = 2 n`), so their cost
+//! grows linearly in `N`. The factorisation is right-looking: each column
+//! updates the ones after it by contiguous `axpy`s, which the compiler
+//! vectorises (a left-looking one is a chain of short dot products).
 //!
 //! Error bound: the textbook one of Cholesky, with the band length in place
 //! of the order (Higham, *Accuracy and Stability of Numerical Algorithms*,
@@ -17,14 +19,17 @@
 pub(crate) struct Band {
     n: usize,
     b: usize,
-    /// Row `i` holds `M_{i, i-b} .. M_{i, i}` at `i (b + 1) .. (i + 1)(b + 1)`.
+    /// Column `j` holds `M_{j, j} .. M_{j+b, j}` at `j (b + 1) .. (j + 1)(b + 1)`
+    /// (zeros past the last row).
     data: Vec<f64>,
+    /// The diagonal before factorisation, for the pivot test.
+    diag: Vec<f64>,
 }
 
 impl Band {
     /// A zero `n x n` band of half-bandwidth `b`.
     pub(crate) fn new(n: usize, b: usize) -> Self {
-        Self { n, b, data: vec![0.0; n * (b + 1)] }
+        Self { n, b, data: vec![0.0; n * (b + 1)], diag: vec![0.0; n] }
     }
 
     pub(crate) fn fill(&mut self, v: f64) {
@@ -39,8 +44,8 @@ impl Band {
     /// else nothing (the caller keeps to the band).
     #[inline]
     pub(crate) fn add(&mut self, i: usize, j: usize, v: f64) {
-        debug_assert!(j <= i && i - j <= self.b);
-        if let Some(slot) = self.data.get_mut(i * (self.b + 1) + self.b + j - i) {
+        debug_assert!(j <= i && i - j <= self.b && i < self.n);
+        if let Some(slot) = self.data.get_mut(j * (self.b + 1) + i.wrapping_sub(j)) {
             *slot += v;
         }
     }
@@ -51,51 +56,50 @@ impl Band {
         if j > i || i - j > self.b {
             return 0.0;
         }
-        self.data.get(i * (self.b + 1) + self.b + j - i).copied().unwrap_or(0.0)
+        self.data.get(j * (self.b + 1) + i - j).copied().unwrap_or(0.0)
     }
 
     /// `y += M x` with `M` symmetric from its lower band.
     pub(crate) fn mul_add(&self, x: &[f64], y: &mut [f64]) {
-        let (n, b) = (self.n, self.b);
-        for i in 0..n.min(x.len()).min(y.len()) {
-            let row = &self.data[i * (b + 1)..(i + 1) * (b + 1)];
-            let j0 = i.saturating_sub(b);
-            let off = b + j0 - i;
-            let mut acc = row[b] * x[i];
-            for (k, &m) in row[off..b].iter().enumerate() {
-                let j = j0 + k;
-                acc += m * x[j];
-                y[j] += m * x[i];
+        let (n, w) = (self.n.min(x.len()).min(y.len()), self.b + 1);
+        for (j, col) in self.data.chunks_exact(w).enumerate().take(n) {
+            let len = w.min(n - j);
+            let (col, xj) = (&col[..len], x[j]);
+            // column j below the diagonal: y_i += M_ij x_j, and y_j += sum_i M_ij x_i
+            let dot: f64 = col[1..].iter().zip(&x[j + 1..j + len]).map(|(m, xi)| m * xi).sum();
+            for (yi, m) in y[j + 1..j + len].iter_mut().zip(&col[1..]) {
+                *yi += m * xj;
             }
-            y[i] += acc;
+            y[j] += col[0] * xj + dot;
         }
     }
 
-    /// `M = L L^T` in place. Returns `false` when a pivot `l_ii^2` is not
-    /// above `(b + 1) eps m_ii`: not positive definite to working precision
-    /// (the test is row by row, so rows scaled far apart are fine).
+    /// `M = L L^T` in place. Returns `false` when a pivot `l_jj^2` is not
+    /// above `(b + 1) eps m_jj`: not positive definite to working precision
+    /// (the test is column by column, so rows scaled far apart are fine).
     pub(crate) fn factor(&mut self) -> bool {
-        let (n, b) = (self.n, self.b);
-        let w = b + 1;
+        let (n, w) = (self.n, self.b + 1);
         let rel = w as f64 * f64::EPSILON;
-        for i in 0..n {
-            let j0 = i.saturating_sub(b);
-            for j in j0..=i {
-                // M_ij - sum_k L_ik L_jk over the columns both rows have
-                let k0 = j0.max(j.saturating_sub(b));
-                let (ri, rj) = (i * w + b - i, j * w + b - j);
-                let diag = self.data[ri + j];
-                let mut s = diag;
-                for k in k0..j {
-                    s -= self.data[ri + k] * self.data[rj + k];
-                }
-                if j < i {
-                    self.data[ri + j] = s / self.data[rj + j];
-                } else {
-                    if s.partial_cmp(&(rel * diag)) != Some(std::cmp::Ordering::Greater) {
-                        return false;
-                    }
-                    self.data[ri + i] = s.sqrt();
+        for (d, col) in self.diag.iter_mut().zip(self.data.chunks_exact(w)) {
+            *d = col[0];
+        }
+        for k in 0..n {
+            let len = w.min(n - k);
+            let (head, rest) = self.data.split_at_mut((k + 1) * w);
+            let col = &mut head[k * w..k * w + len];
+            let pivot = col[0];
+            if pivot.partial_cmp(&(rel * self.diag[k])) != Some(std::cmp::Ordering::Greater) {
+                return false;
+            }
+            let l = pivot.sqrt();
+            col[0] = l;
+            let inv = 1.0 / l;
+            col[1..].iter_mut().for_each(|v| *v *= inv);
+            // the columns k+1 .. k+len-1 lose l_ik l_jk for i >= j, contiguous in both columns
+            for (t, later) in rest.chunks_exact_mut(w).take(len - 1).enumerate() {
+                let jk = col[t + 1];
+                for (m, lik) in later[..len - 1 - t].iter_mut().zip(&col[t + 1..]) {
+                    *m -= lik * jk;
                 }
             }
         }
@@ -103,27 +107,22 @@ impl Band {
     }
 
     /// Solves `L L^T x = r` in place, `L` from [`Band::factor`].
-    #[allow(clippy::needless_range_loop)] // the substitutions index the band and the vector together
     pub(crate) fn solve(&self, r: &mut [f64]) {
-        let (n, b) = (self.n.min(r.len()), self.b);
-        let w = b + 1;
-        for i in 0..n {
-            let j0 = i.saturating_sub(b);
-            let ri = i * w + b - i;
-            let mut s = r[i];
-            for k in j0..i {
-                s -= self.data[ri + k] * r[k];
+        let (n, w) = (self.n.min(r.len()), self.b + 1);
+        // L y = r, by columns: y_j, then r_i -= l_ij y_j below
+        for (j, col) in self.data.chunks_exact(w).enumerate().take(n) {
+            let len = w.min(n - j);
+            let yj = r[j] / col[0];
+            r[j] = yj;
+            for (ri, l) in r[j + 1..j + len].iter_mut().zip(&col[1..len]) {
+                *ri -= l * yj;
             }
-            r[i] = s / self.data[ri + i];
         }
-        for i in (0..n).rev() {
-            let x = r[i] / self.data[i * w + b];
-            r[i] = x;
-            let j0 = i.saturating_sub(b);
-            let ri = i * w + b - i;
-            for k in j0..i {
-                r[k] -= self.data[ri + k] * x;
-            }
+        // L^T x = y, by columns from the last: x_j = (y_j - sum_i l_ij x_i) / l_jj
+        for (j, col) in self.data.chunks_exact(w).enumerate().take(n).rev() {
+            let len = w.min(n - j);
+            let dot: f64 = col[1..len].iter().zip(&r[j + 1..j + len]).map(|(l, x)| l * x).sum();
+            r[j] = (r[j] - dot) / col[0];
         }
     }
 }

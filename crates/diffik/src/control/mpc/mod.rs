@@ -149,6 +149,21 @@ pub struct MpcPlan {
     pub tip: Vec<Vector3<f64>>,
 }
 
+/// The last step's QP in the band formulation, as dense matrices, for
+/// checking it with another solver: the variables are the predicted
+/// configurations `z = (q_1, .., q_N)` (`N n`, row-major by step), and the
+/// problem is `minimise 1/2 z^T h z + g^T z` subject to `lower <= a z <=
+/// upper` (entries may be infinite); `solution` is the band solver's `z`.
+#[derive(Debug, Clone)]
+pub struct MpcQp {
+    pub h: nalgebra::DMatrix<f64>,
+    pub g: DVector<f64>,
+    pub a: nalgebra::DMatrix<f64>,
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    pub solution: Vec<f64>,
+}
+
 /// Where the reference comes from.
 #[derive(Clone)]
 enum Source {
@@ -463,6 +478,12 @@ impl MpcController {
         } else {
             MpcSolver::Dense
         }
+    }
+
+    /// The last step's QP and solution ([`MpcQp`]) when the band solver
+    /// answered it; `None` otherwise.
+    pub fn last_qp(&self) -> Option<MpcQp> {
+        self.stages.as_ref().filter(|_| self.banded).map(stages::Stages::export)
     }
 
     /// QP solves of the last step and their iterations (active-set or interior-point).

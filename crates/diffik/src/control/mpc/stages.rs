@@ -275,6 +275,24 @@ impl Stages {
         status
     }
 
+    /// The problem as dense matrices, and the last solution (`z`).
+    pub fn export(&self) -> super::MpcQp {
+        let nn = self.z.len();
+        let h = DMatrix::from_fn(nn, nn, |i, j| if j <= i { self.qp.h.get(i, j) } else { self.qp.h.get(j, i) });
+        let rows = self.qp.rows();
+        let mut a = DMatrix::zeros(rows, nn);
+        let (mut lower, mut upper) = (Vec::with_capacity(rows), Vec::with_capacity(rows));
+        for r in 0..rows {
+            for (j, v) in self.qp.row(r) {
+                a[(r, j)] += v;
+            }
+            let (l, u) = self.qp.bounds(r);
+            lower.push(l);
+            upper.push(u);
+        }
+        super::MpcQp { h, g: DVector::from_column_slice(&self.qp.g), a, lower, upper, solution: self.z.clone() }
+    }
+
     /// The limits at a bound in the last solve.
     pub fn active<'a>(&'a self, bounds0: &'a Bounds) -> impl Iterator<Item = ActiveConstraint> + 'a {
         self.ipm.active().filter_map(move |(row, upper)| match self.tags.get(row)? {

@@ -324,11 +324,12 @@ impl IpmWorkspace {
                 break;
             }
             let gap = mu * sides as f64;
-            let f = 1.0 + self.objective(qp, z).abs();
-            if worst_rp <= TOLERANCE && worst_rd <= DUAL_TOLERANCE && gap <= TOLERANCE * f {
+            // the objective (a band product) only once the residuals are small
+            let near = worst_rp <= TOLERANCE && worst_rd <= DUAL_TOLERANCE;
+            if near && gap <= TOLERANCE * (1.0 + self.objective(qp, z).abs()) {
                 accepted = true;
                 self.best[..n].copy_from_slice(&z[..n]);
-                if gap <= TIGHT_GAP * f {
+                if gap <= TIGHT_GAP * (1.0 + self.objective(qp, z).abs()) {
                     break;
                 }
             } else if accepted {
@@ -599,15 +600,15 @@ impl IpmWorkspace {
     fn max_step(&self) -> f64 {
         let mut alpha = 1.0_f64;
         for side in [&self.lo, &self.up] {
-            for r in 0..side.on.len() {
-                if !side.on[r] {
-                    continue;
-                }
-                if side.ds[r] < 0.0 {
-                    alpha = alpha.min(-side.s[r] / side.ds[r]);
-                }
-                if side.dlam[r] < 0.0 {
-                    alpha = alpha.min(-side.lam[r] / side.dlam[r]);
+            let steps = side.s.iter().zip(&side.ds).zip(side.lam.iter().zip(&side.dlam));
+            for (on, ((s, ds), (l, dl))) in side.on.iter().zip(steps) {
+                if *on {
+                    if *ds < 0.0 {
+                        alpha = alpha.min(-s / ds);
+                    }
+                    if *dl < 0.0 {
+                        alpha = alpha.min(-l / dl);
+                    }
                 }
             }
         }
