@@ -118,6 +118,16 @@ class Model:
     def frame_names(self) -> list[str]:
         """The base first, then link and tool frames."""
     @property
+    def joint_placements(self) -> _F64:
+        """(nq, 4, 4): each joint's internal frame (z along its axis) in the previous joint's (the base's for
+        the first); joint i's pose is placement_0 M(q_0) ... placement_i M(q_i)."""
+    @property
+    def frame_parents(self) -> list[int | None]:
+        """The last joint moving each frame (frame_names order); None for frames fixed to the base."""
+    @property
+    def frame_placements(self) -> _F64:
+        """(frames, 4, 4): each frame in its parent joint's internal frame (the base frame when it has none)."""
+    @property
     def tip(self) -> str: ...
     @property
     def base(self) -> str: ...
@@ -826,6 +836,12 @@ class CollisionModel:
     def excluded_pairs(self) -> list[tuple[str, str, float]]: ...
     @property
     def geometry_names(self) -> list[str]: ...
+    @property
+    def geometries(self) -> list[tuple[str, str, Shape, _F64]]:
+        """(name, frame, shape, placement (4, 4) of the shape in the frame) of each robot geometry."""
+    @property
+    def obstacles(self) -> list[tuple[str, Shape, _F64]]:
+        """(name, shape, pose (4, 4) in the base frame) of each obstacle."""
     @property
     def obstacle_names(self) -> list[str]: ...
     @property

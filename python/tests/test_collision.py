@@ -7,7 +7,7 @@ import struct
 
 import numpy as np
 import pytest
-from conftest import CASES
+from conftest import CASES, SEED
 
 import diffik as dk
 from diffik import collision as dc
@@ -279,3 +279,33 @@ def test_urdf_mesh_hulls_against_coal_with_a_certificate(name):
             assert abs(ref - dist) < TOL_COAL, (a, b, dist, ref)
     print(f"worst support-plane offset {worst[0]:.1e} m, gap against distance {worst[1]:.1e} m")
     assert compared > 20
+
+
+def test_geometries_and_obstacles_read_back():
+    """The collision model's shapes as given: frames, placements, shape parameters, obstacle poses."""
+    robot = dk.robots.panda()
+    cm = dc.CollisionModel.builtin(robot)
+    items = cm.geometries
+    assert [g[0] for g in items] == cm.geometry_names
+    assert all(frame in robot.frame_names for _, frame, _, _ in items)
+    assert all(isinstance(shape, dc.Capsule) and placement.shape == (4, 4) for _, _, shape, placement in items)
+    hull = dc.ConvexHull(np.random.default_rng(SEED).normal(size=(30, 3)))
+    cube = dc.Box([0.1, 0.2, 0.3])
+    pose = translation(0.4, 0.0, 0.5)
+    cm.add_obstacle("hull", hull, pose)
+    cm.add_obstacle("cube", cube)
+    cm.add_obstacle("floor", dc.HalfSpace([0, 0, 1], -0.2))
+    (n1, s1, p1), (n2, s2, p2), (n3, s3, _) = cm.obstacles
+    assert (n1, n2, n3) == ("hull", "cube", "floor")
+    assert isinstance(s1, dc.ConvexHull) and np.array_equal(s1.vertices, hull.vertices)
+    np.testing.assert_array_equal(p1, pose)
+    assert isinstance(s2, dc.Box) and np.array_equal(s2.half_extents, [0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(p2, np.eye(4))
+    assert isinstance(s3, dc.HalfSpace) and s3.offset == -0.2
+    s = dc.Sphere(0.3)
+    arm = one_joint_arm()
+    ((name, frame, shape, placement),) = dc.CollisionModel(
+        arm, geometries=[("link1", s, translation(0.5, 0, 0))]
+    ).geometries
+    assert (name, frame, shape.radius) == ("link1_0", "link1", 0.3)
+    np.testing.assert_array_equal(placement, translation(0.5, 0, 0))

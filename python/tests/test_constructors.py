@@ -148,3 +148,32 @@ def test_helical_joint_pitch():
     T = m.fk([2 * PI])
     np.testing.assert_allclose(T[:3, 3], [0, 0, 0.02 * PI], atol=1e-15)
     np.testing.assert_allclose(m.jacobian([0.3]).ravel(), [0, 0, 0.01, 0, 0, 1], atol=1e-15)
+
+
+def test_joint_and_frame_placements_rebuild_fk():
+    """The model's structure as data (what a simulator is built from): the product of the joint
+    placements and the joint motions about z, then each frame's placement, equals fk_all."""
+
+    def motion(kind, q):
+        T = np.eye(4)
+        if kind == "prismatic":
+            T[2, 3] = q
+        else:
+            c, s = np.cos(q), np.sin(q)
+            T[:2, :2] = [[c, -s], [s, c]]
+        return T
+
+    for name in dk.robots.names():
+        robot = dk.robots.load(name)
+        placements, parents, offsets = robot.joint_placements, robot.frame_parents, robot.frame_placements
+        assert placements.shape == (robot.nq, 4, 4) and offsets.shape == (len(robot.frame_names), 4, 4)
+        assert parents[0] is None and len(parents) == len(robot.frame_names)
+        for q in robot.random_configurations(max(CASES // 5, 3), seed=SEED):
+            joints, T = [], np.eye(4)
+            for P, kind, qi in zip(placements, robot.joint_kinds, q, strict=True):
+                T = T @ P @ motion(kind, qi)
+                joints.append(T)
+            want = robot.fk_all(q)
+            for frame, parent, X in zip(robot.frame_names, parents, offsets, strict=True):
+                got = (np.eye(4) if parent is None else joints[parent]) @ X
+                np.testing.assert_allclose(got, want[frame], atol=1e-12, err_msg=f"{name}: {frame}")

@@ -11,7 +11,7 @@ use pyo3::types::PyTuple;
 
 use crate::convert::{f64_array, shape_of, shape_str, slice, to_numpy, zeros};
 use crate::errors::{raise, to_py, IntoPyResult};
-use crate::model::{pose_from_numpy, PyModel};
+use crate::model::{pose_from_numpy, pose_to_numpy, PyModel};
 
 mod shapes;
 
@@ -86,6 +86,11 @@ impl PyDistances {
         to_numpy(py, &[p, 3], out)
     }
 }
+
+/// (name, frame, shape, placement) of a robot geometry, as Python objects.
+type GeometryItem = (String, String, Py<PyAny>, Py<PyAny>);
+/// (name, shape, pose) of an obstacle, as Python objects.
+type ObstacleItem = (String, Py<PyAny>, Py<PyAny>);
 
 struct State {
     cm: CollisionModel,
@@ -372,6 +377,29 @@ impl PyCollisionModel {
     #[getter]
     fn geometry_names(&self, py: Python<'_>) -> PyResult<Vec<String>> {
         self.with(py, |s| s.cm.geometries().iter().map(|g| g.name.clone()).collect())
+    }
+
+    /// The robot geometries: (name, frame, shape, placement (4, 4) of the shape in the frame, m).
+    #[getter]
+    fn geometries(&self, py: Python<'_>) -> PyResult<Vec<GeometryItem>> {
+        let items = self.with(py, |s| s.cm.geometries().to_vec())?;
+        let mut out = Vec::with_capacity(items.len());
+        for g in items {
+            let frame = self.model.frame(g.frame).py(py)?.name.clone();
+            out.push((g.name, frame, shapes::to_python(py, &g.shape)?, pose_to_numpy(py, &g.placement)?.unbind()));
+        }
+        Ok(out)
+    }
+
+    /// The obstacles: (name, shape, pose (4, 4) in the base frame, m).
+    #[getter]
+    fn obstacles(&self, py: Python<'_>) -> PyResult<Vec<ObstacleItem>> {
+        let items = self.with(py, |s| s.cm.obstacles().to_vec())?;
+        let mut out = Vec::with_capacity(items.len());
+        for o in items {
+            out.push((o.name, shapes::to_python(py, &o.shape)?, pose_to_numpy(py, &o.pose)?.unbind()));
+        }
+        Ok(out)
     }
 
     /// Names of the obstacles.

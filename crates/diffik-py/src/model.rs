@@ -168,6 +168,38 @@ impl PyModel {
         self.inner.frame_names()
     }
 
+    /// (nq, 4, 4): placement of each joint's internal frame (z along its axis) in the previous
+    /// joint's (the base frame's for the first); joint i's pose is
+    /// placement_0 M(q_0) ... placement_i M(q_i), M a rotation about or translation along z.
+    #[getter]
+    fn joint_placements<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let placements = self.inner.joint_placements();
+        let mut out = vec![0.0; 16 * placements.len()];
+        for (chunk, p) in out.chunks_exact_mut(16).zip(placements) {
+            p.write_row_major(chunk);
+        }
+        to_numpy(py, &[placements.len(), 4, 4], out)
+    }
+
+    /// For each frame (frame_names order): the index of the last joint that moves it, or None
+    /// for the frames fixed to the base.
+    #[getter]
+    fn frame_parents(&self) -> Vec<Option<usize>> {
+        self.inner.frames().iter().map(|f| f.parent_joint).collect()
+    }
+
+    /// (frames, 4, 4): placement of each frame in its parent joint's internal frame (see
+    /// joint_placements), or in the base frame when it has none.
+    #[getter]
+    fn frame_placements<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let frames = self.inner.frames();
+        let mut out = vec![0.0; 16 * frames.len()];
+        for (chunk, f) in out.chunks_exact_mut(16).zip(frames) {
+            f.placement().write_row_major(chunk);
+        }
+        to_numpy(py, &[frames.len(), 4, 4], out)
+    }
+
     /// Name of the tip frame that fk and jacobian use by default.
     #[getter]
     fn tip(&self) -> String {

@@ -240,3 +240,15 @@ impl PyConvexHull {
         to_numpy(slf.py(), &[n, 3], v)
     }
 }
+
+/// The Python object of a shape: an instance of its subclass (Sphere, Capsule, ...).
+pub(super) fn to_python(py: Python<'_>, shape: &Shape) -> PyResult<Py<PyAny>> {
+    let init = PyClassInitializer::from(PyShape { inner: shape.clone() });
+    Ok(match shape {
+        Shape::Sphere { .. } => Py::new(py, init.add_subclass(PySphere))?.into_any(),
+        Shape::Capsule { .. } => Py::new(py, init.add_subclass(PyCapsule))?.into_any(),
+        Shape::Box { .. } => Py::new(py, init.add_subclass(PyBox))?.into_any(),
+        Shape::HalfSpace { .. } => Py::new(py, init.add_subclass(PyHalfSpace))?.into_any(),
+        Shape::ConvexHull(_) => Py::new(py, init.add_subclass(PyConvexHull))?.into_any(),
+    })
+}

@@ -22,3 +22,11 @@ pub struct Frame {
     /// Placement in the parent joint's internal (axis-aligned) frame.
     pub(crate) offset: SE3,
 }
+
+impl Frame {
+    /// Placement in the internal frame of [`Frame::parent_joint`] (see
+    /// [`crate::Model::joint_placements`]), or in the base frame when it has none.
+    pub fn placement(&self) -> &SE3 {
+        &self.offset
+    }
+}

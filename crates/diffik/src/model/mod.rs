@@ -74,6 +74,16 @@ impl Model {
         self.joints.iter().map(|j| j.name.clone()).collect()
     }
 
+    /// Placement of each joint's internal frame in the previous joint's
+    /// internal frame (the base frame for the first joint), base to tip.
+    /// Each internal frame has its z axis along the joint axis, so the pose
+    /// of joint i is `placement_0 M(q_0) ... placement_i M(q_i)`, with
+    /// `M(q)` a rotation about z by `q` (revolute, continuous), a
+    /// translation along z by `q` (prismatic), or both (helical, `pitch q`).
+    pub fn joint_placements(&self) -> &[SE3] {
+        &self.placements
+    }
+
     /// Every frame: the base first, then link and tool frames.
     pub fn frames(&self) -> &[Frame] {
         &self.frames
