@@ -46,6 +46,16 @@ def from_screws(home, screws, body=False, name="screws") -> Model:
     return _from_screws(home, screws, body, name)
 
 
+def __getattr__(name: str):
+    """``diffik.sim`` (MuJoCo) and ``diffik.viewer`` (viser) are imported when first used, so that
+    ``import diffik`` needs neither."""
+    if name in ("sim", "viewer"):
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'diffik' has no attribute '{name}'")
+
+
 Model.from_dh = staticmethod(from_dh)
 Model.from_screws = staticmethod(from_screws)
 

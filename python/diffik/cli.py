@@ -185,6 +185,35 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return demo.command(args.out, robot=args.robot, quick=args.quick, plots=not args.no_plots)
 
 
+def _cmd_sim(args: argparse.Namespace) -> int:
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"  # MuJoCo's offscreen renderer without a display
+    try:
+        from .sim import _command
+    except ImportError as e:
+        print(f"diffik: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return _command.command(
+        args.robot,
+        controller=args.controller,
+        duration=args.duration,
+        out=args.out,
+        rate=args.rate,
+        actuator=args.actuator,
+        radius=args.radius,
+        video=not args.no_video,
+    )
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    try:
+        from . import viewer
+    except ImportError as e:
+        print(f"diffik: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return viewer.command(args.robot, port=args.port, host=args.host, controller=args.controller)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="diffik",
@@ -247,6 +276,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="coarser time steps and smaller figures (a few seconds)")
     p.add_argument("--no-plots", action="store_true", help="print the table only")
     p.set_defaults(run=_cmd_demo)
+
+    p = sub.add_parser(
+        "sim",
+        help="a circle tracked in MuJoCo's physics: tracking error, a plot and a short video",
+        description="Builds the robot for MuJoCo (dk.sim.mujoco_model), runs a controller at --rate against its "
+        "physics along a circle through a ready pose, prints the tracking figures, and writes sim.png and sim.gif "
+        '(MuJoCo\'s offscreen renderer; EGL when there is no display). Needs MuJoCo: pip install "diffik[sim]".',
+    )
+    p.add_argument("robot", help="a built-in robot (see 'diffik robots'; panda, ur5 and iiwa14 have capsules)")
+    p.add_argument("--controller", default="qp", choices=["qp", "clik", "transpose", "rmrc"], help="default qp")
+    p.add_argument("--duration", type=float, default=5.0, help="time to go round the circle, s (default 5)")
+    p.add_argument("--radius", type=float, default=0.1, help="circle radius, m (default 0.1)")
+    p.add_argument("--rate", type=float, default=1000.0, help="control rate, Hz (default 1000; MuJoCo steps 1 ms)")
+    p.add_argument("--actuator", default="velocity", choices=["velocity", "position"], help="default velocity")
+    p.add_argument("--out", default="diffik-sim", metavar="DIR", help="where sim.png and sim.gif go (./diffik-sim)")
+    p.add_argument("--no-video", action="store_true", help="skip the video")
+    p.set_defaults(run=_cmd_sim)
+
+    p = sub.add_parser(
+        "view",
+        help="an interactive viewer in the browser: drag a target, the robot follows",
+        description="Serves a page on http://HOST:PORT (viser): the robot drawn from its collision model, a "
+        "draggable target the tip follows through IK or a controller, joint sliders, and live sigma_min, "
+        'manipulability, condition number and the singularity analysis. Needs viser: pip install "diffik[viewer]".',
+    )
+    p.add_argument("robot", help="a built-in robot (see 'diffik robots') or a URDF file")
+    p.add_argument("--port", type=int, default=8080, help="default 8080")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
+    p.add_argument("--controller", default="ik", choices=["ik", "qp", "clik"], help="how the robot follows (ik)")
+    p.set_defaults(run=_cmd_view)
     return parser
 
 

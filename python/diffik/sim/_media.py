@@ -1,0 +1,99 @@
+"""Pictures of a simulated run: a plot of its tracking (matplotlib) and a short animation from MuJoCo's
+offscreen renderer (an animated GIF written with Pillow)."""
+
+from __future__ import annotations
+
+import pathlib
+from typing import Any
+
+import numpy as np
+
+from ._mjcf import _mujoco
+from ._run import SimResult
+
+
+def plot(res: SimResult, path: str | pathlib.Path | None = None, title: str | None = None) -> Any:
+    """Three panels: the tip's path (desired and simulated, projected on the plane of the largest motion), the
+    position error (mm) against time, and each joint's place within its limits (0 = lower, 1 = upper).
+    Saves a PNG to ``path`` when given; returns the matplotlib figure."""
+    from ..plots import _pyplot
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(13.0, 4.0), dpi=100)
+    p, d = res.pose[:, :3, 3], res.desired[:, :3, 3]
+    a, b = np.argsort(np.ptp(d, axis=0))[::-1][:2]
+    names = "xyz"
+    ax = axes[0]
+    ax.plot(d[:, a], d[:, b], "--", color="0.4", lw=1.5, label="desired")
+    ax.plot(p[:, a], p[:, b], color="tab:orange", lw=1.5, label="simulated (MuJoCo)")
+    ax.set_xlabel(f"{names[a]} (m)")
+    ax.set_ylabel(f"{names[b]} (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("tip path")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    ax.plot(res.t, 1e3 * res.position_error, color="tab:orange")
+    if res.contacts.any():
+        ax.fill_between(res.t, 0, 1e3 * res.position_error.max(), where=res.contacts > 0, color="tab:red", alpha=0.2)
+        ax.plot([], [], color="tab:red", alpha=0.3, lw=6, label="in contact with an obstacle")
+        ax.legend(fontsize=8)
+    rms = 1e3 * float(np.sqrt(np.mean(res.position_error**2)))
+    ax.set_title(f"position error (RMS {rms:.2f} mm)")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("mm")
+    ax = axes[2]
+    robot = res.sim.robot if res.sim is not None else None
+    if robot is not None:
+        lo, hi = robot.lower, robot.upper
+        finite = np.isfinite(lo) & np.isfinite(hi)
+        for i in np.flatnonzero(finite):
+            ax.plot(res.t, (res.q[:, i] - lo[i]) / (hi[i] - lo[i]), lw=1.2, label=robot.joint_names[i])
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.legend(fontsize=6, ncol=2)
+    ax.set_title("joints within their limits")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("(q - lower) / (upper - lower)")
+    fig.suptitle(title or "closed loop in MuJoCo")
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path)
+    return fig
+
+
+def video(
+    res: SimResult,
+    path: str | pathlib.Path,
+    fps: int = 25,
+    size: tuple[int, int] = (480, 360),
+    camera: dict[str, Any] | None = None,
+) -> int:
+    """Renders the simulated states at ``fps`` frames per second with MuJoCo's offscreen renderer into an
+    animated GIF at ``path``; returns the number of frames. Headless machines need ``MUJOCO_GL=egl`` (set
+    before MuJoCo is imported; ``diffik sim`` does). ``camera``: MuJoCo free-camera settings
+    (``lookat``, ``distance``, ``azimuth``, ``elevation``)."""
+    from PIL import Image
+
+    mujoco = _mujoco()
+    if res.sim is None:
+        raise ValueError("this result has no MuJoCo model to render")
+    model = res.sim.model
+    data = mujoco.MjData(model)
+    width, height = size
+    cam = mujoco.MjvCamera()
+    settings = {"lookat": [0.3, 0.0, 0.4], "distance": 1.9, "azimuth": 140.0, "elevation": -20.0, **(camera or {})}
+    cam.lookat[:] = settings["lookat"]
+    cam.distance, cam.azimuth, cam.elevation = settings["distance"], settings["azimuth"], settings["elevation"]
+    frames = []
+    every = max(1, int(round(res.rate / fps)))
+    renderer = mujoco.Renderer(model, height, width)
+    try:
+        for k in range(0, len(res.t), every):
+            data.qpos[:] = res.q[k]
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera=cam)
+            frames.append(Image.fromarray(renderer.render()))
+    finally:
+        renderer.close()
+    frames[0].save(path, save_all=True, append_images=frames[1:], duration=int(1000 / fps), loop=0)
+    return len(frames)
