@@ -211,7 +211,15 @@ def _cmd_view(args: argparse.Namespace) -> int:
     except ImportError as e:
         print(f"diffik: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    return viewer.command(args.robot, port=args.port, host=args.host, controller=args.controller)
+    return viewer.command(
+        args.robot,
+        port=args.port,
+        host=args.host,
+        controller=args.controller,
+        base=args.base,
+        tip=args.tip,
+        package_dirs=args.package_dir,
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -305,6 +313,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=8080, help="default 8080")
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
     p.add_argument("--controller", default="ik", choices=["ik", "qp", "clik"], help="how the robot follows (ik)")
+    p.add_argument("--base", help="URDF: the chain's base link (default: the root)")
+    p.add_argument("--tip", help="URDF: the chain's tip link (needed when the tree has several leaves)")
+    p.add_argument(
+        "--package-dir",
+        action="append",
+        metavar="DIR",
+        help="URDF: where package:// meshes are found (repeatable; default: the URDF's parent directories)",
+    )
     p.set_defaults(run=_cmd_view)
     return parser
 

@@ -1,0 +1,526 @@
+"""An interactive viewer in the browser (``pip install "diffik[viewer]"``, built on viser).
+
+``dk.viewer.show(robot)`` (or ``diffik view ROBOT``) serves a page on http://127.0.0.1:8080: the robot drawn
+from its collision model (the built-in capsules, a URDF's collision meshes as convex hulls, or sticks
+between the joints when it has none), a target gizmo to drag that the tip follows through IK or a
+controller, a slider per joint, and live readouts of the tip's smallest singular value, manipulability,
+condition number and the singularity analysis's explanation (``dk.analyze(...).explain()``), red near a
+singularity, with the tip's translational velocity ellipsoid drawn at the tip (its semi-axes ``sigma_i``,
+m/s per rad/s, drawn at ``ELLIPSOID_SCALE`` m per m/s).
+
+:class:`Viewer` is the server's Python API: ``set_target(pose)``, ``set_q(q)``, ``state()`` (the joint values,
+the target, the tip and the readouts), ``close()``. Poses are (4, 4) in the robot's base frame (the
+page's world), metres. Importing ``diffik`` does not import viser.
+"""
+
+from __future__ import annotations
+
+import html
+import pathlib
+import threading
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._diffik import Model
+from ._errors import DiffikError, InvalidParameterError
+
+__all__ = ["FOLLOW", "Viewer", "show", "stick_collision"]
+
+#: How the robot follows the target: IK to the target's pose from the current joint values, or a
+#: controller stepped at the viewer's rate (its rates integrated), as on a robot.
+FOLLOW = ("ik", "qp", "clik")
+ROBOT_RGB = (238, 128, 40)
+NEAR_RGB = (220, 30, 30)
+ELLIPSOID_RGB = (60, 120, 230)
+ELLIPSOID_SCALE = 0.25
+
+
+def _viser() -> Any:
+    try:
+        import viser  # type: ignore[import-untyped]
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ImportError('diffik.viewer needs viser: pip install "diffik[viewer]"') from e
+    return viser
+
+
+def _wxyz(R: np.ndarray) -> np.ndarray:
+    from .sim._mjcf import _quat
+
+    return _quat(R)
+
+
+def _joint_poses(robot: Model, q: np.ndarray) -> list[np.ndarray]:
+    """Base-frame poses of the joints' internal frames (z along each axis) at ``q``."""
+    out, T = [], np.eye(4)
+    for P, kind, qi in zip(robot.joint_placements, robot.joint_kinds, q, strict=True):
+        M = np.eye(4)
+        if kind == "prismatic":
+            M[2, 3] = qi
+        else:
+            c, s = np.cos(qi), np.sin(qi)
+            M[:2, :2] = [[c, -s], [s, c]]
+        T = T @ P @ M
+        out.append(T)
+    return out
+
+
+def stick_collision(robot: Model, radius: float | None = None) -> Any:
+    """A collision model of sticks: a capsule on each joint's first frame from the joint's origin to the
+    next joint's (or the tip's), of ``radius`` (m; default 4 % of the reach, at least 1 cm). For drawing a
+    robot that has no collision geometry."""
+    from .collision import Capsule, CollisionModel
+
+    q = robot.neutral()
+    poses = robot.fk_all(q)
+    joints = _joint_poses(robot, q)
+    if radius is None:
+        try:
+            radius = max(0.01, 0.04 * robot.reach()[1])
+        except DiffikError:
+            radius = 0.03
+    ends = [J[:3, 3] for J in joints[1:]] + [poses[robot.tip][:3, 3]]
+    geometries = []
+    for i, (J, end) in enumerate(zip(joints, ends, strict=True)):
+        frames = [f for f, p in zip(robot.frame_names, robot.frame_parents, strict=True) if p == i]
+        if not frames:
+            continue
+        X = np.linalg.inv(poses[frames[0]])
+        a, b = (X @ np.append(J[:3, 3], 1.0))[:3], (X @ np.append(end, 1.0))[:3]
+        geometries.append((frames[0], Capsule(radius, a=a, b=b)))
+    return CollisionModel(robot, geometries=geometries, pairs=[])
+
+
+def _mesh(shape: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices (V, 3), faces (F, 3)) of a collision shape in its own frame."""
+    import trimesh  # a dependency of viser
+
+    kind = shape.kind
+    if kind == "sphere":
+        m = trimesh.creation.icosphere(subdivisions=2, radius=shape.radius)
+    elif kind == "capsule":
+        a, b = np.asarray(shape.a), np.asarray(shape.b)
+        length = float(np.linalg.norm(b - a))
+        m = trimesh.creation.capsule(height=length, radius=shape.radius, count=[16, 16])
+        if length > 0:
+            z = (b - a) / length
+            helper = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
+            x = np.cross(helper, z)
+            x /= np.linalg.norm(x)
+            T = np.eye(4)
+            T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+            T[:3, 3] = 0.5 * (a + b)
+            m.apply_transform(T)
+        else:
+            m.apply_translation(a)
+    elif kind == "box":
+        m = trimesh.creation.box(extents=2 * np.asarray(shape.half_extents))
+    elif kind == "convex hull":
+        m = trimesh.convex.convex_hull(np.asarray(shape.vertices))
+    else:
+        raise InvalidParameterError(f"a {kind} cannot be drawn; give obstacles a bounded shape")
+    return np.asarray(m.vertices, dtype=np.float32), np.asarray(m.faces, dtype=np.uint32)
+
+
+class Viewer:
+    """The viewer's server: a viser server on ``host:port`` showing ``robot``.
+
+    ``collision``: a ``dk.collision.CollisionModel`` to draw (its obstacles too), ``"builtin"`` (default:
+    the built-in capsules where the robot has them, else :func:`stick_collision`), or None for sticks.
+    ``follow``: one of ``FOLLOW``; ``rate`` (Hz) steps a controller. ``q0`` (n,) the first configuration
+    (default: the neutral pose).
+    """
+
+    def __init__(
+        self,
+        robot: Model,
+        collision: Any = "builtin",
+        *,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        follow: str = "ik",
+        q0: ArrayLike | None = None,
+        rate: float = 50.0,
+    ) -> None:
+        if not isinstance(robot, Model):
+            raise InvalidParameterError(f"robot must be a dk.Model, got {type(robot).__name__}")
+        if follow not in FOLLOW:
+            raise InvalidParameterError(f"unknown follow mode '{follow}'; choose one of {', '.join(FOLLOW)}")
+        if not (np.isfinite(rate) and 1.0 <= rate <= 1000.0):
+            raise InvalidParameterError(f"rate = {rate} Hz; give a rate in [1, 1000] Hz")
+        viser = _viser()
+        self.robot = robot
+        self.rate = float(rate)
+        self._lock = threading.RLock()
+        self._quiet = False  # set while the sliders are moved by the program, not by the user
+        self._follow = follow
+        self._controller: Any = None
+        q = robot.neutral() if q0 is None else np.asarray(q0, dtype=float)
+        if q.shape != (robot.nq,) or not np.all(np.isfinite(q)):
+            raise InvalidParameterError(f"q0 must be {robot.nq} finite joint values")
+        self._q = np.clip(q, robot.lower, robot.upper)
+        if isinstance(collision, str):
+            if collision != "builtin":
+                raise InvalidParameterError(f"collision = {collision!r}; give a CollisionModel, 'builtin' or None")
+            from .sim import default_collision
+
+            collision = default_collision(robot)
+        self.collision = collision if collision is not None else stick_collision(robot)
+        self._target = robot.fk(self._q)
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self._connections = 0
+        self.server.on_client_connect(self._connected)
+        self._aim_camera()
+        self._build_scene()
+        self._build_gui()
+        self._refresh()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="diffik-viewer", daemon=True)
+        self._thread.start()
+
+    # -- the scene --------------------------------------------------------------------------------
+
+    def _build_scene(self) -> None:
+        scene = self.server.scene
+        scene.set_up_direction("+z")
+        scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1)
+        self._frames = {}
+        frames_used = {frame for _, frame, _, _ in self.collision.geometries}
+        for frame in self.robot.frame_names:
+            if frame in frames_used:
+                self._frames[frame] = scene.add_frame(f"/robot/{frame}", show_axes=False)
+        for name, frame, shape, placement in self.collision.geometries:
+            v, f = _mesh(shape)
+            scene.add_mesh_simple(
+                f"/robot/{frame}/{name}",
+                v,
+                f,
+                color=ROBOT_RGB,
+                wxyz=_wxyz(placement[:3, :3]),
+                position=placement[:3, 3],
+            )
+        for name, shape, pose in self.collision.obstacles:
+            if shape.kind == "half-space":
+                continue
+            v, f = _mesh(shape)
+            scene.add_mesh_simple(
+                f"/obstacles/{name}",
+                v,
+                f,
+                color=(90, 90, 200),
+                opacity=0.6,
+                wxyz=_wxyz(pose[:3, :3]),
+                position=pose[:3, 3],
+            )
+        reach = 0.15
+        try:
+            reach = max(0.1, 0.2 * self.robot.reach()[1])
+        except DiffikError:
+            pass
+        T = self._target
+        self._gizmo = scene.add_transform_controls("/target", scale=reach, wxyz=_wxyz(T[:3, :3]), position=T[:3, 3])
+
+        @self._gizmo.on_update
+        def _(_event: Any) -> None:
+            self._gizmo_moved()
+
+    def _build_gui(self) -> None:
+        gui = self.server.gui
+        self._follow_gui = gui.add_dropdown("follow", FOLLOW, initial_value=self._follow)
+
+        @self._follow_gui.on_update
+        def _(_event: Any) -> None:
+            self.set_follow(self._follow_gui.value)
+
+        self._readout = gui.add_html("")
+        self._sliders = []
+        with gui.add_folder("joints"):
+            for i, name in enumerate(self.robot.joint_names):
+                lo, hi = self.robot.lower[i], self.robot.upper[i]
+                lo = lo if np.isfinite(lo) else -np.pi
+                hi = hi if np.isfinite(hi) else np.pi
+                s = gui.add_slider(name, min=float(lo), max=float(hi), step=1e-3, initial_value=float(self._q[i]))
+                s.on_update(self._slider_moved)
+                self._sliders.append(s)
+
+    def _aim_camera(self) -> None:
+        """The first view: from the front right, above, at a distance that shows the whole reach."""
+        centre, radius = np.zeros(3), 1.0
+        try:
+            centre, radius = self.robot.reach()
+        except DiffikError:
+            pass
+        look = np.asarray(centre, dtype=float) * [1.0, 1.0, 0.6]
+        cam = self.server.initial_camera
+        cam.look_at = tuple(look)
+        cam.position = tuple(look + 1.5 * max(radius, 0.3) * np.array([0.9, 0.75, 0.55]))
+        cam.up = (0.0, 0.0, 1.0)
+
+    # -- events -----------------------------------------------------------------------------------
+
+    def _connected(self, _client: Any) -> None:
+        with self._lock:
+            self._connections += 1
+
+    def _gizmo_moved(self) -> None:
+        T = np.eye(4)
+        T[:3, :3] = _rotation(np.asarray(self._gizmo.wxyz, dtype=float))
+        T[:3, 3] = self._gizmo.position
+        self._set_target(T, move_gizmo=False)
+
+    def _slider_moved(self, _event: Any) -> None:
+        if self._quiet:
+            return
+        with self._lock:
+            self._q = np.array([s.value for s in self._sliders], dtype=float)
+            self._target = self.robot.fk(self._q)
+            self._place_gizmo()
+            self._refresh(sliders=False)
+
+    # -- the API ----------------------------------------------------------------------------------
+
+    @property
+    def url(self) -> str:
+        """Where the page is served."""
+        return f"http://{self.server.get_host()}:{self.server.get_port()}"
+
+    @property
+    def q(self) -> np.ndarray:
+        """The joint values shown (n,)."""
+        with self._lock:
+            return self._q.copy()
+
+    @property
+    def target(self) -> np.ndarray:
+        """The target's pose (4, 4)."""
+        with self._lock:
+            return self._target.copy()
+
+    def set_follow(self, follow: str) -> None:
+        """Follows the target through ``"ik"``, ``"qp"`` or ``"clik"`` (see ``FOLLOW``)."""
+        if follow not in FOLLOW:
+            raise InvalidParameterError(f"unknown follow mode '{follow}'; choose one of {', '.join(FOLLOW)}")
+        with self._lock:
+            self._follow = follow
+            self._controller = None
+
+    def set_target(self, pose: ArrayLike) -> None:
+        """Moves the target (and its gizmo on the page) to ``pose`` (4, 4); with ``"ik"`` the robot is
+        there when this returns, with a controller it moves there at the viewer's rate."""
+        T = np.asarray(pose, dtype=float)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise InvalidParameterError("the target must be a finite (4, 4) pose")
+        self._set_target(T, move_gizmo=True)
+
+    def set_q(self, q: ArrayLike) -> None:
+        """Shows the joint values ``q`` (n,) (clipped to the limits); the target moves to the tip."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.robot.nq,) or not np.all(np.isfinite(q)):
+            raise InvalidParameterError(f"q must be {self.robot.nq} finite joint values")
+        with self._lock:
+            self._q = np.clip(q, self.robot.lower, self.robot.upper)
+            self._target = self.robot.fk(self._q)
+            self._place_gizmo()
+            self._refresh()
+
+    def state(self) -> dict[str, Any]:
+        """The server's state: ``q`` (n,), ``target`` and ``tip`` (4, 4), ``position_error`` (m),
+        ``sigma_min``, ``manipulability``, ``condition_number`` (of the tip's full Jacobian),
+        ``near_singular``, ``explain`` (text), ``readout`` (the panel's HTML), ``follow``, ``clients``
+        (browsers connected now) and ``connections`` (browsers that ever connected)."""
+        with self._lock:
+            return {
+                **self._readings,
+                "q": self._q.copy(),
+                "target": self._target.copy(),
+                "follow": self._follow,
+                "readout": self._readout.content,
+                "clients": len(self.server.get_clients()),
+                "connections": self._connections,
+            }
+
+    def close(self) -> None:
+        """Stops the server."""
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.server.stop()
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    # -- internals --------------------------------------------------------------------------------
+
+    def _set_target(self, T: np.ndarray, move_gizmo: bool) -> None:
+        from .ik import ik
+
+        with self._lock:
+            self._target = T
+            if move_gizmo:
+                self._place_gizmo()
+            if self._follow == "ik":
+                res = ik(self.robot, T, self._q, prefer_nearest=True)
+                self._q = res.q
+                self._refresh()
+
+    def _place_gizmo(self) -> None:
+        self._gizmo.wxyz = _wxyz(self._target[:3, :3])
+        self._gizmo.position = self._target[:3, 3]
+
+    def _loop(self) -> None:
+        """Steps the controller while one is chosen."""
+        from . import control
+
+        dt = 1.0 / self.rate
+        while not self._stop.wait(dt):
+            with self._lock:
+                if self._follow == "ik":
+                    continue
+                if self._controller is None:
+                    self._controller = control.QP(self.robot) if self._follow == "qp" else control.CLIK(self.robot)
+                q_dot = self._controller.step(self._q, self._target, dt=dt)
+                if np.abs(q_dot).max() < 1e-6:
+                    continue
+                self._q = np.clip(self._q + dt * q_dot, self.robot.lower, self.robot.upper)
+                self._refresh()
+
+    def _refresh(self, sliders: bool = True) -> None:
+        """Draws the robot at the current q, and updates the readouts, the ellipsoid and the sliders."""
+        from .analysis import analyze
+
+        q = self._q
+        poses = self.robot.fk_all(q)
+        with self.server.atomic():
+            for frame, handle in self._frames.items():
+                T = poses[frame]
+                handle.wxyz = _wxyz(T[:3, :3])
+                handle.position = T[:3, 3]
+        tip = poses[self.robot.tip]
+        rep = analyze(self.robot, q)
+        sv = rep.singular_values
+        pos = analyze(self.robot, q, task="position")
+        near = bool(rep.near_singular or pos.near_singular)
+        self._readings = {
+            "tip": tip,
+            "position_error": float(np.linalg.norm(tip[:3, 3] - self._target[:3, 3])),
+            "sigma_min": float(sv[-1]),
+            "manipulability": float(rep.manipulability),
+            "condition_number": float(rep.condition_number),
+            "near_singular": near,
+            "explain": rep.explain(),
+        }
+        self._readout.content = _readout_html(self._readings)
+        axes, lengths = pos.velocity_ellipsoid
+        self._draw_ellipsoid(tip[:3, 3], axes, lengths, near)
+        if sliders:
+            self._quiet = True
+            try:
+                for s, v in zip(self._sliders, q, strict=True):
+                    s.value = float(v)
+            finally:
+                self._quiet = False
+
+    def _draw_ellipsoid(self, centre: np.ndarray, axes: np.ndarray, lengths: np.ndarray, near: bool) -> None:
+        import trimesh
+
+        sphere = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+        full = np.zeros(3)
+        full[: len(lengths)] = lengths
+        basis = np.zeros((3, 3))
+        basis[:, : axes.shape[1]] = axes
+        A = basis * np.maximum(ELLIPSOID_SCALE * full, 2e-3)
+        v = np.asarray(sphere.vertices) @ A.T
+        self.server.scene.add_mesh_simple(
+            "/velocity_ellipsoid",
+            v.astype(np.float32),
+            np.asarray(sphere.faces, dtype=np.uint32),
+            color=NEAR_RGB if near else ELLIPSOID_RGB,
+            opacity=0.35,
+            position=centre,
+            cast_shadow=False,
+        )
+
+
+def _rotation(wxyz: np.ndarray) -> np.ndarray:
+    w, x, y, z = wxyz / np.linalg.norm(wxyz)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _readout_html(r: dict[str, Any]) -> str:
+    colour = "#d21e1e" if r["near_singular"] else "#1a7f37"
+    word = "near a singularity" if r["near_singular"] else "regular"
+    explain = html.escape(r["explain"]).replace("\n", "<br>")
+    return (
+        f'<div style="font-family: monospace; font-size: 0.8em; padding: 0 0.5em">'
+        f'<b style="color: {colour}">{word}</b><br>'
+        f'sigma_min: <span style="color: {colour}">{r["sigma_min"]:.4f}</span><br>'
+        f"manipulability: {r['manipulability']:.4g}<br>"
+        f"condition number: {r['condition_number']:.4g}<br>"
+        f"tip to target: {1e3 * r['position_error']:.1f} mm<br>"
+        f'<div style="font-family: sans-serif; margin-top: 0.4em">{explain}</div></div>'
+    )
+
+
+def show(
+    robot: Model, collision: Any = "builtin", *, host: str = "127.0.0.1", port: int = 8080, follow: str = "ik"
+) -> Viewer:
+    """Serves the viewer of ``robot`` on http://HOST:PORT and returns it (the server runs in the background
+    until ``close()`` or the end of the program)."""
+    return Viewer(robot, collision, host=host, port=port, follow=follow)
+
+
+def _load(source: str, base: str | None, tip: str | None, package_dirs: list[str] | None) -> tuple[Model, Any, str]:
+    """A built-in robot by name, or a URDF file with its collision meshes when they are found."""
+    from . import robots
+    from .collision import CollisionModel
+
+    path = pathlib.Path(source)
+    if not path.suffix.lower() == ".urdf" and source in robots.names():
+        return robots.load(source), "builtin", f"the built-in {source}"
+    if not path.is_file():
+        raise InvalidParameterError(
+            f"'{source}' is neither a built-in robot ({', '.join(robots.names())}) nor a URDF file"
+        )
+    robot = Model.from_urdf(str(path), base=base, tip=tip)
+    dirs = package_dirs or [str(p) for p in list(path.resolve().parents)[:6]]
+    try:
+        collision = CollisionModel(robot, urdf=path, package_dirs=dirs)
+        if not collision.geometry_names:
+            return robot, None, f"{path.name} (no collision elements: drawn as sticks)"
+        return robot, collision, f"{path.name} with its collision geometry"
+    except DiffikError as e:
+        return robot, None, f"{path.name} (collision geometry not loaded: {e}; drawn as sticks)"
+
+
+def command(
+    source: str,
+    port: int = 8080,
+    host: str = "127.0.0.1",
+    controller: str = "ik",
+    base: str | None = None,
+    tip: str | None = None,
+    package_dirs: list[str] | None = None,
+) -> int:
+    """``diffik view``: serves until Ctrl-C."""
+    robot, collision, what = _load(source, base, tip, package_dirs)
+    viewer = Viewer(robot, collision, host=host, port=port, follow=controller)
+    print(f"diffik view: {what}, following the target by {controller}")
+    print(f"open {viewer.url} in a browser (Ctrl-C stops)", flush=True)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        print("diffik view: stopped")
+    finally:
+        viewer.close()
+    return 0

@@ -1,0 +1,189 @@
+"""dk.viewer in a real browser: the viser server on 127.0.0.1, Debian's chromium headless rendering the page
+(WebGL through SwiftShader), screenshots checked for the robot's colours, and the robot following a target
+moved through the server's API."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+
+import diffik as dk
+
+pytest.importorskip("viser", reason='viser is not installed (pip install "diffik[viewer]")')
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+needs_chromium = pytest.mark.skipif(
+    CHROMIUM is None, reason="Debian's chromium is not installed (apt-get install chromium; .ci/run does)"
+)
+
+Q_READY = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8])
+# An internal singularity of the Panda: q6 minimising sigma_min at this pose (sigma_min 3e-12; joints 5 and 7
+# then turn the tip the same way).
+Q_SINGULAR = np.array([0.0, 0.0, 0.0, -np.pi / 2, 0.0, 3.3313685296548834, 0.0])
+WINDOW = (1000, 700)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def robot_pixels(png: str) -> np.ndarray:
+    """(H, W) bool: the robot's orange (ROBOT_RGB under the page's lights) in the 3D view, left of the panel and
+    right of the software-WebGL notice."""
+    from PIL import Image
+
+    a = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    R, G, B = a[..., 0], a[..., 1], a[..., 2]
+    mask = (R > 150) & (R - B > 90) & (G > 70) & (G < R - 30)
+    mask[:, : WINDOW[0] * 32 // 100] = False  # the notice
+    mask[:, WINDOW[0] * 66 // 100 :] = False  # the control panel
+    return mask
+
+
+def screenshot(url: str, png: str, viewer: dk.viewer.Viewer) -> np.ndarray:
+    """Opens ``url`` in headless chromium and saves a screenshot once the robot is drawn: the page runs for a
+    virtual-time budget, doubled (up to 3 tries) until the robot's colour shows. Returns the robot's pixels."""
+    connections = viewer.state()["connections"]
+    budget = 6000
+    for _ in range(3):
+        cmd = [
+            CHROMIUM,
+            "--headless",
+            "--no-sandbox",
+            "--use-gl=angle",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            f"--window-size={WINDOW[0]},{WINDOW[1]}",
+            f"--virtual-time-budget={budget}",
+            f"--screenshot={png}",
+            url,
+        ]
+        subprocess.run(cmd, capture_output=True, timeout=180, check=True)
+        mask = robot_pixels(png)
+        if mask.sum() > 2000:
+            break
+        budget *= 2
+    assert viewer.state()["connections"] > connections, "the page never opened the websocket"
+    return mask
+
+
+@pytest.fixture
+def viewer():
+    v = dk.viewer.Viewer(dk.robots.panda(), port=free_port(), q0=Q_READY)
+    yield v
+    v.close()
+
+
+def test_importing_diffik_does_not_import_viser():
+    code = "import sys, diffik; assert 'viser' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_the_target_moves_and_the_robot_follows_by_ik(viewer):
+    target = viewer.target
+    target[:3, 3] += [0.0, 0.1, -0.05]
+    viewer.set_target(target)
+    s = viewer.state()
+    assert not np.allclose(s["q"], Q_READY, atol=1e-2)
+    np.testing.assert_allclose(viewer.robot.fk(s["q"]), target, atol=1e-6)
+    assert s["position_error"] < 1e-6 and s["tip"].shape == (4, 4)
+    assert viewer.robot.within_limits(s["q"])
+
+
+def test_the_robot_follows_by_a_controller(viewer):
+    """With the QP chosen the joints move at the viewer's rate until the tip is at the target."""
+    viewer.set_follow("qp")
+    target = viewer.target
+    target[:3, 3] += [0.05, -0.05, 0.05]
+    viewer.set_target(target)
+    deadline = time.monotonic() + 20.0
+    while viewer.state()["position_error"] > 1e-3 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    s = viewer.state()
+    assert s["position_error"] < 1e-3 and s["follow"] == "qp"
+    assert viewer.robot.within_limits(s["q"])
+
+
+def test_readouts_turn_red_near_a_singularity(viewer):
+    viewer.set_q(Q_READY)
+    ok = viewer.state()
+    assert not ok["near_singular"] and "#d21e1e" not in ok["readout"] and "Regular" in ok["explain"]
+    viewer.set_q(Q_SINGULAR)
+    near = viewer.state()
+    assert near["near_singular"] and near["sigma_min"] < 1e-6
+    assert "#d21e1e" in near["readout"] and "At a singularity" in near["explain"]
+    assert near["condition_number"] > 1e6 and near["manipulability"] < 1e-6
+
+
+@needs_chromium
+def test_the_page_renders_the_robot_in_a_browser_and_it_follows(viewer, tmp_path):
+    """The page as a user sees it: headless chromium draws the robot (its orange in the screenshot, a page that is
+    not blank); after the target moves through the server's API the robot is drawn elsewhere."""
+    from PIL import Image
+
+    before = screenshot(viewer.url, str(tmp_path / "before.png"), viewer)
+    image = np.asarray(Image.open(tmp_path / "before.png").convert("RGB")).astype(float)
+    assert image.std() > 20  # not blank
+    assert before.sum() > 2000, f"only {before.sum()} robot pixels"
+    target = viewer.target
+    target[:3, 3] += [0.0, 0.25, 0.0]
+    viewer.set_target(target)
+    np.testing.assert_allclose(viewer.robot.fk(viewer.q)[:3, 3], target[:3, 3], atol=1e-6)
+    after = screenshot(viewer.url, str(tmp_path / "after.png"), viewer)
+    assert after.sum() > 2000
+    shift = np.argwhere(after).mean(axis=0) - np.argwhere(before).mean(axis=0)
+    assert np.abs(shift).max() > 5, f"the robot's pixels moved by {shift} px"
+
+
+def test_the_view_command_serves_the_page():
+    port = free_port()
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "diffik", "view", "panda", "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        line = ""
+        deadline = time.monotonic() + 60
+        while "open http" not in line and time.monotonic() < deadline:
+            line = proc.stdout.readline()
+        assert f"http://127.0.0.1:{port}" in line
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}", timeout=10) as page:
+            assert page.status == 200 and b"<html" in page.read().lower()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_bad_input_says_how_to_fix_it():
+    robot = dk.robots.panda()
+    with pytest.raises(dk.InvalidParameterError, match="ik, qp, clik"):
+        dk.viewer.Viewer(robot, port=free_port(), follow="teleport")
+    out = subprocess.run(
+        [sys.executable, "-m", "diffik", "view", "no_such_robot"], capture_output=True, text=True, timeout=60
+    )
+    assert out.returncode == 2 and "neither a built-in robot" in out.stderr
+
+
+def test_a_robot_without_geometry_is_drawn_as_sticks():
+    arm = dk.robots.puma560()
+    sticks = dk.viewer.stick_collision(arm)
+    joints_with_frames = {p for p in arm.frame_parents if p is not None}
+    assert len(sticks.geometry_names) == len(joints_with_frames)
+    with dk.viewer.Viewer(arm, port=free_port()) as v:
+        assert v.state()["q"].shape == (6,)
