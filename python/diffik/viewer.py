@@ -363,7 +363,7 @@ class Viewer:
             if move_gizmo:
                 self._place_gizmo()
             if self._follow == "ik":
-                res = ik(self.robot, T, self._q, prefer_nearest=True)
+                res = ik(self.robot, T, self._q)  # from where the arm is: it moves on continuously
                 self._q = res.q
                 self._refresh()
 
@@ -382,7 +382,12 @@ class Viewer:
                     continue
                 if self._controller is None:
                     self._controller = control.QP(self.robot) if self._follow == "qp" else control.CLIK(self.robot)
-                q_dot = self._controller.step(self._q, self._target, dt=dt)
+                try:
+                    q_dot = self._controller.step(self._q, self._target, dt=dt)
+                except DiffikError as e:  # the controller refused this state: back to IK, and say why
+                    self._follow = "ik"
+                    self._readings["explain"] = f"{self._follow_gui.value} stopped: {e}"
+                    continue
                 if np.abs(q_dot).max() < 1e-6:
                     continue
                 self._q = np.clip(self._q + dt * q_dot, self.robot.lower, self.robot.upper)

@@ -7,6 +7,8 @@ and a controller run against its physics.
 - :func:`run` steps MuJoCo's physics at its time step and calls the controller at ``rate`` with the
   measured joint values; it returns a :class:`SimResult` (the arrays of ``dk.control.track`` plus
   contact and constraint forces from MuJoCo).
+- :func:`plot` draws a result (tip path, position error, joints within their limits); :func:`video`
+  renders it with MuJoCo's offscreen renderer into an animated GIF.
 
 Units are SI; poses are (4, 4) in the robot's base frame (MuJoCo's world frame). See docs/sim.md.
 Importing ``diffik`` does not import MuJoCo; ``diffik.sim`` imports it when first used.
@@ -22,6 +24,7 @@ from numpy.typing import ArrayLike
 
 from .._diffik import Controller, Model, Trajectory
 from .._errors import InvalidParameterError
+from ._media import plot, video
 from ._mjcf import (
     ACTUATORS,
     DEFAULT_LINK_INERTIA,
@@ -46,8 +49,10 @@ __all__ = [
     "SimResult",
     "default_collision",
     "mujoco_model",
+    "plot",
     "run",
     "urdf_inertials",
+    "video",
 ]
 
 
