@@ -207,11 +207,11 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 
 def _cmd_view(args: argparse.Namespace) -> int:
     try:
-        from . import viewer
+        from .viewer import _command
     except ImportError as e:
         print(f"diffik: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    return viewer.command(
+    return _command.command(
         args.robot,
         port=args.port,
         host=args.host,

@@ -187,3 +187,41 @@ def test_a_robot_without_geometry_is_drawn_as_sticks():
     assert len(sticks.geometry_names) == len(joints_with_frames)
     with dk.viewer.Viewer(arm, port=free_port()) as v:
         assert v.state()["q"].shape == (6,)
+
+
+def test_a_urdf_is_drawn_from_its_visual_meshes_else_its_collision_geometry(tmp_path):
+    """example-robot-data's Panda: its nine COLLADA visual meshes on the chain's links, placed so that they sit
+    where diffik's FK puts the links (the hand's mesh around the flange); a URDF whose visual mesh is missing
+    falls back to its collision boxes, one without either to sticks."""
+    from conftest import reference_urdf
+
+    from diffik.viewer._command import load
+
+    path, base, tip, _ = reference_urdf("panda")
+    robot, collision, visuals, what = load(str(path), base, tip)
+    assert "visual meshes" in what and len(visuals) == 9
+    q = Q_READY
+    poses = robot.fk_all(q)
+    frame, mesh, placement = next(v for v in visuals if v[0] == "panda_hand")
+    T = poses[frame] @ placement
+    centre = (T[:3, :3] @ np.asarray(mesh.vertices).mean(axis=0)) + T[:3, 3]
+    assert np.linalg.norm(centre - poses["panda_link8"][:3, 3]) < 0.05
+    with dk.viewer.Viewer(robot, collision, port=free_port(), visuals=visuals, q0=q) as v:
+        assert v.state()["position_error"] < 1e-12
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(
+        """<robot name="arm">
+  <link name="base"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
+  <link name="link1">
+    <visual><geometry><mesh filename="package://nowhere/link1.stl"/></geometry></visual>
+    <collision><origin xyz="0.25 0 0"/><geometry><box size="0.5 0.05 0.05"/></geometry></collision>
+  </link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="link1"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+</robot>"""
+    )
+    robot, collision, visuals, what = load(str(urdf))
+    assert visuals is None and "collision geometry" in what and len(collision.geometry_names) == 2
+    urdf.write_text(urdf.read_text().replace("<collision>", "<!--").replace("</collision>", "-->"))
+    robot, collision, visuals, what = load(str(urdf))
+    assert visuals is None and collision is None and "sticks" in what

@@ -22,6 +22,8 @@ import numpy as np
 
 from .._diffik import Model, Shape
 from .._errors import InvalidParameterError
+from .._rotations import quat_wxyz as _quat
+from ..ik import rpy_matrix
 
 #: The mass (kg) and rotational inertia (kg m^2, each principal axis) given to a joint none of whose
 #: frames has an inertia in the URDF or a geometry to compute one from (at its first frame's origin).
@@ -45,26 +47,6 @@ def _num(x: float) -> str:
 
 def _vec(v: Any) -> str:
     return " ".join(_num(x) for x in np.asarray(v, dtype=float).ravel())
-
-
-def _quat(R: np.ndarray) -> np.ndarray:
-    """(w, x, y, z) of a rotation matrix (Shepperd's method: the largest diagonal term first)."""
-    R = np.asarray(R, dtype=float)
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    if tr > 0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        v = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        v = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
-    elif R[1, 1] > R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        v = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        v = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
-    q = np.array(v)
-    return q / np.linalg.norm(q)
 
 
 def _place(el: ET.Element, T: np.ndarray) -> None:
@@ -151,18 +133,10 @@ def urdf_inertials(
         if o is not None:
             origin[:3, 3] = [float(v) for v in o.get("xyz", "0 0 0").split()]
             r, p, y = (float(v) for v in o.get("rpy", "0 0 0").split())
-            origin[:3, :3] = _rpy(r, p, y)
+            origin[:3, :3] = rpy_matrix(r, p, y)
         if mass > 0 and np.all(np.isfinite(inertia)) and np.all(np.linalg.eigvalsh(inertia) > 0):
             out[link.get("name", "")] = (mass, origin, inertia)
     return out
-
-
-def _rpy(r: float, p: float, y: float) -> np.ndarray:
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    return Rz @ Ry @ Rx
 
 
 def _geom(parent: ET.Element, name: str, shape: Any, placement: np.ndarray, assets: ET.Element, robot: bool) -> None:

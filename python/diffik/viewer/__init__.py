@@ -16,18 +16,20 @@ page's world), metres. Importing ``diffik`` does not import viser.
 from __future__ import annotations
 
 import html
-import pathlib
 import threading
-import time
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._diffik import Model
-from ._errors import DiffikError, InvalidParameterError
+from .._diffik import Model
+from .._errors import DiffikError, InvalidParameterError
+from .._rotations import quat_wxyz as _wxyz
+from ._meshes import rotation_from_wxyz as _rotation
+from ._meshes import shape_mesh as _mesh
+from ._meshes import stick_collision, urdf_visuals
 
-__all__ = ["FOLLOW", "Viewer", "show", "stick_collision"]
+__all__ = ["FOLLOW", "Viewer", "show", "stick_collision", "urdf_visuals"]
 
 #: How the robot follows the target: IK to the target's pose from the current joint values, or a
 #: controller stepped at the viewer's rate (its rates integrated), as on a robot.
@@ -46,91 +48,14 @@ def _viser() -> Any:
     return viser
 
 
-def _wxyz(R: np.ndarray) -> np.ndarray:
-    from .sim._mjcf import _quat
-
-    return _quat(R)
-
-
-def _joint_poses(robot: Model, q: np.ndarray) -> list[np.ndarray]:
-    """Base-frame poses of the joints' internal frames (z along each axis) at ``q``."""
-    out, T = [], np.eye(4)
-    for P, kind, qi in zip(robot.joint_placements, robot.joint_kinds, q, strict=True):
-        M = np.eye(4)
-        if kind == "prismatic":
-            M[2, 3] = qi
-        else:
-            c, s = np.cos(qi), np.sin(qi)
-            M[:2, :2] = [[c, -s], [s, c]]
-        T = T @ P @ M
-        out.append(T)
-    return out
-
-
-def stick_collision(robot: Model, radius: float | None = None) -> Any:
-    """A collision model of sticks: a capsule on each joint's first frame from the joint's origin to the
-    next joint's (or the tip's), of ``radius`` (m; default 4 % of the reach, at least 1 cm). For drawing a
-    robot that has no collision geometry."""
-    from .collision import Capsule, CollisionModel
-
-    q = robot.neutral()
-    poses = robot.fk_all(q)
-    joints = _joint_poses(robot, q)
-    if radius is None:
-        try:
-            radius = max(0.01, 0.04 * robot.reach()[1])
-        except DiffikError:
-            radius = 0.03
-    ends = [J[:3, 3] for J in joints[1:]] + [poses[robot.tip][:3, 3]]
-    geometries = []
-    for i, (J, end) in enumerate(zip(joints, ends, strict=True)):
-        frames = [f for f, p in zip(robot.frame_names, robot.frame_parents, strict=True) if p == i]
-        if not frames:
-            continue
-        X = np.linalg.inv(poses[frames[0]])
-        a, b = (X @ np.append(J[:3, 3], 1.0))[:3], (X @ np.append(end, 1.0))[:3]
-        geometries.append((frames[0], Capsule(radius, a=a, b=b)))
-    return CollisionModel(robot, geometries=geometries, pairs=[])
-
-
-def _mesh(shape: Any) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (V, 3), faces (F, 3)) of a collision shape in its own frame."""
-    import trimesh  # a dependency of viser
-
-    kind = shape.kind
-    if kind == "sphere":
-        m = trimesh.creation.icosphere(subdivisions=2, radius=shape.radius)
-    elif kind == "capsule":
-        a, b = np.asarray(shape.a), np.asarray(shape.b)
-        length = float(np.linalg.norm(b - a))
-        m = trimesh.creation.capsule(height=length, radius=shape.radius, count=[16, 16])
-        if length > 0:
-            z = (b - a) / length
-            helper = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
-            x = np.cross(helper, z)
-            x /= np.linalg.norm(x)
-            T = np.eye(4)
-            T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-            T[:3, 3] = 0.5 * (a + b)
-            m.apply_transform(T)
-        else:
-            m.apply_translation(a)
-    elif kind == "box":
-        m = trimesh.creation.box(extents=2 * np.asarray(shape.half_extents))
-    elif kind == "convex hull":
-        m = trimesh.convex.convex_hull(np.asarray(shape.vertices))
-    else:
-        raise InvalidParameterError(f"a {kind} cannot be drawn; give obstacles a bounded shape")
-    return np.asarray(m.vertices, dtype=np.float32), np.asarray(m.faces, dtype=np.uint32)
-
-
 class Viewer:
     """The viewer's server: a viser server on ``host:port`` showing ``robot``.
 
     ``collision``: a ``dk.collision.CollisionModel`` to draw (its obstacles too), ``"builtin"`` (default:
     the built-in capsules where the robot has them, else :func:`stick_collision`), or None for sticks.
     ``follow``: one of ``FOLLOW``; ``rate`` (Hz) steps a controller. ``q0`` (n,) the first configuration
-    (default: the neutral pose).
+    (default: the neutral pose). ``visuals``: meshes to draw instead of the collision shapes, as
+    :func:`urdf_visuals` returns them.
     """
 
     def __init__(
@@ -143,6 +68,7 @@ class Viewer:
         follow: str = "ik",
         q0: ArrayLike | None = None,
         rate: float = 50.0,
+        visuals: list[tuple[str, Any, np.ndarray]] | None = None,
     ) -> None:
         if not isinstance(robot, Model):
             raise InvalidParameterError(f"robot must be a dk.Model, got {type(robot).__name__}")
@@ -164,10 +90,11 @@ class Viewer:
         if isinstance(collision, str):
             if collision != "builtin":
                 raise InvalidParameterError(f"collision = {collision!r}; give a CollisionModel, 'builtin' or None")
-            from .sim import default_collision
+            from ..sim import default_collision
 
             collision = default_collision(robot)
         self.collision = collision if collision is not None else stick_collision(robot)
+        self.visuals = visuals
         self._target = robot.fk(self._q)
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._connections = 0
@@ -187,20 +114,29 @@ class Viewer:
         scene.set_up_direction("+z")
         scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1)
         self._frames = {}
-        frames_used = {frame for _, frame, _, _ in self.collision.geometries}
+        if self.visuals:
+            frames_used = {frame for frame, _, _ in self.visuals}
+        else:
+            frames_used = {frame for _, frame, _, _ in self.collision.geometries}
         for frame in self.robot.frame_names:
             if frame in frames_used:
                 self._frames[frame] = scene.add_frame(f"/robot/{frame}", show_axes=False)
-        for name, frame, shape, placement in self.collision.geometries:
-            v, f = _mesh(shape)
-            scene.add_mesh_simple(
-                f"/robot/{frame}/{name}",
-                v,
-                f,
-                color=ROBOT_RGB,
-                wxyz=_wxyz(placement[:3, :3]),
-                position=placement[:3, 3],
-            )
+        if self.visuals:
+            for k, (frame, mesh, placement) in enumerate(self.visuals):
+                scene.add_mesh_trimesh(
+                    f"/robot/{frame}/visual_{k}", mesh, wxyz=_wxyz(placement[:3, :3]), position=placement[:3, 3]
+                )
+        else:
+            for name, frame, shape, placement in self.collision.geometries:
+                v, f = _mesh(shape)
+                scene.add_mesh_simple(
+                    f"/robot/{frame}/{name}",
+                    v,
+                    f,
+                    color=ROBOT_RGB,
+                    wxyz=_wxyz(placement[:3, :3]),
+                    position=placement[:3, 3],
+                )
         for name, shape, pose in self.collision.obstacles:
             if shape.kind == "half-space":
                 continue
@@ -356,7 +292,7 @@ class Viewer:
     # -- internals --------------------------------------------------------------------------------
 
     def _set_target(self, T: np.ndarray, move_gizmo: bool) -> None:
-        from .ik import ik
+        from ..ik import ik
 
         with self._lock:
             self._target = T
@@ -373,7 +309,7 @@ class Viewer:
 
     def _loop(self) -> None:
         """Steps the controller while one is chosen."""
-        from . import control
+        from .. import control
 
         dt = 1.0 / self.rate
         while not self._stop.wait(dt):
@@ -395,7 +331,7 @@ class Viewer:
 
     def _refresh(self, sliders: bool = True) -> None:
         """Draws the robot at the current q, and updates the readouts, the ellipsoid and the sliders."""
-        from .analysis import analyze
+        from ..analysis import analyze
 
         q = self._q
         poses = self.robot.fk_all(q)
@@ -450,17 +386,6 @@ class Viewer:
         )
 
 
-def _rotation(wxyz: np.ndarray) -> np.ndarray:
-    w, x, y, z = wxyz / np.linalg.norm(wxyz)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 def _readout_html(r: dict[str, Any]) -> str:
     colour = "#d21e1e" if r["near_singular"] else "#1a7f37"
     word = "near a singularity" if r["near_singular"] else "regular"
@@ -477,55 +402,14 @@ def _readout_html(r: dict[str, Any]) -> str:
 
 
 def show(
-    robot: Model, collision: Any = "builtin", *, host: str = "127.0.0.1", port: int = 8080, follow: str = "ik"
+    robot: Model | str, collision: Any = "builtin", *, host: str = "127.0.0.1", port: int = 8080, follow: str = "ik"
 ) -> Viewer:
     """Serves the viewer of ``robot`` on http://HOST:PORT and returns it (the server runs in the background
-    until ``close()`` or the end of the program)."""
+    until ``close()`` or the end of the program). ``robot`` may be a built-in's name or a URDF file's path,
+    drawn as ``diffik view`` draws it."""
+    if isinstance(robot, str):
+        from ._command import load
+
+        robot, collision, visuals, _ = load(robot)
+        return Viewer(robot, collision, host=host, port=port, follow=follow, visuals=visuals)
     return Viewer(robot, collision, host=host, port=port, follow=follow)
-
-
-def _load(source: str, base: str | None, tip: str | None, package_dirs: list[str] | None) -> tuple[Model, Any, str]:
-    """A built-in robot by name, or a URDF file with its collision meshes when they are found."""
-    from . import robots
-    from .collision import CollisionModel
-
-    path = pathlib.Path(source)
-    if not path.suffix.lower() == ".urdf" and source in robots.names():
-        return robots.load(source), "builtin", f"the built-in {source}"
-    if not path.is_file():
-        raise InvalidParameterError(
-            f"'{source}' is neither a built-in robot ({', '.join(robots.names())}) nor a URDF file"
-        )
-    robot = Model.from_urdf(str(path), base=base, tip=tip)
-    dirs = package_dirs or [str(p) for p in list(path.resolve().parents)[:6]]
-    try:
-        collision = CollisionModel(robot, urdf=path, package_dirs=dirs)
-        if not collision.geometry_names:
-            return robot, None, f"{path.name} (no collision elements: drawn as sticks)"
-        return robot, collision, f"{path.name} with its collision geometry"
-    except DiffikError as e:
-        return robot, None, f"{path.name} (collision geometry not loaded: {e}; drawn as sticks)"
-
-
-def command(
-    source: str,
-    port: int = 8080,
-    host: str = "127.0.0.1",
-    controller: str = "ik",
-    base: str | None = None,
-    tip: str | None = None,
-    package_dirs: list[str] | None = None,
-) -> int:
-    """``diffik view``: serves until Ctrl-C."""
-    robot, collision, what = _load(source, base, tip, package_dirs)
-    viewer = Viewer(robot, collision, host=host, port=port, follow=controller)
-    print(f"diffik view: {what}, following the target by {controller}")
-    print(f"open {viewer.url} in a browser (Ctrl-C stops)", flush=True)
-    try:
-        while True:
-            time.sleep(0.5)
-    except KeyboardInterrupt:
-        print("diffik view: stopped")
-    finally:
-        viewer.close()
-    return 0

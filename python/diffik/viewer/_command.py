@@ -1,0 +1,69 @@
+"""``diffik view``: the viewer of a built-in robot or a URDF file, served until Ctrl-C."""
+
+from __future__ import annotations
+
+import pathlib
+import time
+from typing import Any
+
+from .._diffik import Model
+from .._errors import DiffikError, InvalidParameterError
+from . import Viewer
+
+
+def load(
+    source: str, base: str | None = None, tip: str | None = None, package_dirs: list[str] | None = None
+) -> tuple[Model, Any, Any, str]:
+    """A built-in robot by name, or a URDF file: ``(robot, collision, visuals, description)``. For a URDF, its
+    visual meshes when every one of the chain's is found and readable, else its collision geometry, else
+    sticks; ``description`` says which."""
+    from .. import robots
+    from ..collision import CollisionModel
+    from ._meshes import urdf_visuals
+
+    path = pathlib.Path(source)
+    if not path.suffix.lower() == ".urdf" and source in robots.names():
+        return robots.load(source), "builtin", None, f"the built-in {source}"
+    if not path.is_file():
+        raise InvalidParameterError(
+            f"'{source}' is neither a built-in robot ({', '.join(robots.names())}) nor a URDF file"
+        )
+    robot = Model.from_urdf(str(path), base=base, tip=tip)
+    dirs = package_dirs or [str(p) for p in list(path.resolve().parents)[:6]]
+    collision, note = None, "no collision elements"
+    try:
+        collision = CollisionModel(robot, urdf=path, package_dirs=dirs)
+        if not collision.geometry_names:
+            collision = None
+    except DiffikError as e:
+        note = f"collision geometry not loaded: {e}"
+    visuals = urdf_visuals(robot, path, dirs)
+    if visuals:
+        return robot, collision, visuals, f"{path.name} with its visual meshes"
+    if collision is not None:
+        return robot, collision, None, f"{path.name} with its collision geometry"
+    return robot, None, None, f"{path.name} ({note}; drawn as sticks)"
+
+
+def command(
+    source: str,
+    port: int = 8080,
+    host: str = "127.0.0.1",
+    controller: str = "ik",
+    base: str | None = None,
+    tip: str | None = None,
+    package_dirs: list[str] | None = None,
+) -> int:
+    """``diffik view``: serves until Ctrl-C."""
+    robot, collision, visuals, what = load(source, base, tip, package_dirs)
+    viewer = Viewer(robot, collision, host=host, port=port, follow=controller, visuals=visuals)
+    print(f"diffik view: {what}, following the target by {controller}")
+    print(f"open {viewer.url} in a browser (Ctrl-C stops)", flush=True)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        print("diffik view: stopped")
+    finally:
+        viewer.close()
+    return 0

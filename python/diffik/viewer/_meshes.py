@@ -1,0 +1,164 @@
+"""The viewer's meshes: collision shapes as triangle meshes, sticks for a robot without geometry, and a
+URDF's visual meshes."""
+
+from __future__ import annotations
+
+import pathlib
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .._diffik import Model
+from .._errors import DiffikError, InvalidParameterError
+from ..ik import rpy_matrix
+
+
+def joint_poses(robot: Model, q: np.ndarray) -> list[np.ndarray]:
+    """Base-frame poses of the joints' internal frames (z along each axis) at ``q``."""
+    out, T = [], np.eye(4)
+    for P, kind, qi in zip(robot.joint_placements, robot.joint_kinds, q, strict=True):
+        M = np.eye(4)
+        if kind == "prismatic":
+            M[2, 3] = qi
+        else:
+            c, s = np.cos(qi), np.sin(qi)
+            M[:2, :2] = [[c, -s], [s, c]]
+        T = T @ P @ M
+        out.append(T)
+    return out
+
+
+def stick_collision(robot: Model, radius: float | None = None) -> Any:
+    """A collision model of sticks: a capsule on each joint's first frame from the joint's origin to the
+    next joint's (or the tip's), of ``radius`` (m; default 4 % of the reach, at least 1 cm). For drawing a
+    robot that has no collision geometry."""
+    from ..collision import Capsule, CollisionModel
+
+    q = robot.neutral()
+    poses = robot.fk_all(q)
+    joints = joint_poses(robot, q)
+    if radius is None:
+        try:
+            radius = max(0.01, 0.04 * robot.reach()[1])
+        except DiffikError:
+            radius = 0.03
+    ends = [J[:3, 3] for J in joints[1:]] + [poses[robot.tip][:3, 3]]
+    geometries = []
+    for i, (J, end) in enumerate(zip(joints, ends, strict=True)):
+        frames = [f for f, p in zip(robot.frame_names, robot.frame_parents, strict=True) if p == i]
+        if not frames:
+            continue
+        X = np.linalg.inv(poses[frames[0]])
+        a, b = (X @ np.append(J[:3, 3], 1.0))[:3], (X @ np.append(end, 1.0))[:3]
+        geometries.append((frames[0], Capsule(radius, a=a, b=b)))
+    return CollisionModel(robot, geometries=geometries, pairs=[])
+
+
+def shape_mesh(shape: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices (V, 3), faces (F, 3)) of a collision shape in its own frame."""
+    import trimesh  # a dependency of viser
+
+    kind = shape.kind
+    if kind == "sphere":
+        m = trimesh.creation.icosphere(subdivisions=2, radius=shape.radius)
+    elif kind == "capsule":
+        a, b = np.asarray(shape.a), np.asarray(shape.b)
+        length = float(np.linalg.norm(b - a))
+        m = trimesh.creation.capsule(height=length, radius=shape.radius, count=[16, 16])
+        if length > 0:
+            z = (b - a) / length
+            helper = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
+            x = np.cross(helper, z)
+            x /= np.linalg.norm(x)
+            T = np.eye(4)
+            T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+            T[:3, 3] = 0.5 * (a + b)
+            m.apply_transform(T)
+        else:
+            m.apply_translation(a)
+    elif kind == "box":
+        m = trimesh.creation.box(extents=2 * np.asarray(shape.half_extents))
+    elif kind == "convex hull":
+        m = trimesh.convex.convex_hull(np.asarray(shape.vertices))
+    else:
+        raise InvalidParameterError(f"a {kind} cannot be drawn; give obstacles a bounded shape")
+    return np.asarray(m.vertices, dtype=np.float32), np.asarray(m.faces, dtype=np.uint32)
+
+
+def rotation_from_wxyz(wxyz: np.ndarray) -> np.ndarray:
+    w, x, y, z = wxyz / np.linalg.norm(wxyz)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _resolve(filename: str, urdf_dir: pathlib.Path, package_dirs: list[pathlib.Path]) -> pathlib.Path | None:
+    """The file a URDF mesh name points at: ``package://NAME/rest`` in ``DIR/NAME/rest`` (or ``DIR/rest``
+    when DIR is named NAME) for each of ``package_dirs``, ``file://`` paths, or paths relative to the URDF."""
+    if filename.startswith("package://"):
+        name, _, rest = filename[len("package://") :].partition("/")
+        for d in package_dirs:
+            for candidate in (d / name / rest, d / rest if d.name == name else None):
+                if candidate is not None and candidate.is_file():
+                    return candidate
+        return None
+    path = pathlib.Path(filename[len("file://") :] if filename.startswith("file://") else filename)
+    path = path if path.is_absolute() else urdf_dir / path
+    return path if path.is_file() else None
+
+
+def urdf_visuals(
+    robot: Model, urdf: str | pathlib.Path, package_dirs: Sequence[str | pathlib.Path] | None = None
+) -> list[tuple[str, Any, np.ndarray]] | None:
+    """The ``<visual>`` elements of ``robot``'s links in ``urdf``: ``[(frame, trimesh.Trimesh, placement (4, 4)
+    in the frame)]``, meshes loaded by trimesh (STL, OBJ, PLY; COLLADA with pycollada) and scaled, boxes,
+    cylinders and spheres made. None when a link of the chain has a visual that cannot be loaded (a missing
+    file, an unreadable format), so the caller draws the collision model instead. The text is loaded as
+    diffik loads URDFs first (the XML guard)."""
+    import trimesh  # a dependency of viser
+
+    path = pathlib.Path(urdf)
+    text = path.read_text(encoding="utf-8")
+    Model.from_urdf_string(text, base=robot.base, tip=robot.tip)
+    frames = set(robot.frame_names)
+    dirs = [pathlib.Path(d) for d in (package_dirs or [])] + list(path.resolve().parents)[:6]
+    out = []
+    for link in ET.fromstring(text).iter("link"):
+        name = link.get("name", "")
+        if name not in frames:
+            continue
+        for visual in link.findall("visual"):
+            placement = np.eye(4)
+            origin = visual.find("origin")
+            if origin is not None:
+                placement[:3, 3] = [float(v) for v in origin.get("xyz", "0 0 0").split()]
+                placement[:3, :3] = rpy_matrix(*(float(v) for v in origin.get("rpy", "0 0 0").split()))
+            geometry = visual.find("geometry")
+            shape = None if geometry is None else next(iter(geometry), None)
+            if shape is None:
+                continue
+            try:
+                if shape.tag == "mesh":
+                    file = _resolve(shape.get("filename", ""), path.parent, dirs)
+                    if file is None:
+                        return None
+                    mesh = trimesh.load(str(file), force="mesh")
+                    mesh.apply_scale([float(v) for v in shape.get("scale", "1 1 1").split()])
+                elif shape.tag == "box":
+                    mesh = trimesh.creation.box(extents=[float(v) for v in shape.get("size", "0 0 0").split()])
+                elif shape.tag == "cylinder":
+                    mesh = trimesh.creation.cylinder(float(shape.get("radius", 0)), float(shape.get("length", 0)))
+                elif shape.tag == "sphere":
+                    mesh = trimesh.creation.icosphere(subdivisions=2, radius=float(shape.get("radius", 0)))
+                else:
+                    return None
+            except (ValueError, OSError, ImportError, KeyError, IndexError):
+                return None
+            out.append((name, mesh, placement))
+    return out or None
