@@ -85,6 +85,16 @@ def test_position_actuators_track_too(panda):
     assert res.sim is not None and res.sim.model.nu == 14
 
 
+def test_mpc_at_its_horizon_step_previews_the_circle(panda):
+    """The MPC stepped at its horizon's dt (100 Hz, ten MuJoCo steps per call) with the circle as its reference:
+    measured 0.20 mm RMS, below the 1 kHz QP's, since it sees the path coming."""
+    mpc = dk.control.MPC(panda, horizon=20, dt=0.01)
+    mpc.set_reference(circle(panda))
+    res = dk.sim.run(panda, mpc, circle(panda), rate=100, q0=Q_READY)
+    assert len(res) == 401 and res.summary()["failed_steps"] == 0
+    assert res.summary()["rms_position_error"] < 0.5e-3
+
+
 def twist_to_the_limit(robot):
     """A 2 s line that turns the tool 2.5 rad about its axis: joint 7 (at 0.8 rad) must pass its 2.90 rad limit."""
     start = robot.fk(Q_READY)
@@ -140,6 +150,8 @@ def test_bad_input_says_how_to_fix_it(panda):
     ctl = dk.control.QP(panda)
     with pytest.raises(dk.InvalidParameterError, match="velocity, position"):
         dk.sim.mujoco_model(panda, actuator="torque")
+    with pytest.raises(dk.InvalidParameterError, match="at most"):
+        dk.sim.run(panda, ctl, circle(panda), duration=1e9, q0=Q_READY)
     with pytest.raises(dk.InvalidParameterError, match="whole number"):
         dk.sim.run(panda, ctl, circle(panda), rate=300, q0=Q_READY)
     with pytest.raises(dk.InvalidParameterError, match="another robot"):

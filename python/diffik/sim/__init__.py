@@ -36,13 +36,14 @@ from ._mjcf import (
     compile_model,
     urdf_inertials,
 )
-from ._run import SimResult, check_controller, simulate
+from ._run import MAX_STEPS, SimResult, check_controller, simulate
 
 __all__ = [
     "ACTUATORS",
     "DEFAULT_LINK_INERTIA",
     "DEFAULT_LINK_MASS",
     "GEOM_DENSITY",
+    "MAX_STEPS",
     "POSITION_FREQUENCY",
     "VELOCITY_TIME_CONSTANT",
     "MujocoModel",

@@ -13,6 +13,9 @@ from .._diffik import Controller, Model, Trajectory
 from .._errors import InvalidParameterError
 from ._mjcf import MujocoModel, _mujoco
 
+#: The most control steps one run logs (each keeps a few hundred bytes of arrays).
+MAX_STEPS = 1e7
+
 
 @dataclass
 class SimResult:
@@ -107,6 +110,11 @@ def simulate(
     if not (math.isfinite(duration) and duration > 0):
         raise InvalidParameterError(f"duration = {duration} s; give a positive duration")
     dt = 1.0 / rate
+    if duration * rate > MAX_STEPS:
+        raise InvalidParameterError(
+            f"duration = {duration} s at {rate:g} Hz is {duration * rate:.3g} control steps; at most {MAX_STEPS:g} "
+            "are logged: shorten the run or lower the rate"
+        )
     steps = int(math.floor(duration * rate + 1e-9)) + 1
     data = mujoco.MjData(model)
     data.qpos[:] = q0
