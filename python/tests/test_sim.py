@@ -162,6 +162,10 @@ def test_bad_input_says_how_to_fix_it(panda):
         dk.sim.run(panda, ctl, circle(panda), q0=Q_READY, obstacles=["ball"])
     with pytest.raises(dk.InvalidParameterError, match="shape must be"):
         dk.sim.run(panda, ctl, circle(panda), q0=Q_READY, obstacles=[("ball", 0.1, np.eye(4))])
+    with pytest.raises(dk.InvalidParameterError, match="another robot"):
+        dk.sim.mujoco_model(panda, dk.collision.CollisionModel.builtin(dk.robots.ur5()))
+    with pytest.raises(dk.InvalidParameterError, match="CollisionModel"):
+        dk.sim.mujoco_model(panda, collision=42)
     screw = dk.from_screws(np.eye(4), [[0, 0, 1, 0, 0, 0.1]])
     assert screw.joint_kinds == ["helical"]
     with pytest.raises(dk.InvalidParameterError, match="helical"):

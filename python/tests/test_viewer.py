@@ -174,6 +174,8 @@ def test_bad_input_says_how_to_fix_it():
     robot = dk.robots.panda()
     with pytest.raises(dk.InvalidParameterError, match="ik, qp, clik"):
         dk.viewer.Viewer(robot, port=free_port(), follow="teleport")
+    with pytest.raises(dk.InvalidParameterError, match="another robot"):
+        dk.viewer.Viewer(robot, dk.collision.CollisionModel.builtin(dk.robots.ur5()), port=free_port())
     out = subprocess.run(
         [sys.executable, "-m", "diffik", "view", "no_such_robot"], capture_output=True, text=True, timeout=60
     )

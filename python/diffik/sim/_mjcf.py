@@ -280,6 +280,7 @@ def build_xml(
     # Frame bodies with their geoms and inertias.
     geoms: dict[str, list[tuple[str, Any, np.ndarray]]] = {}
     if collision is not None:
+        check_collision(robot, collision)
         for gname, frame, shape, placement in collision.geometries:
             geoms.setdefault(frame, []).append((gname, shape, placement))
     frame_parents = robot.frame_parents
@@ -339,6 +340,23 @@ def build_xml(
             ET.SubElement(acts, "velocity", name=f"{name}.velocity", joint=name, kv=_num(2.0 * m * w))
     ET.indent(root)
     return ET.tostring(root, encoding="unicode")
+
+
+def check_collision(robot: Model, collision: Any) -> None:
+    """Refuses a collision model that is not one, or whose geometries sit on frames ``robot`` does not have."""
+    from ..collision import CollisionModel
+
+    if not isinstance(collision, CollisionModel):
+        raise InvalidParameterError(
+            f"collision must be a dk.collision.CollisionModel, 'builtin' or None, got {type(collision).__name__}"
+        )
+    frames = set(robot.frame_names)
+    for name, frame, _, _ in collision.geometries:
+        if frame not in frames:
+            raise InvalidParameterError(
+                f"geometry '{name}' is on frame '{frame}', which '{robot.name}' does not have: the collision model "
+                "was built for another robot; build it with this one"
+            )
 
 
 def obstacle_list(collision: Any, extra: list[tuple[str, Any, Any]] | None) -> list[tuple[str, Any, Any]]:

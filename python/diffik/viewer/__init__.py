@@ -93,6 +93,10 @@ class Viewer:
             from ..sim import default_collision
 
             collision = default_collision(robot)
+        if collision is not None:
+            from ..sim._mjcf import check_collision
+
+            check_collision(robot, collision)
         self.collision = collision if collision is not None else stick_collision(robot)
         self.visuals = visuals
         self._target = robot.fk(self._q)
