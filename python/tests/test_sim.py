@@ -158,6 +158,8 @@ def test_bad_input_says_how_to_fix_it(panda):
         dk.sim.run(dk.robots.ur5(), ctl, circle(panda), q0=np.zeros(6))
     with pytest.raises(dk.InvalidParameterError, match="7 finite joint values"):
         dk.sim.run(panda, ctl, circle(panda), q0=[0.0, np.nan])
+    with pytest.raises(dk.InvalidParameterError, match="outside the joint limits at panda_joint4"):
+        dk.sim.run(panda, ctl, circle(panda), q0=np.zeros(7))
     with pytest.raises(dk.InvalidParameterError, match="tuple"):
         dk.sim.run(panda, ctl, circle(panda), q0=Q_READY, obstacles=["ball"])
     with pytest.raises(dk.InvalidParameterError, match="shape must be"):
@@ -197,3 +199,15 @@ def test_the_sim_command_reports_and_writes_a_plot_and_a_video(tmp_path):
     )
     assert 0.01 < orange.mean() < 0.5  # the arm fills part of the picture
     assert frame.std() > 20  # not blank
+
+
+@pytest.mark.parametrize("name", [n for n in dk.robots.names() if n != "spherical_wrist"])
+def test_every_arm_tracks_the_command_circle(name, tmp_path, capsys):
+    """``diffik sim`` on every built-in arm (the wrist alone has no position to move): its ready pose, its circle,
+    the QP (position only for arms of fewer than six joints) in physics within 2 mm RMS and the joint limits
+    (measured: 0.22 to 1.3 mm, the UR5 and the PUMA largest)."""
+    from diffik.sim import _command
+
+    assert _command.command(name, duration=5.0, out=tmp_path, video=False) == 0
+    text = capsys.readouterr().out
+    assert float(text.split("RMS")[1].split()[0]) < 2e-3 and "joint limits held" in text

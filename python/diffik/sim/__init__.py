@@ -165,6 +165,13 @@ def run(
             )
         q0 = found.q
     q0 = _configuration(robot, q0, "q0")
+    if not robot.within_limits(q0):
+        outside = [
+            n for n, v, lo, hi in zip(robot.joint_names, q0, robot.lower, robot.upper, strict=True) if not lo <= v <= hi
+        ]
+        raise InvalidParameterError(
+            f"q0 is outside the joint limits at {', '.join(outside)}; the simulation starts within them"
+        )
     if sim is None:
         sim = mujoco_model(
             robot, collision, obstacles=obstacles, actuator=actuator, timestep=timestep, urdf=urdf, q0=q0

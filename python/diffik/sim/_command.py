@@ -17,13 +17,27 @@ READY = {
     "panda": [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8],
     "ur5": [0.0, -1.9, 1.9, -1.57, -1.57, 0.0],
     "iiwa14": [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0],
+    "puma560": [0.0, 0.785, -3.14, 0.0, 0.785, 0.0],
+    "planar2": [0.3, 1.2],
+    "planar3": [0.3, 0.8, 0.8],
+    "three_link": [0.0, 0.5, 1.0],
 }
 
+
+def _qp(robot, position_only: bool):
+    if not position_only:
+        return control.QP(robot)
+    tasks = [control.FrameTask(position_cost=1.0, orientation_cost=0.0), control.PostureTask()]
+    return control.QP(robot, tasks=tasks)
+
+
+#: The controllers of ``--controller``, each given the robot and whether to control the tip's position only
+#: (arms with fewer than six joints cannot hold the orientation too).
 CONTROLLERS = {
-    "qp": lambda robot: control.QP(robot),
-    "clik": lambda robot: control.CLIK(robot),
-    "transpose": lambda robot: control.JacobianTranspose(robot),
-    "rmrc": lambda robot: control.ResolvedRate(robot, inverse="dls"),
+    "qp": _qp,
+    "clik": lambda robot, p: control.CLIK(robot, task="position" if p else "pose"),
+    "transpose": lambda robot, p: control.JacobianTranspose(robot, task="position" if p else "pose"),
+    "rmrc": lambda robot, p: control.ResolvedRate(robot, inverse="dls", task="position" if p else "pose"),
 }
 
 
@@ -56,17 +70,27 @@ def command(
         raise InvalidParameterError(f"radius = {radius} m; give a positive radius, e.g. 0.1")
     robot = robots.load(robot_name)
     q0 = np.array(READY.get(robot_name, robot.neutral()), dtype=float)
-    if analyze(robot, q0, task="position").near_singular:
-        raise InvalidParameterError(f"the start pose of '{robot_name}' is near a singularity; choose another robot")
+    report = analyze(robot, q0, task="position")
+    if report.near_singular or report.rank < 2:
+        raise InvalidParameterError(
+            f"'{robot_name}' cannot move its tip round a circle from {np.round(q0, 3).tolist()}: its position Jacobian "
+            f"there has rank {report.rank}; choose another robot"
+        )
     path = circle_of(robot, q0, radius, duration)
     started = time.perf_counter()
-    res = run(robot, CONTROLLERS[controller](robot), path, rate=rate, q0=q0, actuator=actuator, progress=True)
+    position_only = robot.nq < 6
+    res = run(
+        robot, CONTROLLERS[controller](robot, position_only), path, rate=rate, q0=q0, actuator=actuator, progress=True
+    )
     seconds = time.perf_counter() - started
     s = res.summary()
     print(f"diffik sim: {robot_name}, {controller} at {rate:g} Hz, {actuator} actuators, MuJoCo step {res.timestep} s")
     print(f"circle of radius {radius} m in {duration} s: {s['steps']} control steps, {seconds:.2f} s of wall time")
     print(f"position error (m):  RMS {s['rms_position_error']:.3e}   max {s['max_position_error']:.3e}")
-    print(f"orientation error (rad):  max {s['max_orientation_error']:.3e}")
+    if position_only:
+        print(f"orientation: not controlled ({robot.nq} joints: the tip's position only)")
+    else:
+        print(f"orientation error (rad):  max {s['max_orientation_error']:.3e}")
     print(f"largest joint rate: {s['max_joint_rate']:.3f} rad/s   smallest sigma: {s['min_sigma']:.4f}")
     print(f"joint-limit force: max {s['max_limit_force']:.3g}   contact steps: {s['contact_steps']}")
     within = bool(np.all(res.q >= robot.lower) and np.all(res.q <= robot.upper))

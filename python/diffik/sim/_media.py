@@ -48,12 +48,19 @@ def plot(res: SimResult, path: str | pathlib.Path | None = None, title: str | No
         finite = np.isfinite(lo) & np.isfinite(hi)
         for i in np.flatnonzero(finite):
             ax.plot(res.t, (res.q[:, i] - lo[i]) / (hi[i] - lo[i]), lw=1.2, label=robot.joint_names[i])
-        ax.axhline(0.0, color="k", lw=0.8)
-        ax.axhline(1.0, color="k", lw=0.8)
-        ax.legend(fontsize=6, ncol=2)
-    ax.set_title("joints within their limits")
+        if finite.any():
+            ax.axhline(0.0, color="k", lw=0.8)
+            ax.axhline(1.0, color="k", lw=0.8)
+            ax.legend(fontsize=6, ncol=2)
+            ax.set_title("joints within their limits")
+            ax.set_ylabel("(q - lower) / (upper - lower)")
+        else:  # continuous joints: their values
+            for i in range(robot.nq):
+                ax.plot(res.t, res.q[:, i], lw=1.2, label=robot.joint_names[i])
+            ax.legend(fontsize=6, ncol=2)
+            ax.set_title("joint values (no limits)")
+            ax.set_ylabel("rad or m")
     ax.set_xlabel("t (s)")
-    ax.set_ylabel("(q - lower) / (upper - lower)")
     fig.suptitle(title or "closed loop in MuJoCo")
     fig.tight_layout()
     if path is not None:
