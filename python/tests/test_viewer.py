@@ -114,6 +114,22 @@ def test_the_robot_follows_by_a_controller(viewer):
     assert viewer.robot.within_limits(s["q"])
 
 
+def test_a_joint_slider_moves_the_joint_and_the_target_follows_the_tip(viewer):
+    before = viewer.state()
+    slider = viewer.sliders[3]
+    assert (slider.min, slider.max) == (viewer.robot.lower[3], viewer.robot.upper[3])
+    slider.value = -1.2  # as a user's drag does: the GUI handle's value, its update callback
+    deadline = time.monotonic() + 5.0
+    while viewer.q[3] != -1.2 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    s = viewer.state()
+    q = Q_READY.copy()
+    q[3] = -1.2
+    np.testing.assert_array_equal(s["q"], q)
+    np.testing.assert_allclose(s["target"], viewer.robot.fk(q), atol=1e-12)
+    assert s["manipulability"] != before["manipulability"]
+
+
 def test_readouts_turn_red_near_a_singularity(viewer):
     viewer.set_q(Q_READY)
     ok = viewer.state()

@@ -227,6 +227,11 @@ class Viewer:
         return f"http://{self.server.get_host()}:{self.server.get_port()}"
 
     @property
+    def sliders(self) -> list[Any]:
+        """The joint sliders' GUI handles (viser), base to tip; setting one's ``value`` moves that joint."""
+        return list(self._sliders)
+
+    @property
     def q(self) -> np.ndarray:
         """The joint values shown (n,)."""
         with self._lock:
