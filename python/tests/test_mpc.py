@@ -73,22 +73,22 @@ def test_the_horizon_qp_matches_clarabel(panda: dk.Model) -> None:
         r = mpc.solve(q, target, dt=DT)
         qp = mpc.last_qp()
         assert qp is not None and qp["P"].shape == (84, 84) and qp["A"].shape[1] == 84
-        A, l, u = qp["A"], qp["l"], qp["u"]
-        up, lo = np.isfinite(u), np.isfinite(l)
+        A, lower, upper = qp["A"], qp["l"], qp["u"]
+        up, lo = np.isfinite(upper), np.isfinite(lower)
         G = sparse.csc_matrix(np.vstack([A[up], -A[lo]]))
         settings = clarabel.DefaultSettings()
         settings.verbose = False
         settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-12
         P = sparse.triu(sparse.csc_matrix(qp["P"])).tocsc()
         cones = [clarabel.NonnegativeConeT(G.shape[0])]
-        solution = clarabel.DefaultSolver(P, qp["q"], G, np.r_[u[up], -l[lo]], cones, settings).solve()
+        solution = clarabel.DefaultSolver(P, qp["q"], G, np.r_[upper[up], -lower[lo]], cones, settings).solve()
         assert str(solution.status) == "Solved"
         z = np.array(solution.x)
         # the plan's configurations are the QP's variables
         np.testing.assert_allclose(qp["z"], mpc.plan.q[1:].ravel(), atol=1e-12)
-        assert np.all(A @ qp["z"] <= u + 1e-12) and np.all(A @ qp["z"] >= l - 1e-12)
+        assert np.all(A @ qp["z"] <= upper + 1e-12) and np.all(A @ qp["z"] >= lower - 1e-12)
 
-        def f(x: np.ndarray) -> float:
+        def f(x: np.ndarray, qp: dict = qp) -> float:
             return 0.5 * x @ qp["P"] @ x + qp["q"] @ x
 
         # no worse than clarabel's objective, and as close to its point as strong convexity
@@ -96,7 +96,7 @@ def test_the_horizon_qp_matches_clarabel(panda: dk.Model) -> None:
         gap = f(z) - f(qp["z"])
         assert gap >= -1e-10 * (1 + abs(f(z))), f"step {step}: objective above clarabel's by {-gap}"
         allowed = np.sqrt(2 * max(gap, 1e-12 * abs(f(z))) / np.linalg.eigvalsh(qp["P"])[0])
-        assert np.abs(z - qp["z"]).max() <= 1.5 * allowed, f"step {step}" 
+        assert np.abs(z - qp["z"]).max() <= 1.5 * allowed, f"step {step}"
         q = q + DT * r.q_dot
 
 

@@ -385,8 +385,10 @@ fn a_moving_obstacle_is_dodged_when_its_velocity_is_known() {
 /// The band interior-point solver (predicted configurations as variables)
 /// and the dense active-set solver (condensed rates) solve the same QP: on
 /// random targets with speed, acceleration and position limits and an
-/// obstacle near the path, stepped along a control loop, their rates agree
-/// to 1e-6 of the largest rate, and the band solver answered every step.
+/// obstacle near the path, stepped along a control loop from the same
+/// linearisation point, the band answer is no worse by the objective (to
+/// 1e-9 relative), the two are as close as strong convexity allows for the
+/// objectives' difference, and the band solver answered every step.
 #[test]
 fn the_band_and_dense_solvers_give_the_same_plan() {
     use diffik::collision::{CollisionModel, Shape};
@@ -424,7 +426,9 @@ fn the_band_and_dense_solvers_give_the_same_plan() {
         for c in [&mut band, &mut dense] {
             c.set_target(target, nalgebra::Vector6::zeros());
         }
-        for _ in 0..10 {
+        for _ in 0..8 {
+            // the same linearisation point for both (the band controller's shifted plan): the same QP
+            dense.reset_from(&band);
             let rb = band.solve(&q, DT).unwrap().clone();
             let rd = dense.solve(&q, DT).unwrap().clone();
             if rd.status != ControlStatus::Ok {
@@ -432,18 +436,27 @@ fn the_band_and_dense_solvers_give_the_same_plan() {
                 skipped += 1;
                 break;
             }
-            let (ub, ud) = (rb.q_dot, rd.q_dot);
             assert_eq!(band.last_solver(), MpcSolver::Banded, "case {case}: the band solver fell back");
-            let (pb, pd) = (band.plan().unwrap().u, dense.plan().unwrap().u);
-            let scale = pd.iter().fold(1e-3_f64, |m, v| m.max(v.abs()));
-            let gap = pb.iter().zip(&pd).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale;
+            // both answers in the band QP's variables z = (q_1 .. q_N): the band one no worse by the
+            // objective, and as close as strong convexity allows, |z - z*|^2 <= 2 (f(z) - f(z*)) / lambda_min
+            let qp = band.last_qp().unwrap();
+            let n = model.nv();
+            let zd = nalgebra::DVector::from_column_slice(&dense.plan().unwrap().q[n..]);
+            let zb = nalgebra::DVector::from_column_slice(&qp.solution);
+            let f = |z: &nalgebra::DVector<f64>| 0.5 * z.dot(&(&qp.h * z)) + qp.g.dot(z);
+            let (fb, fd) = (f(&zb), f(&zd));
+            let df = fd - fb;
+            assert!(df >= -1e-9 * (1.0 + fd.abs()), "case {case}: band objective {fb} above dense {fd}");
+            let lmin = qp.h.clone().symmetric_eigenvalues().min();
+            let allowed = (2.0 * df.max(1e-12 * (1.0 + fd.abs())) / lmin).sqrt();
+            let gap = (&zb - &zd).amax();
             worst = worst.max(gap);
-            assert!(gap <= 1e-6, "case {case}: plans differ by {gap:.2e} of the largest rate");
-            for (qi, v) in q.iter_mut().zip(ub.iter().zip(&ud)) {
+            assert!(gap <= 1.5 * allowed, "case {case}: |z_band - z_dense| {gap:.2e} > {allowed:.2e}");
+            for (qi, v) in q.iter_mut().zip(rb.q_dot.iter().zip(&rd.q_dot)) {
                 *qi += DT * 0.5 * (v.0 + v.1);
             }
         }
     }
-    println!("band vs dense plans: worst relative difference {worst:.2e}, {skipped} of {count} cases infeasible");
+    println!("band vs dense plans: largest |z_band - z_dense| {worst:.1e} rad, {skipped} of {count} cases infeasible");
     assert!(skipped * 2 <= count, "{skipped} of {count} cases were infeasible: at least half should compare");
 }

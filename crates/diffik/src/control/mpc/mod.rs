@@ -570,6 +570,8 @@ impl MpcController {
         let (mut solves, mut its) = (0, 0);
         let mut solved = false;
         self.banded = false;
+        // the first QP starts from the shifted plan (warm) when there is one; later ones from a solution
+        let mut warm = self.have_plan;
         for _ in 0..iterations {
             let mut min_d = f64::INFINITY;
             if let Some(st) = self.stages.as_mut() {
@@ -593,13 +595,14 @@ impl MpcController {
                 );
                 filled?;
                 self.min_distance = min_d;
-                let ipm = st.solve(q0, &mut self.x);
+                let ipm = st.solve(q0, &mut self.x, warm);
                 solves += 1;
                 its += st.iterations();
                 if ipm == IpmStatus::Solved && self.x.iter().all(|v| v.is_finite()) {
                     self.ubar.copy_from(&self.x);
                     solved = true;
                     self.banded = true;
+                    warm = true;
                     continue;
                 }
                 // not solved (conflicting rows, most often): the dense solver and its elastic mode

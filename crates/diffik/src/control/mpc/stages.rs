@@ -27,7 +27,7 @@ use super::super::limits::Bounds;
 use super::super::qp_tasks::{fill, QpTask};
 use super::super::result::{ActiveConstraint, ConstraintKind};
 use super::condense::{Costs, Inputs};
-use crate::dense::ipm::{BandedQp, IpmStatus, IpmWorkspace};
+use crate::dense::ipm::{BandedQp, IpmStatus, IpmWorkspace, COLD_START, WARM_START};
 use crate::error::Result;
 use crate::Model;
 
@@ -55,6 +55,7 @@ pub(super) struct Stages {
     ipm: IpmWorkspace,
     z: Vec<f64>,
     tags: Vec<Tag>,
+    spent: usize,
     a: DMatrix<f64>,
     b: DVector<f64>,
     lin: DVector<f64>,
@@ -82,6 +83,7 @@ impl Stages {
             ipm: IpmWorkspace::new(nn, 2 * n, rows),
             z: vec![0.0; nn],
             tags: Vec::with_capacity(rows),
+            spent: 0,
             a: DMatrix::zeros(task_rows, n),
             b: DVector::zeros(task_rows),
             lin: DVector::zeros(n),
@@ -91,9 +93,9 @@ impl Stages {
         }
     }
 
-    /// Interior-point iterations of the last solve.
+    /// Interior-point iterations of the last solve (both starts).
     pub fn iterations(&self) -> usize {
-        self.ipm.iterations()
+        self.spent
     }
 
     /// Adds `weight/2 (sum_j c_j q_{k_j} + constant)^2` for one joint: the
@@ -260,9 +262,18 @@ impl Stages {
         }
     }
 
-    /// Solves the filled problem; on success the rates `u_0 .. u_{N-1}` are in `x`.
-    pub fn solve(&mut self, q0: &[f64], x: &mut DVector<f64>) -> IpmStatus {
-        let status = self.ipm.solve(&self.qp, &mut self.z);
+    /// Solves the filled problem from the linearisation point; on success
+    /// the rates `u_0 .. u_{N-1}` are in `x`. With `warm` (the point is the
+    /// previous plan shifted) the interior point starts close to the
+    /// boundary, and from well inside when that fails.
+    pub fn solve(&mut self, q0: &[f64], x: &mut DVector<f64>, warm: bool) -> IpmStatus {
+        let mut status = self.ipm.solve(&self.qp, &mut self.z, if warm { WARM_START } else { COLD_START });
+        self.spent = self.ipm.iterations();
+        if warm && status != IpmStatus::Solved {
+            self.z.copy_from_slice(&self.qbar[self.n..]);
+            status = self.ipm.solve(&self.qp, &mut self.z, COLD_START);
+            self.spent += self.ipm.iterations();
+        }
         if status == IpmStatus::Solved {
             let (n, dt) = (self.n, self.dt);
             for k in 0..self.steps {

@@ -51,8 +51,11 @@ const POLISH_PENALTY: f64 = 1e6;
 const POLISH_ROUNDS: usize = 6;
 /// Row violation a polished point may have, relative to `1 + |a_r^T z|` in row scale.
 const POLISH_FEASIBILITY: f64 = 1e-10;
-/// Smallest starting slack (in row scale).
-const MIN_SLACK: f64 = 1.0;
+/// Smallest starting slack (in row scale) from an arbitrary point: well inside.
+pub(crate) const COLD_START: f64 = 1.0;
+/// Smallest starting slack from a point near the solution (the previous
+/// step's plan, shifted): close to the boundary, about half the iterations.
+pub(crate) const WARM_START: f64 = 1e-3;
 
 /// The problem: `H`'s band, `g` and the rows, filled by the caller.
 #[derive(Debug, Clone)]
@@ -228,9 +231,11 @@ impl IpmWorkspace {
         })
     }
 
-    /// Solves `qp` from the starting point `z` (any; a good guess saves
-    /// iterations), leaving the solution (or the last iterate) in `z`.
-    pub(crate) fn solve(&mut self, qp: &BandedQp, z: &mut [f64]) -> IpmStatus {
+    /// Solves `qp` from the starting point `z`, leaving the solution (or the
+    /// last iterate) in `z`; slacks start at least `start` (in row scale):
+    /// [`COLD_START`] from any point, [`WARM_START`] from one near the
+    /// solution (fewer iterations there, more or a failure elsewhere).
+    pub(crate) fn solve(&mut self, qp: &BandedQp, z: &mut [f64], start: f64) -> IpmStatus {
         let rows = qp.rows();
         let n = qp.g.len();
         self.iterations = 0;
@@ -265,11 +270,11 @@ impl IpmWorkspace {
             let (l, u) = qp.bounds(r);
             let tau = self.scale[r];
             if self.lo.on[r] {
-                self.lo.s[r] = (self.v[r] - l / tau).max(MIN_SLACK);
+                self.lo.s[r] = (self.v[r] - l / tau).max(start);
                 self.lo.lam[r] = 1.0;
             }
             if self.up.on[r] {
-                self.up.s[r] = (u / tau - self.v[r]).max(MIN_SLACK);
+                self.up.s[r] = (u / tau - self.v[r]).max(start);
                 self.up.lam[r] = 1.0;
             }
         }

@@ -127,7 +127,7 @@ fn random_horizon_problems_match_the_active_set_solver() {
         let n = blocks * k;
         let mut ws = IpmWorkspace::new(n, 2 * k, case.qp.rows());
         let mut z = vec![0.0; n];
-        assert_eq!(ws.solve(&case.qp, &mut z), IpmStatus::Solved, "case {case_no}");
+        assert_eq!(ws.solve(&case.qp, &mut z, COLD_START), IpmStatus::Solved, "case {case_no}");
         worst_iterations = worst_iterations.max(ws.iterations());
         // the dense solver on the same problem
         let g = DVector::from_column_slice(&case.qp.g);
@@ -158,7 +158,7 @@ fn a_sample_matches_clarabel() {
         let n = case.h.nrows();
         let mut ws = IpmWorkspace::new(n, 14, case.qp.rows());
         let mut z = vec![0.0; n];
-        assert_eq!(ws.solve(&case.qp, &mut z), IpmStatus::Solved);
+        assert_eq!(ws.solve(&case.qp, &mut z, COLD_START), IpmStatus::Solved);
         let triu: Vec<Vec<f64>> =
             (0..n).map(|r| (0..n).map(|c| if c >= r { case.h[(r, c)] } else { 0.0 }).collect()).collect();
         let rows: Vec<Vec<f64>> = (0..case.c.nrows()).map(|r| case.c.row(r).iter().copied().collect()).collect();
@@ -199,13 +199,13 @@ fn conflicting_rows_end_infeasible_and_bad_bounds_at_once() {
     qp.push_row([(0, 1.0), (1, 1.0)], f64::NEG_INFINITY, -1.0);
     let mut ws = IpmWorkspace::new(2, 1, 4);
     let mut z = vec![0.0; 2];
-    assert_ne!(ws.solve(&qp, &mut z), IpmStatus::Solved);
+    assert_ne!(ws.solve(&qp, &mut z, COLD_START), IpmStatus::Solved);
     assert!(z.iter().all(|v| v.is_finite()));
     qp.clear_rows();
     qp.push_row([(0, 1.0)], 2.0, 1.0);
-    assert_eq!(ws.solve(&qp, &mut z), IpmStatus::Infeasible);
+    assert_eq!(ws.solve(&qp, &mut z, COLD_START), IpmStatus::Infeasible);
     qp.clear_rows();
     qp.g.copy_from_slice(&[-1.0, 2.0]);
-    assert_eq!(ws.solve(&qp, &mut z), IpmStatus::Solved);
+    assert_eq!(ws.solve(&qp, &mut z, COLD_START), IpmStatus::Solved);
     assert_eq!(z, vec![1.0, -2.0]);
 }
