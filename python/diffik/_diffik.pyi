@@ -140,6 +140,9 @@ class Model:
         `frame` (default: the tip); a target farther than the radius from the centre is out of reach.
         Links add their fixed lengths, prismatic joints their largest travel (InvalidParameterError
         when unlimited)."""
+    def wrist_reach(self, frame: str | None = None) -> tuple[_F64, _F64, float]:
+        """(offset (3,), centre (3,), radius), m: for a pose (R, p) of `frame`, the origin of the last joint
+        moving it is p + R @ offset, and stays within radius of centre; farther, the pose is out of reach."""
     def random_configurations(self, n: int, seed: int = ...) -> _F64:
         """(n, nq) uniform within the limits; unlimited angles in [-pi, pi], unlimited prismatic in [-1, 1] m."""
     def within_limits(self, q: ArrayLike) -> bool | NDArray[np.bool_]:
@@ -159,6 +162,12 @@ class Model:
     def with_tool(self, tool: ArrayLike, name: str = "tool") -> Model:
         """A copy whose tip is the current tip followed by the fixed (4, 4) transform `tool`."""
     def with_tip(self, frame: str) -> Model: ...
+    def to_bytes(self) -> bytes:
+        """The model as bytes (name, joints, placements, limits, frames, tip; every number exact)."""
+    @staticmethod
+    def from_bytes(data: bytes) -> Model:
+        """A model from ``to_bytes``; invalid bytes raise InvalidParameterError."""
+    def __reduce__(self) -> tuple[Any, tuple[bytes]]: ...
 
 @final
 class Trajectory:

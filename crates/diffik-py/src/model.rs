@@ -213,6 +213,19 @@ impl PyModel {
         Ok((to_numpy(py, &[3], centre.as_slice().to_vec())?, radius))
     }
 
+    /// (offset (3,), centre (3,), radius), m: the last joint moving `frame` has its origin at
+    /// `p + R @ offset` for a pose (R, p) of `frame`, and that origin stays within `radius` of `centre`.
+    #[pyo3(signature = (frame=None))]
+    fn wrist_reach<'py>(
+        &self,
+        py: Python<'py>,
+        frame: Option<&str>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, f64)> {
+        let id = self.frame(py, frame)?;
+        let (offset, centre, radius) = self.inner.wrist_reach(id).py(py)?;
+        Ok((to_numpy(py, &[3], offset.as_slice().to_vec())?, to_numpy(py, &[3], centre.as_slice().to_vec())?, radius))
+    }
+
     /// The neutral configuration, (nq,).
     fn neutral<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         to_numpy(py, &[self.inner.nq()], self.inner.neutral())
@@ -399,6 +412,25 @@ impl PyModel {
     /// A copy with another frame as its tip.
     fn with_tip(&self, py: Python<'_>, frame: &str) -> PyResult<Self> {
         self.inner.with_tip(frame).py(py).map(Self::new)
+    }
+
+    /// The model as bytes (name, joints, placements, limits, frames, tip; every number exact):
+    /// `Model.from_bytes` rebuilds it in any process.
+    fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
+        pyo3::types::PyBytes::new(py, &self.inner.to_bytes())
+    }
+
+    /// A model from `Model.to_bytes`; bytes that are cut short or invalid raise InvalidParameterError.
+    #[staticmethod]
+    fn from_bytes(py: Python<'_>, data: &[u8]) -> PyResult<Self> {
+        Model::from_bytes(data).py(py).map(Self::new)
+    }
+
+    /// Pickling (multiprocessing, Ray): the model travels as its bytes.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, pyo3::types::PyBytes>,))> {
+        let py = slf.py();
+        let rebuild = slf.get_type().getattr("from_bytes")?;
+        Ok((rebuild, (slf.get().to_bytes(py),)))
     }
 
     fn __repr__(&self) -> String {

@@ -182,6 +182,33 @@ fn built_in_robots_at_zero() {
 }
 
 #[test]
+fn wrist_point_is_the_last_joint_origin_and_stays_in_its_sphere() {
+    for model in
+        [robots::panda().unwrap(), robots::ur5().unwrap(), robots::puma560().unwrap(), robots::iiwa14().unwrap()]
+    {
+        let tip = model.tip();
+        let (offset, centre, radius) = model.wrist_reach(tip).unwrap();
+        let (_, tip_radius) = model.reach(tip).unwrap();
+        assert!(radius <= tip_radius && radius + offset.norm() <= tip_radius * (1.0 + 1e-12), "{}", model.name());
+        let last = model.tip_frame().parent_joint.unwrap();
+        let link = model.frame_id(&model.joints()[last].child_link).unwrap();
+        let mut data = model.data();
+        for q in model.random_configurations(2000, 5).unwrap().chunks(model.nq()) {
+            let t = model.fk(&mut data, q).unwrap();
+            let wrist = t.translation + t.rotation * offset;
+            // the child link's frame of the last joint has its origin on the joint
+            let joint_origin = model.fk_frame(&mut data, q, link).unwrap().translation;
+            assert_close(&wrist, &joint_origin, 1e-12, model.name());
+            assert!((wrist - centre).norm() <= radius * (1.0 + 1e-12), "{}", model.name());
+        }
+    }
+    // a frame on the base: no offset, radius 0 at its own position
+    let arm = robots::planar2(1.0, 0.5).unwrap();
+    let (offset, _, radius) = arm.wrist_reach(arm.base()).unwrap();
+    assert!(offset.norm() == 0.0 && radius == 0.0);
+}
+
+#[test]
 fn reach_sphere_holds_every_position_and_is_tight_for_a_planar_arm() {
     for model in [robots::panda().unwrap(), robots::ur5().unwrap(), robots::puma560().unwrap()] {
         let (centre, radius) = model.reach(model.tip()).unwrap();

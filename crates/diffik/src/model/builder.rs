@@ -186,7 +186,7 @@ fn unit_axis(name: &str, axis: [f64; 3]) -> Result<Vector3<f64>> {
 
 /// Limits a joint can have: ordered positions (strictly for joints that
 /// are not continuous), velocity and effort limits positive or `+inf`.
-fn check_limits(name: &str, kind: JointKind, limits: &Limits) -> Result<()> {
+pub(super) fn check_limits(name: &str, kind: JointKind, limits: &Limits) -> Result<()> {
     let ordered =
         if kind == JointKind::Continuous { limits.lower <= limits.upper } else { limits.lower < limits.upper };
     if limits.lower.is_nan() || limits.upper.is_nan() || !ordered {

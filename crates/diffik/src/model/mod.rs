@@ -8,6 +8,7 @@ mod joint;
 mod rng;
 pub mod robots;
 mod screws;
+mod serial;
 mod urdf;
 mod xml_guard;
 
@@ -129,6 +130,14 @@ impl Model {
         let Some(last) = f.parent_joint else {
             return Ok((f.offset.translation, 0.0));
         };
+        let radius = self.joint_reach(last)? + f.offset.translation.norm();
+        Ok((self.placements[0].translation, radius))
+    }
+
+    /// How far the origin of joint `last` can be from the first joint's:
+    /// the links between them plus the largest travels of the prismatic
+    /// and helical joints up to it.
+    fn joint_reach(&self, last: usize) -> Result<f64> {
         let travel = |j: &Joint| match j.kind {
             JointKind::Prismatic => j.lower.abs().max(j.upper.abs()),
             JointKind::Helical { pitch } => pitch.abs() * j.lower.abs().max(j.upper.abs()),
@@ -136,14 +145,31 @@ impl Model {
         };
         let links: f64 = self.placements[1..=last].iter().map(|p| p.translation.norm()).sum();
         let travels: f64 = self.joints[..=last].iter().map(travel).sum();
-        let radius = links + travels + f.offset.translation.norm();
+        let radius = links + travels;
         if !radius.is_finite() {
             return Err(Error::invalid(
                 "reach",
                 "a prismatic or helical joint before this frame has no limits, so its reach is unbounded",
             ));
         }
-        Ok((self.placements[0].translation, radius))
+        Ok(radius)
+    }
+
+    /// A sharper bound than [`Model::reach`] for full poses: the origin of
+    /// the last joint moving `frame` sits at a fixed point of `frame`
+    /// (`offset`, m, in `frame`'s axes), and that origin stays within
+    /// `radius` of `centre` (the first joint's origin, base frame), the
+    /// reach of the joints before it. So a pose `(R, p)` of `frame` with
+    /// `|p + R offset - centre| > radius` is out of reach whatever the
+    /// configuration. A frame that no joint moves gives a zero offset, its
+    /// own position as the centre and radius 0.
+    pub fn wrist_reach(&self, frame: FrameId) -> Result<(Vector3<f64>, Vector3<f64>, f64)> {
+        let f = self.frame(frame)?;
+        let Some(last) = f.parent_joint else {
+            return Ok((Vector3::zeros(), f.offset.translation, 0.0));
+        };
+        let offset = -(f.offset.rotation.transpose() * f.offset.translation);
+        Ok((offset, self.placements[0].translation, self.joint_reach(last)?))
     }
 
     /// The tip frame.
