@@ -10,6 +10,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from . import collision, control, linalg, robots, spatial, statics
 from ._diffik import Model, ModelBuilder, Trajectory, __version__, orientation_error
 from ._diffik import from_dh as _from_dh
@@ -44,6 +46,19 @@ def from_screws(home, screws, body=False, name="screws") -> Model:
     frame (or the tip frame with ``body=True``) at the home pose; ``home`` is the (4, 4) tip pose at q = 0.
     """
     return _from_screws(home, screws, body, name)
+
+
+if TYPE_CHECKING:  # at run time dk.reach is imported on first use (below)
+    from . import reach
+
+
+def __getattr__(name: str):
+    # dk.reach is imported on first use: it may bring Ray, which importing diffik must not.
+    if name == "reach":
+        import importlib
+
+        return importlib.import_module(".reach", __name__)
+    raise AttributeError(f"module 'diffik' has no attribute '{name}'")
 
 
 Model.from_dh = staticmethod(from_dh)
@@ -81,5 +96,6 @@ __all__ = [
     "orientation_error",
     "ik",
     "ik_all",
+    "reach",
     "robots",
 ]

@@ -1,0 +1,87 @@
+"""Where chunks run: ``"local"`` (in this process, each chunk's IK batch over all cores) or ``"ray"``
+(one Ray task per chunk; the model travels to the workers pickled as its bytes, ``Model.to_bytes``).
+
+Both call the same function on the same chunks, so they give the same results bit for bit. Results are
+handed to ``on_result(i, arrays)`` as chunks finish (any order for Ray), so nothing but one chunk per
+worker is held at once. Ray tasks that lose their worker are retried by Ray (``max_retries``); a run that
+stops anyway resumes from its checkpoint.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from .._errors import UnknownNameError
+
+#: The executor names.
+EXECUTORS = ("local", "ray")
+
+
+def run_chunk(spec, robot, first: int, stop: int) -> dict:
+    """One chunk of any job: ``spec.solve(robot, first, stop)`` (the function Ray ships to workers)."""
+    return spec.solve(robot, first, stop)
+
+
+def check_executor(executor: str) -> str:
+    if executor not in EXECUTORS:
+        raise UnknownNameError(f"unknown executor '{executor}'; valid names: {', '.join(EXECUTORS)}")
+    return executor
+
+
+def _ray():
+    try:
+        import ray
+    except ImportError as e:
+        raise ImportError('executor="ray" needs Ray: pip install "diffik[ray]"') from e
+    return ray
+
+
+def run(
+    robot,
+    spec,
+    chunks: list[tuple[int, int]],
+    todo: list[int],
+    on_result: Callable[[int, dict], None],
+    executor: str = "local",
+    address: str | None = None,
+    max_retries: int = 3,
+) -> None:
+    """Runs chunks ``todo`` (indices into ``chunks``) and passes each result to ``on_result``."""
+    check_executor(executor)
+    if executor == "local":
+        for i in todo:
+            first, stop = chunks[i]
+            on_result(i, run_chunk(spec, robot, first, stop))
+        return
+    ray = _ray()
+    started = False
+    if not ray.is_initialized():
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=max_retries)(run_chunk).options(
+            runtime_env={"env_vars": {"RAYON_NUM_THREADS": "1"}}
+        )
+        spec_ref, robot_ref = ray.put(spec), ray.put(robot)
+        window = max(2, 2 * int(ray.cluster_resources().get("CPU", 1)))
+        pending: dict = {}
+        queue = list(todo)
+        while queue or pending:
+            while queue and len(pending) < window:
+                i = queue.pop(0)
+                first, stop = chunks[i]
+                pending[remote.remote(spec_ref, robot_ref, first, stop)] = i
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                i = pending.pop(ref)
+                on_result(i, ray.get(ref))
+    except BaseException:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
+    finally:
+        if started:
+            ray.shutdown()
+
+
+__all__ = ["EXECUTORS", "check_executor", "run", "run_chunk"]
