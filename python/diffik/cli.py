@@ -15,7 +15,7 @@ import sys
 import numpy as np
 
 from . import __version__, robots
-from ._errors import DiffikError
+from ._errors import DiffikError, InvalidParameterError
 
 
 def _load(name: str):
@@ -179,6 +179,75 @@ def _miss_hint(robot, frame, target: np.ndarray, res) -> str:
     return f"{best} (the target is within the arm's reach sphere, {distance:.3f} of {radius:.3f} m)"
 
 
+def _cmd_reach(args: argparse.Namespace) -> int:
+    from . import reach
+
+    if args.plot:
+        return _reach_plot(args)
+    if not args.robot:
+        raise InvalidParameterError("give a ROBOT or --plot MAP (see 'diffik reach --help')")
+    robot = _load(args.robot)
+    region = None if args.region is None else (args.region[:3], args.region[3:])
+    options = {"task": "position"} if args.position else {}
+    if args.max_restarts is not None:
+        options["max_restarts"] = args.max_restarts
+    m = reach.map(
+        robot,
+        region=region,
+        resolution=args.resolution,
+        orientations=args.orientations,
+        frame=args.frame,
+        executor="ray" if args.ray else "local",
+        address=None if args.ray in (None, "local") else args.ray,
+        chunk_size=args.chunk_size,
+        checkpoint=args.checkpoint,
+        progress=not args.no_progress,
+        seed=args.seed,
+        approach=args.approach,
+        **options,
+    )
+    out = args.out or f"reach-{args.robot}.npz"
+    m.save(out)
+    meta = m.meta
+    nx, ny, nz = m.grid.shape
+    rate = meta["queries"] / meta["elapsed"] if meta["elapsed"] > 0 else float("inf")
+    print(
+        f"{args.robot}: {nx} x {ny} x {nz} voxels of {m.resolution:g} m, {len(m.rotations)} orientations ({meta['orientation_set']})"
+    )
+    print(
+        f"queries: {meta['queries']}  proved out of reach: {meta['filtered']}  solved: {meta['solved']}  "
+        f"voxels reached: {int((m.reachability > 0).sum())}"
+    )
+    print(f"time: {meta['elapsed']:.2f} s ({rate:,.0f} queries/s, {meta['chunks_resumed']} chunks resumed)")
+    print(f"map written to {out}")
+    return 0
+
+
+def _reach_plot(args: argparse.Namespace) -> int:
+    import pathlib
+
+    from . import plots, reach
+
+    m = reach.load(args.plot)
+    robot = None
+    name = m.meta.get("robot")
+    if name in robots.names():
+        candidate = _load(name)
+        frame = m.meta.get("frame")
+        if frame and frame != candidate.tip and frame in candidate.frame_names:
+            candidate = candidate.with_tip(frame)
+        if reach.model_hash(candidate) == m.meta.get("model_hash") or frame != candidate.tip:
+            robot = candidate
+    out = pathlib.Path(args.out or pathlib.Path(args.plot).with_suffix(""))
+    out.mkdir(parents=True, exist_ok=True)
+    centre = robot.reach()[0] if robot is not None else np.mean([m.grid.axis(i)[[0, -1]] for i in range(3)], axis=1)
+    for axis, value in (("z", centre[2]), ("y", centre[1]), ("x", centre[0])):
+        path = out / f"reach_{axis}.png"
+        plots.plot_reach_slice(m, axis, float(value), robot=robot, path=str(path))
+        print(path)
+    return 0
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from . import demo
 
@@ -232,6 +301,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--degrees", action="store_true", help="read --rpy and --q0 and print q in degrees")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(run=_cmd_ik)
+
+    p = sub.add_parser(
+        "reach",
+        help="reachability map of a robot's workspace (or --plot a saved map)",
+        description="Voxelises a box around the robot's reach, solves IK for a fixed set of tool orientations per "
+        "voxel and writes the map (reachability index, manipulability) to --out. --plot MAP writes PNG slices "
+        "of a saved map into the directory --out. See docs/reach.md.",
+    )
+    p.add_argument("robot", nargs="?", help="a built-in robot (see 'diffik robots')")
+    p.add_argument("--resolution", type=float, default=0.05, help="voxel side, m (default 0.05)")
+    p.add_argument("--orientations", type=int, default=32, help="tool orientations per voxel (default 32)")
+    p.add_argument("--approach", action="store_true", help="orientations fix the tool's z axis only (roll free)")
+    p.add_argument("--position", action="store_true", help="solve the position only (one orientation is enough)")
+    p.add_argument(
+        "--region",
+        nargs=6,
+        type=float,
+        metavar=("XMIN", "YMIN", "ZMIN", "XMAX", "YMAX", "ZMAX"),
+        help="the box to map, m, base frame (default: the cube around the reach sphere)",
+    )
+    p.add_argument("--frame", help="the tool frame (default: the tip)")
+    p.add_argument("--chunk-size", type=int, default=20_000, help="IK queries per chunk (default 20000)")
+    p.add_argument("--checkpoint", metavar="DIR", help="write finished chunks here; a rerun resumes from them")
+    p.add_argument("--ray", metavar="ADDRESS", help="run on Ray: 'local' starts one here, or a cluster address")
+    p.add_argument("--max-restarts", type=int, help="IK restarts per query (default 2)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the IK restarts (default 0)")
+    p.add_argument("--out", help="the map file (default reach-ROBOT.npz); with --plot, the PNG directory")
+    p.add_argument("--plot", metavar="MAP", help="write PNG slices of a saved map instead of computing one")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(run=_cmd_reach)
 
     p = sub.add_parser(
         "demo",

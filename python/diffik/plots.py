@@ -48,3 +48,59 @@ def plot_felt_singularity(curves: Mapping[str, object], path: str | None = None,
     if path is not None:
         fig.savefig(path)
     return fig
+
+
+def plot_reach_slice(reach_map, axis: str = "y", value: float = 0.0, robot=None, path: str | None = None, q=None):
+    """The reachability index of a :class:`diffik.reach.ReachMap` on one plane, as a colour map.
+
+    The plane is the voxel layer across ``axis`` nearest ``value`` (m, see :meth:`ReachMap.slice`); white
+    where no orientation is reached. With ``robot``, its outline at ``q`` (default: the neutral
+    configuration) is drawn over it: the frame origins joined base to tip, projected onto the plane, and
+    the circle where the plane cuts the reach sphere. Saves to ``path`` when given; returns the figure.
+    """
+    import numpy as np
+
+    plt = _pyplot()
+    s = reach_map.slice(axis, value)
+    h = reach_map.resolution
+    fig, ax = plt.subplots(figsize=(6.4, 5.4), dpi=110)
+    image = np.ma.masked_where(s.reachability <= 0, s.reachability)
+    extent = (s.u[0] - h / 2, s.u[-1] + h / 2, s.v[0] - h / 2, s.v[-1] + h / 2)
+    cmap = plt.get_cmap("viridis").copy()
+    cmap.set_bad("white")
+    im = ax.imshow(image, origin="lower", extent=extent, cmap=cmap, vmin=0.0, vmax=1.0, interpolation="nearest")
+    fig.colorbar(im, ax=ax, label="reachability index (fraction of orientations solved)")
+    a = "xyz".index(axis)
+    others = [i for i in range(3) if i != a]
+    if robot is not None:
+        poses = robot.fk_all(robot.neutral() if q is None else q)
+        points = np.array([poses[f][:3, 3] for f in robot.frame_names])
+        ax.plot(
+            points[:, others[0]], points[:, others[1]], "-o", color="crimson", lw=2.5, ms=4, label="robot (neutral)"
+        )
+        centre, radius = robot.reach()
+        d = s.value - centre[a]
+        if abs(d) < radius:
+            t = np.linspace(0, 2 * np.pi, 200)
+            rr = np.sqrt(radius**2 - d**2)
+            ax.plot(
+                centre[others[0]] + rr * np.cos(t),
+                centre[others[1]] + rr * np.sin(t),
+                ":",
+                color="0.3",
+                label="reach sphere",
+            )
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"{s.axes[0]} (m)")
+    ax.set_ylabel(f"{s.axes[1]} (m)")
+    meta = reach_map.meta
+    ax.set_title(
+        f"{meta.get('robot', '')}: {axis} = {s.value:.3f} m, {reach_map.resolution:g} m voxels, "
+        f"{len(reach_map.rotations)} {meta.get('orientation_set', '')} orientations",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path)
+    return fig

@@ -75,7 +75,10 @@ def make_grid(robot, region, resolution, frame=None, max_voxels: int = 50_000_00
         centre, radius = robot.reach(frame)
         lo, hi = centre - radius, centre + radius
     else:
-        box = np.asarray(region, dtype=float)
+        try:
+            box = np.asarray(region, dtype=float)
+        except (TypeError, ValueError):
+            raise ShapeError(f"expected region ((xmin, ymin, zmin), (xmax, ymax, zmax)), got {region!r}") from None
         if box.shape != (2, 3):
             raise ShapeError(f"expected region ((xmin, ymin, zmin), (xmax, ymax, zmax)), got shape {box.shape}")
         lo, hi = box

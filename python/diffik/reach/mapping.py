@@ -23,7 +23,7 @@ from .solve import MapSpec, ik_task
 from .store import Checkpoint
 
 #: The IK options a map uses unless told otherwise (see the module text).
-MAP_IK_OPTIONS = {"max_restarts": 1}
+MAP_IK_OPTIONS = {"max_restarts": 2, "max_iterations": 20}
 #: Queries per chunk by default (rounded to whole lines of voxels).
 DEFAULT_CHUNK_SIZE = 20_000
 
@@ -70,7 +70,7 @@ def map(  # the public name is dk.reach.map (shadows the builtin here only)
     options = {**MAP_IK_OPTIONS, **ik_options}
     from .. import IkOptions
 
-    IkOptions(**{**ik_task(kind), **options})  # checks every option here, once
+    IkOptions(**{**ik_task(kind), **options, "frame": frame})  # checks every option here, once
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise InvalidParameterError(f"invalid seed: got {seed!r}; must be >= 0")
     k = len(rotations)

@@ -23,7 +23,7 @@ from .reachmap import model_hash
 from .store import Checkpoint
 
 #: The IK options of base placement unless told otherwise.
-PLACEMENT_IK_OPTIONS = {"max_restarts": 3}
+PLACEMENT_IK_OPTIONS = {"max_restarts": 20, "max_iterations": 30}
 
 
 def base_pose(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
@@ -49,7 +49,7 @@ class PlacementSpec:
     def solve(self, robot, first: int, stop: int) -> dict:
         from .. import IkOptions, analyze, ik
 
-        options = IkOptions(**self.ik_options)
+        options = IkOptions(**{**self.ik_options, "frame": self.frame})
         bound = WristBound(robot, self.frame, options)
         m = len(self.task_poses)
         c = stop - first
@@ -94,7 +94,10 @@ class Placement:
 
 
 def _floor_grid(region, resolution, yaws) -> np.ndarray:
-    box = np.asarray(region, dtype=float)
+    try:
+        box = np.asarray(region, dtype=float)
+    except (TypeError, ValueError):
+        raise ShapeError(f"expected region ((xmin, ymin), (xmax, ymax)), got {region!r}") from None
     if box.shape != (2, 2):
         raise ShapeError(f"expected region ((xmin, ymin), (xmax, ymax)), got shape {box.shape}")
     if not (np.all(np.isfinite(box)) and np.all(box[1] >= box[0])):
@@ -146,7 +149,7 @@ def base_placement(
     if not np.all(np.isfinite(poses)):
         raise InvalidParameterError("invalid task_poses: every value must be finite")
     options = {**PLACEMENT_IK_OPTIONS, **ik_options}
-    IkOptions(**options)
+    IkOptions(**{**options, "frame": frame})
     candidates = _floor_grid(region, resolution, yaws)
     m = len(poses)
     per_chunk = max(1, int(round(int(chunk_size) / m))) if int(chunk_size) > 0 else 0

@@ -15,22 +15,45 @@ from __future__ import annotations
 
 import numpy as np
 
+_FLAGS = {"full": (1, 1, 1, 1, 1, 1), "position": (1, 1, 1, 0, 0, 0), "orientation": (0, 0, 0, 1, 1, 1)}
+
+
+def _mode(options) -> str:
+    task = options.task
+    flags = _FLAGS[task] if isinstance(task, str) else tuple(int(bool(f)) for f in task)
+    if flags == (1, 1, 1, 1, 1, 1):
+        return "full"
+    if flags == (1, 1, 1, 1, 1, 0) and options.axes == "target":
+        return "approach"
+    if flags[:3] == (1, 1, 1):
+        return "position"
+    return "none"
+
 
 class WristBound:
-    """The test above for one robot, IK frame (None: the tip) and IK options (for the tolerances)."""
+    """The test above for one robot, IK frame (None: the tip) and IK options (their task and tolerances).
 
-    def __init__(self, robot, frame, options, kind: str = "full"):
-        offset, centre, radius = robot.wrist_reach(frame)
+    Full poses use the last joint's origin; the approach task (the roll about the target's z free) the
+    circle that origin sweeps; other tasks that match the whole position the frame's reach sphere
+    (``robot.reach``); tasks that leave part of the position free are not filtered.
+    """
+
+    def __init__(self, robot, frame, options):
+        self.mode = _mode(options)
+        if self.mode == "position":
+            centre, radius = robot.reach(frame)
+            offset = np.zeros(3)
+        else:
+            offset, centre, radius = robot.wrist_reach(frame)
         self.offset = np.asarray(offset, dtype=float)
         self.centre = np.asarray(centre, dtype=float)
         margin = options.position_tolerance + float(np.linalg.norm(self.offset)) * options.rotation_tolerance
         self.limit = radius + margin + 1e-12 * max(1.0, radius)
-        self.kind = kind
 
     def distance(self, targets: np.ndarray) -> np.ndarray:
         """(N,) distances, m, of the nearest possible joint origin from the centre, for poses (N, 4, 4)."""
         R, p = targets[:, :3, :3], targets[:, :3, 3]
-        if self.kind == "full":
+        if self.mode in ("full", "position", "none"):
             w = p + R @ self.offset
             return np.linalg.norm(w - self.centre, axis=1)
         axis = R[:, :, 2]
@@ -43,6 +66,8 @@ class WristBound:
 
     def may_reach(self, targets: np.ndarray) -> np.ndarray:
         """(N,) bools: False where the pose is proved out of reach."""
+        if self.mode == "none":
+            return np.ones(len(targets), dtype=bool)
         return np.asarray(self.distance(targets) <= self.limit, dtype=bool)
 
 

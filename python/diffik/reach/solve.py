@@ -53,8 +53,8 @@ def solve_lines(robot, spec: MapSpec, first: int, stop: int) -> dict:
     k = len(rotations)
     lines = stop - first
     n = robot.nq
-    options = IkOptions(**{**ik_task(spec.kind), **spec.ik_options})
-    bound = WristBound(robot, spec.frame, options, spec.kind)
+    options = IkOptions(**{**ik_task(spec.kind), **spec.ik_options, "frame": spec.frame})
+    bound = WristBound(robot, spec.frame, options)
     centres = grid.centres(first, stop).reshape(lines, nx, 3)
     items = lines * k
     targets = np.zeros((items, 4, 4))
@@ -79,7 +79,7 @@ def solve_lines(robot, spec: MapSpec, first: int, stop: int) -> dict:
             ok[keep] = success
             solved_q = np.asarray(res.q)
             q_wave = np.full((items, n), np.nan)
-            q_wave[keep] = solved_q
+            q_wave[np.flatnonzero(keep)[success]] = solved_q[success]
             q_all[:, ix] = q_wave.reshape(lines, k, n)
             prev_q[keep] = np.where(success[:, None], solved_q, prev_q[keep])
         reachable[:, ix] = ok.reshape(lines, k)
