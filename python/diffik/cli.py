@@ -245,6 +245,9 @@ def _reach_plot(args: argparse.Namespace) -> int:
         path = out / f"reach_{axis}.png"
         plots.plot_reach_slice(m, axis, float(value), robot=robot, path=str(path))
         print(path)
+    path = out / "reach_manipulability_y.png"
+    plots.plot_reach_slice(m, "y", float(centre[1]), robot=robot, path=str(path), quantity="manipulability")
+    print(path)
     return 0
 
 

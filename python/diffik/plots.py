@@ -50,8 +50,17 @@ def plot_felt_singularity(curves: Mapping[str, object], path: str | None = None,
     return fig
 
 
-def plot_reach_slice(reach_map, axis: str = "y", value: float = 0.0, robot=None, path: str | None = None, q=None):
-    """The reachability index of a :class:`diffik.reach.ReachMap` on one plane, as a colour map.
+def plot_reach_slice(
+    reach_map,
+    axis: str = "y",
+    value: float = 0.0,
+    robot=None,
+    path: str | None = None,
+    q=None,
+    quantity: str = "reachability",
+):
+    """The reachability index (or, with ``quantity="manipulability"``, the best manipulability) of a
+    :class:`diffik.reach.ReachMap` on one plane, as a colour map.
 
     The plane is the voxel layer across ``axis`` nearest ``value`` (m, see :meth:`ReachMap.slice`); white
     where no orientation is reached. With ``robot``, its outline at ``q`` (default: the neutral
@@ -61,15 +70,25 @@ def plot_reach_slice(reach_map, axis: str = "y", value: float = 0.0, robot=None,
     import numpy as np
 
     plt = _pyplot()
+    labels = {
+        "reachability": "reachability index (fraction of orientations solved)",
+        "manipulability": "best manipulability sqrt(det(J J^T))",
+    }
+    if quantity not in labels:
+        from ._errors import UnknownNameError
+
+        raise UnknownNameError(f"unknown quantity '{quantity}'; valid names: {', '.join(labels)}")
     s = reach_map.slice(axis, value)
     h = reach_map.resolution
     fig, ax = plt.subplots(figsize=(6.4, 5.4), dpi=110)
-    image = np.ma.masked_where(s.reachability <= 0, s.reachability)
+    values = getattr(s, quantity)
+    image = np.ma.masked_where(s.reachability <= 0, values)
     extent = (s.u[0] - h / 2, s.u[-1] + h / 2, s.v[0] - h / 2, s.v[-1] + h / 2)
-    cmap = plt.get_cmap("viridis").copy()
+    cmap = plt.get_cmap("viridis" if quantity == "reachability" else "magma").copy()
     cmap.set_bad("white")
-    im = ax.imshow(image, origin="lower", extent=extent, cmap=cmap, vmin=0.0, vmax=1.0, interpolation="nearest")
-    fig.colorbar(im, ax=ax, label="reachability index (fraction of orientations solved)")
+    top = 1.0 if quantity == "reachability" else max(float(np.max(reach_map.manipulability)), 1e-12)
+    im = ax.imshow(image, origin="lower", extent=extent, cmap=cmap, vmin=0.0, vmax=top, interpolation="nearest")
+    fig.colorbar(im, ax=ax, label=labels[quantity])
     a = "xyz".index(axis)
     others = [i for i in range(3) if i != a]
     if robot is not None:

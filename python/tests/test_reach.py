@@ -359,3 +359,26 @@ def test_cli_reach_writes_a_map_and_plots(tmp_path):
     assert r.returncode == 2 and "unknown robot 'nope'" in r.stderr
     r = subprocess.run([sys.executable, "-m", "diffik", "reach"], capture_output=True, text=True)
     assert r.returncode == 2 and "ROBOT or --plot" in r.stderr
+
+
+@pytest.mark.parametrize(
+    "kw,error,message",
+    [
+        ({"region": ((0, 0), (1,))}, dk.ShapeError, "xmin, ymin"),
+        ({"region": ((0, 0), (-1, 1))}, dk.InvalidParameterError, "max >= min"),
+        ({"resolution": "fine"}, dk.InvalidParameterError, "grid step in metres"),
+        ({"yaws": 0}, dk.InvalidParameterError, "whole number of headings"),
+        ({"chunk_size": "big"}, dk.InvalidParameterError, "positive number of queries"),
+        ({"seed": -2}, dk.InvalidParameterError, "must be >= 0"),
+        ({"executor": "spark"}, dk.UnknownNameError, "valid names: local, ray"),
+        ({"method": "bfgs"}, dk.UnknownNameError, "valid names: lm, newton, transpose"),
+    ],
+)
+def test_base_placement_refuses_bad_input_with_a_fix(kw, error, message):
+    with pytest.raises(error, match=message):
+        dk.reach.base_placement(PANDA, PANDA.fk(PANDA.neutral()), progress=False, **kw)
+
+
+def test_a_map_too_large_for_memory_is_refused_before_any_work():
+    with pytest.raises(dk.InvalidParameterError, match="fewer orientations"):
+        dk.reach.map(PANDA, resolution=0.01, orientations=100_000, progress=False)

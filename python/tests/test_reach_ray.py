@@ -19,7 +19,10 @@ import numpy as np
 import pytest
 
 import diffik as dk
+from diffik.reach.executors import LOOPBACK_ONLY
 
+# Before Ray is imported: the node it starts serves on 127.0.0.1 only (else Ray picks the machine's address).
+os.environ.update(LOOPBACK_ONLY)
 ray = pytest.importorskip("ray", reason='Ray is not installed: pip install "diffik[ray]" to run these tests')
 
 PANDA = dk.robots.panda()
@@ -33,6 +36,40 @@ def ray_session():
     ray.init(num_cpus=2, _node_ip_address="127.0.0.1", include_dashboard=False, log_to_driver=False)
     yield
     ray.shutdown()
+
+
+LOOPBACK_HEX = {"0100007F", "0000000000000000FFFF00000100007F", "00000000000000000000000001000000"}
+
+
+def listening_addresses_of(names: tuple[str, ...]) -> list[str]:
+    """The local addresses (hex, as in /proc/net/tcp) of the TCP sockets that processes whose command
+    starts with one of ``names`` listen on."""
+    inodes = set()
+    for p in Path("/proc").iterdir():
+        if not p.name.isdigit():
+            continue
+        try:
+            if not Path(p / "cmdline").read_bytes().split(b"\0")[0].decode().split("/")[-1].startswith(names):
+                continue
+            for fd in (p / "fd").iterdir():
+                target = os.readlink(fd)
+                if target.startswith("socket:["):
+                    inodes.add(target[8:-1])
+        except OSError:
+            continue
+    found = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            cols = line.split()
+            if cols[3] == "0A" and cols[9] in inodes:  # 0A: LISTEN
+                found.append(cols[1].split(":")[0])
+    return found
+
+
+def test_the_ray_node_serves_on_loopback_only():
+    addresses = listening_addresses_of(("raylet", "gcs_server"))
+    assert addresses and set(addresses) <= LOOPBACK_HEX, addresses
+    assert ray.util.get_node_ip_address() == "127.0.0.1"
 
 
 def assert_same_map(a, b):

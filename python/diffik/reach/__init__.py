@@ -1,11 +1,11 @@
 """Reachability and manipulability maps of a workspace, and base placement (``dk.reach``).
 
 >>> import diffik as dk
->>> arm = dk.robots.planar2()
->>> m = dk.reach.map(arm, region=((-2.2, -2.2, -0.05), (2.2, 2.2, 0.05)), resolution=0.2,
-...                  orientations=8, approach=True, progress=False)
->>> m.grid.shape, float(m.reachability.max()) > 0
-((22, 22, 1), True)
+>>> arm = dk.robots.planar2()                                  # links of 1 m in the plane z = 0
+>>> m = dk.reach.map(arm, region=((-2.25, -2.25, -0.125), (2.25, 2.25, 0.125)), resolution=0.25,
+...                  orientations=1, task="position", progress=False)
+>>> m.grid.shape, int((m.reachability > 0).sum())              # the voxels of the disc of radius 2 m
+((18, 18, 1), 208)
 
 ``map`` voxelises a box, takes a fixed near-uniform set of tool orientations per voxel
 (:func:`orientations`), solves batched IK (``dk.ik``) for every (voxel, orientation), skipping poses an
@@ -21,7 +21,7 @@ from __future__ import annotations
 from .executors import EXECUTORS
 from .grid import Grid
 from .mapping import DEFAULT_CHUNK_SIZE, MAP_IK_OPTIONS, map
-from .orientations import orientations
+from .orientation_set import orientations
 from .placement import Placement, base_placement
 from .reachmap import ReachMap, Slice, load, model_hash
 

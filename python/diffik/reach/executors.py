@@ -4,11 +4,14 @@
 Both call the same function on the same chunks, so they give the same results bit for bit. Results are
 handed to ``on_result(i, arrays)`` as chunks finish (any order for Ray), so nothing but one chunk per
 worker is held at once. Ray tasks that lose their worker are retried by Ray (``max_retries``); a run that
-stops anyway resumes from its checkpoint.
+stops anyway resumes from its checkpoint. With ``address=None`` and Ray not yet imported, the local Ray
+started for the run serves on the loopback interface only (:data:`LOOPBACK_ONLY`).
 """
 
 from __future__ import annotations
 
+import os
+import sys
 from collections.abc import Callable
 
 from .._errors import UnknownNameError
@@ -28,7 +31,15 @@ def check_executor(executor: str) -> str:
     return executor
 
 
-def _ray():
+#: Ray's switch that makes a node it starts use the loopback address instead of the machine's own (read
+#: when Ray is imported): a local Ray started for a run then serves on 127.0.0.1 only.
+LOOPBACK_ONLY = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
+
+
+def _ray(local: bool):
+    if local and "ray" not in sys.modules:
+        for key, value in LOOPBACK_ONLY.items():
+            os.environ.setdefault(key, value)
     try:
         import ray
     except ImportError as e:
@@ -53,10 +64,13 @@ def run(
             first, stop = chunks[i]
             on_result(i, run_chunk(spec, robot, first, stop))
         return
-    ray = _ray()
+    ray = _ray(local=address is None)
     started = False
     if not ray.is_initialized():
-        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        if address is None:  # a local Ray for this run, on the loopback interface only
+            ray.init(_node_ip_address="127.0.0.1", include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
         started = True
     try:
         remote = ray.remote(num_cpus=1, max_retries=max_retries)(run_chunk).options(

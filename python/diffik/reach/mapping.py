@@ -16,7 +16,7 @@ from .. import __version__
 from .._errors import InvalidParameterError
 from . import executors
 from .grid import make_grid
-from .orientations import orientations as make_orientations
+from .orientation_set import orientations as make_orientations
 from .progress import Progress
 from .reachmap import ReachMap, model_hash
 from .solve import MapSpec, ik_task
@@ -24,6 +24,8 @@ from .store import Checkpoint
 
 #: The IK options a map uses unless told otherwise (see the module text).
 MAP_IK_OPTIONS = {"max_restarts": 2, "max_iterations": 20}
+#: The most (voxel, orientation) pairs one map may have (its bits alone take that many bytes).
+MAX_QUERIES = 1_000_000_000
 #: Queries per chunk by default (rounded to whole lines of voxels).
 DEFAULT_CHUNK_SIZE = 20_000
 
@@ -74,6 +76,11 @@ def map(  # the public name is dk.reach.map (shadows the builtin here only)
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise InvalidParameterError(f"invalid seed: got {seed!r}; must be >= 0")
     k = len(rotations)
+    if grid.size * k > MAX_QUERIES:
+        raise InvalidParameterError(
+            f"invalid resolution: {grid.size} voxels x {k} orientations = {grid.size * k} queries, more than "
+            f"{MAX_QUERIES}; give a coarser resolution, a smaller region or fewer orientations"
+        )
     nx = grid.shape[0]
     lines = _lines_per_chunk(chunk_size, nx * k)
     chunks = grid.chunks(lines)

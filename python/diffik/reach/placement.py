@@ -102,7 +102,10 @@ def _floor_grid(region, resolution, yaws) -> np.ndarray:
         raise ShapeError(f"expected region ((xmin, ymin), (xmax, ymax)), got shape {box.shape}")
     if not (np.all(np.isfinite(box)) and np.all(box[1] >= box[0])):
         raise InvalidParameterError(f"invalid region: got {box.tolist()}; it needs finite values and max >= min")
-    h = float(resolution)
+    try:
+        h = float(resolution)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"invalid resolution: got {resolution!r}; give a grid step in metres") from None
     if not np.isfinite(h) or h <= 0:
         raise InvalidParameterError(f"invalid resolution: got {resolution!r}; it must be a positive size in metres")
     if isinstance(yaws, bool) or not isinstance(yaws, int | np.integer) or not 1 <= yaws <= 3600:
@@ -152,9 +155,11 @@ def base_placement(
     IkOptions(**{**options, "frame": frame})
     candidates = _floor_grid(region, resolution, yaws)
     m = len(poses)
-    per_chunk = max(1, int(round(int(chunk_size) / m))) if int(chunk_size) > 0 else 0
-    if per_chunk == 0:
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int | np.integer) or chunk_size < 1:
         raise InvalidParameterError(f"invalid chunk_size: got {chunk_size!r}; give a positive number of queries")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InvalidParameterError(f"invalid seed: got {seed!r}; must be >= 0")
+    per_chunk = max(1, int(round(int(chunk_size) / m)))
     chunks = [(a, min(a + per_chunk, len(candidates))) for a in range(0, len(candidates), per_chunk)]
     spec = PlacementSpec(candidates, float(z), poses, frame, options, int(seed))
     meta = {
