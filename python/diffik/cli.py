@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import sys
+from typing import Any
 
 import numpy as np
 
@@ -188,7 +189,7 @@ def _cmd_reach(args: argparse.Namespace) -> int:
         raise InvalidParameterError("give a ROBOT or --plot MAP (see 'diffik reach --help')")
     robot = _load(args.robot)
     region = None if args.region is None else (args.region[:3], args.region[3:])
-    options = {"task": "position"} if args.position else {}
+    options: dict[str, Any] = {"task": "position"} if args.position else {}
     if args.max_restarts is not None:
         options["max_restarts"] = args.max_restarts
     m = reach.map(
