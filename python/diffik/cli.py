@@ -230,15 +230,10 @@ def _reach_plot(args: argparse.Namespace) -> int:
     from . import plots, reach
 
     m = reach.load(args.plot)
-    robot = None
+    robot = None  # the outline is drawn for a built-in robot whose model is the map's (same hash)
     name = m.meta.get("robot")
-    if name in robots.names():
-        candidate = _load(name)
-        frame = m.meta.get("frame")
-        if frame and frame != candidate.tip and frame in candidate.frame_names:
-            candidate = candidate.with_tip(frame)
-        if reach.model_hash(candidate) == m.meta.get("model_hash") or frame != candidate.tip:
-            robot = candidate
+    if name in robots.names() and reach.model_hash(_load(name)) == m.meta.get("model_hash"):
+        robot = _load(name)
     out = pathlib.Path(args.out or pathlib.Path(args.plot).with_suffix(""))
     out.mkdir(parents=True, exist_ok=True)
     centre = robot.reach()[0] if robot is not None else np.mean([m.grid.axis(i)[[0, -1]] for i in range(3)], axis=1)

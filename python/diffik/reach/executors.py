@@ -1,4 +1,5 @@
-"""Where chunks run: ``"local"`` (in this process, each chunk's IK batch over all cores) or ``"ray"``
+"""Where chunks run: ``"local"`` (in this process: one chunk per core at a time, each chunk's IK batch
+over the shared rayon pool) or ``"ray"``
 (one Ray task per chunk; the model travels to the workers pickled as its bytes, ``Model.to_bytes``).
 
 Both call the same function on the same chunks, so they give the same results bit for bit. Results are
@@ -10,6 +11,7 @@ started for the run serves on the loopback interface only (:data:`LOOPBACK_ONLY`
 
 from __future__ import annotations
 
+import concurrent.futures
 import os
 import sys
 from collections.abc import Callable
@@ -47,6 +49,35 @@ def _ray(local: bool):
     return ray
 
 
+def _run_local(robot, spec, chunks, todo, on_result) -> None:
+    """One chunk per core at a time on Python threads (the IK and analysis batches release the GIL and
+    share one rayon pool, so one chunk's slow tail overlaps another's work); results are handed over on
+    this thread. On Ctrl-C the chunks not started are dropped, those running are let finish (each is a
+    fraction of a second) and discarded, and KeyboardInterrupt is raised."""
+    workers = max(1, os.cpu_count() or 1)
+    if workers == 1 or len(todo) <= 1:
+        for i in todo:
+            first, stop = chunks[i]
+            on_result(i, run_chunk(spec, robot, first, stop))
+        return
+    queue = list(todo)
+    pending: dict = {}
+    with concurrent.futures.ThreadPoolExecutor(max_workers=workers, thread_name_prefix="diffik-reach") as pool:
+        try:
+            while queue or pending:
+                while queue and len(pending) < workers:
+                    i = queue.pop(0)
+                    first, stop = chunks[i]
+                    pending[pool.submit(run_chunk, spec, robot, first, stop)] = i
+                ready, _ = concurrent.futures.wait(pending, return_when=concurrent.futures.FIRST_COMPLETED)
+                for future in ready:
+                    on_result(pending.pop(future), future.result())
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            raise
+
+
 def run(
     robot,
     spec,
@@ -60,9 +91,7 @@ def run(
     """Runs chunks ``todo`` (indices into ``chunks``) and passes each result to ``on_result``."""
     check_executor(executor)
     if executor == "local":
-        for i in todo:
-            first, stop = chunks[i]
-            on_result(i, run_chunk(spec, robot, first, stop))
+        _run_local(robot, spec, chunks, todo, on_result)
         return
     ray = _ray(local=address is None)
     started = False

@@ -124,7 +124,8 @@ def map(  # the public name is dk.reach.map (shadows the builtin here only)
     done = sorted(store.done()) if store is not None else []
     for i in done:
         take(i, store.read(i))  # type: ignore[union-attr]
-    todo = [i for i in range(len(chunks)) if i not in set(done)]
+    finished_before = set(done)
+    todo = [i for i in range(len(chunks)) if i not in finished_before]
     resumed = sum((chunks[i][1] - chunks[i][0]) * nx * k for i in done)
     bar = Progress(v * k, progress, "reach map", "queries", initial=resumed)
     start = time.perf_counter()

@@ -189,7 +189,8 @@ def base_placement(
     done = sorted(store.done()) if store is not None else []
     for i in done:
         take(i, store.read(i))  # type: ignore[union-attr]
-    todo = [i for i in range(len(chunks)) if i not in set(done)]
+    finished_before = set(done)
+    todo = [i for i in range(len(chunks)) if i not in finished_before]
     bar = Progress(
         c * m, progress, "base placement", "queries", initial=sum((b - a) * m for a, b in (chunks[i] for i in done))
     )

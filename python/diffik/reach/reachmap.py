@@ -23,6 +23,7 @@ import numpy as np
 
 from .._errors import InvalidParameterError, UnknownNameError
 from .grid import Grid
+from .store import plain
 
 #: The axes a map can be sliced across.
 AXES = ("x", "y", "z")
@@ -130,7 +131,7 @@ class ReachMap:
         """Writes the map to ``path`` (``.npz``, compressed; ``reachable`` bit-packed) with its metadata."""
         arrays: dict[str, Any] = {
             "format": np.array(FORMAT),
-            "meta": np.array(json.dumps(self.meta, sort_keys=True)),
+            "meta": np.array(json.dumps(self.meta, sort_keys=True, default=plain)),
             "grid_lower": np.asarray(self.grid.lower),
             "grid_resolution": np.float64(self.grid.resolution),
             "grid_shape": np.asarray(self.grid.shape, dtype=np.int64),

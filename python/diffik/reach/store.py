@@ -28,11 +28,12 @@ class Checkpoint:
         self.path = Path(path)
         self.path.mkdir(parents=True, exist_ok=True)
         meta = self.path / "run.json"
-        text = json.dumps(run, sort_keys=True)
+        text = json.dumps(run, sort_keys=True, default=plain)
         if meta.exists():
             found = json.loads(meta.read_text())
-            if found != json.loads(text):
-                differ = sorted(k for k in set(found) | set(run) if found.get(k) != json.loads(text).get(k))
+            wanted = json.loads(text)
+            if found != wanted:
+                differ = sorted(k for k in set(found) | set(wanted) if found.get(k) != wanted.get(k))
                 raise InvalidParameterError(
                     f"invalid checkpoint: {self.path} holds another run (it differs in {', '.join(differ)}); "
                     "give a new directory, or remove this one to start over"
@@ -62,6 +63,13 @@ class Checkpoint:
             return {k: z[k] for k in z.files}
 
 
+def plain(value):
+    """A JSON form of what json cannot write itself: numpy scalars and arrays as numbers and lists."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} cannot be written to a run description")
+
+
 def _atomic_write(path: Path, data: bytes) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")
     with os.fdopen(fd, "wb") as f:
@@ -69,4 +77,4 @@ def _atomic_write(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-__all__ = ["Checkpoint"]
+__all__ = ["Checkpoint", "plain"]
