@@ -143,6 +143,10 @@ class Model:
     def wrist_reach(self, frame: str | None = None) -> tuple[_F64, _F64, float]:
         """(offset (3,), centre (3,), radius), m: for a pose (R, p) of `frame`, the origin of the last joint
         moving it is p + R @ offset, and stays within radius of centre; farther, the pose is out of reach."""
+    def elbow_reach(self, frame: str | None = None) -> tuple[_F64, float, float, float] | None:
+        """(axis (3,), along, rho, radius) or None: for a pose (R, p) of `frame` the joint before the last has its
+        origin on the circle of centre p + R @ offset + along R @ axis, axis R @ axis, radius rho, and within
+        radius of the centre of wrist_reach; None when the last joint slides or is the first."""
     def random_configurations(self, n: int, seed: int = ...) -> _F64:
         """(n, nq) uniform within the limits; unlimited angles in [-pi, pi], unlimited prismatic in [-1, 1] m."""
     def within_limits(self, q: ArrayLike) -> bool | NDArray[np.bool_]:

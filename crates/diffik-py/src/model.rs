@@ -226,6 +226,26 @@ impl PyModel {
         Ok((to_numpy(py, &[3], offset.as_slice().to_vec())?, to_numpy(py, &[3], centre.as_slice().to_vec())?, radius))
     }
 
+    /// (axis (3,), along, rho, radius) or None: for a pose (R, p) of `frame` the joint before the last
+    /// has its origin on the circle of centre `p + R @ offset + along R @ axis` (offset of wrist_reach),
+    /// axis `R @ axis` and radius `rho`, within `radius` of the centre of wrist_reach. None when the
+    /// last joint slides or is the first.
+    #[pyo3(signature = (frame=None))]
+    #[allow(clippy::type_complexity)]
+    fn elbow_reach<'py>(
+        &self,
+        py: Python<'py>,
+        frame: Option<&str>,
+    ) -> PyResult<Option<(Bound<'py, PyAny>, f64, f64, f64)>> {
+        let id = self.frame(py, frame)?;
+        match self.inner.elbow_reach(id).py(py)? {
+            None => Ok(None),
+            Some((axis, along, rho, radius)) => {
+                Ok(Some((to_numpy(py, &[3], axis.as_slice().to_vec())?, along, rho, radius)))
+            }
+        }
+    }
+
     /// The neutral configuration, (nq,).
     fn neutral<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         to_numpy(py, &[self.inner.nq()], self.inner.neutral())

@@ -202,6 +202,25 @@ fn wrist_point_is_the_last_joint_origin_and_stays_in_its_sphere() {
             assert!((wrist - centre).norm() <= radius * (1.0 + 1e-12), "{}", model.name());
         }
     }
+    // the joint before the last one: on the circle the tip pose fixes, within its own sphere
+    for model in [robots::panda().unwrap(), robots::ur5().unwrap(), robots::iiwa14().unwrap()] {
+        let tip = model.tip();
+        let (offset, centre, _) = model.wrist_reach(tip).unwrap();
+        let (axis, along, rho, radius) = model.elbow_reach(tip).unwrap().unwrap();
+        let last = model.tip_frame().parent_joint.unwrap();
+        let link = model.frame_id(&model.joints()[last - 1].child_link).unwrap();
+        let mut data = model.data();
+        for q in model.random_configurations(500, 6).unwrap().chunks(model.nq()) {
+            let t = model.fk(&mut data, q).unwrap();
+            let origin = model.fk_frame(&mut data, q, link).unwrap().translation;
+            let a = t.rotation * axis;
+            let circle_centre = t.translation + t.rotation * offset + along * a;
+            let d = origin - circle_centre;
+            assert!(d.dot(&a).abs() < 1e-12, "{}: off the circle's plane", model.name());
+            assert!((d.norm() - rho).abs() < 1e-12, "{}: off the circle", model.name());
+            assert!((origin - centre).norm() <= radius * (1.0 + 1e-12), "{}", model.name());
+        }
+    }
     // a frame on the base: no offset, radius 0 at its own position
     let arm = robots::planar2(1.0, 0.5).unwrap();
     let (offset, _, radius) = arm.wrist_reach(arm.base()).unwrap();

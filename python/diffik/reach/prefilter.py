@@ -7,7 +7,10 @@ before it, plus prismatic travels). So ``|w - c| > radius + margin`` proves the 
 filter never rejects a pose the solver could reach. ``margin = position_tolerance + |offset| *
 rotation_tolerance`` covers the tolerance within which IK calls a pose reached. For approach
 orientations (roll about the tool z axis free), ``w`` lies on a circle about the tool axis and the
-nearest point of that circle is tested. It is a bound, not the workspace: poses it keeps may still be
+nearest point of that circle is tested. For full poses a second test follows when the last joint is
+revolute: the origin of the joint before it lies on a circle about the last joint's axis that the pose
+fixes, and that circle's nearest point must be within the reach of the joints before it
+(:meth:`diffik.Model.elbow_reach`). It is a bound, not the workspace: poses it keeps may still be
 out of reach, and IK decides them.
 """
 
@@ -47,8 +50,15 @@ class WristBound:
             offset, centre, radius = robot.wrist_reach(frame)
         self.offset = np.asarray(offset, dtype=float)
         self.centre = np.asarray(centre, dtype=float)
-        margin = options.position_tolerance + float(np.linalg.norm(self.offset)) * options.rotation_tolerance
+        tp, tr = options.position_tolerance, options.rotation_tolerance
+        margin = tp + float(np.linalg.norm(self.offset)) * tr
         self.limit = radius + margin + 1e-12 * max(1.0, radius)
+        self.elbow = robot.elbow_reach(frame) if self.mode == "full" else None
+        if self.elbow is not None:
+            axis, along, rho, elbow_radius = self.elbow
+            # every point of the circle is within |offset| + hypot(along, rho) of the frame's origin
+            lever = float(np.linalg.norm(self.offset)) + float(np.hypot(along, rho))
+            self.elbow_limit = elbow_radius + tp + lever * tr + 1e-12 * max(1.0, elbow_radius)
 
     def distance(self, targets: np.ndarray) -> np.ndarray:
         """(N,) distances, m, of the nearest possible joint origin from the centre, for poses (N, 4, 4)."""
@@ -64,11 +74,26 @@ class WristBound:
         across = np.linalg.norm(d - along[:, None] * axis, axis=1)
         return np.hypot(along, across - rho)
 
+    def elbow_distance(self, targets: np.ndarray) -> np.ndarray:
+        """(N,) distances, m, of the nearest possible origin of the joint before the last from the centre
+        (full poses, a revolute last joint: :meth:`diffik.Model.elbow_reach`)."""
+        axis, along, rho, _ = self.elbow
+        R, p = targets[:, :3, :3], targets[:, :3, 3]
+        a = R @ np.asarray(axis, dtype=float)
+        o = p + R @ self.offset + along * a
+        d = self.centre - o
+        along_d = np.sum(d * a, axis=1)
+        across = np.linalg.norm(d - along_d[:, None] * a, axis=1)
+        return np.hypot(along_d, across - rho)
+
     def may_reach(self, targets: np.ndarray) -> np.ndarray:
         """(N,) bools: False where the pose is proved out of reach."""
         if self.mode == "none":
             return np.ones(len(targets), dtype=bool)
-        return np.asarray(self.distance(targets) <= self.limit, dtype=bool)
+        keep = self.distance(targets) <= self.limit
+        if self.elbow is not None:
+            keep &= self.elbow_distance(targets) <= self.elbow_limit
+        return np.asarray(keep, dtype=bool)
 
 
 __all__ = ["WristBound"]

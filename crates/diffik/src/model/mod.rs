@@ -28,6 +28,10 @@ use nalgebra::Vector3;
 use crate::spatial::{check_pose, SE3};
 use crate::Data;
 
+/// `(axis, along, rho, radius)` of [`Model::elbow_reach`]: the circle's axis (unit, in the frame's
+/// axes), its centre's offset along it (m), its radius (m) and the reach of the point on it (m).
+pub type ElbowCircle = (Vector3<f64>, f64, f64, f64);
+
 /// A robot: a serial chain of `nq` one-degree-of-freedom joints from a base
 /// frame to a tip frame, with every link frame along it.
 ///
@@ -170,6 +174,28 @@ impl Model {
         };
         let offset = -(f.offset.rotation.transpose() * f.offset.translation);
         Ok((offset, self.placements[0].translation, self.joint_reach(last)?))
+    }
+
+    /// The bound after [`Model::wrist_reach`], for full poses: when the last
+    /// joint moving `frame` is revolute (or continuous) and has a joint
+    /// before it, that joint's origin lies on a circle about the last
+    /// joint's axis, fixed by the pose of `frame`. Returns `(axis, along,
+    /// rho, radius)`: for a pose `(R, p)` the circle's axis is `R axis`
+    /// (`axis` a unit vector in `frame`'s axes), its centre `p + R offset +
+    /// along R axis` (`offset` of [`Model::wrist_reach`]), its radius `rho`
+    /// (m); the origin stays within `radius` of the first joint's origin.
+    /// `None` when the last joint slides, or is the first joint.
+    pub fn elbow_reach(&self, frame: FrameId) -> Result<Option<ElbowCircle>> {
+        let f = self.frame(frame)?;
+        let Some(last) = f.parent_joint else { return Ok(None) };
+        if last == 0 || !matches!(self.joints[last].kind, JointKind::Revolute | JointKind::Continuous) {
+            return Ok(None);
+        }
+        let p = &self.placements[last];
+        // the previous joint's origin in the last joint's frame, before the rotation about z
+        let v = -(p.rotation.transpose() * p.translation);
+        let axis = f.offset.rotation.transpose() * Vector3::z();
+        Ok(Some((axis, v.z, v.x.hypot(v.y), self.joint_reach(last - 1)?)))
     }
 
     /// The tip frame.
