@@ -10,6 +10,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from . import collision, control, linalg, robots, spatial, statics
 from ._diffik import Model, ModelBuilder, Trajectory, __version__, orientation_error
 from ._diffik import from_dh as _from_dh
@@ -46,10 +48,14 @@ def from_screws(home, screws, body=False, name="screws") -> Model:
     return _from_screws(home, screws, body, name)
 
 
+if TYPE_CHECKING:  # at run time these are imported on first use (below)
+    from . import reach
+
+
 def __getattr__(name: str):
-    """``diffik.sim`` (MuJoCo) and ``diffik.viewer`` (viser) are imported when first used, so that
-    ``import diffik`` needs neither."""
-    if name in ("sim", "viewer"):
+    """``diffik.sim`` (MuJoCo), ``diffik.viewer`` (viser) and ``diffik.reach`` (which may bring Ray) are
+    imported when first used, so that ``import diffik`` needs none of them."""
+    if name in ("sim", "viewer", "reach"):
         import importlib
 
         return importlib.import_module(f".{name}", __name__)
@@ -91,5 +97,6 @@ __all__ = [
     "orientation_error",
     "ik",
     "ik_all",
+    "reach",
     "robots",
 ]

@@ -8,6 +8,7 @@ mod joint;
 mod rng;
 pub mod robots;
 mod screws;
+mod serial;
 mod urdf;
 mod xml_guard;
 
@@ -26,6 +27,10 @@ use nalgebra::Vector3;
 
 use crate::spatial::{check_pose, SE3};
 use crate::Data;
+
+/// `(axis, along, rho, radius)` of [`Model::elbow_reach`]: the circle's axis (unit, in the frame's
+/// axes), its centre's offset along it (m), its radius (m) and the reach of the point on it (m).
+pub type ElbowCircle = (Vector3<f64>, f64, f64, f64);
 
 /// A robot: a serial chain of `nq` one-degree-of-freedom joints from a base
 /// frame to a tip frame, with every link frame along it.
@@ -139,6 +144,14 @@ impl Model {
         let Some(last) = f.parent_joint else {
             return Ok((f.offset.translation, 0.0));
         };
+        let radius = self.joint_reach(last)? + f.offset.translation.norm();
+        Ok((self.placements[0].translation, radius))
+    }
+
+    /// How far the origin of joint `last` can be from the first joint's:
+    /// the links between them plus the largest travels of the prismatic
+    /// and helical joints up to it.
+    fn joint_reach(&self, last: usize) -> Result<f64> {
         let travel = |j: &Joint| match j.kind {
             JointKind::Prismatic => j.lower.abs().max(j.upper.abs()),
             JointKind::Helical { pitch } => pitch.abs() * j.lower.abs().max(j.upper.abs()),
@@ -146,14 +159,53 @@ impl Model {
         };
         let links: f64 = self.placements[1..=last].iter().map(|p| p.translation.norm()).sum();
         let travels: f64 = self.joints[..=last].iter().map(travel).sum();
-        let radius = links + travels + f.offset.translation.norm();
+        let radius = links + travels;
         if !radius.is_finite() {
             return Err(Error::invalid(
                 "reach",
                 "a prismatic or helical joint before this frame has no limits, so its reach is unbounded",
             ));
         }
-        Ok((self.placements[0].translation, radius))
+        Ok(radius)
+    }
+
+    /// A sharper bound than [`Model::reach`] for full poses: the origin of
+    /// the last joint moving `frame` sits at a fixed point of `frame`
+    /// (`offset`, m, in `frame`'s axes), and that origin stays within
+    /// `radius` of `centre` (the first joint's origin, base frame), the
+    /// reach of the joints before it. So a pose `(R, p)` of `frame` with
+    /// `|p + R offset - centre| > radius` is out of reach whatever the
+    /// configuration. A frame that no joint moves gives a zero offset, its
+    /// own position as the centre and radius 0.
+    pub fn wrist_reach(&self, frame: FrameId) -> Result<(Vector3<f64>, Vector3<f64>, f64)> {
+        let f = self.frame(frame)?;
+        let Some(last) = f.parent_joint else {
+            return Ok((Vector3::zeros(), f.offset.translation, 0.0));
+        };
+        let offset = -(f.offset.rotation.transpose() * f.offset.translation);
+        Ok((offset, self.placements[0].translation, self.joint_reach(last)?))
+    }
+
+    /// The bound after [`Model::wrist_reach`], for full poses: when the last
+    /// joint moving `frame` is revolute (or continuous) and has a joint
+    /// before it, that joint's origin lies on a circle about the last
+    /// joint's axis, fixed by the pose of `frame`. Returns `(axis, along,
+    /// rho, radius)`: for a pose `(R, p)` the circle's axis is `R axis`
+    /// (`axis` a unit vector in `frame`'s axes), its centre `p + R offset +
+    /// along R axis` (`offset` of [`Model::wrist_reach`]), its radius `rho`
+    /// (m); the origin stays within `radius` of the first joint's origin.
+    /// `None` when the last joint slides, or is the first joint.
+    pub fn elbow_reach(&self, frame: FrameId) -> Result<Option<ElbowCircle>> {
+        let f = self.frame(frame)?;
+        let Some(last) = f.parent_joint else { return Ok(None) };
+        if last == 0 || !matches!(self.joints[last].kind, JointKind::Revolute | JointKind::Continuous) {
+            return Ok(None);
+        }
+        let p = &self.placements[last];
+        // the previous joint's origin in the last joint's frame, before the rotation about z
+        let v = -(p.rotation.transpose() * p.translation);
+        let axis = f.offset.rotation.transpose() * Vector3::z();
+        Ok(Some((axis, v.z, v.x.hypot(v.y), self.joint_reach(last - 1)?)))
     }
 
     /// The tip frame.
