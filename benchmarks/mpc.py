@@ -34,6 +34,8 @@ import diffik as dk  # noqa: E402
 Q0 = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.78])
 DT = 0.01
 LOOP = 50
+# OSQP's iteration cap: at eps 1e-8 its ADMM may need thousands of iterations on long horizons
+MAX_OSQP_ITERATIONS = 4000
 
 
 def make(robot: dk.Model, horizon: int, solver: str, obstacles: bool) -> dk.control.MPC:
@@ -41,7 +43,8 @@ def make(robot: dk.Model, horizon: int, solver: str, obstacles: bool) -> dk.cont
     if obstacles:
         scene = dk.collision.CollisionModel.builtin(robot)
         tip = robot.fk(Q0)[:3, 3]
-        for k, offset in enumerate([(0.0, 0.15, -0.05), (0.1, -0.12, 0.0), (-0.05, 0.0, 0.15)]):
+        # three balls 3 to 5 cm from the hand, within the influence distance
+        for k, offset in enumerate([(0.0, 0.17, -0.05), (0.1, -0.12, 0.0), (-0.1, 0.08, -0.06)]):
             pose = np.eye(4)
             pose[:3, 3] = tip + offset
             scene.add_obstacle(f"ball{k}", dk.collision.Sphere(0.04), pose)
@@ -92,8 +95,9 @@ class Quiet:
         os.close(self.null)
 
 
-def osqp_times(qps: list[dict], repeat: int) -> tuple[float, float, float]:
-    """Median seconds of update+solve and of setup+solve over the QPs, and the largest |z - z_band|."""
+def osqp_times(qps: list[dict], repeat: int) -> tuple[float, float, float, float]:
+    """Median seconds of update+solve and of setup+solve over the QPs, the largest |z - z_band|, and the
+    fraction of update+solve calls OSQP did not report solved (to eps 1e-8 within its iteration cap)."""
     import osqp
     from scipy import sparse
 
@@ -109,12 +113,12 @@ def osqp_times(qps: list[dict], repeat: int) -> tuple[float, float, float]:
     def csc(qp):
         return pattern(qp["P"], p_mask), pattern(qp["A"], a_mask)
 
-    settings = dict(eps_abs=1e-8, eps_rel=1e-8, polishing=True, verbose=False, max_iter=20000)
+    settings = dict(eps_abs=1e-8, eps_rel=1e-8, polishing=True, verbose=False, max_iter=MAX_OSQP_ITERATIONS)
     # the sparsity pattern of the first QP holds for all (the same rows each step, no collision rows)
     P0, A0 = csc(qps[0])
     solver = osqp.OSQP()
     solver.setup(P0, qps[0]["q"], A0, np.clip(qps[0]["l"], -1e20, 1e20), np.clip(qps[0]["u"], -1e20, 1e20), **settings)
-    update, setup, worst = [], [], 0.0
+    update, setup, worst, unsolved = [], [], 0.0, 0
     for _ in range(repeat):
         for qp in qps:
             P, A = csc(qp)
@@ -123,18 +127,21 @@ def osqp_times(qps: list[dict], repeat: int) -> tuple[float, float, float]:
             solver.update(q=qp["q"], l=lo, u=up, Px=P.data, Ax=A.data)
             result = solver.solve()
             update.append(time.perf_counter() - t0)
+            if result.info.status != "solved":
+                unsolved += 1
             worst = max(worst, float(np.abs(result.x - qp["z"]).max()))
             t0 = time.perf_counter()
             fresh = osqp.OSQP()
             fresh.setup(P, qp["q"], A, lo, up, **settings)
             fresh.solve()
             setup.append(time.perf_counter() - t0)
-    return float(np.median(update)), float(np.median(setup)), worst
+    return float(np.median(update)), float(np.median(setup)), worst, unsolved / len(update)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="fewer loops (a smoke run)")
+    parser.add_argument("--horizons", type=int, nargs="+", default=[5, 10, 20, 40], help="the N to run")
     args = parser.parse_args()
     loops = 2 if args.quick else 10
     robot = dk.robots.panda()
@@ -149,8 +156,9 @@ def main() -> None:
     header = f"{'N':>3} {'band us':>9} {'dense us':>9} {'dense/band':>10} {'band+3 obst us':>15}"
     if have_osqp:
         header += f" {'OSQP upd+solve us':>18} {'OSQP/band':>10} {'OSQP setup+solve us':>20} {'|z-z_band|':>11}"
+        header += f" {'unsolved':>9}"
     print(header)
-    for horizon in [5, 10, 20, 40]:
+    for horizon in args.horizons:
         row = {}
         for name, solver, obstacles in [("band", "banded", False), ("dense", "dense", False), ("obst", "banded", True)]:
             if name == "dense" and horizon == 40 and args.quick:
@@ -169,8 +177,9 @@ def main() -> None:
         )
         if have_osqp:
             with Quiet():  # once around the whole run: the timed calls are not slowed
-                upd, setup, worst = osqp_times(band_qps, 1 if args.quick else 3)
+                upd, setup, worst, unsolved = osqp_times(band_qps, 1 if args.quick else 3)
             line += f" {upd * 1e6:>18.0f} {upd / row['band']:>10.2f} {setup * 1e6:>20.0f} {worst:>11.1e}"
+            line += f" {unsolved:>9.0%}"
         print(line)
 
 

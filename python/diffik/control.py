@@ -231,10 +231,12 @@ class MPC(Controller):
     ``MPC(robot)`` takes ``FrameTask()`` on the tip and ``PostureTask(cost=1e-6)``. ``input_cost``
     (default 1e-5) weighs ``|u_k|^2``, ``rate_cost`` (1e-6) ``|u_k - u_{k-1}|^2``, ``terminal_weight``
     (10) the last step. One QP per step, linearised along the shifted previous plan (real-time
-    iteration); ``iterations > 1`` re-linearises (SQP). ``solver="banded"`` (default) solves each QP
-    over the predicted configurations with the band interior-point solver (a step costs O(N));
-    ``"dense"`` condenses it to the rates and uses the active-set solver (O(N^3)); both solve the same
-    problem, and a step the band solver cannot solve goes to the dense one's elastic mode.
+    iteration); ``iterations > 1`` re-linearises (SQP). ``solver="banded"`` solves each QP over the
+    predicted configurations with the band interior-point solver (a step costs O(N)); ``"dense"``
+    condenses it to the rates and uses the active-set solver (O(N^3), faster for short horizons);
+    ``"auto"`` (default) takes the dense one below 8 steps and the band one from there. Both solve the
+    same problem, and a step the band solver cannot solve goes to the dense one's elastic mode;
+    ``last_qp()`` returns the band solver's last QP as arrays.
 
     ``step(q, target, target_twist=None, dt=0.01)`` moves the reference on with the target's twist;
     ``set_reference(trajectory, t0=0.0)`` previews a ``Trajectory`` instead (the horizon sees corners
@@ -252,7 +254,7 @@ class MPC(Controller):
         rate_cost: float | None = None,
         terminal_weight: float | None = None,
         iterations: int = 1,
-        solver: str = "banded",
+        solver: str = "auto",
     ) -> MPC:
         options = _given(
             tasks=tasks,

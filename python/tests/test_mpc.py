@@ -137,7 +137,7 @@ def test_bad_options_are_refused(panda: dk.Model) -> None:
         dk.control.MPC(panda, input_cost=0.0)
     with pytest.raises(dk.InvalidParameterError, match="one list of tasks"):
         dk.control.MPC(panda, tasks=[[dk.control.FrameTask()], [dk.control.PostureTask()]])
-    with pytest.raises(dk.InvalidParameterError, match="valid: banded, dense"):
+    with pytest.raises(dk.InvalidParameterError, match="valid: auto, banded, dense"):
         dk.control.MPC(panda, solver="osqp")
     with pytest.raises(dk.InvalidParameterError, match="no collision limit"):
         dk.control.MPC(panda).set_obstacle_velocity("ball", [0.0, 0.1, 0.0])

@@ -351,13 +351,14 @@ pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDi
     if let Some(v) = get("solver") {
         let name: String = v.extract()?;
         o.solver = match name.as_str() {
+            "auto" => MpcSolver::Auto,
             "banded" => MpcSolver::Banded,
             "dense" => MpcSolver::Dense,
             _ => {
                 return Err(raise(
                     py,
                     "InvalidParameterError",
-                    format!("unknown MPC solver '{name}'; valid: banded, dense"),
+                    format!("unknown MPC solver '{name}'; valid: auto, banded, dense"),
                 ))
             }
         };

@@ -55,8 +55,8 @@ def plot(res: SimResult, path: str | pathlib.Path | None = None, title: str | No
             ax.set_title("joints within their limits")
             ax.set_ylabel("(q - lower) / (upper - lower)")
         else:  # continuous joints: their values
-            for i in range(robot.nq):
-                ax.plot(res.t, res.q[:, i], lw=1.2, label=robot.joint_names[i])
+            for j in range(robot.nq):
+                ax.plot(res.t, res.q[:, j], lw=1.2, label=robot.joint_names[j])
             ax.legend(fontsize=6, ncol=2)
             ax.set_title("joint values (no limits)")
             ax.set_ylabel("rad or m")

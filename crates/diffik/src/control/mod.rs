@@ -41,7 +41,7 @@ pub use collision_limit::CollisionLimit;
 pub use controller::{CartesianController, ControlOptions, Law, DEFAULT_GAIN};
 pub use inverse::{Inverse, DEFAULT_DAMPING, DEFAULT_THRESHOLD};
 pub use limits::QpLimit;
-pub use mpc::{MpcController, MpcOptions, MpcPlan, MpcQp, MpcSolver, DEFAULT_HORIZON, DEFAULT_MPC_DT};
+pub use mpc::{MpcController, MpcOptions, MpcPlan, MpcQp, MpcSolver, BANDED_FROM, DEFAULT_HORIZON, DEFAULT_MPC_DT};
 pub use nullspace::NullspaceTask;
 pub use priority::PriorityController;
 pub use qp::{QpController, QpOptions, DEFAULT_QP_DAMPING};

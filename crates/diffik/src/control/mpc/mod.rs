@@ -63,19 +63,33 @@ const MAX_BYTES: f64 = 1024.0 * 1024.0 * 1024.0;
 /// Penalty of the elastic fallback's slacks (as in the QP controller).
 const ELASTIC_RHO: f64 = 1e8;
 
+/// Largest condensed problem (variables plus rows) the elastic fallback is
+/// tried on: it adds a variable per row, so its cost grows with the cube of
+/// that sum (about 0.1 s at 600 on this machine's cores). Beyond, an
+/// infeasible step takes the clamped shifted plan at once, and a step the
+/// band solver cannot solve does not go to the dense solver.
+const MAX_ELASTIC_SIZE: usize = 600;
+
 /// How the MPC solves its QP each step (both solve the same problem).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MpcSolver {
-    /// The predicted configurations as variables and the band interior-point
-    /// solver: a step costs `O(N)`; the default. A step it cannot solve falls
-    /// back to the dense solver (and its elastic mode).
+    /// [`MpcSolver::Dense`] for horizons shorter than [`BANDED_FROM`]
+    /// steps, [`MpcSolver::Banded`] from there: whichever is faster (the
+    /// crossover measured on the Panda, docs/control.md). The default.
     #[default]
+    Auto,
+    /// The predicted configurations as variables and the band interior-point
+    /// solver: a step costs `O(N)`. A step it cannot solve falls back to the
+    /// dense solver (and its elastic mode).
     Banded,
     /// The condensed problem (rates as variables) on the dense active-set
     /// solver: warm-started along the shifted plan, exact active sets, a step
     /// costs `O(N^3)`.
     Dense,
 }
+
+/// The horizon from which [`MpcSolver::Auto`] takes the band solver.
+pub const BANDED_FROM: usize = 8;
 
 /// Everything an [`MpcController`] is built with.
 #[derive(Debug, Clone)]
@@ -128,7 +142,7 @@ impl MpcOptions {
             terminal_weight: 10.0,
             iterations: 1,
             collision: None,
-            solver: MpcSolver::Banded,
+            solver: MpcSolver::Auto,
         })
     }
 }
@@ -344,7 +358,12 @@ impl MpcController {
         let problem =
             condense::Condensed::new(&model, options.horizon, options.dt, has_position, amax.as_deref(), pairs, rows);
         let solver = QpWorkspace::new(nn, problem.c.nrows(), 0);
-        let stages = (options.solver == MpcSolver::Banded).then(|| {
+        let banded = match options.solver {
+            MpcSolver::Auto => options.horizon >= BANDED_FROM,
+            MpcSolver::Banded => true,
+            MpcSolver::Dense => false,
+        };
+        let stages = banded.then(|| {
             let limits = stages::Limits { position: has_position, vmax: &vmax, amax: amax.as_deref() };
             stages::Stages::new(&model, options.horizon, options.dt, limits, pairs, rows)
         });
@@ -605,8 +624,17 @@ impl MpcController {
                     warm = true;
                     continue;
                 }
-                // not solved (conflicting rows, most often): the dense solver and its elastic mode
+                // not solved (conflicting rows, most often): the dense solver and its elastic mode, when
+                // small enough to answer in time; else the clamped shifted plan below
                 self.banded = false;
+                if self.problem.g.len() + self.problem.c.nrows() > MAX_ELASTIC_SIZE {
+                    status = if ipm == IpmStatus::Infeasible {
+                        ControlStatus::Infeasible
+                    } else {
+                        ControlStatus::IterationLimit
+                    };
+                    break;
+                }
                 min_d = f64::INFINITY;
             }
             let refs = std::mem::take(&mut self.refs);
@@ -636,7 +664,7 @@ impl MpcController {
             let mut sol = self.solver.solve(&qp, &mut self.x)?;
             solves += 1;
             its += sol.iterations;
-            if sol.status == QpStatus::Infeasible {
+            if sol.status == QpStatus::Infeasible && p.g.len() + p.c.nrows() <= MAX_ELASTIC_SIZE {
                 // the rows conflict (braking too late for a limit, a collision): keep the box, break them least
                 sol = self.solver.solve_elastic(&qp, ELASTIC_RHO, &mut self.x)?;
                 solves += 1;
