@@ -13,8 +13,11 @@ of 10 rad/s^2 on every joint:
 
 Prints per controller the RMS and final tracking error (mm), the largest joint acceleration (rad/s^2),
 the steps reported infeasible, the largest elbow angle reached (its limit is -0.0698 rad), and the time
-per step.
+per step. ``python examples/08_mpc.py --plot mpc.png`` also draws the elbow angle and the largest joint
+acceleration of both over time (matplotlib).
 """
+
+import sys
 
 import numpy as np
 
@@ -43,8 +46,9 @@ mpc.set_reference(line)
 print(
     f"{'controller':<10} {'rms mm':>8} {'final mm':>9} {'max acc':>8} {'infeasible':>10} {'max q4':>8} {'us/step':>8}"
 )
+logs = {}
 for name, controller in [("QP", qp), ("MPC", mpc)]:
-    log = dk.control.track(robot, line, controller, DT, q0)
+    log = logs[name] = dk.control.track(robot, line, controller, DT, q0)
     s = log.summary()
     rates = np.vstack([np.zeros(7), log.q_dot])
     acceleration = np.abs(np.diff(rates, axis=0)).max() / DT
@@ -56,3 +60,28 @@ plan = mpc.plan
 print(
     f"MPC plan at the end: {plan.u.shape[0]} steps, predicted tip moves {1e3 * np.linalg.norm(plan.tip[-1] - plan.tip[0]):.1f} mm"
 )
+
+if "--plot" in sys.argv[1:]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = sys.argv[sys.argv.index("--plot") + 1]
+    fig, (ax_q, ax_a) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    for (name, log), colour in zip(logs.items(), ["tab:orange", "tab:blue"], strict=True):
+        rates = np.vstack([np.zeros(7), log.q_dot])
+        acc = np.abs(np.diff(rates, axis=0)).max(axis=1) / DT
+        ax_q.plot(log.t, log.q[:, 3], color=colour, label=name)
+        ax_a.plot(log.t, acc, color=colour, label=name)
+    ax_q.axhline(robot.upper[3], color="k", ls="--", lw=0.8, label="elbow limit")
+    ax_q.set_ylabel("elbow q4 (rad)")
+    ax_q.set_title("A line out of reach drives the elbow to its limit")
+    ax_q.legend()
+    ax_a.axhline(AMAX, color="k", ls="--", lw=0.8, label="acceleration limit")
+    ax_a.set_ylabel("largest |joint acceleration| (rad/s^2)")
+    ax_a.set_xlabel("t (s)")
+    ax_a.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    print(f"wrote {out}")
