@@ -29,6 +29,83 @@ pub(super) struct Inputs<'a> {
     pub obstacle_now: &'a mut [Vector3<f64>],
 }
 
+impl Inputs<'_> {
+    /// Notes where the obstacles are now if any of them moves; whether one does.
+    pub fn begin(&mut self) -> bool {
+        let moving = self.obstacle_velocity.iter().any(|v| v.norm_squared() > 0.0);
+        if let (Some(rows), true) = (self.collision.as_deref(), moving) {
+            for (now, o) in self.obstacle_now.iter_mut().zip(rows.limit.collision.obstacles()) {
+                *now = o.pose.translation;
+            }
+        }
+        moving
+    }
+
+    /// The task stack at the predicted configuration `qk` of step `k`: the
+    /// first frame task aimed at the reference of that step, the rows in
+    /// `a`, `b` and the linear term in `lin` (the joint poses stay in `data`).
+    pub fn tasks_at(
+        &mut self,
+        k: usize,
+        qk: &[f64],
+        a: &mut DMatrix<f64>,
+        b: &mut DVector<f64>,
+        lin: &mut DVector<f64>,
+    ) -> Result<()> {
+        let (model, n) = (self.model, self.model.nv());
+        model.forward_kinematics(self.data, qk)?;
+        lin.fill(0.0);
+        let mut row = 0;
+        let mut aimed = false;
+        for task in self.tasks.iter_mut() {
+            if let QpTask::Frame { task: frame, .. } = task {
+                if !aimed {
+                    frame.target = self.refs[k];
+                    aimed = true;
+                }
+            }
+            fill(task, model, self.data, qk, self.scratch, a, b, row, lin)?;
+            row += task.rows(n);
+        }
+        Ok(())
+    }
+
+    /// The collision rows at step `k` (after [`Inputs::tasks_at`] for it),
+    /// with moving obstacles where their velocities take them by then;
+    /// `None` without a collision limit.
+    pub fn collision_at(&mut self, k: usize, dt: f64, moving: bool) -> Result<Option<&CollisionRows>> {
+        let Some(rows) = self.collision.as_deref_mut() else { return Ok(None) };
+        if moving {
+            for (i, (now, v)) in self.obstacle_now.iter().zip(self.obstacle_velocity).enumerate() {
+                rows.limit.collision.place_obstacle_unchecked(i, now + v * (k as f64 * dt));
+            }
+        }
+        rows.fill_distance(self.model, self.data)?;
+        *self.min_distance = self.min_distance.min(rows.min_distance());
+        Ok(Some(rows))
+    }
+
+    /// Puts moving obstacles back where they are now.
+    pub fn end(self, moving: bool) {
+        if let (Some(rows), true) = (self.collision, moving) {
+            for (i, now) in self.obstacle_now.iter().enumerate() {
+                rows.limit.collision.place_obstacle_unchecked(i, *now);
+            }
+        }
+    }
+}
+
+/// The predicted configurations `qbar_0 = q0`, `qbar_{k+1} = qbar_k + dt ubar_k`, row-major.
+pub(super) fn predict(q0: &[f64], ubar: &DVector<f64>, dt: f64, qbar: &mut [f64]) {
+    let n = q0.len();
+    qbar[..n].copy_from_slice(q0);
+    for k in 0..ubar.len() / n.max(1) {
+        for i in 0..n {
+            qbar[(k + 1) * n + i] = qbar[k * n + i] + dt * ubar[k * n + i];
+        }
+    }
+}
+
 /// The weights of the objective.
 pub(super) struct Costs {
     pub input: f64,
@@ -217,40 +294,16 @@ impl Condensed {
         ubar: &DVector<f64>,
         costs: Costs,
     ) -> Result<()> {
-        let Inputs { model, data, scratch, tasks, refs, mut collision, min_distance, obstacle_velocity, obstacle_now } =
-            inputs;
-        let moving = obstacle_velocity.iter().any(|v| v.norm_squared() > 0.0);
-        if let (Some(rows), true) = (collision.as_deref(), moving) {
-            for (now, o) in obstacle_now.iter_mut().zip(rows.limit.collision.obstacles()) {
-                *now = o.pose.translation;
-            }
-        }
+        let mut inputs = inputs;
+        let moving = inputs.begin();
         let (n, steps, dt) = (self.n, self.steps, self.dt);
-        self.qbar[..n].copy_from_slice(q0);
-        for k in 0..steps {
-            for i in 0..n {
-                self.qbar[(k + 1) * n + i] = self.qbar[k * n + i] + dt * ubar[k * n + i];
-            }
-        }
+        predict(q0, ubar, dt, &mut self.qbar);
         self.p.fill(0.0);
         self.r.fill(0.0);
         for k in (1..=steps).rev() {
             let w = if k == steps { costs.terminal } else { 1.0 };
             let qk = &self.qbar[k * n..(k + 1) * n];
-            model.forward_kinematics(data, qk)?;
-            self.lin.fill(0.0);
-            let mut row = 0;
-            let mut aimed = false;
-            for task in tasks.iter_mut() {
-                if let QpTask::Frame { task: frame, .. } = task {
-                    if !aimed {
-                        frame.target = refs[k];
-                        aimed = true;
-                    }
-                }
-                fill(task, model, data, qk, scratch, &mut self.a, &mut self.b, row, &mut self.lin)?;
-                row += task.rows(n);
-            }
+            inputs.tasks_at(k, qk, &mut self.a, &mut self.b, &mut self.lin)?;
             // c_k = qbar_k - q0; residual A (dt L_k u - c_k) - b
             for i in 0..n {
                 self.ck[i] = qk[i] - q0[i];
@@ -277,15 +330,7 @@ impl Condensed {
             for a in 0..n {
                 self.g[m * n + a] = dt * self.r[a];
             }
-            if let Some(rows) = collision.as_deref_mut() {
-                if moving {
-                    // the obstacles where their velocities take them by step k
-                    for (i, (now, v)) in obstacle_now.iter().zip(obstacle_velocity).enumerate() {
-                        rows.limit.collision.place_obstacle_unchecked(i, now + v * (k as f64 * dt));
-                    }
-                }
-                rows.fill_distance(model, data)?;
-                *min_distance = min_distance.min(rows.min_distance());
+            if let Some(rows) = inputs.collision_at(k, dt, moving)? {
                 let (cr, dr) = rows.rows();
                 let count = rows.count().min(self.pairs);
                 for slot in 0..self.pairs {
@@ -310,11 +355,7 @@ impl Condensed {
                 }
             }
         }
-        if let (Some(rows), true) = (collision, moving) {
-            for (i, now) in obstacle_now.iter().enumerate() {
-                rows.limit.collision.place_obstacle_unchecked(i, *now);
-            }
-        }
+        inputs.end(moving);
         for i in 0..steps * n {
             self.h[(i, i)] += costs.input;
         }

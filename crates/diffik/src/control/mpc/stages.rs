@@ -24,9 +24,8 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::super::limits::Bounds;
-use super::super::qp_tasks::{fill, QpTask};
 use super::super::result::{ActiveConstraint, ConstraintKind};
-use super::condense::{Costs, Inputs};
+use super::condense::{predict, Costs, Inputs};
 use crate::dense::ipm::{BandedQp, IpmStatus, IpmWorkspace, COLD_START, WARM_START};
 use crate::error::Result;
 use crate::Model;
@@ -128,21 +127,11 @@ impl Stages {
         costs: Costs,
         bounds0: &Bounds,
     ) -> Result<()> {
-        let Inputs { model, data, scratch, tasks, refs, mut collision, min_distance, obstacle_velocity, obstacle_now } =
-            inputs;
-        let moving = obstacle_velocity.iter().any(|v| v.norm_squared() > 0.0);
-        if let (Some(rows), true) = (collision.as_deref(), moving) {
-            for (now, o) in obstacle_now.iter_mut().zip(rows.limit.collision.obstacles()) {
-                *now = o.pose.translation;
-            }
-        }
+        let mut inputs = inputs;
+        let model = inputs.model;
+        let moving = inputs.begin();
         let (n, steps, dt) = (self.n, self.steps, self.dt);
-        self.qbar[..n].copy_from_slice(q0);
-        for k in 0..steps {
-            for i in 0..n {
-                self.qbar[(k + 1) * n + i] = self.qbar[k * n + i] + dt * ubar[k * n + i];
-            }
-        }
+        predict(q0, ubar, dt, &mut self.qbar);
         self.qp.h.fill(0.0);
         self.qp.g.fill(0.0);
         self.qp.clear_rows();
@@ -151,20 +140,7 @@ impl Stages {
             let w = if k == steps { costs.terminal } else { 1.0 };
             let base = (k - 1) * n;
             let qk = &self.qbar[k * n..(k + 1) * n];
-            model.forward_kinematics(data, qk)?;
-            self.lin.fill(0.0);
-            let mut row = 0;
-            let mut aimed = false;
-            for task in tasks.iter_mut() {
-                if let QpTask::Frame { task: frame, .. } = task {
-                    if !aimed {
-                        frame.target = refs[k];
-                        aimed = true;
-                    }
-                }
-                fill(task, model, data, qk, scratch, &mut self.a, &mut self.b, row, &mut self.lin)?;
-                row += task.rows(n);
-            }
+            inputs.tasks_at(k, qk, &mut self.a, &mut self.b, &mut self.lin)?;
             // w/2 |A (q_k - qbar_k) - b|^2 + w lin^T (qbar_k - q_k): gradient -w (A^T A qbar_k + A^T b + lin)
             self.a.tr_mul_to(&self.a, &mut self.ata);
             for i in 0..n {
@@ -177,14 +153,7 @@ impl Stages {
                 let aq: f64 = (0..n).map(|j| self.ata[(i, j)] * self.qbar[k * n + j]).sum();
                 self.qp.g[base + i] -= w * (aq + self.tmp[i] + self.lin[i]);
             }
-            if let Some(rows) = collision.as_deref_mut() {
-                if moving {
-                    for (i, (now, v)) in obstacle_now.iter().zip(obstacle_velocity).enumerate() {
-                        rows.limit.collision.place_obstacle_unchecked(i, now + v * (k as f64 * dt));
-                    }
-                }
-                rows.fill_distance(model, data)?;
-                *min_distance = min_distance.min(rows.min_distance());
+            if let Some(rows) = inputs.collision_at(k, dt, moving)? {
                 let (cr, dr) = rows.rows();
                 for slot in 0..rows.count().min(self.pairs) {
                     let shift: f64 = (0..n).map(|i| cr[(slot, i)] * self.qbar[k * n + i]).sum();
@@ -194,11 +163,7 @@ impl Stages {
                 }
             }
         }
-        if let (Some(rows), true) = (collision, moving) {
-            for (i, now) in obstacle_now.iter().enumerate() {
-                rows.limit.collision.place_obstacle_unchecked(i, *now);
-            }
-        }
+        inputs.end(moving);
         let (input, rate) = (costs.input / (dt * dt), costs.rate / (dt * dt));
         for i in 0..n {
             for k in 0..steps {
