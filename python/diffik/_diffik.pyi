@@ -281,7 +281,10 @@ class _IkFields(TypedDict, total=False):
     max_restarts: int | None
     max_time: float | None
     seed: int | None
+    objective: str | None
     prefer_nearest: bool | None
+    collision: CollisionModel | None
+    min_distance: float | None
     max_step: float | None
     damping: float | None
     damping_bias: float | None
@@ -335,8 +338,17 @@ class IkOptions:
     def seed(self) -> int:
         """Seed of the restarts; batch item i uses seed + i. Default 0."""
     @property
+    def objective(self) -> str:
+        """ "first" (default), "nearest", "manipulability" or "limit_margin": which of the distinct solutions to return."""
+    @property
     def prefer_nearest(self) -> bool:
         """Search the whole budget and return the converged solution nearest q0. Default False."""
+    @property
+    def collision(self) -> CollisionModel | None:
+        """Collision model whose pairs every success keeps min_distance apart; default None."""
+    @property
+    def min_distance(self) -> float:
+        """m, >= 0; default 0 (touching allowed, overlap not)."""
     @property
     def max_step(self) -> float:
         """Largest joint step per iteration, rad or m; default inf (lm, newton), 0.5 (transpose)."""
@@ -371,7 +383,10 @@ class IkResult:
         """status == "converged"."""
     @property
     def status(self) -> str:
-        """ "converged", "max_iterations", "stalled" or "timeout"."""
+        """ "converged", "max_iterations", "stalled", "timeout" or "collision"."""
+    @property
+    def alternatives(self) -> _F64:
+        """(k, n) other distinct solutions, best first by the objective; (0, n) with objective "first"."""
     @property
     def position_error(self) -> float:
         """Norm of the selected position error components at q, m."""

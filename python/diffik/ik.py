@@ -24,9 +24,18 @@ One solve returns an :class:`IkResult` (scalar fields, ``q`` (n,)); a batch of t
 :class:`IkBatchResult` (arrays, ``len``, ``batch[i]`` an IkResult).
 
 Statuses: ``"converged"`` (the only success), ``"max_iterations"``, ``"stalled"`` (the step became
-shorter than ``step_tolerance`` away from the target: a local minimum, a limit or an unreachable target)
-and ``"timeout"``. Not converging is a status, never an exception; bad input raises a
-:class:`~diffik.DiffikError` subclass.
+shorter than ``step_tolerance`` away from the target: a local minimum, a limit or an unreachable target),
+``"timeout"`` and ``"collision"`` (with a collision model: the pose nearest the target found is in
+collision or held against ``min_distance``). Not converging is a status, never an exception; bad input
+raises a :class:`~diffik.DiffikError` subclass.
+
+Collision-free IK: ``dk.ik(robot, target, collision=cm, min_distance=0.01)`` with a
+:class:`diffik.collision.CollisionModel` of the robot keeps every pair of it (self pairs and obstacles)
+at least ``min_distance`` (m) apart in every success; the distances are constraints of each step.
+
+Objectives: ``objective="nearest"`` (to ``q0``), ``"manipulability"`` or ``"limit_margin"`` search the
+whole restart budget and return the best distinct solution by the criterion, the others in
+``result.alternatives`` (k, n); ``"first"`` (the default) returns the first solution found.
 """
 
 from __future__ import annotations
@@ -37,7 +46,7 @@ from ._diffik import IkBatchResult, IkOptions, IkResult, IkSolver, ik, ik_all
 from ._errors import InvalidParameterError, ShapeError
 
 #: Every status an :class:`IkResult` can report; only "converged" is a success.
-STATUSES = ("converged", "max_iterations", "stalled", "timeout")
+STATUSES = ("converged", "max_iterations", "stalled", "timeout", "collision")
 
 
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:

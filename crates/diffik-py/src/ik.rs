@@ -55,11 +55,12 @@ fn scientific(x: f64) -> String {
 pub struct PyIkResult {
     inner: IkResult,
     q: PyOnceLock<Py<PyAny>>,
+    alternatives: PyOnceLock<Py<PyAny>>,
 }
 
 impl PyIkResult {
     fn new(inner: IkResult) -> Self {
-        Self { inner, q: PyOnceLock::new() }
+        Self { inner, q: PyOnceLock::new(), alternatives: PyOnceLock::new() }
     }
 }
 
@@ -79,10 +80,24 @@ impl PyIkResult {
         self.inner.success
     }
 
-    /// Why the search stopped: "converged", "max_iterations", "stalled" or "timeout".
+    /// Why the search stopped: "converged", "max_iterations", "stalled",
+    /// "timeout", or "collision" (with a collision model: the best pose found
+    /// keeps the task but not min_distance).
     #[getter]
     fn status(&self) -> &'static str {
         self.inner.status.name()
+    }
+
+    /// With an objective other than "first": the other distinct solutions
+    /// found, best first by the objective, (k, n) (k may be 0). Without: (0, n).
+    /// A read-only array.
+    #[getter]
+    fn alternatives<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        cached(py, &self.alternatives, || {
+            let n = self.inner.q.len();
+            let v: Vec<f64> = self.inner.alternatives.iter().flatten().copied().collect();
+            to_numpy(py, &[self.inner.alternatives.len(), n], v)
+        })
     }
 
     /// Norm of the selected position error components at q, m.
@@ -196,7 +211,7 @@ impl PyIkBatchResult {
         })
     }
 
-    /// N strings: "converged", "max_iterations", "stalled" or "timeout".
+    /// N strings: "converged", "max_iterations", "stalled", "timeout" or "collision".
     #[getter]
     fn status(&self) -> Vec<&'static str> {
         self.items.iter().map(|r| r.status.name()).collect()
@@ -357,7 +372,7 @@ pub(crate) fn ik(
 /// (if one is set); converged configurations closer than `merge_tolerance`
 /// (rad or m) in every joint count once. Each result's `restarts` is the
 /// index of the search that found it. `options` and `overrides` as for
-/// `ik` (`prefer_nearest` is ignored).
+/// `ik` (`prefer_nearest` and `objective` are ignored).
 #[pyfunction]
 #[pyo3(signature = (robot, target, q0=None, options=None, *, merge_tolerance=MERGE_TOLERANCE, **overrides))]
 #[pyo3(text_signature = "(robot, target, q0=None, options=None, *, merge_tolerance=0.001, **overrides)")]

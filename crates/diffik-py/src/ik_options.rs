@@ -4,11 +4,18 @@
 
 use std::time::Duration;
 
-use diffik::ik::{IkMethod, IkOptions, TaskAxes, FULL_POSE, ORIENTATION_ONLY, POSITION_ONLY};
+use std::sync::Arc;
+
+use diffik::collision::CollisionModel;
+use diffik::ik::{
+    IkCollision, IkMethod, IkObjective, IkOptions, TaskAxes, DEFAULT_INFLUENCE, FULL_POSE, ORIENTATION_ONLY,
+    POSITION_ONLY,
+};
 use diffik::Error;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyTuple};
 
+use crate::collision::PyCollisionModel;
 use crate::convert::{f64_array, integer, shape_of, shape_str, slice, Int};
 use crate::errors::{raise, to_py, IntoPyResult};
 use crate::model::PyModel;
@@ -20,7 +27,7 @@ fn invalid(name: &str, reason: impl Into<String>) -> Error {
 
 /// Every option, in the order `repr` prints them. `tolerance` is also
 /// accepted when making options: it sets both tolerances.
-pub(crate) const OPTION_NAMES: [&str; 20] = [
+pub(crate) const OPTION_NAMES: [&str; 23] = [
     "method",
     "frame",
     "task",
@@ -33,7 +40,10 @@ pub(crate) const OPTION_NAMES: [&str; 20] = [
     "max_restarts",
     "max_time",
     "seed",
+    "objective",
     "prefer_nearest",
+    "collision",
+    "min_distance",
     "max_step",
     "damping",
     "damping_bias",
@@ -73,7 +83,13 @@ pub(crate) struct Settings {
     /// Set by the caller, so a change of method keeps them:
     /// max_iterations, max_step, stall_window.
     explicit: [bool; 3],
+    /// The Python collision model given (returned by the getter) and its snapshot.
+    collision: Option<(Arc<Py<PyAny>>, Arc<CollisionModel>)>,
+    min_distance: f64,
 }
+
+/// Default of `min_distance` (m): touching is allowed, overlapping is not.
+const DEFAULT_MIN_DISTANCE: f64 = 0.0;
 
 impl Default for Settings {
     fn default() -> Self {
@@ -83,6 +99,8 @@ impl Default for Settings {
             task: TaskSpec::Named("full", FULL_POSE),
             weights: FULL_POSE,
             explicit: [false; 3],
+            collision: None,
+            min_distance: DEFAULT_MIN_DISTANCE,
         }
     }
 }
@@ -220,7 +238,26 @@ impl Settings {
                 }
             }
             "seed" => o.seed = if none { d.seed } else { count(py, name, value)? },
+            "objective" => {
+                o.objective =
+                    if none { IkObjective::default() } else { IkObjective::parse(&text(py, name, value)?).py(py)? }
+            }
             "prefer_nearest" => o.prefer_nearest = if none { d.prefer_nearest } else { flag(py, name, value)? },
+            "collision" => {
+                self.collision = if none {
+                    None
+                } else {
+                    let cm = value.cast::<PyCollisionModel>().map_err(|_| {
+                        let got = value.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into());
+                        to_py(
+                            py,
+                            invalid(name, format!("expected a diffik.collision.CollisionModel or None, got {got}")),
+                        )
+                    })?;
+                    Some((Arc::new(value.clone().unbind()), Arc::new(cm.get().snapshot(py)?)))
+                }
+            }
+            "min_distance" => self.min_distance = if none { DEFAULT_MIN_DISTANCE } else { number(py, name, value)? },
             "max_step" => {
                 o.max_step = if none { d.max_step } else { number(py, name, value)? };
                 self.explicit[1] = !none;
@@ -261,6 +298,11 @@ impl Settings {
         for ((w, m), given) in s.core.weights.iter_mut().zip(s.task.mask()).zip(s.weights) {
             *w = m * given;
         }
+        s.core.collision = s.collision.as_ref().map(|(_, model)| IkCollision {
+            model: model.clone(),
+            min_distance: s.min_distance,
+            influence: DEFAULT_INFLUENCE,
+        });
         s.core.check().py(py)?;
         Ok(s)
     }
@@ -403,6 +445,31 @@ impl PyIkOptions {
     #[getter]
     fn prefer_nearest(&self) -> bool {
         self.settings.core.prefer_nearest
+    }
+
+    /// Which solution to return: "first" (default, the fastest), "nearest"
+    /// (to q0), "manipulability" (largest sqrt(det(J J^T)) of the selected
+    /// rows) or "limit_margin" (farthest from the joint limits). Other than
+    /// "first", the search runs through every restart of its budget and keeps
+    /// the distinct solutions; the others are in result.alternatives.
+    #[getter]
+    fn objective(&self) -> &'static str {
+        self.settings.core.objective.name()
+    }
+
+    /// A diffik.collision.CollisionModel of the robot (self pairs and
+    /// obstacles, as they are when the options are made), or None (default):
+    /// every success keeps each pair at least min_distance apart.
+    #[getter]
+    fn collision(&self, py: Python<'_>) -> Option<Py<PyAny>> {
+        self.settings.collision.as_ref().map(|(obj, _)| obj.clone_ref(py))
+    }
+
+    /// With a collision model: the smallest distance between any pair in a
+    /// success, m (>= 0). Default 0: touching allowed, overlap not.
+    #[getter]
+    fn min_distance(&self) -> f64 {
+        self.settings.min_distance
     }
 
     /// Largest joint step per iteration (infinity norm), rad or m; longer

@@ -207,6 +207,6 @@ fn not_converging_is_a_status_not_an_error() {
     assert!(r.restarts < 1000);
     // Names of the statuses, as Python shows them.
     let names: Vec<&str> = IkStatus::ALL.iter().map(|s| s.name()).collect();
-    assert_eq!(names, ["converged", "max_iterations", "stalled", "timeout"]);
+    assert_eq!(names, ["converged", "max_iterations", "stalled", "timeout", "collision"]);
     let _ = goal;
 }

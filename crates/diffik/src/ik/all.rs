@@ -4,6 +4,7 @@
 use std::time::Instant;
 
 use super::limits;
+use super::objective::{Distinct, IkObjective};
 use super::options::IkOptions;
 use super::result::IkResult;
 use super::solve::{Solver, Workspace};
@@ -12,17 +13,13 @@ use crate::error::{Error, Result};
 use crate::spatial::SE3;
 use crate::Model;
 
-/// Default of `merge_tolerance` in [`Model::ik_all`]: solutions closer than
-/// this in every joint (rad or m) are the same solution.
-pub const MERGE_TOLERANCE: f64 = 1e-3;
-
 impl Model {
     /// Distinct solutions for `target`: `options.max_restarts + 1` searches
     /// (the first from `q0`, the others from random configurations drawn
     /// from `options.seed`), each with `max_restarts = 0`, within the total
     /// `max_time`. Converged configurations that differ by less than
     /// `merge_tolerance` in every joint (the short way round for continuous
-    /// joints) count once. The solutions come sorted by distance from the
+    /// joints; default [`super::MERGE_TOLERANCE`]) count once. The solutions come sorted by distance from the
     /// start; an unreachable target gives an empty list.
     ///
     /// Each result's `restarts` is the index of the search that found it,
@@ -42,31 +39,29 @@ impl Model {
         let mut single = options.clone();
         single.max_restarts = 0;
         single.prefer_nearest = false;
+        single.objective = IkObjective::First;
         let solver = Solver::new(self, &single)?;
         let target = check_target(target, "target")?;
         let mut ws = Workspace::new(self);
         let start = solver.start(&ws, q0, "q0")?;
         let mut rng_seed_source = crate::model::Rng::new(options.seed);
         let mut q = start.clone();
-        let mut found: Vec<IkResult> = Vec::new();
+        let mut found: Distinct<IkResult> = Distinct::new(merge_tolerance);
         for attempt in 0..=options.max_restarts {
             if attempt > 0 {
                 limits::sample(&ws.bounds, &mut rng_seed_source, &mut q);
             }
             let mut r = solver.solve(&mut ws, &target, &q, 0);
-            if r.success && !found.iter().any(|s| limits::distance_max(&ws.bounds, &s.q, &r.q) < merge_tolerance) {
+            if r.success && found.is_new(&ws.bounds, &r.q) {
                 r.restarts = attempt;
                 r.elapsed = t0.elapsed();
-                found.push(r);
+                let cost = limits::distance_squared(&ws.bounds, &start, &r.q);
+                found.push(&ws.bounds, &r.q.clone(), cost, r);
             }
             if deadline.is_some_and(|d| Instant::now() >= d) {
                 break;
             }
         }
-        let bounds = &ws.bounds;
-        found.sort_by(|a, b| {
-            limits::distance_squared(bounds, &start, &a.q).total_cmp(&limits::distance_squared(bounds, &start, &b.q))
-        });
-        Ok(found)
+        Ok(found.into_sorted().into_iter().map(|c| c.item).collect())
     }
 }

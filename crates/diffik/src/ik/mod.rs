@@ -57,16 +57,19 @@
 //! # Ok::<(), diffik::Error>(())
 //! ```
 
-// Reading order: options.rs (what the caller asks) -> task.rs (the pose
-// error and its Jacobian) -> step.rs (one iteration's joint step, limits as
-// an active set) -> solve.rs (attempts and restarts; `IkSolver`); batch.rs
-// and all.rs build on the solve; fk.rs, limits.rs, normal.rs, result.rs and
-// target.rs are the helpers beneath. Each module imports only those before it.
+// Reading order: options.rs (what the caller asks; objective.rs and
+// collision.rs its parts) -> task.rs (the pose error and its Jacobian) ->
+// step.rs (one iteration's joint step, limits as an active set) -> solve.rs
+// (attempts and restarts; `IkSolver`); batch.rs and all.rs build on the
+// solve; fk.rs, limits.rs, normal.rs, result.rs and target.rs are the
+// helpers beneath. Each module imports only those before it.
 mod all;
 mod batch;
+mod collision;
 mod fk;
 mod limits;
 mod normal;
+mod objective;
 mod options;
 mod result;
 mod solve;
@@ -74,8 +77,9 @@ mod step;
 mod target;
 mod task;
 
-pub use all::MERGE_TOLERANCE;
+pub use collision::{IkCollision, BLOCKED_BAND, COLLISION_MARGIN, DEFAULT_INFLUENCE, MIN_QP_DAMPING};
 pub use limits::Q0_LIMIT_SLACK;
+pub use objective::{IkObjective, MERGE_TOLERANCE};
 pub use options::{IkMethod, IkOptions, TaskAxes, FULL_POSE, ORIENTATION_ONLY, POSITION_ONLY, STALL_WINDOW_MAX};
 pub use result::{IkResult, IkStatus};
 pub use solve::IkSolver;

@@ -2,6 +2,8 @@
 
 use std::time::Duration;
 
+use super::collision::IkCollision;
+use super::objective::IkObjective;
 use crate::error::{Error, Result};
 use crate::model::FrameId;
 use crate::Model;
@@ -120,11 +122,21 @@ pub struct IkOptions {
     /// Seed of the restarts' random configurations. Results depend on it
     /// alone, unless a `max_time` runs out.
     pub seed: u64,
+    /// Which solution to return when there are several
+    /// ([`IkObjective`]): the first (default), or the best by a criterion
+    /// among the distinct solutions of every attempt within the budget
+    /// (the others in [`IkResult::alternatives`](super::IkResult::alternatives)).
+    pub objective: IkObjective,
     /// Keep searching after a solution is found, through all restarts within
-    /// the budget, and return the converged solution nearest to `q0`. On a
-    /// redundant arm the null-space motion of `limit_avoidance` then pulls
-    /// towards `q0` instead of the middle of the ranges.
+    /// the budget, and return the converged solution nearest to `q0`
+    /// (`objective` nearest, when it is first). On a redundant arm the
+    /// null-space motion of `limit_avoidance` then pulls towards `q0`
+    /// instead of the middle of the ranges, so the iteration is not the
+    /// first-solution search's.
     pub prefer_nearest: bool,
+    /// Collision-free IK ([`IkCollision`]): every success keeps each pair of
+    /// the collision model at least `min_distance` apart. Default none.
+    pub collision: Option<IkCollision>,
     /// Largest joint step per iteration (infinity norm, rad or m); a longer
     /// step is scaled down. Default: infinite for LM and Newton.
     pub max_step: f64,
@@ -189,7 +201,9 @@ impl IkOptions {
             max_restarts: 100,
             max_time: None,
             seed: 0,
+            objective: IkObjective::First,
             prefer_nearest: false,
+            collision: None,
             max_step,
             damping: 1.0,
             damping_bias: 1e-9,
@@ -200,13 +214,26 @@ impl IkOptions {
         }
     }
 
-    /// Checks every field against `model`: [`IkOptions::check`], and that
-    /// `frame` is one of its frames.
+    /// Checks every field against `model`: [`IkOptions::check`], that
+    /// `frame` is one of its frames, and that the collision model (if any)
+    /// was made for it.
     pub fn validate(&self, model: &Model) -> Result<()> {
         if let Some(frame) = self.frame {
             model.check_frame(frame)?;
         }
+        if let Some(c) = &self.collision {
+            c.check(model)?;
+        }
         self.check()
+    }
+
+    /// The objective the search follows: `objective`, or nearest when
+    /// `prefer_nearest` is set with the first.
+    pub(crate) fn effective_objective(&self) -> IkObjective {
+        match self.objective {
+            IkObjective::First if self.prefer_nearest => IkObjective::Nearest,
+            o => o,
+        }
     }
 
     /// Checks every field that does not depend on a model; the error names
@@ -244,6 +271,9 @@ impl IkOptions {
         }
         if self.max_iterations == 0 {
             return Err(Error::invalid("max_iterations", "must be at least 1"));
+        }
+        if let Some(c) = &self.collision {
+            c.check_distances()?;
         }
         if let Some(t) = self.max_time {
             if t.is_zero() {

@@ -16,19 +16,26 @@ pub enum IkStatus {
     Stalled,
     /// `max_time` ran out.
     Timeout,
+    /// Collision-free IK: no attempt succeeded, and the configuration nearest
+    /// the target found (the result's `q`) has a pair closer than
+    /// `min_distance` plus [`BLOCKED_BAND`](super::BLOCKED_BAND): in
+    /// collision, or held against it by a collision constraint.
+    Collision,
 }
 
 impl IkStatus {
     /// Every status, in declaration order.
-    pub const ALL: [IkStatus; 4] = [Self::Converged, Self::MaxIterations, Self::Stalled, Self::Timeout];
+    pub const ALL: [IkStatus; 5] =
+        [Self::Converged, Self::MaxIterations, Self::Stalled, Self::Timeout, Self::Collision];
 
-    /// Snake-case name, as in Python: "converged", "max_iterations", "stalled", "timeout".
+    /// Snake-case name, as in Python: "converged", "max_iterations", "stalled", "timeout", "collision".
     pub fn name(&self) -> &'static str {
         match self {
             Self::Converged => "converged",
             Self::MaxIterations => "max_iterations",
             Self::Stalled => "stalled",
             Self::Timeout => "timeout",
+            Self::Collision => "collision",
         }
     }
 
@@ -66,4 +73,8 @@ pub struct IkResult {
     pub restarts: usize,
     /// Wall time of the solve.
     pub elapsed: Duration,
+    /// With an [`IkObjective`](super::IkObjective) other than the first: the
+    /// other distinct solutions found, best first by the objective
+    /// (`nq` values each). Empty otherwise.
+    pub alternatives: Vec<Vec<f64>>,
 }

@@ -6,8 +6,10 @@ use std::borrow::Borrow;
 use std::cell::RefCell;
 use std::time::Instant;
 
+use super::collision::{CollisionState, IkCollision, BLOCKED_BAND};
 use super::fk::{self, Trig};
 use super::limits::{self, Bound};
+use super::objective::{self, Distinct, IkObjective, MERGE_TOLERANCE};
 use super::options::{IkMethod, IkOptions, STALL_WINDOW_MAX};
 use super::result::{IkResult, IkStatus};
 use super::step::{next_mu, Step, StepBuffers, StepStart};
@@ -54,7 +56,8 @@ pub(crate) struct Workspace {
     anchor: Vec<f64>,
     best_q: Vec<f64>,
     best: Option<Evaluation>,
-    nearest_q: Vec<f64>,
+    /// Collision-free IK's queries, rows and QP (made at the first such solve).
+    collision: Option<CollisionState>,
 }
 
 impl Workspace {
@@ -104,7 +107,7 @@ impl Workspace {
             anchor: vec![0.0; n],
             best_q: vec![0.0; n],
             best: None,
-            nearest_q: vec![0.0; n],
+            collision: None,
         }
     }
 }
@@ -121,22 +124,47 @@ struct Attempt {
     evaluation: Evaluation,
 }
 
-/// A validated solve: the model, the frame and the options.
-pub(crate) struct Solver<'a> {
-    pub model: &'a Model,
+/// What a solve knows of the chain, worked out once from the model and the options.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Chain {
     pub frame: FrameId,
-    pub options: &'a IkOptions,
+    /// Joints that move the placed frame.
     moving: usize,
+    /// Joints whose poses each evaluation computes: the moving ones, or all
+    /// with a collision model (its geometry may hang beyond the frame).
+    posed: usize,
     /// Whether any joint has limits that a step can run into.
     blocking: bool,
 }
 
-impl<'a> Solver<'a> {
-    pub fn new(model: &'a Model, options: &'a IkOptions) -> Result<Self> {
+impl Chain {
+    /// Validates `options` against `model`.
+    pub fn new(model: &Model, options: &IkOptions) -> Result<Self> {
         options.validate(model)?;
         let frame = options.target_frame(model);
+        let moving = model.joints_moving(frame);
+        let posed = if options.collision.is_some() { model.nq() } else { moving };
         let blocking = model.joints().iter().any(|j| limits::bound(j).blocks());
-        Ok(Self { model, frame, options, moving: model.joints_moving(frame), blocking })
+        Ok(Self { frame, moving, posed, blocking })
+    }
+}
+
+/// A validated solve: the model, the chain and the options.
+pub(crate) struct Solver<'a> {
+    pub model: &'a Model,
+    pub options: &'a IkOptions,
+    pub chain: Chain,
+    collision: Option<&'a IkCollision>,
+}
+
+impl<'a> Solver<'a> {
+    pub fn new(model: &'a Model, options: &'a IkOptions) -> Result<Self> {
+        Ok(Self::with_chain(model, options, Chain::new(model, options)?))
+    }
+
+    /// A solver from a chain validated earlier for the same model and options.
+    pub fn with_chain(model: &'a Model, options: &'a IkOptions, chain: Chain) -> Self {
+        Self { model, options, chain, collision: options.collision.as_ref() }
     }
 
     /// The checked start of the search: `q0`, or the neutral configuration.
@@ -148,18 +176,24 @@ impl<'a> Solver<'a> {
     }
 
     /// Forward kinematics of `ws.q` (sines and cosines computed afresh) or
-    /// of `ws.q_new` (carried from those of `ws.q`), and the error there.
+    /// of `ws.q_new` (carried from those of `ws.q`), and the error there
+    /// (with the collision query, when there is a collision model).
     #[inline]
     fn evaluate(&self, ws: &mut Workspace, task: &Task, use_new: bool) -> Evaluation {
         let Workspace { data, q, q_new, trig, trig_new, .. } = ws;
+        let posed = self.chain.posed;
         if use_new {
-            trig_new.step(self.model, trig, q, q_new, self.moving);
-            fk::joint_poses(self.model, data, q_new, trig_new, self.moving);
+            trig_new.step(self.model, trig, q, q_new, posed);
+            fk::joint_poses(self.model, data, q_new, trig_new, posed);
         } else {
-            trig.exact(self.model, q, self.moving);
-            fk::joint_poses(self.model, data, q, trig, self.moving);
+            trig.exact(self.model, q, posed);
+            fk::joint_poses(self.model, data, q, trig, posed);
         }
-        task.evaluate(&self.model.frame_pose_unchecked(data, self.frame))
+        let mut ev = task.evaluate(&self.model.frame_pose_unchecked(data, self.chain.frame));
+        if let (Some(c), Some(state)) = (self.collision, ws.collision.as_mut()) {
+            ev.clearance = state.query(c, self.model, &ws.data, use_new);
+        }
+        ev
     }
 
     /// `ws.q_new` becomes the current configuration.
@@ -167,6 +201,24 @@ impl<'a> Solver<'a> {
     fn accept(ws: &mut Workspace) {
         std::mem::swap(&mut ws.q, &mut ws.q_new);
         std::mem::swap(&mut ws.trig, &mut ws.trig_new);
+        if let Some(state) = ws.collision.as_mut() {
+            state.accept();
+        }
+    }
+
+    /// A success: within the tolerances and, with a collision model, clear of `min_distance`.
+    #[inline]
+    fn done(task: &Task, ev: &Evaluation) -> bool {
+        task.converged(ev) && ev.violation() <= 0.0
+    }
+
+    /// Whether the trial `new` improves on `old`: a smaller violation, or
+    /// the same and a smaller error energy (without a collision model: a
+    /// smaller energy).
+    #[inline]
+    fn improves(new: &Evaluation, old: &Evaluation) -> bool {
+        let (n, o) = (new.violation(), old.violation());
+        n < o || (n <= o && new.energy < old.energy)
     }
 
     /// The evaluation of a converged `ws.q` with its sines and cosines
@@ -182,28 +234,38 @@ impl<'a> Solver<'a> {
         exact
     }
 
-    /// Jacobian at the configuration whose poses are in `ws.data`.
+    /// Jacobian (and the collision rows) at the configuration whose poses
+    /// are in `ws.data`.
     #[inline]
     fn jacobian(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation) {
-        self.model.jacobian_from_poses(&mut ws.data, self.frame, Reference::World);
+        self.model.jacobian_from_poses(&mut ws.data, self.chain.frame, Reference::World);
         task.scale_jacobian(&ws.data.jacobian, ev, &mut ws.step.jac);
         self.stepper().new_jacobian(&mut ws.step, task);
+        if let (Some(c), Some(state)) = (self.collision, ws.collision.as_mut()) {
+            state.linearise(c, self.model, &ws.data);
+        }
     }
 
     #[inline]
     fn stepper(&self) -> Step<'a> {
-        Step { options: self.options, moving: self.moving, blocking: self.blocking }
+        Step { options: self.options, moving: self.chain.moving, blocking: self.chain.blocking }
     }
 
-    /// The method's step from `ws.q` into `ws.step.dq` ([`Step::compute`]).
+    /// The method's step from `ws.q` into `ws.step.dq` ([`Step::compute`]),
+    /// held to the collision rows when there are any.
     #[inline]
     fn step(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation, lambda: f64) {
         let at = StepStart { bounds: &ws.bounds, q: &ws.q, anchor: &ws.anchor };
         self.stepper().compute(&mut ws.step, at, task, ev, lambda);
+        if let (Some(_), Some(state)) = (self.collision, ws.collision.as_mut()) {
+            state.constrain(&ws.step.jac, &ev.e, lambda, &ws.bounds, &ws.q, self.options.max_step, &mut ws.step.dq);
+        }
     }
 
     #[inline]
     fn remember_best(ws: &mut Workspace, ev: &Evaluation) {
+        // The pose nearest the target, in collision or not: when no attempt
+        // succeeds, its clearance tells whether collisions are what stood in the way.
         if ws.best.is_none_or(|b| ev.energy < b.energy) {
             ws.best = Some(*ev);
             ws.best_q.copy_from_slice(&ws.q);
@@ -243,20 +305,20 @@ impl<'a> Solver<'a> {
         let lm = o.method == IkMethod::LevenbergMarquardt;
         let mut ev = self.evaluate(ws, task, false);
         Self::remember_best(ws, &ev);
-        if task.converged(&ev) {
+        if Self::done(task, &ev) {
             if o.polish {
                 self.polish(ws, task, &mut ev);
             }
             ev = self.settle(ws, task, ev);
-            if task.converged(&ev) {
+            if Self::done(task, &ev) {
                 return Attempt { status: IkStatus::Converged, iterations: 0, evaluation: ev };
             }
         }
         self.jacobian(ws, task, &ev);
         let mut mu = o.damping;
-        // Energies after the last `stall_window` iterations, a ring.
+        // Energies and violations after the last `stall_window` iterations, a ring.
         let window = if detect_stalls { o.stall_window.min(STALL_WINDOW_MAX) } else { 0 };
-        let mut history = [ev.energy; STALL_WINDOW_MAX];
+        let mut history = [(ev.energy, ev.violation()); STALL_WINDOW_MAX];
         let (mut accepts, mut rejections) = (0usize, 0usize);
         for it in 1..=o.max_iterations {
             // Newton-Raphson and the transpose are undamped.
@@ -267,7 +329,7 @@ impl<'a> Solver<'a> {
             };
             let short = moved < o.step_tolerance;
             let ev_new = self.evaluate(ws, task, true);
-            let accepted = !lm || ev_new.energy < ev.energy;
+            let accepted = !lm || Self::improves(&ev_new, &ev);
             if lm {
                 mu = next_mu(mu, accepted);
             }
@@ -275,12 +337,12 @@ impl<'a> Solver<'a> {
                 Self::accept(ws);
                 ev = ev_new;
                 Self::remember_best(ws, &ev);
-                if task.converged(&ev) {
+                if Self::done(task, &ev) {
                     if o.polish {
                         self.polish(ws, task, &mut ev);
                     }
                     ev = self.settle(ws, task, ev);
-                    if task.converged(&ev) {
+                    if Self::done(task, &ev) {
                         return Attempt { status: IkStatus::Converged, iterations: it, evaluation: ev };
                     }
                 }
@@ -293,10 +355,15 @@ impl<'a> Solver<'a> {
                 accepts += 1;
                 if window > 0 {
                     let slot = &mut history[accepts % window];
-                    if accepts >= window && ev.energy > o.stall_ratio * *slot && !task.near(&ev) {
+                    // No progress: the energy did not fall by the ratio (or is near
+                    // the target while still in collision), nor the violation.
+                    let violation = ev.violation();
+                    let energy_stuck = ev.energy > o.stall_ratio * slot.0 && (!task.near(&ev) || violation > 0.0);
+                    let violation_stuck = violation >= o.stall_ratio * slot.1;
+                    if accepts >= window && energy_stuck && violation_stuck {
                         return Attempt { status: IkStatus::Stalled, iterations: it, evaluation: ev };
                     }
-                    *slot = ev.energy;
+                    *slot = (ev.energy, violation);
                 }
             } else {
                 rejections += 1;
@@ -333,7 +400,7 @@ impl<'a> Solver<'a> {
                 return;
             }
             let ev_new = self.evaluate(ws, task, true);
-            if !(ev_new.energy < 0.5 * ev.energy && task.converged(&ev_new)) {
+            if !(ev_new.energy < 0.5 * ev.energy && Self::done(task, &ev_new)) {
                 return;
             }
             Self::accept(ws);
@@ -368,9 +435,15 @@ impl<'a> Solver<'a> {
         let mut rng = Rng::new(seed);
         ws.best = None;
         ws.anchor.copy_from_slice(start);
+        if let Some(c) = self.collision {
+            if ws.collision.as_ref().is_none_or(|state| !state.fits(self.model, c)) {
+                ws.collision = Some(CollisionState::new(self.model, c));
+            }
+        }
+        let objective = o.effective_objective();
+        let mut solutions: Distinct<Evaluation> = Distinct::new(MERGE_TOLERANCE);
         let mut iterations = 0;
         let mut status = IkStatus::MaxIterations;
-        let mut nearest: Option<(f64, Evaluation)> = None;
         let mut attempts = 0;
         for attempt in 0..=o.max_restarts {
             if attempt > 0 && interrupted() {
@@ -386,29 +459,49 @@ impl<'a> Solver<'a> {
             iterations += a.iterations;
             status = a.status;
             if a.status == IkStatus::Converged {
-                if !o.prefer_nearest {
+                if objective == IkObjective::First {
                     return self.result(&ws.q, a.evaluation, status, iterations, attempt, t0);
                 }
-                let d = limits::distance_squared(&ws.bounds, start, &ws.q);
-                if nearest.is_none_or(|(best, _)| d < best) {
-                    nearest = Some((d, a.evaluation));
-                    ws.nearest_q.copy_from_slice(&ws.q);
-                }
+                let cost = self.cost(ws, &task, objective, start);
+                solutions.offer(&ws.bounds, &ws.q, cost, a.evaluation);
             }
             if status == IkStatus::Timeout || deadline.is_some_and(|d| Instant::now() >= d) {
                 status = IkStatus::Timeout;
                 break;
             }
         }
-        if let Some((_, ev)) = nearest {
-            return self.result(&ws.nearest_q, ev, IkStatus::Converged, iterations, attempts - 1, t0);
+        let mut sorted = solutions.into_sorted().into_iter();
+        if let Some(best) = sorted.next() {
+            let mut r = self.result(&best.q, best.item, IkStatus::Converged, iterations, attempts - 1, t0);
+            r.alternatives = sorted.map(|c| c.q).collect();
+            return r;
         }
-        match ws.best {
-            Some(ev) => self.result(&ws.best_q, ev, status, iterations, attempts - 1, t0),
+        let ev = match ws.best {
+            Some(ev) => ev,
             // Not reachable: the first attempt always evaluates its start.
             None => {
                 let ev = self.evaluate(ws, &task, false);
-                self.result(&ws.q, ev, status, iterations, attempts - 1, t0)
+                ws.best_q.copy_from_slice(&ws.q);
+                ev
+            }
+        };
+        if ev.clearance < BLOCKED_BAND {
+            status = IkStatus::Collision;
+        }
+        self.result(&ws.best_q, ev, status, iterations, attempts - 1, t0)
+    }
+
+    /// The cost of the converged `ws.q` by `objective` (lower is better).
+    /// Clobbers the poses in `ws.data`; the next attempt evaluates afresh.
+    fn cost(&self, ws: &mut Workspace, task: &Task, objective: IkObjective, start: &[f64]) -> f64 {
+        match objective {
+            IkObjective::First => 0.0,
+            IkObjective::Nearest => limits::distance_squared(&ws.bounds, start, &ws.q),
+            IkObjective::LimitMargin => -objective::limit_margin(&ws.bounds, &ws.q),
+            IkObjective::Manipulability => {
+                self.evaluate(ws, task, false);
+                self.model.jacobian_from_poses(&mut ws.data, self.chain.frame, Reference::World);
+                -objective::manipulability(&ws.data.jacobian, &task.selected)
             }
         }
     }
@@ -431,6 +524,7 @@ impl<'a> Solver<'a> {
             iterations,
             restarts,
             elapsed: t0.elapsed(),
+            alternatives: Vec::new(),
         }
     }
 }
@@ -513,9 +607,7 @@ impl Model {
 pub struct IkSolver<M: Borrow<Model> = Model> {
     model: M,
     options: IkOptions,
-    frame: FrameId,
-    moving: usize,
-    blocking: bool,
+    chain: Chain,
     ws: Workspace,
     start: Vec<f64>,
 }
@@ -525,11 +617,10 @@ impl<M: Borrow<Model>> IkSolver<M> {
     /// ([`IkOptions::validate`]).
     pub fn new(model: M, options: IkOptions) -> Result<Self> {
         let m = model.borrow();
-        let solver = Solver::new(m, &options)?;
-        let (frame, moving, blocking) = (solver.frame, solver.moving, solver.blocking);
+        let chain = Chain::new(m, &options)?;
         let ws = Workspace::new(m);
         let start = vec![0.0; m.nq()];
-        Ok(Self { model, options, frame, moving, blocking, ws, start })
+        Ok(Self { model, options, chain, ws, start })
     }
 
     /// The model.
@@ -556,9 +647,9 @@ impl<M: Borrow<Model>> IkSolver<M> {
         q0: Option<&[f64]>,
         interrupted: &dyn Fn() -> bool,
     ) -> Result<IkResult> {
-        let Self { model, options, frame, moving, blocking, ws, start } = self;
+        let Self { model, options, chain, ws, start } = self;
         let model = (*model).borrow();
-        let solver = Solver { model, frame: *frame, options, moving: *moving, blocking: *blocking };
+        let solver = Solver::with_chain(model, options, *chain);
         let target = check_target(target, "target")?;
         match q0 {
             Some(q) => limits::check_q0_into(model, &ws.bounds, q, "q0", start)?,

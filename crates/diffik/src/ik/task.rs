@@ -33,6 +33,17 @@ pub(crate) struct Evaluation {
     pub rotation_error: f64,
     /// The rotation error `log(R_d R^T)` in base axes (rad).
     pub phi: Vector3<f64>,
+    /// Collision-free IK: the smallest pair distance less `min_distance` (m;
+    /// negative in collision); infinite without a collision model.
+    pub clearance: f64,
+}
+
+impl Evaluation {
+    /// How far (m) the closest pair is inside `min_distance`; 0 when clear.
+    #[inline]
+    pub fn violation(&self) -> f64 {
+        (-self.clearance).max(0.0)
+    }
 }
 
 /// Target, axes, weights and tolerances of one solve.
@@ -106,7 +117,14 @@ impl Task {
             let mask = [self.selected[0], self.selected[1], self.selected[2]];
             scaled_norm(&[p.x, p.y, p.z], &mask)
         };
-        Evaluation { e, energy: 0.5 * e.norm_squared(), position_error, rotation_error: rot2.sqrt(), phi }
+        Evaluation {
+            e,
+            energy: 0.5 * e.norm_squared(),
+            position_error,
+            rotation_error: rot2.sqrt(),
+            phi,
+            clearance: f64::INFINITY,
+        }
     }
 
     /// Within [`NEAR_FACTOR`] times the tolerances: close enough that a

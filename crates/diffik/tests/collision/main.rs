@@ -9,6 +9,7 @@ mod common;
 
 mod closed_forms;
 mod files;
+mod ik;
 mod jacobians;
 mod model;
 
