@@ -1,9 +1,16 @@
 //! Collision-free IK: distance constraints inside the iteration.
 //!
-//! With [`IkOptions::collision`](super::IkOptions::collision) set, every
-//! evaluation of the search also places the collision geometry and measures
-//! its pairs (self-collision pairs and robot-obstacle pairs alike), and
-//! every joint step is held to the linearised distances:
+//! With [`IkOptions::collision`](super::IkOptions::collision) set, a solve
+//! succeeds only at a configuration within the tolerances whose pairs (self
+//! pairs and robot-obstacle pairs alike) are all at least `min_distance`
+//! apart, as measured by [`CollisionModel::compute`] there.
+//!
+//! An IK solution need not be reached without collision on the way, and
+//! most solutions are clear, so each attempt first runs as without a
+//! collision model and measures the pairs where it converges. A clear pose
+//! is a success. A pose in collision turns the constraints on for the rest
+//! of the attempt: every evaluation then measures the pairs, and every joint
+//! step is held to their linearised distances,
 //!
 //! ```text
 //! d_i(q + dq) ~ d_i(q) + J_d,i dq >= d_min + margin     for each pair with d_i < d_min + influence
@@ -15,22 +22,24 @@
 //!
 //! ```text
 //! minimise    1/2 |J dq - e|^2 + lambda/2 |dq|^2
-//! subject to  q_lower - q <= dq <= q_upper - q,   -J_d dq <= d - d_min - margin
+//! subject to  max(q_lower - q, -r) <= dq <= min(q_upper - q, r),   -J_d dq <= d - d_min - margin
 //! ```
 //!
 //! (the Levenberg-Marquardt step with the rows added; `lambda` at least
-//! [`MIN_QP_DAMPING`] so that the QP is strictly convex), solved by the
-//! dense active-set solver, or by its elastic mode when the rows conflict
-//! with the limits (a start in deep collision). The `margin`
-//! ([`COLLISION_MARGIN`]) absorbs the curvature the linearisation misses.
+//! [`MIN_QP_DAMPING`] so that the QP is strictly convex; `r` the trust
+//! radius of [`TRUST_RADIUS`]), solved by the dense active-set solver, or by
+//! its elastic mode (the least-violating step) when the rows cannot all be
+//! met within the box. The `margin` ([`COLLISION_MARGIN`]) absorbs the
+//! curvature the linearisation misses.
 //!
-//! A step is accepted when it lowers the largest violation
+//! A constrained step is accepted when it lowers the largest violation
 //! `max(0, d_min - min_i d_i)`, or keeps it and lowers the error energy (a
-//! filter: out of collision first, then to the target). A solve succeeds only
-//! at a configuration within the tolerances whose measured distances are all
-//! at least `d_min`; attempts that stay in collision stall and restart, and
-//! when no attempt gets out, the result has the status
-//! [`IkStatus::Collision`](super::IkStatus::Collision).
+//! filter: out of collision first, then to the target). The attempt thus
+//! slides along the obstacles towards the target; one held in a local
+//! minimum of the error on the constraint stalls, and the search restarts.
+//! When no attempt succeeds and the pose nearest the target found has a
+//! pair within [`BLOCKED_BAND`] of `min_distance` (or in collision), the
+//! result has the status [`IkStatus::Collision`](super::IkStatus::Collision).
 
 use std::sync::Arc;
 
@@ -58,7 +67,15 @@ pub const DEFAULT_INFLUENCE: f64 = 0.05;
 /// Smallest damping of the constrained step's QP, relative to the largest
 /// diagonal entry of `J^T J` (and absolute below 1): `J^T J` alone is
 /// singular on a redundant arm.
-pub const MIN_QP_DAMPING: f64 = 1e-9;
+pub const MIN_QP_DAMPING: f64 = 1e-6;
+
+/// The constrained step's trust region (infinity norm, rad or m): its
+/// radius at the start of the constrained part of an attempt, its largest,
+/// and its smallest before the attempt stalls. It halves after a rejected
+/// step and doubles after an accepted one: a pose converged in collision
+/// has no error energy left to scale Levenberg-Marquardt's damping, so the
+/// length of the step out of collision is held by this instead.
+pub const TRUST_RADIUS: (f64, f64, f64) = (0.2, 0.5, 1e-6);
 
 /// Penalty of the elastic fallback's slacks, relative to the QP's curvature.
 const ELASTIC_PENALTY: f64 = 1e6;
@@ -138,6 +155,8 @@ pub(crate) struct CollisionState {
     /// holds them, padded with `0 <= 1`: nothing is allocated per step.
     packed: Vec<(DMatrix<f64>, Vec<f64>)>,
     pairs: usize,
+    /// The trust region's radius ([`TRUST_RADIUS`]).
+    radius: f64,
 }
 
 impl CollisionState {
@@ -163,6 +182,7 @@ impl CollisionState {
             x: DVector::zeros(n),
             packed,
             pairs,
+            radius: TRUST_RADIUS.0,
         }
     }
 
@@ -183,9 +203,21 @@ impl CollisionState {
         }
     }
 
+    /// The trust region after a step that was `accepted` or not.
+    pub fn adapt(&mut self, accepted: bool) {
+        let (_, largest, smallest) = TRUST_RADIUS;
+        self.radius = if accepted { (2.0 * self.radius).min(largest) } else { (0.5 * self.radius).max(smallest) };
+    }
+
     /// The trial query becomes the current one.
     pub fn accept(&mut self) {
         std::mem::swap(&mut self.cdata, &mut self.cdata_new);
+    }
+
+    /// A new attempt: no rows, the initial trust radius.
+    pub fn restart(&mut self) {
+        self.rows = 0;
+        self.radius = TRUST_RADIUS.0;
     }
 
     /// The rows at the current configuration, whose poses are in `data` and
@@ -240,8 +272,9 @@ impl CollisionState {
         for (k, b) in bounds.iter().enumerate() {
             let (lo, hi) =
                 if b.blocks() { (b.lower - q[k], b.upper - q[k]) } else { (f64::NEG_INFINITY, f64::INFINITY) };
-            self.lower[k] = lo.max(-max_step).min(0.0);
-            self.upper[k] = hi.min(max_step).max(0.0);
+            let reach = max_step.min(self.radius);
+            self.lower[k] = lo.max(-reach).min(0.0);
+            self.upper[k] = hi.min(reach).max(0.0);
         }
         let Some((c, d)) = self.packed.iter_mut().find(|(c, _)| c.nrows() >= m) else {
             return;

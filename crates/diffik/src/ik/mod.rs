@@ -77,7 +77,7 @@ mod step;
 mod target;
 mod task;
 
-pub use collision::{IkCollision, BLOCKED_BAND, COLLISION_MARGIN, DEFAULT_INFLUENCE, MIN_QP_DAMPING};
+pub use collision::{IkCollision, BLOCKED_BAND, COLLISION_MARGIN, DEFAULT_INFLUENCE, MIN_QP_DAMPING, TRUST_RADIUS};
 pub use limits::Q0_LIMIT_SLACK;
 pub use objective::{IkObjective, MERGE_TOLERANCE};
 pub use options::{IkMethod, IkOptions, TaskAxes, FULL_POSE, ORIENTATION_ONLY, POSITION_ONLY, STALL_WINDOW_MAX};

@@ -58,6 +58,10 @@ pub(crate) struct Workspace {
     best: Option<Evaluation>,
     /// Collision-free IK's queries, rows and QP (made at the first such solve).
     collision: Option<CollisionState>,
+    /// Whether this attempt measures the collision pairs at every evaluation
+    /// and holds its steps to their rows (from the first converged pose in
+    /// collision on; see [`Solver::finished`]).
+    constrained: bool,
 }
 
 impl Workspace {
@@ -108,6 +112,7 @@ impl Workspace {
             best_q: vec![0.0; n],
             best: None,
             collision: None,
+            constrained: false,
         }
     }
 }
@@ -190,10 +195,35 @@ impl<'a> Solver<'a> {
             fk::joint_poses(self.model, data, q, trig, posed);
         }
         let mut ev = task.evaluate(&self.model.frame_pose_unchecked(data, self.chain.frame));
-        if let (Some(c), Some(state)) = (self.collision, ws.collision.as_mut()) {
+        if let (Some(c), Some(state), true) = (self.collision, ws.collision.as_mut(), ws.constrained) {
             ev.clearance = state.query(c, self.model, &ws.data, use_new);
         }
         ev
+    }
+
+    /// Whether the converged `ev` at `ws.q` is a success. Without a collision
+    /// model, yes. With one, an attempt runs unconstrained until it first
+    /// converges (an IK solution need not be reached without collision on
+    /// the way, and most are clear): the pairs are measured there, and a
+    /// clear pose is a success. A pose in collision turns the constraints on
+    /// for the rest of the attempt: from then on every evaluation measures
+    /// the pairs and every step keeps their linearised distances, which
+    /// pushes the arm out while it holds the target.
+    fn finished(&self, ws: &mut Workspace, task: &Task, ev: &mut Evaluation) -> bool {
+        if !Self::done(task, ev) {
+            return false;
+        }
+        if self.collision.is_none() || ws.constrained {
+            return true;
+        }
+        ws.constrained = true;
+        *ev = self.evaluate(ws, task, false);
+        Self::remember_best(ws, ev);
+        if Self::done(task, ev) {
+            return true;
+        }
+        self.jacobian(ws, task, ev);
+        false
     }
 
     /// `ws.q_new` becomes the current configuration.
@@ -241,7 +271,7 @@ impl<'a> Solver<'a> {
         self.model.jacobian_from_poses(&mut ws.data, self.chain.frame, Reference::World);
         task.scale_jacobian(&ws.data.jacobian, ev, &mut ws.step.jac);
         self.stepper().new_jacobian(&mut ws.step, task);
-        if let (Some(c), Some(state)) = (self.collision, ws.collision.as_mut()) {
+        if let (Some(c), Some(state), true) = (self.collision, ws.collision.as_mut(), ws.constrained) {
             state.linearise(c, self.model, &ws.data);
         }
     }
@@ -257,7 +287,7 @@ impl<'a> Solver<'a> {
     fn step(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation, lambda: f64) {
         let at = StepStart { bounds: &ws.bounds, q: &ws.q, anchor: &ws.anchor };
         self.stepper().compute(&mut ws.step, at, task, ev, lambda);
-        if let (Some(_), Some(state)) = (self.collision, ws.collision.as_mut()) {
+        if let (Some(_), Some(state), true) = (self.collision, ws.collision.as_mut(), ws.constrained) {
             state.constrain(&ws.step.jac, &ev.e, lambda, &ws.bounds, &ws.q, self.options.max_step, &mut ws.step.dq);
         }
     }
@@ -302,6 +332,10 @@ impl<'a> Solver<'a> {
     /// One attempt from `ws.q` (within the limits).
     fn attempt(&self, ws: &mut Workspace, task: &Task, deadline: Option<Instant>, detect_stalls: bool) -> Attempt {
         let o = self.options;
+        ws.constrained = false;
+        if let Some(state) = ws.collision.as_mut() {
+            state.restart();
+        }
         let lm = o.method == IkMethod::LevenbergMarquardt;
         let mut ev = self.evaluate(ws, task, false);
         Self::remember_best(ws, &ev);
@@ -310,7 +344,7 @@ impl<'a> Solver<'a> {
                 self.polish(ws, task, &mut ev);
             }
             ev = self.settle(ws, task, ev);
-            if Self::done(task, &ev) {
+            if self.finished(ws, task, &mut ev) {
                 return Attempt { status: IkStatus::Converged, iterations: 0, evaluation: ev };
             }
         }
@@ -320,6 +354,7 @@ impl<'a> Solver<'a> {
         let window = if detect_stalls { o.stall_window.min(STALL_WINDOW_MAX) } else { 0 };
         let mut history = [(ev.energy, ev.violation()); STALL_WINDOW_MAX];
         let (mut accepts, mut rejections) = (0usize, 0usize);
+        let mut was_constrained = ws.constrained;
         for it in 1..=o.max_iterations {
             // Newton-Raphson and the transpose are undamped.
             let lambda = if lm { mu * ev.energy + o.damping_bias } else { 0.0 };
@@ -333,6 +368,9 @@ impl<'a> Solver<'a> {
             if lm {
                 mu = next_mu(mu, accepted);
             }
+            if let (Some(state), true) = (ws.collision.as_mut(), ws.constrained) {
+                state.adapt(accepted);
+            }
             if accepted {
                 Self::accept(ws);
                 ev = ev_new;
@@ -342,8 +380,16 @@ impl<'a> Solver<'a> {
                         self.polish(ws, task, &mut ev);
                     }
                     ev = self.settle(ws, task, ev);
-                    if Self::done(task, &ev) {
+                    if self.finished(ws, task, &mut ev) {
                         return Attempt { status: IkStatus::Converged, iterations: it, evaluation: ev };
+                    }
+                    if ws.constrained && !was_constrained {
+                        // Converged in collision: the constrained part of the attempt
+                        // starts afresh (its Jacobian and rows are computed).
+                        was_constrained = true;
+                        history = [(ev.energy, ev.violation()); STALL_WINDOW_MAX];
+                        (accepts, rejections, mu) = (0, 0, o.damping);
+                        continue;
                     }
                 }
             }
@@ -485,10 +531,18 @@ impl<'a> Solver<'a> {
                 ev
             }
         };
-        if ev.clearance < BLOCKED_BAND {
+        if self.collision.is_some() && self.clearance_at(ws, &task) < BLOCKED_BAND {
             status = IkStatus::Collision;
         }
         self.result(&ws.best_q, ev, status, iterations, attempts - 1, t0)
+    }
+
+    /// The clearance at `ws.best_q` (the pose nearest the target found),
+    /// measured afresh: most evaluations do not measure it.
+    fn clearance_at(&self, ws: &mut Workspace, task: &Task) -> f64 {
+        ws.q.copy_from_slice(&ws.best_q);
+        ws.constrained = true;
+        self.evaluate(ws, task, false).clearance
     }
 
     /// The cost of the converged `ws.q` by `objective` (lower is better).

@@ -65,10 +65,15 @@ fn obstacles_near_the_tool(robot: &Model, base: &CollisionModel, q: &[f64], rng:
     None
 }
 
+#[derive(Default)]
 struct Tally {
     solved: usize,
     total: usize,
     plain_collides: usize,
+    /// Plain first attempts that converged in collision, and how many of
+    /// those the collision-free first attempt took out by its rows alone.
+    first_in_collision: usize,
+    repaired: usize,
 }
 
 /// Solves `target` with and without the collision model from the neutral
@@ -94,6 +99,17 @@ fn solve_and_check(robot: &Model, cm: &CollisionModel, target: &SE3, seed: u64, 
     let plain = robot.ik(target, None, &IkOptions { seed, ..IkOptions::default() }).unwrap();
     if plain.success && parry_min_distance(robot, cm, &plain.q) < MIN_DISTANCE {
         tally.plain_collides += 1;
+        if plain.restarts == 0 {
+            // The first attempt converged in collision: without restarts, only the
+            // distance rows can take it out while it keeps the target.
+            tally.first_in_collision += 1;
+            let once = IkOptions { max_restarts: 0, ..options };
+            let r = robot.ik(target, None, &once).unwrap();
+            if r.success {
+                assert!(parry_min_distance(robot, cm, &r.q) >= MIN_DISTANCE - 1e-9);
+                tally.repaired += 1;
+            }
+        }
     }
 }
 
@@ -108,7 +124,7 @@ fn every_success_keeps_the_distance_with_balls_near_the_target() {
     let robot = robots::panda().unwrap();
     let base = CollisionModel::builtin(&robot).unwrap();
     let mut rng = Rng::new(SEED);
-    let mut tally = Tally { solved: 0, total: 0, plain_collides: 0 };
+    let mut tally = Tally::default();
     for case in 0..scene_cases() {
         let (q_star, cm) = loop {
             let q = free_configuration(&robot, &base, &mut rng, f64::INFINITY);
@@ -121,10 +137,21 @@ fn every_success_keeps_the_distance_with_balls_near_the_target() {
     }
     let rate = tally.solved as f64 / tally.total as f64;
     println!(
-        "balls near the target: {}/{} solved collision-free; plain IK collided in {}",
-        tally.solved, tally.total, tally.plain_collides
+        "balls near the target: {}/{} solved collision-free; plain IK collided in {}; first attempts \
+         repaired by the rows alone: {}/{}",
+        tally.solved, tally.total, tally.plain_collides, tally.repaired, tally.first_in_collision
     );
     assert!(rate >= 0.99, "solved {} of {}", tally.solved, tally.total);
+    // The rows do part of the work, not only the restarts: a first attempt that
+    // converged in collision is taken out while holding the target in about
+    // two cases of five (the others are held in a local minimum of the error
+    // on the constraint, and restart).
+    assert!(
+        tally.repaired * 4 >= tally.first_in_collision,
+        "rows repaired {} of {}",
+        tally.repaired,
+        tally.first_in_collision
+    );
     // The scenes are a test of the constraints: unconstrained IK runs into them.
     assert!(tally.plain_collides > 0, "no plain solution collided: the scenes test nothing");
 }
@@ -134,7 +161,7 @@ fn every_success_keeps_the_distance_on_self_collision_prone_targets() {
     let robot = robots::panda().unwrap();
     let cm = CollisionModel::builtin(&robot).unwrap();
     let mut rng = Rng::new(SEED ^ 0x5e1f);
-    let mut tally = Tally { solved: 0, total: 0, plain_collides: 0 };
+    let mut tally = Tally::default();
     for case in 0..scene_cases() {
         // The hand or forearm within 3 cm of the margin of another link.
         let q_star = free_configuration(&robot, &cm, &mut rng, 0.03);
