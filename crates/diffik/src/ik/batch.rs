@@ -57,13 +57,8 @@ impl Model {
         Ok(checked
             .par_iter()
             .enumerate()
-            .map(|(i, t)| {
-                // The thread's cached workspace: no allocation per item but the result.
-                let mut ws = Workspace::for_model(self);
-                let r = solver.solve(&mut ws, t, start(i), seed(i));
-                ws.recycle();
-                r
-            })
+            // One workspace per piece of work rayon splits off, reused by its items.
+            .map_init(|| Workspace::new(self), |ws, (i, t)| solver.solve(ws, t, start(i), seed(i)))
             .collect())
     }
 }

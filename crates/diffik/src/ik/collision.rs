@@ -145,7 +145,9 @@ pub(crate) struct CollisionState {
     c: DMatrix<f64>,
     d: Vec<f64>,
     rows: usize,
-    qp: QpWorkspace,
+    /// The QP's workspace, made at the first constrained step (most solves
+    /// never take one).
+    qp: Option<QpWorkspace>,
     h: DMatrix<f64>,
     g: DVector<f64>,
     lower: Vec<f64>,
@@ -163,24 +165,19 @@ impl CollisionState {
     pub fn new(model: &Model, collision: &IkCollision) -> Self {
         let n = model.nv();
         let pairs = collision.model.pairs().len();
-        let packed: Vec<(DMatrix<f64>, Vec<f64>)> =
-            std::iter::successors(Some(1usize), |k| (*k < pairs).then_some(2 * k))
-                .map(|k| (DMatrix::zeros(k, n), vec![1.0; k]))
-                .collect();
-        let max_rows = packed.last().map_or(1, |(c, _)| c.nrows());
         Self {
             cdata: collision.model.data(model),
             cdata_new: collision.model.data(model),
             c: DMatrix::zeros(pairs, n),
             d: vec![0.0; pairs],
             rows: 0,
-            qp: QpWorkspace::new(n, max_rows, 0),
+            qp: None,
             h: DMatrix::zeros(n, n),
             g: DVector::zeros(n),
             lower: vec![0.0; n],
             upper: vec![0.0; n],
             x: DVector::zeros(n),
-            packed,
+            packed: Vec::new(),
             pairs,
             radius: TRUST_RADIUS.0,
         }
@@ -276,7 +273,15 @@ impl CollisionState {
             self.lower[k] = lo.max(-reach).min(0.0);
             self.upper[k] = hi.min(reach).max(0.0);
         }
-        let Some((c, d)) = self.packed.iter_mut().find(|(c, _)| c.nrows() >= m) else {
+        if self.qp.is_none() {
+            let (n, pairs) = (dq.len(), self.pairs);
+            self.packed = std::iter::successors(Some(1usize), |k| (*k < pairs).then_some(2 * k))
+                .map(|k| (DMatrix::zeros(k, n), vec![1.0; k]))
+                .collect();
+            let max_rows = self.packed.last().map_or(1, |(c, _)| c.nrows());
+            self.qp = Some(QpWorkspace::new(n, max_rows, 0));
+        }
+        let (Some((c, d)), Some(qp)) = (self.packed.iter_mut().find(|(c, _)| c.nrows() >= m), self.qp.as_mut()) else {
             return;
         };
         for (i, di) in d.iter_mut().enumerate() {
@@ -289,10 +294,9 @@ impl CollisionState {
             }
         }
         let problem = QpProblem { h: &self.h, g: &self.g, lower: &self.lower, upper: &self.upper, c, d, e: None };
-        let solved = match self.qp.solve(&problem, &mut self.x) {
+        let solved = match qp.solve(&problem, &mut self.x) {
             Ok(s) if s.status == QpStatus::Solved => true,
-            _ => self
-                .qp
+            _ => qp
                 .solve_elastic(&problem, ELASTIC_PENALTY * scale, &mut self.x)
                 .is_ok_and(|s| s.status != QpStatus::Infeasible),
         };

@@ -37,8 +37,9 @@
 //! `options.seed`.
 //!
 //! Every 6 x 6 system is solved on the stack (Cholesky of `J J^T + D`,
-//! an eigen pseudo-inverse when singular), and single solves reuse the
-//! thread's last workspace: nothing allocates per iteration.
+//! an eigen pseudo-inverse when singular), and a solve's workspace is made
+//! once (by [`Model::ik`] per call, by [`IkSolver`] once for all its solves,
+//! by a batch once per thread's share): nothing allocates per iteration.
 //!
 //! Entry points: [`Model::ik`], [`Model::ik_batch`] (rayon; per-item
 //! seeds, so results do not depend on the thread count),

@@ -3,7 +3,6 @@
 //! [`IkSolver`], a solver that keeps its workspace between solves.
 
 use std::borrow::Borrow;
-use std::cell::RefCell;
 use std::time::Instant;
 
 use super::collision::{CollisionState, IkCollision, BLOCKED_BAND};
@@ -65,39 +64,6 @@ pub(crate) struct Workspace {
 }
 
 impl Workspace {
-    /// A workspace for `model`: the one this thread used last when it fits
-    /// (same joint count; its bounds are refreshed), else a new one. Give it
-    /// back with [`Workspace::recycle`], so single solves do not allocate.
-    pub fn for_model(model: &Model) -> Self {
-        let cached = CACHE.with(|c| c.borrow_mut().take());
-        match cached {
-            Some(mut ws) if ws.fits(model) => {
-                for (b, j) in ws.bounds.iter_mut().zip(model.joints()) {
-                    *b = limits::bound(j);
-                }
-                ws
-            }
-            _ => Self::new(model),
-        }
-    }
-
-    /// Keeps this workspace for the next solve on this thread.
-    pub fn recycle(self) {
-        CACHE.with(|c| *c.borrow_mut() = Some(self));
-    }
-
-    fn fits(&self, model: &Model) -> bool {
-        let n = model.nq();
-        self.q.len() == n
-            && self.bounds.len() == n
-            && self.data.joint_poses.len() == n
-            && self.data.trig.len() == n
-            && self.data.jacobian.ncols() == model.nv()
-            && self.step.fits(n)
-            && self.trig.sc.len() == n
-            && self.trig_new.sc.len() == n
-    }
-
     pub fn new(model: &Model) -> Self {
         let n = model.nq();
         Self {
@@ -115,11 +81,6 @@ impl Workspace {
             constrained: false,
         }
     }
-}
-
-thread_local! {
-    /// The last single-solve workspace of this thread.
-    static CACHE: RefCell<Option<Workspace>> = const { RefCell::new(None) };
 }
 
 /// How one attempt ended.
@@ -625,10 +586,9 @@ impl Model {
     ) -> Result<IkResult> {
         let solver = Solver::new(self, options)?;
         let target = check_target(target, "target")?;
-        let mut ws = Workspace::for_model(self);
+        let mut ws = Workspace::new(self);
         let start = solver.start(&ws, q0, "q0");
         let result = start.map(|s| solver.solve_until(&mut ws, &target, &s, options.seed, interrupted));
-        ws.recycle();
         match result {
             Ok(_) if interrupted() => Err(crate::Error::Interrupted),
             other => other,

@@ -81,15 +81,6 @@ impl StepBuffers {
             fixed: vec![None; n],
         }
     }
-
-    /// Sized for `n` joints.
-    pub fn fits(&self, n: usize) -> bool {
-        self.jac.ncols() == n
-            && self.jac_held.ncols() == n
-            && self.dq.len() == n
-            && self.z.len() == n
-            && self.fixed.len() == n
-    }
 }
 
 /// Where a step starts: the joint bounds, the configuration `q` and the
