@@ -95,6 +95,16 @@ def _no_negative_zeros(a: np.ndarray) -> np.ndarray:
     return np.where(np.abs(a) < 5e-7, 0.0, a) + 0.0
 
 
+def _self_collision(robot, name: str):
+    """The built-in capsules of a built-in robot (its self-collision pairs)."""
+    from .collision import CollisionModel
+
+    try:
+        return CollisionModel.builtin(robot)
+    except Exception as e:  # the robot has no built-in capsules: say which do
+        raise SystemExit(f"diffik ik: --avoid-self-collision needs built-in capsules, which {name!r} lacks: {e}") from e
+
+
 def _cmd_ik(args: argparse.Namespace) -> int:
     from .ik import ik, target_pose
 
@@ -119,6 +129,9 @@ def _cmd_ik(args: argparse.Namespace) -> int:
         tolerance=args.tolerance,
         max_time=args.max_time or None,
         seed=args.seed,
+        objective=args.objective,
+        collision=_self_collision(robot, args.robot) if args.avoid_self_collision else None,
+        min_distance=args.min_distance,
     )
     frame = args.frame or robot.tip
     reached = robot.fk(res.q, frame=args.frame)
@@ -334,6 +347,18 @@ def build_parser() -> argparse.ArgumentParser:
         "and restart budget bounds the work)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the random restarts (default 0)")
+    p.add_argument(
+        "--objective",
+        default="first",
+        help="which solution: first (default), nearest (to --q0), manipulability or limit_margin "
+        "(the others search every restart and keep the best)",
+    )
+    p.add_argument(
+        "--avoid-self-collision",
+        action="store_true",
+        help="keep the robot's built-in capsules --min-distance apart in the answer",
+    )
+    p.add_argument("--min-distance", type=float, default=0.0, help="with --avoid-self-collision: m (default 0)")
     p.add_argument("--degrees", action="store_true", help="read --rpy and --q0 and print q in degrees")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(run=_cmd_ik)

@@ -132,3 +132,22 @@ def test_out_of_reach_target_is_named_with_the_distances():
     assert f"out of reach: {distance:.3f} m from the first joint" in r.stderr
     assert f"at most {radius:.3f} m" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_ik_objective_and_self_collision(capsys):
+    robot = dk.robots.panda()
+    base = ["ik", "panda", "--xyz", "0.4", "0.1", "0.5", "--rpy", "3.14", "0", "0", "--json"]
+    first = _json(capsys, base)
+    best = _json(capsys, [*base, "--objective", "manipulability", "--avoid-self-collision", "--min-distance", "0.01"])
+    assert first["success"] and best["success"]
+
+    def manipulability(q):
+        return float(np.prod(np.linalg.svd(robot.jacobian(np.array(q)), compute_uv=False)))
+
+    assert manipulability(best["q"]) >= manipulability(first["q"]) * (1 - 1e-9)
+    cm = dk.collision.CollisionModel.builtin(robot)
+    assert cm.min_distance(np.array(best["q"])) >= 0.01 - 1e-9
+    r = run("ik", "planar2", "--xyz", "1", "0.5", "0", "--avoid-self-collision")
+    assert r.returncode != 0 and "built-in capsules" in r.stderr and "panda" in r.stderr
+    r = run("ik", "panda", "--xyz", "0.4", "0.1", "0.5", "--objective", "best")
+    assert r.returncode != 0 and "limit_margin" in r.stderr
