@@ -11,10 +11,13 @@ own FK on the other built-ins, which have no URDF). ``--held-out`` adds robots t
 on (xArm7, Unitree Z1, UR10 of example-robot-data), checked the same way. Times are per single
 Python call, failures included; the batch is one ``dk.ik(robot, targets, q0s)`` call.
 
-Peers on the URDF robots: the Robotics Toolbox's ``ik_LM`` (C++, prebuilt ETS, tol 1e-12), KDL's NR_JL
-and LMA with random restarts (python3-pykdl), the Pinocchio tutorial loop (its CLIK example, not a
-solver) and ikpy (each on a subset,
-``--pin-n`` and ``--ikpy-n``: they are Python loops). ``speed-up`` is peer time / diffik time (> 1: diffik is faster).
+diffik runs twice: ``dk.ik`` per call and a ``dk.IkSolver`` built once (``solver.solve(T, q0)``), both
+with a 5 ms budget. Peers on the URDF robots: TRAC-IK itself (pytracik) in its Speed and Distance modes
+at its defaults (5 ms, eps 1e-5; benchmarks/_tracik.py), the Robotics Toolbox's ``ik_LM`` (C++,
+prebuilt ETS, tol 1e-12), KDL's NR_JL and LMA with random restarts (python3-pykdl), the Pinocchio
+tutorial loop (its CLIK example, not a solver) and ikpy (each on a subset, ``--pin-n`` and ``--ikpy-n``:
+they are Python loops). ``row/diffik`` is the row's time / ``dk.ik``'s on the same targets (> 1: diffik
+is faster); ``solves/s`` is 1 / mean time of single calls. A summary of the median ratios ends the run.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ import diffik as dk
 
 sys.path.insert(0, os.path.dirname(__file__))
 import _peers  # noqa: E402
+import _tracik  # noqa: E402
 from _timing import cpu_name  # noqa: E402
 
 try:
@@ -76,16 +80,17 @@ def row(name, s, ref=None) -> str:
     ratio = ""
     if ref is not None:
         ratio = f"{s['median_us'] / ref['median_us']:9.1f}x {s['mean_us'] / ref['mean_us']:8.1f}x"
+    own = f"  (own verdict {100 * s['reported_success']:.2f}%)" if "reported_success" in s else ""
     return (
         f"  {name:<34} {100 * s['solved']:8.2f}% {100 * s['reached']:8.2f}% {s['n']:>6} {s['median_us']:9.1f} {s['mean_us']:9.1f} "
-        f"{s['p95_us']:9.1f} {s['max_us']:9.0f} {ratio}"
+        f"{s['p95_us']:9.1f} {s['max_us']:9.0f} {1e6 / s['mean_us']:9,.0f} {ratio}{own}"
     )
 
 
 HEADER = (
     f"  {'solver':<34} {'solved':>9} {'pose ok':>9} {'N':>6} {'median':>9} {'mean':>9} {'p95':>9} {'max':>9} "
-    f"{'speed-up':>10} {'(mean)':>9}\n  {'':<34} {'':>9} {'':>9} {'':>6} {'us':>9} {'us':>9} {'us':>9} {'us':>9} "
-    f"{'median':>10}"
+    f"{'solves/s':>9} {'row/diffik':>10} {'(mean)':>9}\n  {'':<34} {'':>9} {'':>9} {'':>6} {'us':>9} {'us':>9} "
+    f"{'us':>9} {'us':>9} {'(1/mean)':>9} {'median':>10}"
 )
 
 
@@ -121,6 +126,17 @@ def bench_robot(name, robot, fk_many, lower, upper, args, peers, rng) -> dict:
         ref = stats(ok, times)
         run["diffik"] = ref
         print(row("diffik ik (single calls)", ref))
+        # The same solves through a solver built once (options checked once, workspace kept).
+        solver = dk.IkSolver(robot, budget)
+        for i in range(min(50, n)):
+            solver.solve(targets[i], Q0[i])
+
+        def ours_solver(t, q0, solve=solver.solve):
+            return solve(t, q0).q
+
+        Qs, ts = time_calls(ours_solver, targets, Q0, f"{name} IkSolver", quiet)
+        run["diffik_solver"] = stats(_peers.check(fk_many, lower, upper, Qs, targets), ts)
+        print(row("diffik IkSolver.solve (single)", run["diffik_solver"], ref))
         t0 = time.perf_counter()
         res = dk.ik(robot, targets, Q0, budget)
         t_batch = time.perf_counter() - t0
@@ -131,8 +147,9 @@ def bench_robot(name, robot, fk_many, lower, upper, args, peers, rng) -> dict:
             f"  {'diffik ik (one batch call)':<34} {100 * np.mean(ok_b):8.2f}% {'':>9} {n:>6}   "
             f"{t_batch * 1e3:.1f} ms = {n / t_batch:,.0f} solves/s"
         )
-        for label, solve, peer_n in peers:
+        for label, solve, peer_n, reported in peers:
             m = min(n, peer_n)
+            del reported[:]
             Qp, tp = time_calls(solve, targets[:m], Q0[:m], f"{name} {label[:20]}", quiet)
             okp = _peers.check(fk_many, lower, upper, Qp, targets[:m])
             # The pose reached whatever the limits: shows solvers that leave them.
@@ -141,6 +158,8 @@ def bench_robot(name, robot, fk_many, lower, upper, args, peers, rng) -> dict:
             # Speed-up against diffik on the same targets.
             sub = stats(ok[:m], times[:m])
             s["diffik_median_us_same_targets"] = sub["median_us"]
+            if reported:  # the peer's own verdict (TRAC-IK's eps bounds each twist component)
+                s["reported_success"] = float(np.mean(reported))
             run[label] = s
             print(row(label.split(" (")[0] + ("" if m == n else f" [first {m}]"), s, sub))
         out["runs"][start_name] = run
@@ -156,6 +175,7 @@ def main() -> None:
     ap.add_argument("--ikpy-n", type=int, default=300, help="targets for ikpy, a Python solver (default 300)")
     ap.add_argument("--kdl-budget", type=float, default=0.005, help="KDL restart budget per call, s (default 5 ms)")
     ap.add_argument("--no-peers", action="store_true", help="diffik only")
+    ap.add_argument("--no-tracik", action="store_true", help="skip TRAC-IK (pytracik)")
     ap.add_argument("--no-builtins", action="store_true", help="only the URDF robots")
     ap.add_argument("--held-out", action="store_true", help="also the held-out URDF robots (xarm7, z1, ur10)")
     ap.add_argument("--no-reference", action="store_true", help="skip the reference URDF robots (panda, ur5, iiwa)")
@@ -194,19 +214,22 @@ def main() -> None:
             print(f"# {ref.name}: limits differ between diffik and Pinocchio")
         name = f"{ref.name} (URDF{', held out' if ref.builtin is None else ''})"
         args.check_label[name] = f"Pinocchio {pfk.pin.__version__} FK of {os.path.basename(ref.path)}"
-        peers = []
+        peers = []  # (label, solve, targets, list the peer's own verdicts go to)
         if not args.no_peers:
+            if not args.no_tracik:
+                for solve, label, reported in _tracik.tracik_solvers(ref, robot.joint_names, pfk.fk, lower, upper):
+                    peers.append((label, solve, args.n, reported))
             r = _peers.rtb_solver(ref, robot.joint_names, pfk.fk)
             if r:
-                peers.append((r[1], r[0], args.n))
+                peers.append((r[1], r[0], args.n, []))
             for solve, label in _peers.kdl_solvers(ref, robot.joint_names, pfk.fk, args.kdl_budget):
-                peers.append((label, solve, args.n))
+                peers.append((label, solve, args.n, []))
             solve, label = _peers.pinocchio_dls(pfk)
-            peers.append((label, solve, args.pin_n))
+            peers.append((label, solve, args.pin_n, []))
             r = _peers.ikpy_solver(ref, robot.joint_names, pfk.fk)
             if r:
-                peers.append((r[1], r[0], args.ikpy_n))
-            for label, _, _ in peers:
+                peers.append((r[1], r[0], args.ikpy_n, []))
+            for label, *_ in peers:
                 print(f"# peer: {label}")
         results.append(bench_robot(name, robot, pfk.fk_many, lower, upper, args, peers, rng))
 
@@ -229,6 +252,7 @@ def main() -> None:
             args.check_label[bname] = label
             results.append(bench_robot(bname, robot, fk_many, robot.lower, robot.upper, args, [], rng))
 
+    print(summary(results))
     if args.json:
         with open(args.json, "w") as f:
             meta = {"machine": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version()}
@@ -237,6 +261,26 @@ def main() -> None:
     if args.markdown:
         with open(args.markdown, "w") as f:
             f.write(markdown(results))
+
+
+def summary(results) -> str:
+    """Median time per call of each solver over ``dk.ik``'s (same targets), per robot and start, and the
+    protocol's success rates."""
+    lines = ["\nsummary: median per call / dk.ik's median on the same targets (> 1: diffik faster); success"]
+    for r in results:
+        for start, run in r["runs"].items():
+            ref = run["diffik"]
+            parts = [f"dk.ik {ref['median_us']:.0f} us {100 * ref['solved']:.1f}%"]
+            for label, s in run.items():
+                if label in ("diffik", "diffik_batch", "diffik_batch_reported_success"):
+                    continue
+                name = "IkSolver" if label == "diffik_solver" else label.split(" (")[0]
+                base = s.get("diffik_median_us_same_targets", ref["median_us"])
+                parts.append(f"{name} {s['median_us'] / base:.2f}x {100 * s['solved']:.1f}%")
+            b = run["diffik_batch"]
+            parts.append(f"batch {b['per_s']:,.0f}/s")
+            lines.append(f"  {r['robot']} / {start}: " + "; ".join(parts))
+    return "\n".join(lines)
 
 
 def markdown(results) -> str:
@@ -251,7 +295,7 @@ def markdown(results) -> str:
             for label, s in run.items():
                 if label in ("diffik_batch", "diffik_batch_reported_success"):
                     continue
-                name = "diffik" if label == "diffik" else label.split(" (")[0]
+                name = {"diffik": "diffik", "diffik_solver": "diffik IkSolver"}.get(label, label.split(" (")[0])
                 if s["n"] != ref["n"]:
                     name += f" (first {s['n']})"
                 base = s.get("diffik_median_us_same_targets", ref["median_us"])
