@@ -106,16 +106,21 @@ def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
     return np.arctan2(s, c)
 
 
+# A joint value past its limit by at most this (rad or m) is within it: rounding at a limit (TRAC-IK
+# returns values 4e-16 past the xArm7's), not a configuration outside the range.
+LIMIT_ROUNDING = 1e-12
+
+
 def check(fk_many, lower, upper, Q, targets, pos_tol=1e-5, rot_tol=1e-4) -> np.ndarray:
     """The protocol's success: position error < pos_tol (m), rotation angle < rot_tol (rad), every joint
-    within [lower, upper]; rows of Q that are NaN (no answer) fail."""
+    within [lower, upper] (up to LIMIT_ROUNDING); rows of Q that are NaN (no answer) fail."""
     Q = np.asarray(Q, dtype=float)
     ok = np.all(np.isfinite(Q), axis=1)
     Qs = np.where(ok[:, None], Q, 0.5 * (np.nan_to_num(lower) + np.nan_to_num(upper)))
     T = fk_many(Qs)
     dp = np.linalg.norm(T[:, :3, 3] - targets[:, :3, 3], axis=1)
     da = rotation_angle(T[:, :3, :3], targets[:, :3, :3])
-    inside = np.all((Qs >= lower) & (Qs <= upper), axis=1)
+    inside = np.all((Qs >= lower - LIMIT_ROUNDING) & (Qs <= upper + LIMIT_ROUNDING), axis=1)
     return ok & (dp < pos_tol) & (da < rot_tol) & inside
 
 

@@ -5,7 +5,9 @@ TRAC-IK runs KDL's NR_JL with random restarts and an SQP (NLopt) in two threads 
 first answer (Speed) or, having spent the whole timeout, the answer nearest the seed (Distance). Its
 defaults are used: timeout 5 ms, eps 1e-5 (a bound on each twist component). The joint limits are set
 explicitly from the model's (the bindings read the Panda URDF's limits as zero), and its FK is checked
-against the independent FK before any timing.
+against the independent FK before any timing. Its eps bounds each component of the twist error, not its
+norm: some answers it counts as solved miss the protocol's 1e-5 m by a little (1.0e-5 to 1.5e-5 m), so
+its own verdict is recorded beside the protocol's.
 """
 
 from __future__ import annotations
