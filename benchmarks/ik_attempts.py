@@ -13,7 +13,7 @@ attempts    One attempt per target (``max_restarts=0``), classified by status an
             attempt continued without stall detection (was it stopped early?), and the next attempt from
             each candidate restart (uniform, middle half, mirror of the joints at a limit, perturbed end).
 variants    The built-in restart loop with IkOptions fields varied (max_iterations, stall window and
-            ratio, damping, limit avoidance): success, median / mean / p95 core time per solve (the
+            ratio, damping, limit avoidance, max_step): success, median / mean / p95 core time per solve (the
             result's ``elapsed``, so no Python overhead), attempts and iterations per solve.
 strategies  Restart loops driven from Python, one attempt per call, each rule choosing the next start
             (uniform, the middle of the ranges, the mid-range configuration first, expanding, mirrored,
@@ -229,6 +229,7 @@ def section_variants(robot, T, Q0, repeats: int) -> None:
     grid += [(f"stall_window=1, stall_ratio={v}", {"stall_window": 1, "stall_ratio": v}) for v in (0.5, 0.9)]
     grid += [(f"damping={v}", {"damping": v}) for v in (0.01, 0.1, 10.0)]
     grid += [(f"limit_avoidance={v}", {"limit_avoidance": v}) for v in (0.0, 0.1, 0.45, 0.6, 0.8, 1.0, 1.5, 3.0)]
+    grid += [(f"max_step={v}", {"max_step": v}) for v in (0.1, 0.2, 0.3, 0.5, 1.0)]
     grid += [("max_iterations=30, stall_window=1", {"max_iterations": 30, "stall_window": 1})]
     for i in range(min(len(T), 1000)):  # warm-up
         dk.ik(robot, T[i], Q0[i])
