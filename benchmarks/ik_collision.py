@@ -22,6 +22,7 @@ each objective improves its criterion over the first solution (median of the rat
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import platform
@@ -38,26 +39,16 @@ from _timing import cpu_name  # noqa: E402
 MIN_DISTANCE = 0.01
 
 
-def scene(robot, rng):
-    """A collision-free configuration's flange pose and a collision model with three balls near it."""
-    while True:
-        q = rng.uniform(robot.lower, robot.upper)
-        if dk.collision.CollisionModel.builtin(robot).min_distance(q) < MIN_DISTANCE + 1e-3:
-            continue
-        target = robot.fk(q)
-        balls = []
-        for _ in range(200):
-            d = rng.normal(size=3)
-            ball = (target[:3, 3] + d / np.linalg.norm(d) * rng.uniform(0.12, 0.25), rng.uniform(0.04, 0.08))
-            cm = dk.collision.CollisionModel.builtin(robot)
-            for k, (centre, radius) in enumerate([*balls, ball]):
-                pose = np.eye(4)
-                pose[:3, 3] = centre
-                cm.add_obstacle(f"ball{k}", dk.collision.Sphere(radius), pose)
-            if cm.min_distance(q) >= MIN_DISTANCE + 0.02:
-                balls.append(ball)
-                if len(balls) == 3:
-                    return target, cm
+def _example_scene():
+    """The scenes of examples/09_collision_free_ik.py (one definition for the example, the benchmark and its docs)."""
+    path = os.path.join(os.path.dirname(__file__), "..", "examples", "09_collision_free_ik.py")
+    spec = importlib.util.spec_from_file_location("example_09", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.scene
+
+
+scene = _example_scene()
 
 
 def timed(f):

@@ -6,6 +6,9 @@ properties through the binding, with the collision model's own query and numpy."
 
 from __future__ import annotations
 
+import importlib.util
+import pathlib
+
 import numpy as np
 import pytest
 from conftest import CASES, SEED
@@ -22,25 +25,17 @@ def _ball(cm, name, centre, radius):
     cm.add_obstacle(name, dk.collision.Sphere(radius), pose)
 
 
-def _scene(robot, rng):
-    """A collision-free configuration and three balls 12-25 cm from its tool, none within 3 cm of the arm."""
-    while True:
-        q = rng.uniform(robot.lower, robot.upper)
-        base = dk.collision.CollisionModel.builtin(robot)
-        if base.min_distance(q) < MIN_DISTANCE + 1e-3:
-            continue
-        tip = robot.fk(q)[:3, 3]
-        balls = []
-        for _ in range(200):
-            d = rng.normal(size=3)
-            ball = (tip + d / np.linalg.norm(d) * rng.uniform(0.12, 0.25), rng.uniform(0.04, 0.08))
-            cm = dk.collision.CollisionModel.builtin(robot)
-            for k, (c, r) in enumerate([*balls, ball]):
-                _ball(cm, f"ball{k}", c, r)
-            if cm.min_distance(q) >= MIN_DISTANCE + 0.02:
-                balls.append(ball)
-                if len(balls) == 3:
-                    return q, cm
+def _load_scene():
+    """The scenes of examples/09_collision_free_ik.py: a collision-free configuration's flange pose and three
+    balls 12-25 cm from it, none within 3 cm of the arm there."""
+    path = pathlib.Path(__file__).resolve().parents[2] / "examples" / "09_collision_free_ik.py"
+    spec = importlib.util.spec_from_file_location("example_09", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.scene
+
+
+_scene = _load_scene()
 
 
 def test_every_success_keeps_min_distance_and_plain_ik_would_not():
@@ -49,8 +44,7 @@ def test_every_success_keeps_min_distance_and_plain_ik_would_not():
     n = min(CASES, 60)
     solved = plain_collides = 0
     for i in range(n):
-        q_star, cm = _scene(robot, rng)
-        target = robot.fk(q_star)
+        target, cm = _scene(robot, rng)
         res = dk.ik(robot, target, collision=cm, min_distance=MIN_DISTANCE, seed=i)
         assert np.all(np.isfinite(res.q)) and robot.within_limits(res.q)
         if res.success:
@@ -65,8 +59,7 @@ def test_every_success_keeps_min_distance_and_plain_ik_would_not():
 
 def test_solver_with_a_collision_model_matches_ik():
     robot = dk.robots.panda()
-    q_star, cm = _scene(robot, np.random.default_rng(SEED + 1))
-    target = robot.fk(q_star)
+    target, cm = _scene(robot, np.random.default_rng(SEED + 1))
     solver = dk.IkSolver(robot, collision=cm, min_distance=MIN_DISTANCE)
     a = solver.solve(target)
     b = dk.ik(robot, target, collision=cm, min_distance=MIN_DISTANCE)
