@@ -87,8 +87,14 @@ def test_bad_collision_options_say_how_to_fix():
     cm = dk.collision.CollisionModel.builtin(robot)
     with pytest.raises(dk.InvalidParameterError, match="CollisionModel"):
         dk.IkOptions(collision="panda")
-    with pytest.raises(dk.InvalidParameterError, match="min_distance"):
-        dk.IkOptions(collision=cm, min_distance=-1.0)
+    for bad in (-1.0, -1e-300, float("nan"), float("inf"), "1 cm"):
+        with pytest.raises(dk.InvalidParameterError, match="min_distance"):
+            dk.IkOptions(collision=cm, min_distance=bad)
+    # Extreme but valid distances end in bounded time with a status, never NaN.
+    target = robot.fk(robot.neutral())
+    far = dk.ik(robot, target, collision=cm, min_distance=1e308)
+    assert far.status == "collision" and np.all(np.isfinite(far.q))
+    assert dk.ik(robot, target, collision=cm, min_distance=5e-324).success
     ur5 = dk.robots.ur5()
     with pytest.raises(dk.InvalidParameterError, match="pass the model it was made from"):
         dk.ik(ur5, ur5.fk(np.zeros(6)), collision=cm)
