@@ -6,7 +6,8 @@
 //!
 //! One call with `N = 1` is a single matrix; the Python bindings use these
 //! functions for single calls too, so a batch gives exactly the values of
-//! the single calls. Each thread keeps one workspace per shape: no allocation
+//! the single calls. A call makes one workspace for its shape (a parallel
+//! batch one per block of matrices), reused by its matrices: no allocation
 //! per matrix. Batches of [`PARALLEL_MIN`] matrices and more are spread over
 //! the cores with rayon.
 //!
@@ -27,8 +28,6 @@
 //! assert!((out[0] - 0.5).abs() < 1e-15 && (out[3] - 0.5).abs() < 1e-15);
 //! # Ok::<(), diffik::Error>(())
 //! ```
-
-use std::cell::RefCell;
 
 use nalgebra::{DMatrix, DVectorView, DVectorViewMut};
 use rayon::prelude::*;
@@ -131,27 +130,6 @@ impl Kernel {
             }
         }
     }
-}
-
-thread_local! {
-    static KERNEL: RefCell<Option<Kernel>> = const { RefCell::new(None) };
-}
-
-/// Runs `f` with this thread's kernel for `m x n`, made or remade as needed.
-fn with_kernel<T>(m: usize, n: usize, f: impl FnOnce(&mut Kernel) -> T) -> T {
-    KERNEL.with(|cell| match cell.try_borrow_mut() {
-        Ok(mut slot) => {
-            if !matches!(&*slot, Some(k) if k.m == m && k.n == n) {
-                *slot = Some(Kernel::new(m, n));
-            }
-            match slot.as_mut() {
-                Some(kernel) => f(kernel),
-                None => f(&mut Kernel::new(m, n)),
-            }
-        }
-        // re-entered (cannot happen through this module): a fresh kernel
-        Err(_) => f(&mut Kernel::new(m, n)),
-    })
 }
 
 // ---------------------------------------------------------------------------
@@ -283,7 +261,7 @@ where
         Ok(())
     };
     if count < PARALLEL_MIN {
-        return with_kernel(m, n, |kernel| run_block(kernel, 0, out, aux));
+        return run_block(&mut Kernel::new(m, n), 0, out, aux);
     }
     let results: Vec<Result<()>> = if aux_size == 0 {
         out.par_chunks_mut(out_size * BLOCK)
