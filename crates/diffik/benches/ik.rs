@@ -11,8 +11,10 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use diffik::ik::IkOptions;
+use diffik::collision::{CollisionModel, Shape};
+use diffik::ik::{IkCollision, IkOptions, IkSolver};
 use diffik::{robots, Model, SE3};
+use nalgebra::Vector3;
 
 const SET: usize = 1000;
 
@@ -68,5 +70,53 @@ fn batch(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, single, batch);
+/// Collision-free IK on the Panda with its built-in capsules and three
+/// balls round the workspace (10 cm, at 40-60 cm from the base), through one
+/// `IkSolver` (its collision workspace kept), cycling over the targets of
+/// the set whose configurations keep 1 cm of clearance; and the same
+/// targets without the collision model.
+fn collision_free(c: &mut Criterion) {
+    let p = problems(robots::panda().unwrap());
+    let mut cm = CollisionModel::builtin(&p.model).unwrap();
+    for (k, centre) in [[0.5, 0.3, 0.4], [0.4, -0.4, 0.5], [0.6, 0.0, 0.2]].into_iter().enumerate() {
+        let pose = SE3::from_translation(Vector3::new(centre[0], centre[1], centre[2]));
+        cm.add_obstacle(&format!("ball{k}"), Shape::sphere(0.1).unwrap(), pose).unwrap();
+    }
+    let nq = p.model.nq();
+    let (mut data, mut cdata) = (p.model.data(), cm.data(&p.model));
+    let clear: Vec<SE3> = p
+        .model
+        .random_configurations(SET, 1)
+        .unwrap()
+        .chunks(nq)
+        .zip(&p.targets)
+        .filter(|(q, _)| {
+            p.model.forward_kinematics(&mut data, q).unwrap();
+            cm.compute(&p.model, &data, &mut cdata, f64::INFINITY).unwrap();
+            cdata.min_distance() >= 0.01
+        })
+        .map(|(_, t)| *t)
+        .collect();
+    let options = IkOptions { collision: Some(IkCollision::new(cm, 0.01)), ..IkOptions::default() };
+    let mut solver = IkSolver::new(&p.model, options).unwrap();
+    let mut plain = IkSolver::new(&p.model, IkOptions::default()).unwrap();
+    let mut group = c.benchmark_group("ik");
+    let mut i = 0;
+    group.bench_function("panda_collision_free_3_balls", |b| {
+        b.iter(|| {
+            i = (i + 1) % clear.len();
+            solver.solve(black_box(&clear[i]), None).unwrap().success
+        })
+    });
+    let mut i = 0;
+    group.bench_function("panda_same_targets_without_collision", |b| {
+        b.iter(|| {
+            i = (i + 1) % clear.len();
+            plain.solve(black_box(&clear[i]), None).unwrap().success
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, single, batch, collision_free);
 criterion_main!(benches);
