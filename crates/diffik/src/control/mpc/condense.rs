@@ -14,7 +14,39 @@ use crate::error::Result;
 use crate::spatial::SE3;
 use crate::{Data, Model};
 
-/// What the objective is filled from.
+/// What the objective is filled from, as the controller keeps it (both
+/// formulations fill from it, through [`FillState::inputs`]).
+#[derive(Debug, Clone)]
+pub(super) struct FillState {
+    pub data: Data,
+    pub scratch: TaskScratch,
+    pub tasks: Vec<QpTask>,
+    /// The reference at `t + k dt`, `k = 0 ..= N`.
+    pub refs: Vec<SE3>,
+    pub collision: Option<CollisionRows>,
+    /// Velocity of each obstacle (m/s, base frame) over the horizon, and a buffer.
+    pub obstacle_velocity: Vec<Vector3<f64>>,
+    pub obstacle_now: Vec<Vector3<f64>>,
+}
+
+impl FillState {
+    /// The inputs of one fill; the smallest distance found goes to `min_distance`.
+    pub fn inputs<'a>(&'a mut self, model: &'a Model, min_distance: &'a mut f64) -> Inputs<'a> {
+        Inputs {
+            model,
+            data: &mut self.data,
+            scratch: &mut self.scratch,
+            tasks: &mut self.tasks,
+            refs: &self.refs,
+            collision: self.collision.as_mut(),
+            min_distance,
+            obstacle_velocity: &self.obstacle_velocity,
+            obstacle_now: &mut self.obstacle_now,
+        }
+    }
+}
+
+/// What the objective is filled from, borrowed for one fill.
 pub(super) struct Inputs<'a> {
     pub model: &'a Model,
     pub data: &'a mut Data,

@@ -30,6 +30,7 @@
 //! (sequential QP), and [`MpcController::refine`] adds one such iteration
 //! to the last step.
 
+mod checked;
 mod condense;
 mod options;
 mod stages;
@@ -46,11 +47,11 @@ use super::qp_tasks::{QpTask, TaskScratch};
 use super::result::{check_dt, ActiveConstraint, ConstraintKind, ControlResult, ControlStatus, Controller};
 use super::waypoints::Timed;
 use crate::dense::ipm::IpmStatus;
-use crate::error::{readable, Error, Result};
+use crate::error::{Error, Result};
 use crate::linalg::LinalgWorkspace;
 use crate::qp::{QpProblem, QpStatus, QpWorkspace, Side};
 use crate::spatial::{exp_so3, SE3};
-use crate::{Data, FrameId, Model, Reference};
+use crate::{FrameId, Model, Reference};
 
 /// Most memory the condensed problem and its solver may take (bytes).
 const MAX_BYTES: f64 = 1024.0 * 1024.0 * 1024.0;
@@ -80,7 +81,6 @@ pub struct MpcController {
     model: Arc<Model>,
     horizon: usize,
     dt: f64,
-    tasks: Vec<QpTask>,
     frame: FrameId,
     input_cost: f64,
     rate_cost: f64,
@@ -92,19 +92,15 @@ pub struct MpcController {
     vmax: Vec<f64>,
     has_position: bool,
     source: Source,
-    data: Data,
-    scratch: TaskScratch,
+    /// What both formulations fill from: data, tasks, references, collision rows.
+    fill: condense::FillState,
     problem: condense::Condensed,
     /// The same problem in the predicted configurations (band solver), if chosen.
     stages: Option<stages::Stages>,
     /// Whether the last QP was solved by the band solver.
     banded: bool,
     bounds0: Bounds,
-    collision: Option<CollisionRows>,
     min_distance: f64,
-    /// Velocity of each obstacle (m/s, base frame) over the horizon, and a buffer.
-    obstacle_velocity: Vec<Vector3<f64>>,
-    obstacle_now: Vec<Vector3<f64>>,
     solver: QpWorkspace,
     /// The plan (N n) and the one the problem is linearised around.
     plan: DVector<f64>,
@@ -117,7 +113,6 @@ pub struct MpcController {
     last_q: Vec<f64>,
     last_prev: Vec<f64>,
     last_t: f64,
-    refs: Vec<SE3>,
     j0: Matrix6xX<f64>,
     ws: LinalgWorkspace,
     result: ControlResult,
@@ -131,17 +126,9 @@ impl std::fmt::Debug for MpcController {
         f.debug_struct("MpcController")
             .field("horizon", &self.horizon)
             .field("dt", &self.dt)
-            .field("tasks", &self.tasks)
+            .field("tasks", &self.fill.tasks)
             .field("iterations", &self.iterations)
             .finish_non_exhaustive()
-    }
-}
-
-fn positive(name: &str, x: f64, what: &str) -> Result<()> {
-    if x.is_finite() && x > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid(name, format!("{what} must be finite and > 0, got {}", readable(x))))
     }
 }
 
@@ -159,68 +146,7 @@ impl MpcController {
                 ))
             }
         };
-        check_dt(options.dt)?;
-        positive("input_cost", options.input_cost, "the input cost (it keeps the QP strictly convex)")?;
-        positive("terminal_weight", options.terminal_weight, "the terminal weight")?;
-        if !(options.rate_cost.is_finite() && options.rate_cost >= 0.0) {
-            return Err(Error::invalid(
-                "rate_cost",
-                format!("the rate cost must be finite and >= 0, got {}", readable(options.rate_cost)),
-            ));
-        }
-        if options.iterations == 0 || options.iterations > 100 {
-            return Err(Error::invalid(
-                "iterations",
-                format!("give 1 (real-time iteration) to 100 QPs per step, got {}", options.iterations),
-            ));
-        }
-        let Some(frame) = options.tasks.iter().find_map(|t| match t {
-            QpTask::Frame { task, .. } => Some(task.frame),
-            _ => None,
-        }) else {
-            return Err(Error::invalid("tasks", "the MPC needs a frame task (FrameTask) to follow the target"));
-        };
-        for t in &options.tasks {
-            t.check(&model)?;
-        }
-        for l in &options.limits {
-            l.check(&model)?;
-        }
-        // every task as a position-level residual: unit gain, no feedforward
-        let tasks: Vec<QpTask> = options
-            .tasks
-            .into_iter()
-            .map(|t| match t {
-                QpTask::Frame { mut task, cost } => {
-                    task.gain = [1.0; 6];
-                    task.target_twist = Vector6::zeros();
-                    QpTask::Frame { task, cost }
-                }
-                QpTask::Posture { q_ref, cost, .. } => QpTask::Posture { q_ref, cost, gain: 1.0 },
-                other => other,
-            })
-            .collect();
-        let mut vmax = vec![f64::INFINITY; n];
-        let mut amax: Option<Vec<f64>> = None;
-        let mut has_position = false;
-        for l in &options.limits {
-            match l {
-                QpLimit::Velocity { limits } => {
-                    for (v, l) in vmax.iter_mut().zip(limits) {
-                        *v = v.min(*l);
-                    }
-                }
-                QpLimit::Acceleration { limits } => {
-                    let a = amax.get_or_insert_with(|| vec![f64::INFINITY; n]);
-                    for (v, l) in a.iter_mut().zip(limits) {
-                        *v = v.min(*l);
-                    }
-                }
-                QpLimit::Position { .. } => has_position = true,
-            }
-        }
-        let box_limits: Vec<QpLimit> =
-            options.limits.iter().filter(|l| !matches!(l, QpLimit::Position { .. })).cloned().collect();
+        let checked::Checked { tasks, frame, vmax, amax, has_position, box_limits } = checked::check(&model, &options)?;
         let collision = options.collision.map(|c| CollisionRows::new(&model, c)).transpose()?;
         if let Some(c) = &collision {
             c.limit.check_dt(options.dt)?;
@@ -258,7 +184,6 @@ impl MpcController {
         Ok(Self {
             horizon: options.horizon,
             dt: options.dt,
-            tasks,
             frame,
             input_cost: options.input_cost,
             rate_cost: options.rate_cost,
@@ -271,16 +196,20 @@ impl MpcController {
                 pose: model.fk_frame(&mut model.data(), &model.neutral(), frame)?,
                 twist: Vector6::zeros(),
             },
-            data: model.data(),
-            scratch: TaskScratch::new(n),
+            fill: condense::FillState {
+                data: model.data(),
+                scratch: TaskScratch::new(n),
+                tasks,
+                refs: vec![SE3::identity(); options.horizon + 1],
+                collision,
+                obstacle_velocity: vec![Vector3::zeros(); obstacles],
+                obstacle_now: vec![Vector3::zeros(); obstacles],
+            },
             problem,
             stages,
             banded: false,
             bounds0: Bounds::new(n),
-            collision,
             min_distance: f64::INFINITY,
-            obstacle_velocity: vec![Vector3::zeros(); obstacles],
-            obstacle_now: vec![Vector3::zeros(); obstacles],
             solver,
             plan: DVector::zeros(nn),
             ubar: DVector::zeros(nn),
@@ -290,7 +219,6 @@ impl MpcController {
             last_q: model.neutral(),
             last_prev: vec![0.0; n],
             last_t: 0.0,
-            refs: vec![SE3::identity(); options.horizon + 1],
             j0: Matrix6xX::zeros(n),
             ws: LinalgWorkspace::new(6, n),
             result,
@@ -330,7 +258,7 @@ impl MpcController {
     /// trajectory's reference was last).
     pub fn clear_reference(&mut self) {
         if let Source::Timed { .. } = self.source {
-            self.source = Source::Target { pose: self.refs[0], twist: Vector6::zeros() };
+            self.source = Source::Target { pose: self.fill.refs[0], twist: Vector6::zeros() };
         }
     }
 
@@ -350,7 +278,7 @@ impl MpcController {
     /// The collision model of the collision limit, to move its obstacles
     /// between steps; `None` without one.
     pub fn collision_mut(&mut self) -> Option<&mut crate::collision::CollisionModel> {
-        self.collision.as_mut().map(|c| &mut c.limit.collision)
+        self.fill.collision.as_mut().map(|c| &mut c.limit.collision)
     }
 
     /// Predicts obstacle `name` of the collision limit moving at the
@@ -358,11 +286,11 @@ impl MpcController {
     /// pose it has at each step (move it with [`MpcController::collision_mut`]).
     pub fn set_obstacle_velocity(&mut self, name: &str, v: Vector3<f64>) -> Result<()> {
         crate::error::check_finite("obstacle velocity", v.as_slice())?;
-        let Some(rows) = &self.collision else {
+        let Some(rows) = &self.fill.collision else {
             return Err(Error::invalid("obstacle", "this MPC has no collision limit"));
         };
         let index = rows.limit.collision.obstacle_id(name)?;
-        if let Some(slot) = self.obstacle_velocity.get_mut(index) {
+        if let Some(slot) = self.fill.obstacle_velocity.get_mut(index) {
             *slot = v;
             Ok(())
         } else {
@@ -430,13 +358,13 @@ impl MpcController {
         match &self.source {
             Source::Target { pose, twist } => {
                 let (v, w) = (twist.fixed_rows::<3>(0).into_owned(), twist.fixed_rows::<3>(3).into_owned());
-                for (k, r) in self.refs.iter_mut().enumerate() {
+                for (k, r) in self.fill.refs.iter_mut().enumerate() {
                     let s = k as f64 * self.dt;
                     *r = SE3::new(exp_so3(&(w * s)) * pose.rotation, pose.translation + v * s);
                 }
             }
             Source::Timed { trajectory, .. } => {
-                for (k, r) in self.refs.iter_mut().enumerate() {
+                for (k, r) in self.fill.refs.iter_mut().enumerate() {
                     *r = trajectory.sample(t + k as f64 * self.dt)?.pose;
                 }
             }
@@ -446,7 +374,7 @@ impl MpcController {
 
     /// Points the first frame task at `pose`.
     fn aim(&mut self, pose: SE3) {
-        for t in &mut self.tasks {
+        for t in &mut self.fill.tasks {
             if let QpTask::Frame { task, .. } = t {
                 task.target = pose;
                 return;
@@ -482,17 +410,7 @@ impl MpcController {
             let mut min_d = f64::INFINITY;
             if let Some(st) = self.stages.as_mut() {
                 let filled = st.fill(
-                    condense::Inputs {
-                        model: &self.model,
-                        data: &mut self.data,
-                        scratch: &mut self.scratch,
-                        tasks: &mut self.tasks,
-                        refs: &self.refs,
-                        collision: self.collision.as_mut(),
-                        min_distance: &mut min_d,
-                        obstacle_velocity: &self.obstacle_velocity,
-                        obstacle_now: &mut self.obstacle_now,
-                    },
+                    self.fill.inputs(&self.model, &mut min_d),
                     q0,
                     &self.last_prev,
                     &self.ubar,
@@ -524,25 +442,13 @@ impl MpcController {
                 }
                 min_d = f64::INFINITY;
             }
-            let refs = std::mem::take(&mut self.refs);
             let filled = self.problem.fill(
-                condense::Inputs {
-                    model: &self.model,
-                    data: &mut self.data,
-                    scratch: &mut self.scratch,
-                    tasks: &mut self.tasks,
-                    refs: &refs,
-                    collision: self.collision.as_mut(),
-                    min_distance: &mut min_d,
-                    obstacle_velocity: &self.obstacle_velocity,
-                    obstacle_now: &mut self.obstacle_now,
-                },
+                self.fill.inputs(&self.model, &mut min_d),
                 q0,
                 &self.last_prev,
                 &self.ubar,
                 condense::Costs { input: self.input_cost, rate: self.rate_cost, terminal: self.terminal_weight },
             );
-            self.refs = refs;
             filled?;
             self.min_distance = min_d;
             let p = &self.problem;
@@ -632,11 +538,13 @@ impl MpcController {
             }
         }
         // the frame task's error at the measured q, to the reference now
-        let pose = self.refs[0];
+        let pose = self.fill.refs[0];
         self.aim(pose);
-        self.model.forward_kinematics(&mut self.data, q0)?;
-        let state = self.tasks.iter().find_map(|t| match t {
-            QpTask::Frame { task, .. } => Some(task.state(self.model.frame_pose_unchecked(&self.data, task.frame))),
+        self.model.forward_kinematics(&mut self.fill.data, q0)?;
+        let state = self.fill.tasks.iter().find_map(|t| match t {
+            QpTask::Frame { task, .. } => {
+                Some(task.state(self.model.frame_pose_unchecked(&self.fill.data, task.frame)))
+            }
             _ => None,
         });
         if let Some(s) = state {
@@ -644,8 +552,8 @@ impl MpcController {
             self.result.error = s.error;
         }
         if analyse {
-            self.model.jacobian_from_poses(&mut self.data, self.frame, Reference::World);
-            self.j0.copy_from(self.data.jacobian());
+            self.model.jacobian_from_poses(&mut self.fill.data, self.frame, Reference::World);
+            self.j0.copy_from(self.fill.data.jacobian());
             self.ws.svd(&self.j0)?;
             self.result.set_singular_values(self.ws.singular_values(), 6);
         }

@@ -1,0 +1,102 @@
+//! The checks of [`MpcOptions`] and what the controller keeps of them: the
+//! tasks as position-level residuals, and the limits summed up per joint.
+
+use nalgebra::Vector6;
+
+use super::super::limits::QpLimit;
+use super::super::qp_tasks::QpTask;
+use super::super::result::check_dt;
+use super::options::MpcOptions;
+use crate::error::{readable, Error, Result};
+use crate::{FrameId, Model};
+
+/// The checked options, as the controller uses them.
+pub(super) struct Checked {
+    /// Every task with unit gain and no feedforward (the horizon corrects the error).
+    pub tasks: Vec<QpTask>,
+    /// The frame of the first frame task (the one that follows the target).
+    pub frame: FrameId,
+    /// Speed limit per joint (inf for none), and the acceleration limits if any.
+    pub vmax: Vec<f64>,
+    pub amax: Option<Vec<f64>>,
+    pub has_position: bool,
+    /// The velocity and acceleration limits, for the first step's box.
+    pub box_limits: Vec<QpLimit>,
+}
+
+fn positive(name: &str, x: f64, what: &str) -> Result<()> {
+    if x.is_finite() && x > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, format!("{what} must be finite and > 0, got {}", readable(x))))
+    }
+}
+
+/// Checks `options` (the horizon is checked by the caller) against `model`.
+pub(super) fn check(model: &Model, options: &MpcOptions) -> Result<Checked> {
+    let n = model.nv();
+    check_dt(options.dt)?;
+    positive("input_cost", options.input_cost, "the input cost (it keeps the QP strictly convex)")?;
+    positive("terminal_weight", options.terminal_weight, "the terminal weight")?;
+    if !(options.rate_cost.is_finite() && options.rate_cost >= 0.0) {
+        return Err(Error::invalid(
+            "rate_cost",
+            format!("the rate cost must be finite and >= 0, got {}", readable(options.rate_cost)),
+        ));
+    }
+    if options.iterations == 0 || options.iterations > 100 {
+        return Err(Error::invalid(
+            "iterations",
+            format!("give 1 (real-time iteration) to 100 QPs per step, got {}", options.iterations),
+        ));
+    }
+    let Some(frame) = options.tasks.iter().find_map(|t| match t {
+        QpTask::Frame { task, .. } => Some(task.frame),
+        _ => None,
+    }) else {
+        return Err(Error::invalid("tasks", "the MPC needs a frame task (FrameTask) to follow the target"));
+    };
+    for t in &options.tasks {
+        t.check(model)?;
+    }
+    for l in &options.limits {
+        l.check(model)?;
+    }
+    // every task as a position-level residual: unit gain, no feedforward
+    let tasks: Vec<QpTask> = options
+        .tasks
+        .iter()
+        .cloned()
+        .map(|t| match t {
+            QpTask::Frame { mut task, cost } => {
+                task.gain = [1.0; 6];
+                task.target_twist = Vector6::zeros();
+                QpTask::Frame { task, cost }
+            }
+            QpTask::Posture { q_ref, cost, .. } => QpTask::Posture { q_ref, cost, gain: 1.0 },
+            other => other,
+        })
+        .collect();
+    let mut vmax = vec![f64::INFINITY; n];
+    let mut amax: Option<Vec<f64>> = None;
+    let mut has_position = false;
+    for l in &options.limits {
+        match l {
+            QpLimit::Velocity { limits } => {
+                for (v, l) in vmax.iter_mut().zip(limits) {
+                    *v = v.min(*l);
+                }
+            }
+            QpLimit::Acceleration { limits } => {
+                let a = amax.get_or_insert_with(|| vec![f64::INFINITY; n]);
+                for (v, l) in a.iter_mut().zip(limits) {
+                    *v = v.min(*l);
+                }
+            }
+            QpLimit::Position { .. } => has_position = true,
+        }
+    }
+    let box_limits: Vec<QpLimit> =
+        options.limits.iter().filter(|l| !matches!(l, QpLimit::Position { .. })).cloned().collect();
+    Ok(Checked { tasks, frame, vmax, amax, has_position, box_limits })
+}
