@@ -13,6 +13,26 @@
 //! 2nd ed., theorem 10.3): `|L L^T - M|_ij <= gamma_{b+1} sqrt(m_ii m_jj)`,
 //! tested below against that bound.
 
+/// `$f::<B>(args)` with `B` the half-bandwidth `$b` where a fixed-size
+/// kernel covers it (the even ones of the MPC, `2 n` for up to 9 joints),
+/// else `$f::<0>(args)` (run-time lengths).
+macro_rules! by_width {
+    ($b:expr, $f:ident($($arg:expr),*)) => {
+        match $b {
+            2 => $f::<2>($($arg),*),
+            4 => $f::<4>($($arg),*),
+            6 => $f::<6>($($arg),*),
+            8 => $f::<8>($($arg),*),
+            10 => $f::<10>($($arg),*),
+            12 => $f::<12>($($arg),*),
+            14 => $f::<14>($($arg),*),
+            16 => $f::<16>($($arg),*),
+            18 => $f::<18>($($arg),*),
+            _ => $f::<0>($($arg),*),
+        }
+    };
+}
+
 /// The lower band of a symmetric `n x n` matrix and, after
 /// [`Band::factor`], its Cholesky factor in the same storage.
 #[derive(Debug, Clone)]
@@ -24,12 +44,14 @@ pub(crate) struct Band {
     data: Vec<f64>,
     /// The diagonal before factorisation, for the pivot test.
     diag: Vec<f64>,
+    /// The factorisation's copy of a column's multipliers, zero-padded to `2 b`.
+    pad: Vec<f64>,
 }
 
 impl Band {
     /// A zero `n x n` band of half-bandwidth `b`.
     pub(crate) fn new(n: usize, b: usize) -> Self {
-        Self { n, b, data: vec![0.0; n * (b + 1)], diag: vec![0.0; n] }
+        Self { n, b, data: vec![0.0; n * (b + 1)], diag: vec![0.0; n], pad: vec![0.0; 2 * b] }
     }
 
     pub(crate) fn fill(&mut self, v: f64) {
@@ -61,70 +83,130 @@ impl Band {
 
     /// `y += M x` with `M` symmetric from its lower band.
     pub(crate) fn mul_add(&self, x: &[f64], y: &mut [f64]) {
-        let (n, w) = (self.n.min(x.len()).min(y.len()), self.b + 1);
-        for (j, col) in self.data.chunks_exact(w).enumerate().take(n) {
-            let len = w.min(n - j);
-            let (col, xj) = (&col[..len], x[j]);
-            // column j below the diagonal: y_i += M_ij x_j, and y_j += sum_i M_ij x_i
-            let dot: f64 = col[1..].iter().zip(&x[j + 1..j + len]).map(|(m, xi)| m * xi).sum();
-            for (yi, m) in y[j + 1..j + len].iter_mut().zip(&col[1..]) {
-                *yi += m * xj;
-            }
-            y[j] += col[0] * xj + dot;
-        }
+        by_width!(self.b, mul_add_with(self, x, y))
     }
 
     /// `M = L L^T` in place. Returns `false` when a pivot `l_jj^2` is not
     /// above `(b + 1) eps m_jj`: not positive definite to working precision
     /// (the test is column by column, so rows scaled far apart are fine).
+    ///
+    /// Column `k`'s multipliers `l_k` (below the diagonal, within the
+    /// matrix) are copied into a buffer, zeros after them; column `k + 1 + t`
+    /// then loses `l_tk l_k[t..t + b]` over all its `b` entries below the
+    /// diagonal: past the band of column `k` the padding subtracts zeros, so
+    /// every update has the same length `b`, which the half-bandwidths of
+    /// the MPC (`2 n` for up to 9 joints) get as a fixed-size, unrolled
+    /// kernel. Each entry sees the same operations in the same order as in
+    /// the textbook loop, so the factor is the same to the bit.
     pub(crate) fn factor(&mut self) -> bool {
-        let (n, w) = (self.n, self.b + 1);
-        let rel = w as f64 * f64::EPSILON;
-        for (d, col) in self.diag.iter_mut().zip(self.data.chunks_exact(w)) {
-            *d = col[0];
-        }
-        for k in 0..n {
-            let len = w.min(n - k);
-            let (head, rest) = self.data.split_at_mut((k + 1) * w);
-            let col = &mut head[k * w..k * w + len];
-            let pivot = col[0];
-            if pivot.partial_cmp(&(rel * self.diag[k])) != Some(std::cmp::Ordering::Greater) {
-                return false;
-            }
-            let l = pivot.sqrt();
-            col[0] = l;
-            let inv = 1.0 / l;
-            col[1..].iter_mut().for_each(|v| *v *= inv);
-            // the columns k+1 .. k+len-1 lose l_ik l_jk for i >= j, contiguous in both columns
-            for (t, later) in rest.chunks_exact_mut(w).take(len - 1).enumerate() {
-                let jk = col[t + 1];
-                for (m, lik) in later[..len - 1 - t].iter_mut().zip(&col[t + 1..]) {
-                    *m -= lik * jk;
-                }
-            }
-        }
-        true
+        by_width!(self.b, factor_with(self))
     }
 
     /// Solves `L L^T x = r` in place, `L` from [`Band::factor`].
     pub(crate) fn solve(&self, r: &mut [f64]) {
-        let (n, w) = (self.n.min(r.len()), self.b + 1);
-        // L y = r, by columns: y_j, then r_i -= l_ij y_j below
-        for (j, col) in self.data.chunks_exact(w).enumerate().take(n) {
-            let len = w.min(n - j);
-            let yj = r[j] / col[0];
-            r[j] = yj;
-            for (ri, l) in r[j + 1..j + len].iter_mut().zip(&col[1..len]) {
-                *ri -= l * yj;
+        by_width!(self.b, solve_with(self, r))
+    }
+}
+
+/// [`Band::mul_add`] with `B == b`, or `B == 0` for any `b`.
+fn mul_add_with<const B: usize>(band: &Band, x: &[f64], y: &mut [f64]) {
+    let (n, w) = (band.n.min(x.len()).min(y.len()), band.b + 1);
+    for (j, col) in band.data.chunks_exact(w).enumerate().take(n) {
+        let len = w.min(n - j);
+        let (col, xj) = (&col[1..len], x[j]);
+        // column j below the diagonal: y_i += M_ij x_j, and y_j += sum_i M_ij x_i
+        let d = dot::<B>(col, &x[j + 1..j + len]);
+        axpy::<B>(&mut y[j + 1..j + len], col, xj);
+        y[j] += band.data[j * w] * xj + d;
+    }
+}
+
+/// [`Band::factor`] with `B == b`, or `B == 0` for any `b`.
+fn factor_with<const B: usize>(band: &mut Band) -> bool {
+    let w = band.b + 1;
+    for (d, col) in band.diag.iter_mut().zip(band.data.chunks_exact(w)) {
+        *d = col[0];
+    }
+    band.pad.clear();
+    band.pad.resize(2 * band.b, 0.0);
+    factor_columns::<B>(band.n, band.b, &mut band.data, &band.diag, &mut band.pad)
+}
+
+/// The columns of [`factor_with`], over separate slices and out of line:
+/// so the compiler knows the band and the padded column do not overlap and
+/// vectorises the updates (inlined, it reloads after every store).
+#[inline(never)]
+fn factor_columns<const B: usize>(n: usize, b: usize, data: &mut [f64], diag: &[f64], pad: &mut [f64]) -> bool {
+    let w = b + 1;
+    let rel = w as f64 * f64::EPSILON;
+    for k in 0..n {
+        let (head, rest) = data.split_at_mut((k + 1) * w);
+        let col = &mut head[k * w..];
+        let pivot = col[0];
+        if pivot.partial_cmp(&(rel * diag[k])) != Some(std::cmp::Ordering::Greater) {
+            return false;
+        }
+        let len = w.min(n - k);
+        let l = pivot.sqrt();
+        col[0] = l;
+        let inv = 1.0 / l;
+        col[1..len].iter_mut().for_each(|v| *v *= inv);
+        // the multipliers of the rows that exist, zeros after
+        pad[..len - 1].copy_from_slice(&col[1..len]);
+        pad[len - 1..b].fill(0.0);
+        for (t, later) in rest.chunks_exact_mut(w).take(len - 1).enumerate() {
+            let jk = pad[t];
+            if jk != 0.0 {
+                axpy::<B>(&mut later[..b], &pad[t..t + b], -jk);
             }
         }
-        // L^T x = y, by columns from the last: x_j = (y_j - sum_i l_ij x_i) / l_jj
-        for (j, col) in self.data.chunks_exact(w).enumerate().take(n).rev() {
-            let len = w.min(n - j);
-            let dot: f64 = col[1..len].iter().zip(&r[j + 1..j + len]).map(|(l, x)| l * x).sum();
-            r[j] = (r[j] - dot) / col[0];
+    }
+    true
+}
+
+/// [`Band::solve`] with `B == b`, or `B == 0` for any `b`.
+fn solve_with<const B: usize>(band: &Band, r: &mut [f64]) {
+    let (n, w) = (band.n.min(r.len()), band.b + 1);
+    // L y = r, by columns: y_j, then r_i -= l_ij y_j below
+    for (j, col) in band.data.chunks_exact(w).enumerate().take(n) {
+        let len = w.min(n - j);
+        let yj = r[j] / col[0];
+        r[j] = yj;
+        axpy::<B>(&mut r[j + 1..j + len], &col[1..len], -yj);
+    }
+    // L^T x = y, by columns from the last: x_j = (y_j - sum_i l_ij x_i) / l_jj
+    for (j, col) in band.data.chunks_exact(w).enumerate().take(n).rev() {
+        let len = w.min(n - j);
+        let d = dot::<B>(&col[1..len], &r[j + 1..j + len]);
+        r[j] = (r[j] - d) / col[0];
+    }
+}
+
+/// `y += a x` over `y.len() == x.len()`, unrolled at the length `B` when `B > 0`.
+#[inline(always)]
+fn axpy<const B: usize>(y: &mut [f64], x: &[f64], a: f64) {
+    if B > 0 {
+        if let (Ok(y), Ok(x)) = (<&mut [f64; B]>::try_from(&mut *y), <&[f64; B]>::try_from(x)) {
+            for (yi, xi) in y.iter_mut().zip(x) {
+                *yi += xi * a;
+            }
+            return;
         }
     }
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += xi * a;
+    }
+}
+
+/// `x^T y` summed in order, unrolled at the length `B` when `B > 0`.
+#[inline(always)]
+fn dot<const B: usize>(x: &[f64], y: &[f64]) -> f64 {
+    if B > 0 {
+        if let (Ok(x), Ok(y)) = (<&[f64; B]>::try_from(x), <&[f64; B]>::try_from(y)) {
+            return x.iter().zip(y).map(|(a, b)| a * b).sum();
+        }
+    }
+    x.iter().zip(y).map(|(a, b)| a * b).sum()
 }
 
 #[cfg(test)]
@@ -201,6 +283,26 @@ mod tests {
             for i in 0..n {
                 assert!(resid[i].abs() <= 8.0 * (b + 2) as f64 * f64::EPSILON * (scale[i] + dense_y[i].abs()));
             }
+        }
+    }
+
+    #[test]
+    fn the_fixed_width_kernels_match_the_general_ones_exactly() {
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        for (n, b) in [(40, 14), (9, 14), (15, 14), (30, 6), (3, 2)] {
+            let a = random_band(&mut rng, n, b);
+            let (mut fixed, mut general) = (to_band(&a, b), to_band(&a, b));
+            let x: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+            let (mut y1, mut y2) = (vec![0.5; n], vec![0.5; n]);
+            fixed.mul_add(&x, &mut y1);
+            mul_add_with::<0>(&general, &x, &mut y2);
+            assert_eq!(y1, y2, "product, n {n} b {b}");
+            assert!(fixed.factor() && factor_with::<0>(&mut general));
+            assert_eq!(fixed.data, general.data, "factor, n {n} b {b}");
+            let (mut r1, mut r2) = (x.clone(), x.clone());
+            fixed.solve(&mut r1);
+            solve_with::<0>(&general, &mut r2);
+            assert_eq!(r1, r2, "solve, n {n} b {b}");
         }
     }
 

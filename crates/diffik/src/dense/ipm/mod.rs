@@ -331,10 +331,11 @@ impl IpmWorkspace {
             let gap = mu * sides as f64;
             // the objective (a band product) only once the residuals are small
             let near = worst_rp <= TOLERANCE && worst_rd <= DUAL_TOLERANCE;
-            if near && gap <= TOLERANCE * (1.0 + self.objective(qp, z).abs()) {
+            let size = if near { 1.0 + self.objective(qp, z).abs() } else { f64::INFINITY };
+            if near && gap <= TOLERANCE * size {
                 accepted = true;
                 self.best[..n].copy_from_slice(&z[..n]);
-                if gap <= TIGHT_GAP * (1.0 + self.objective(qp, z).abs()) {
+                if gap <= TIGHT_GAP * size {
                     break;
                 }
             } else if accepted {
@@ -360,23 +361,28 @@ impl IpmWorkspace {
                     }
                 }
             }
-            self.m0.copy_from(&self.m);
+            // the assembled matrix is kept only for the refinement's residual
+            let refine = mu < REFINE_BELOW;
+            if refine {
+                self.m0.copy_from(&self.m);
+            }
             if !self.m.factor() {
                 break;
             }
             // predictor: complementarity to zero
             for side in [&mut self.lo, &mut self.up] {
-                for r in 0..rows {
-                    side.rc[r] = if side.on[r] { side.s[r] * side.lam[r] } else { 0.0 };
+                for ((rc, on), (s, lam)) in side.rc.iter_mut().zip(&side.on).zip(side.s.iter().zip(&side.lam)) {
+                    *rc = if *on { s * lam } else { 0.0 };
                 }
             }
-            self.direction(qp, mu < REFINE_BELOW);
+            self.direction(qp, refine);
             let alpha = self.max_step();
             let mut mu_aff = 0.0;
             for side in [&self.lo, &self.up] {
-                for r in 0..rows {
-                    if side.on[r] {
-                        mu_aff += (side.s[r] + alpha * side.ds[r]) * (side.lam[r] + alpha * side.dlam[r]);
+                let steps = side.s.iter().zip(&side.ds).zip(side.lam.iter().zip(&side.dlam));
+                for (on, ((s, ds), (lam, dlam))) in side.on.iter().zip(steps) {
+                    if *on {
+                        mu_aff += (s + alpha * ds) * (lam + alpha * dlam);
                     }
                 }
             }
@@ -384,22 +390,24 @@ impl IpmWorkspace {
             let sigma = (mu_aff / mu).clamp(0.0, 1.0).powi(3);
             // corrector: centring and the second-order term of the predictor
             for side in [&mut self.lo, &mut self.up] {
-                for r in 0..rows {
-                    if side.on[r] {
-                        side.rc[r] = side.s[r] * side.lam[r] + side.ds[r] * side.dlam[r] - sigma * mu;
+                let steps = side.s.iter().zip(&side.ds).zip(side.lam.iter().zip(&side.dlam));
+                for ((rc, on), ((s, ds), (lam, dlam))) in side.rc.iter_mut().zip(&side.on).zip(steps) {
+                    if *on {
+                        *rc = s * lam + ds * dlam - sigma * mu;
                     }
                 }
             }
-            self.direction(qp, mu < REFINE_BELOW);
+            self.direction(qp, refine);
             let alpha = (STEP_FRACTION * self.max_step()).min(1.0);
             for (zj, dj) in z.iter_mut().zip(&self.dz) {
                 *zj += alpha * dj;
             }
             for side in [&mut self.lo, &mut self.up] {
-                for r in 0..rows {
-                    if side.on[r] {
-                        side.s[r] += alpha * side.ds[r];
-                        side.lam[r] += alpha * side.dlam[r];
+                let state = side.s.iter_mut().zip(side.lam.iter_mut());
+                for ((on, (s, lam)), (ds, dlam)) in side.on.iter().zip(state).zip(side.ds.iter().zip(&side.dlam)) {
+                    if *on {
+                        *s += alpha * ds;
+                        *lam += alpha * dlam;
                     }
                 }
             }
@@ -592,10 +600,13 @@ impl IpmWorkspace {
             self.dv[r] = scaled(qp, &self.sval, r).map(|(j, a)| a * self.dz[j]).sum();
         }
         for (side, sign) in [(&mut self.lo, 1.0), (&mut self.up, -1.0)] {
-            for r in 0..rows {
-                if side.on[r] {
-                    side.ds[r] = sign * self.dv[r] + side.rp[r];
-                    side.dlam[r] = -(side.rc[r] + side.lam[r] * side.ds[r]) / side.s[r];
+            let Side { s, lam, ds, dlam, rp, rc, on } = side;
+            let state = on.iter().zip(s.iter().zip(lam.iter())).zip(rp.iter().zip(rc.iter()));
+            let steps = ds.iter_mut().zip(dlam.iter_mut()).zip(&self.dv);
+            for (((on, (s, lam)), (rp, rc)), ((ds, dlam), dv)) in state.zip(steps) {
+                if *on {
+                    *ds = sign * dv + rp;
+                    *dlam = -(rc + lam * *ds) / s;
                 }
             }
         }
