@@ -67,8 +67,23 @@ impl Band {
     #[inline]
     pub(crate) fn add(&mut self, i: usize, j: usize, v: f64) {
         debug_assert!(j <= i && i - j <= self.b && i < self.n);
-        if let Some(slot) = self.data.get_mut(j * (self.b + 1) + i.wrapping_sub(j)) {
-            *slot += v;
+        if let Some(slot) = self.slot(i, j) {
+            self.add_at(slot, v);
+        }
+    }
+
+    /// Where `M_ij` is stored, `j <= i` within the band (else `None`), for [`Band::add_at`].
+    #[inline]
+    pub(crate) fn slot(&self, i: usize, j: usize) -> Option<usize> {
+        let slot = (j <= i && i - j <= self.b && i < self.n).then(|| j * (self.b + 1) + i - j)?;
+        (slot < self.data.len()).then_some(slot)
+    }
+
+    /// Adds `v` at a [`Band::slot`].
+    #[inline]
+    pub(crate) fn add_at(&mut self, slot: usize, v: f64) {
+        if let Some(m) = self.data.get_mut(slot) {
+            *m += v;
         }
     }
 
@@ -97,7 +112,8 @@ impl Band {
     /// every update has the same length `b`, which the half-bandwidths of
     /// the MPC (`2 n` for up to 9 joints) get as a fixed-size, unrolled
     /// kernel. Each entry sees the same operations in the same order as in
-    /// the textbook loop, so the factor is the same to the bit.
+    /// the textbook loop (updates by a zero multiplier skipped), so the
+    /// factor has the same values.
     pub(crate) fn factor(&mut self) -> bool {
         by_width!(self.b, factor_with(self))
     }

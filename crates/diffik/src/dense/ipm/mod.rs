@@ -25,6 +25,7 @@
 //! still violated and [`IpmStatus::IterationLimit`] otherwise; callers fall
 //! back to an elastic solve.
 
+mod polish;
 #[cfg(test)]
 mod tests;
 
@@ -180,6 +181,10 @@ pub(crate) struct IpmWorkspace {
     /// Row scale, the rows' entries divided by it, and the scaled `a_r^T z`, `a_r^T dz`.
     scale: Vec<f64>,
     sval: Vec<f64>,
+    /// The rows' entries `a_i a_j / tau^2` of the Newton matrix, `j <= i`:
+    /// the band's slot and the two scaled values, row `r`'s ending at `outer_end[r]`.
+    outer: Vec<(usize, f64, f64)>,
+    outer_end: Vec<usize>,
     v: Vec<f64>,
     dv: Vec<f64>,
     lo: Side,
@@ -200,6 +205,8 @@ impl IpmWorkspace {
             dz: vec![0.0; n],
             scale: Vec::with_capacity(rows),
             sval: Vec::new(),
+            outer: Vec::new(),
+            outer_end: Vec::with_capacity(rows),
             v: Vec::with_capacity(rows),
             dv: Vec::with_capacity(rows),
             lo: side(),
@@ -243,6 +250,8 @@ impl IpmWorkspace {
         self.up.reset(rows);
         self.scale.clear();
         self.sval.clear();
+        self.outer.clear();
+        self.outer_end.clear();
         self.v.clear();
         self.v.resize(rows, 0.0);
         self.dv.clear();
@@ -260,6 +269,15 @@ impl IpmWorkspace {
             self.scale.push(tau);
             let (a, b) = (qp.start[r], qp.start[r + 1]);
             self.sval.extend(qp.val[a..b].iter().map(|v| v / tau));
+            // the row's entries of the Newton matrix: where, and the two factors
+            for (i, ai) in scaled(qp, &self.sval, r) {
+                for (j, aj) in scaled(qp, &self.sval, r) {
+                    if let Some(slot) = qp.h.slot(i, j) {
+                        self.outer.push((slot, ai, aj));
+                    }
+                }
+            }
+            self.outer_end.push(self.outer.len());
             self.lo.on[r] = l.is_finite();
             self.up.on[r] = u.is_finite();
             sides += usize::from(l.is_finite()) + usize::from(u.is_finite());
@@ -345,7 +363,8 @@ impl IpmWorkspace {
             self.iterations += 1;
             // the Newton matrix H + sum_r (lam/s)_r a_r a_r^T / tau^2
             self.m.copy_from(&qp.h);
-            for r in 0..rows {
+            let mut first = 0;
+            for (r, &end) in self.outer_end.iter().enumerate() {
                 let mut w = 0.0;
                 if self.lo.on[r] {
                     w += self.lo.lam[r] / self.lo.s[r];
@@ -353,13 +372,10 @@ impl IpmWorkspace {
                 if self.up.on[r] {
                     w += self.up.lam[r] / self.up.s[r];
                 }
-                for (i, ai) in scaled(qp, &self.sval, r) {
-                    for (j, aj) in scaled(qp, &self.sval, r) {
-                        if j <= i {
-                            self.m.add(i, j, w * ai * aj);
-                        }
-                    }
+                for &(slot, ai, aj) in &self.outer[first..end] {
+                    self.m.add_at(slot, w * ai * aj);
                 }
+                first = end;
             }
             // the assembled matrix is kept only for the refinement's residual
             let refine = mu < REFINE_BELOW;
@@ -423,131 +439,6 @@ impl IpmWorkspace {
         }
     }
 
-    /// Polishing: the rows the interior point found active held as
-    /// equalities, the equality-constrained minimum found by the method of
-    /// multipliers from the interior point's multipliers (a penalty of
-    /// [`POLISH_PENALTY`] times `H`'s largest diagonal entry, one
-    /// factorisation, [`POLISH_ROUNDS`] solves). Kept only when every row
-    /// then holds to [`POLISH_FEASIBILITY`] of its scale and every
-    /// multiplier has its side's sign: the interior point's slow last digits
-    /// become an active-set solution's exact ones.
-    fn polish(&mut self, qp: &BandedQp, z: &mut [f64]) {
-        let n = qp.g.len();
-        let rows = qp.rows();
-        let rho = POLISH_PENALTY * (0..n).map(|i| qp.h.get(i, i)).fold(1.0_f64, f64::max);
-        // y: multiplier of the active side (>= 0 lower, <= 0 upper), 0 elsewhere; kept in lo.rc, bound in up.rc
-        let mut any = false;
-        for r in 0..rows {
-            let (l, u) = qp.bounds(r);
-            let tau = self.scale[r];
-            let (lo, up) =
-                (self.lo.on[r] && self.lo.lam[r] > self.lo.s[r], self.up.on[r] && self.up.lam[r] > self.up.s[r]);
-            self.lo.rc[r] = if lo {
-                self.lo.lam[r]
-            } else if up {
-                -self.up.lam[r]
-            } else {
-                0.0
-            };
-            self.up.rc[r] = if lo {
-                l / tau
-            } else if up {
-                u / tau
-            } else {
-                f64::NAN
-            };
-            any |= lo || up;
-        }
-        if !any {
-            return;
-        }
-        self.m.copy_from(&qp.h);
-        for r in 0..rows {
-            if self.up.rc[r].is_nan() {
-                continue;
-            }
-            let w = rho / (self.scale[r] * self.scale[r]);
-            for (i, ai) in qp.row(r) {
-                for (j, aj) in qp.row(r) {
-                    if j <= i {
-                        self.m.add(i, j, w * ai * aj);
-                    }
-                }
-            }
-        }
-        self.m0.copy_from(&self.m);
-        if !self.m.factor() {
-            return;
-        }
-        for _ in 0..POLISH_ROUNDS {
-            // (H + rho A^T A) z = -g + A^T (y + rho b), then y -= rho (A z - b)
-            for (r, g) in self.rhs.iter_mut().zip(&qp.g) {
-                *r = -g;
-            }
-            for r in 0..rows {
-                let b = self.up.rc[r];
-                if b.is_nan() {
-                    continue;
-                }
-                let tau = self.scale[r];
-                let t = self.lo.rc[r] + rho * b;
-                for (j, a) in qp.row(r) {
-                    self.rhs[j] += a / tau * t;
-                }
-            }
-            self.dz.copy_from_slice(&self.rhs);
-            self.m.solve(&mut self.dz);
-            // one refinement through the assembled matrix
-            self.dv.truncate(n);
-            self.dv.resize(n, 0.0);
-            for (f, r) in self.dv.iter_mut().zip(&self.rhs) {
-                *f = -r;
-            }
-            self.m0.mul_add(&self.dz, &mut self.dv);
-            self.m.solve(&mut self.dv);
-            for (d, f) in self.dz.iter_mut().zip(&self.dv) {
-                *d -= f;
-            }
-            for r in 0..rows {
-                let b = self.up.rc[r];
-                if !b.is_nan() {
-                    let v = qp.dot(r, &self.dz) / self.scale[r];
-                    self.lo.rc[r] -= rho * (v - b);
-                }
-            }
-        }
-        // accept only a feasible point with multipliers of the right signs
-        for r in 0..rows {
-            let (l, u) = qp.bounds(r);
-            let tau = self.scale[r];
-            let v = qp.dot(r, &self.dz) / tau;
-            let y = self.lo.rc[r];
-            let b = self.up.rc[r];
-            let sign_ok = b.is_nan() || (if b == l / tau { y >= 0.0 } else { y <= 0.0 });
-            let tol = POLISH_FEASIBILITY * (1.0 + v.abs());
-            if v < l / tau - tol || v > u / tau + tol || !sign_ok || !v.is_finite() {
-                return;
-            }
-        }
-        // and stationary: H z + g - sum_r a_r y_r / tau_r = 0, relative to the terms' sizes
-        self.rd.copy_from_slice(&qp.g);
-        qp.h.mul_add(&self.dz, &mut self.rd);
-        self.fix.iter_mut().zip(&self.rd).for_each(|(s, r)| *s = r.abs());
-        for r in 0..rows {
-            if !self.up.rc[r].is_nan() {
-                for (j, a) in qp.row(r) {
-                    let t = a / self.scale[r] * self.lo.rc[r];
-                    self.rd[j] -= t;
-                    self.fix[j] += t.abs();
-                }
-            }
-        }
-        if self.rd.iter().zip(&self.fix).any(|(r, s)| r.abs() > DUAL_TOLERANCE * (1.0 + s)) {
-            return;
-        }
-        z[..n].copy_from_slice(&self.dz[..n]);
-    }
-
     fn objective(&mut self, qp: &BandedQp, z: &[f64]) -> f64 {
         self.dz.fill(0.0);
         qp.h.mul_add(z, &mut self.dz);
@@ -568,16 +459,18 @@ impl IpmWorkspace {
         for (r, d) in self.rhs.iter_mut().zip(&self.rd) {
             *r = -d;
         }
-        for r in 0..rows {
-            // - G^T S^-1 (rc + Lam rp): lower side's row is +a/tau, upper side's -a/tau
-            let mut t = 0.0;
-            if self.lo.on[r] {
-                t += (self.lo.rc[r] + self.lo.lam[r] * self.lo.rp[r]) / self.lo.s[r];
+        // - G^T S^-1 (rc + Lam rp): lower side's row is +a/tau, upper side's -a/tau; the rows' weights in dv
+        self.dv.fill(0.0);
+        for (side, sign) in [(&self.lo, 1.0), (&self.up, -1.0)] {
+            let terms = side.rc.iter().zip(&side.lam).zip(side.rp.iter().zip(&side.s));
+            for ((t, on), ((rc, lam), (rp, s))) in self.dv.iter_mut().zip(&side.on).zip(terms) {
+                if *on {
+                    *t += sign * ((rc + lam * rp) / s);
+                }
             }
-            if self.up.on[r] {
-                t -= (self.up.rc[r] + self.up.lam[r] * self.up.rp[r]) / self.up.s[r];
-            }
-            if t != 0.0 {
+        }
+        for (r, t) in self.dv.iter().enumerate() {
+            if *t != 0.0 {
                 for (j, a) in scaled(qp, &self.sval, r) {
                     self.rhs[j] -= a * t;
                 }
@@ -618,13 +511,12 @@ impl IpmWorkspace {
         for side in [&self.lo, &self.up] {
             let steps = side.s.iter().zip(&side.ds).zip(side.lam.iter().zip(&side.dlam));
             for (on, ((s, ds), (l, dl))) in side.on.iter().zip(steps) {
-                if *on {
-                    if *ds < 0.0 {
-                        alpha = alpha.min(-s / ds);
-                    }
-                    if *dl < 0.0 {
-                        alpha = alpha.min(-l / dl);
-                    }
+                // a NaN ratio is passed over, as by f64::min
+                if *on && *ds < 0.0 && -s / ds < alpha {
+                    alpha = -s / ds;
+                }
+                if *on && *dl < 0.0 && -l / dl < alpha {
+                    alpha = -l / dl;
                 }
             }
         }
