@@ -140,6 +140,12 @@ fn scaled<'a>(qp: &'a BandedQp, sval: &'a [f64], r: usize) -> impl Iterator<Item
     qp.col[a..b].iter().copied().zip(sval[a..b].iter().copied())
 }
 
+/// The columns and scaled values of each row in turn.
+#[inline]
+fn scaled_rows<'a>(qp: &'a BandedQp, sval: &'a [f64]) -> impl Iterator<Item = (&'a [usize], &'a [f64])> + 'a {
+    qp.start.windows(2).map(|w| (&qp.col[w[0]..w[1]], &sval[w[0]..w[1]]))
+}
+
 /// Per-row state of one side (lower or upper) of the scaled rows.
 #[derive(Debug, Clone, Default)]
 struct Side {
@@ -320,12 +326,12 @@ impl IpmWorkspace {
             self.rhs.iter_mut().zip(&self.rd).for_each(|(s, r)| *s = r.abs());
             let mut mu = 0.0;
             worst_rp = 0.0_f64;
-            for r in 0..rows {
+            for (r, (cols, vals)) in scaled_rows(qp, &self.sval).enumerate() {
                 let (l, u) = qp.bounds(r);
                 let tau = self.scale[r];
                 let y = self.lo.lam[r] - self.up.lam[r];
                 if y != 0.0 {
-                    for (j, a) in scaled(qp, &self.sval, r) {
+                    for (&j, a) in cols.iter().zip(vals) {
                         self.rd[j] -= a * y;
                         self.rhs[j] += (a * y).abs();
                     }
@@ -447,15 +453,14 @@ impl IpmWorkspace {
 
     /// `v_r = a_r^T z / tau_r`.
     fn scaled_products(&mut self, qp: &BandedQp, z: &[f64]) {
-        for r in 0..qp.rows() {
-            self.v[r] = scaled(qp, &self.sval, r).map(|(j, a)| a * z[j]).sum();
+        for (v, (cols, vals)) in self.v.iter_mut().zip(scaled_rows(qp, &self.sval)) {
+            *v = cols.iter().zip(vals).map(|(&j, a)| a * z[j]).sum();
         }
     }
 
     /// The Newton step for the current `rc` (the matrix factored): `dz`,
     /// then each side's `ds` and `dlam`.
     fn direction(&mut self, qp: &BandedQp, refine: bool) {
-        let rows = qp.rows();
         for (r, d) in self.rhs.iter_mut().zip(&self.rd) {
             *r = -d;
         }
@@ -469,9 +474,9 @@ impl IpmWorkspace {
                 }
             }
         }
-        for (r, t) in self.dv.iter().enumerate() {
+        for (t, (cols, vals)) in self.dv.iter().zip(scaled_rows(qp, &self.sval)) {
             if *t != 0.0 {
-                for (j, a) in scaled(qp, &self.sval, r) {
+                for (&j, a) in cols.iter().zip(vals) {
                     self.rhs[j] -= a * t;
                 }
             }
@@ -489,8 +494,8 @@ impl IpmWorkspace {
                 *d -= f;
             }
         }
-        for r in 0..rows {
-            self.dv[r] = scaled(qp, &self.sval, r).map(|(j, a)| a * self.dz[j]).sum();
+        for (dv, (cols, vals)) in self.dv.iter_mut().zip(scaled_rows(qp, &self.sval)) {
+            *dv = cols.iter().zip(vals).map(|(&j, a)| a * self.dz[j]).sum();
         }
         for (side, sign) in [(&mut self.lo, 1.0), (&mut self.up, -1.0)] {
             let Side { s, lam, ds, dlam, rp, rc, on } = side;
