@@ -124,7 +124,9 @@ impl Band {
     }
 }
 
-/// [`Band::mul_add`] with `B == b`, or `B == 0` for any `b`.
+/// [`Band::mul_add`] with `B == b`, or `B == 0` for any `b`; out of line,
+/// as the kernels below, so the compiler keeps the arguments' slices apart.
+#[inline(never)]
 fn mul_add_with<const B: usize>(band: &Band, x: &[f64], y: &mut [f64]) {
     let (n, w) = (band.n.min(x.len()).min(y.len()), band.b + 1);
     for (j, col) in band.data.chunks_exact(w).enumerate().take(n) {
@@ -180,7 +182,8 @@ fn factor_columns<const B: usize>(n: usize, b: usize, data: &mut [f64], diag: &[
     true
 }
 
-/// [`Band::solve`] with `B == b`, or `B == 0` for any `b`.
+/// [`Band::solve`] with `B == b`, or `B == 0` for any `b` (out of line).
+#[inline(never)]
 fn solve_with<const B: usize>(band: &Band, r: &mut [f64]) {
     let (n, w) = (band.n.min(r.len()), band.b + 1);
     // L y = r, by columns: y_j, then r_i -= l_ij y_j below
