@@ -25,6 +25,7 @@
 //! still violated and [`IpmStatus::IterationLimit`] otherwise; callers fall
 //! back to an elastic solve.
 
+mod polish;
 #[cfg(test)]
 mod tests;
 
@@ -139,6 +140,12 @@ fn scaled<'a>(qp: &'a BandedQp, sval: &'a [f64], r: usize) -> impl Iterator<Item
     qp.col[a..b].iter().copied().zip(sval[a..b].iter().copied())
 }
 
+/// The columns and scaled values of each row in turn.
+#[inline]
+fn scaled_rows<'a>(qp: &'a BandedQp, sval: &'a [f64]) -> impl Iterator<Item = (&'a [usize], &'a [f64])> + 'a {
+    qp.start.windows(2).map(|w| (&qp.col[w[0]..w[1]], &sval[w[0]..w[1]]))
+}
+
 /// Per-row state of one side (lower or upper) of the scaled rows.
 #[derive(Debug, Clone, Default)]
 struct Side {
@@ -180,6 +187,10 @@ pub(crate) struct IpmWorkspace {
     /// Row scale, the rows' entries divided by it, and the scaled `a_r^T z`, `a_r^T dz`.
     scale: Vec<f64>,
     sval: Vec<f64>,
+    /// The rows' entries `a_i a_j / tau^2` of the Newton matrix, `j <= i`:
+    /// the band's slot and the two scaled values, row `r`'s ending at `outer_end[r]`.
+    outer: Vec<(usize, f64, f64)>,
+    outer_end: Vec<usize>,
     v: Vec<f64>,
     dv: Vec<f64>,
     lo: Side,
@@ -200,6 +211,8 @@ impl IpmWorkspace {
             dz: vec![0.0; n],
             scale: Vec::with_capacity(rows),
             sval: Vec::new(),
+            outer: Vec::new(),
+            outer_end: Vec::with_capacity(rows),
             v: Vec::with_capacity(rows),
             dv: Vec::with_capacity(rows),
             lo: side(),
@@ -243,6 +256,8 @@ impl IpmWorkspace {
         self.up.reset(rows);
         self.scale.clear();
         self.sval.clear();
+        self.outer.clear();
+        self.outer_end.clear();
         self.v.clear();
         self.v.resize(rows, 0.0);
         self.dv.clear();
@@ -260,6 +275,15 @@ impl IpmWorkspace {
             self.scale.push(tau);
             let (a, b) = (qp.start[r], qp.start[r + 1]);
             self.sval.extend(qp.val[a..b].iter().map(|v| v / tau));
+            // the row's entries of the Newton matrix: where, and the two factors
+            for (i, ai) in scaled(qp, &self.sval, r) {
+                for (j, aj) in scaled(qp, &self.sval, r) {
+                    if let Some(slot) = qp.h.slot(i, j) {
+                        self.outer.push((slot, ai, aj));
+                    }
+                }
+            }
+            self.outer_end.push(self.outer.len());
             self.lo.on[r] = l.is_finite();
             self.up.on[r] = u.is_finite();
             sides += usize::from(l.is_finite()) + usize::from(u.is_finite());
@@ -302,12 +326,12 @@ impl IpmWorkspace {
             self.rhs.iter_mut().zip(&self.rd).for_each(|(s, r)| *s = r.abs());
             let mut mu = 0.0;
             worst_rp = 0.0_f64;
-            for r in 0..rows {
+            for (r, (cols, vals)) in scaled_rows(qp, &self.sval).enumerate() {
                 let (l, u) = qp.bounds(r);
                 let tau = self.scale[r];
                 let y = self.lo.lam[r] - self.up.lam[r];
                 if y != 0.0 {
-                    for (j, a) in scaled(qp, &self.sval, r) {
+                    for (&j, a) in cols.iter().zip(vals) {
                         self.rd[j] -= a * y;
                         self.rhs[j] += (a * y).abs();
                     }
@@ -331,10 +355,11 @@ impl IpmWorkspace {
             let gap = mu * sides as f64;
             // the objective (a band product) only once the residuals are small
             let near = worst_rp <= TOLERANCE && worst_rd <= DUAL_TOLERANCE;
-            if near && gap <= TOLERANCE * (1.0 + self.objective(qp, z).abs()) {
+            let size = if near { 1.0 + self.objective(qp, z).abs() } else { f64::INFINITY };
+            if near && gap <= TOLERANCE * size {
                 accepted = true;
                 self.best[..n].copy_from_slice(&z[..n]);
-                if gap <= TIGHT_GAP * (1.0 + self.objective(qp, z).abs()) {
+                if gap <= TIGHT_GAP * size {
                     break;
                 }
             } else if accepted {
@@ -344,7 +369,8 @@ impl IpmWorkspace {
             self.iterations += 1;
             // the Newton matrix H + sum_r (lam/s)_r a_r a_r^T / tau^2
             self.m.copy_from(&qp.h);
-            for r in 0..rows {
+            let mut first = 0;
+            for (r, &end) in self.outer_end.iter().enumerate() {
                 let mut w = 0.0;
                 if self.lo.on[r] {
                     w += self.lo.lam[r] / self.lo.s[r];
@@ -352,31 +378,33 @@ impl IpmWorkspace {
                 if self.up.on[r] {
                     w += self.up.lam[r] / self.up.s[r];
                 }
-                for (i, ai) in scaled(qp, &self.sval, r) {
-                    for (j, aj) in scaled(qp, &self.sval, r) {
-                        if j <= i {
-                            self.m.add(i, j, w * ai * aj);
-                        }
-                    }
+                for &(slot, ai, aj) in &self.outer[first..end] {
+                    self.m.add_at(slot, w * ai * aj);
                 }
+                first = end;
             }
-            self.m0.copy_from(&self.m);
+            // the assembled matrix is kept only for the refinement's residual
+            let refine = mu < REFINE_BELOW;
+            if refine {
+                self.m0.copy_from(&self.m);
+            }
             if !self.m.factor() {
                 break;
             }
             // predictor: complementarity to zero
             for side in [&mut self.lo, &mut self.up] {
-                for r in 0..rows {
-                    side.rc[r] = if side.on[r] { side.s[r] * side.lam[r] } else { 0.0 };
+                for ((rc, on), (s, lam)) in side.rc.iter_mut().zip(&side.on).zip(side.s.iter().zip(&side.lam)) {
+                    *rc = if *on { s * lam } else { 0.0 };
                 }
             }
-            self.direction(qp, mu < REFINE_BELOW);
+            self.direction(qp, refine);
             let alpha = self.max_step();
             let mut mu_aff = 0.0;
             for side in [&self.lo, &self.up] {
-                for r in 0..rows {
-                    if side.on[r] {
-                        mu_aff += (side.s[r] + alpha * side.ds[r]) * (side.lam[r] + alpha * side.dlam[r]);
+                let steps = side.s.iter().zip(&side.ds).zip(side.lam.iter().zip(&side.dlam));
+                for (on, ((s, ds), (lam, dlam))) in side.on.iter().zip(steps) {
+                    if *on {
+                        mu_aff += (s + alpha * ds) * (lam + alpha * dlam);
                     }
                 }
             }
@@ -384,22 +412,24 @@ impl IpmWorkspace {
             let sigma = (mu_aff / mu).clamp(0.0, 1.0).powi(3);
             // corrector: centring and the second-order term of the predictor
             for side in [&mut self.lo, &mut self.up] {
-                for r in 0..rows {
-                    if side.on[r] {
-                        side.rc[r] = side.s[r] * side.lam[r] + side.ds[r] * side.dlam[r] - sigma * mu;
+                let steps = side.s.iter().zip(&side.ds).zip(side.lam.iter().zip(&side.dlam));
+                for ((rc, on), ((s, ds), (lam, dlam))) in side.rc.iter_mut().zip(&side.on).zip(steps) {
+                    if *on {
+                        *rc = s * lam + ds * dlam - sigma * mu;
                     }
                 }
             }
-            self.direction(qp, mu < REFINE_BELOW);
+            self.direction(qp, refine);
             let alpha = (STEP_FRACTION * self.max_step()).min(1.0);
             for (zj, dj) in z.iter_mut().zip(&self.dz) {
                 *zj += alpha * dj;
             }
             for side in [&mut self.lo, &mut self.up] {
-                for r in 0..rows {
-                    if side.on[r] {
-                        side.s[r] += alpha * side.ds[r];
-                        side.lam[r] += alpha * side.dlam[r];
+                let state = side.s.iter_mut().zip(side.lam.iter_mut());
+                for ((on, (s, lam)), (ds, dlam)) in side.on.iter().zip(state).zip(side.ds.iter().zip(&side.dlam)) {
+                    if *on {
+                        *s += alpha * ds;
+                        *lam += alpha * dlam;
                     }
                 }
             }
@@ -415,131 +445,6 @@ impl IpmWorkspace {
         }
     }
 
-    /// Polishing: the rows the interior point found active held as
-    /// equalities, the equality-constrained minimum found by the method of
-    /// multipliers from the interior point's multipliers (a penalty of
-    /// [`POLISH_PENALTY`] times `H`'s largest diagonal entry, one
-    /// factorisation, [`POLISH_ROUNDS`] solves). Kept only when every row
-    /// then holds to [`POLISH_FEASIBILITY`] of its scale and every
-    /// multiplier has its side's sign: the interior point's slow last digits
-    /// become an active-set solution's exact ones.
-    fn polish(&mut self, qp: &BandedQp, z: &mut [f64]) {
-        let n = qp.g.len();
-        let rows = qp.rows();
-        let rho = POLISH_PENALTY * (0..n).map(|i| qp.h.get(i, i)).fold(1.0_f64, f64::max);
-        // y: multiplier of the active side (>= 0 lower, <= 0 upper), 0 elsewhere; kept in lo.rc, bound in up.rc
-        let mut any = false;
-        for r in 0..rows {
-            let (l, u) = qp.bounds(r);
-            let tau = self.scale[r];
-            let (lo, up) =
-                (self.lo.on[r] && self.lo.lam[r] > self.lo.s[r], self.up.on[r] && self.up.lam[r] > self.up.s[r]);
-            self.lo.rc[r] = if lo {
-                self.lo.lam[r]
-            } else if up {
-                -self.up.lam[r]
-            } else {
-                0.0
-            };
-            self.up.rc[r] = if lo {
-                l / tau
-            } else if up {
-                u / tau
-            } else {
-                f64::NAN
-            };
-            any |= lo || up;
-        }
-        if !any {
-            return;
-        }
-        self.m.copy_from(&qp.h);
-        for r in 0..rows {
-            if self.up.rc[r].is_nan() {
-                continue;
-            }
-            let w = rho / (self.scale[r] * self.scale[r]);
-            for (i, ai) in qp.row(r) {
-                for (j, aj) in qp.row(r) {
-                    if j <= i {
-                        self.m.add(i, j, w * ai * aj);
-                    }
-                }
-            }
-        }
-        self.m0.copy_from(&self.m);
-        if !self.m.factor() {
-            return;
-        }
-        for _ in 0..POLISH_ROUNDS {
-            // (H + rho A^T A) z = -g + A^T (y + rho b), then y -= rho (A z - b)
-            for (r, g) in self.rhs.iter_mut().zip(&qp.g) {
-                *r = -g;
-            }
-            for r in 0..rows {
-                let b = self.up.rc[r];
-                if b.is_nan() {
-                    continue;
-                }
-                let tau = self.scale[r];
-                let t = self.lo.rc[r] + rho * b;
-                for (j, a) in qp.row(r) {
-                    self.rhs[j] += a / tau * t;
-                }
-            }
-            self.dz.copy_from_slice(&self.rhs);
-            self.m.solve(&mut self.dz);
-            // one refinement through the assembled matrix
-            self.dv.truncate(n);
-            self.dv.resize(n, 0.0);
-            for (f, r) in self.dv.iter_mut().zip(&self.rhs) {
-                *f = -r;
-            }
-            self.m0.mul_add(&self.dz, &mut self.dv);
-            self.m.solve(&mut self.dv);
-            for (d, f) in self.dz.iter_mut().zip(&self.dv) {
-                *d -= f;
-            }
-            for r in 0..rows {
-                let b = self.up.rc[r];
-                if !b.is_nan() {
-                    let v = qp.dot(r, &self.dz) / self.scale[r];
-                    self.lo.rc[r] -= rho * (v - b);
-                }
-            }
-        }
-        // accept only a feasible point with multipliers of the right signs
-        for r in 0..rows {
-            let (l, u) = qp.bounds(r);
-            let tau = self.scale[r];
-            let v = qp.dot(r, &self.dz) / tau;
-            let y = self.lo.rc[r];
-            let b = self.up.rc[r];
-            let sign_ok = b.is_nan() || (if b == l / tau { y >= 0.0 } else { y <= 0.0 });
-            let tol = POLISH_FEASIBILITY * (1.0 + v.abs());
-            if v < l / tau - tol || v > u / tau + tol || !sign_ok || !v.is_finite() {
-                return;
-            }
-        }
-        // and stationary: H z + g - sum_r a_r y_r / tau_r = 0, relative to the terms' sizes
-        self.rd.copy_from_slice(&qp.g);
-        qp.h.mul_add(&self.dz, &mut self.rd);
-        self.fix.iter_mut().zip(&self.rd).for_each(|(s, r)| *s = r.abs());
-        for r in 0..rows {
-            if !self.up.rc[r].is_nan() {
-                for (j, a) in qp.row(r) {
-                    let t = a / self.scale[r] * self.lo.rc[r];
-                    self.rd[j] -= t;
-                    self.fix[j] += t.abs();
-                }
-            }
-        }
-        if self.rd.iter().zip(&self.fix).any(|(r, s)| r.abs() > DUAL_TOLERANCE * (1.0 + s)) {
-            return;
-        }
-        z[..n].copy_from_slice(&self.dz[..n]);
-    }
-
     fn objective(&mut self, qp: &BandedQp, z: &[f64]) -> f64 {
         self.dz.fill(0.0);
         qp.h.mul_add(z, &mut self.dz);
@@ -548,29 +453,30 @@ impl IpmWorkspace {
 
     /// `v_r = a_r^T z / tau_r`.
     fn scaled_products(&mut self, qp: &BandedQp, z: &[f64]) {
-        for r in 0..qp.rows() {
-            self.v[r] = scaled(qp, &self.sval, r).map(|(j, a)| a * z[j]).sum();
+        for (v, (cols, vals)) in self.v.iter_mut().zip(scaled_rows(qp, &self.sval)) {
+            *v = cols.iter().zip(vals).map(|(&j, a)| a * z[j]).sum();
         }
     }
 
     /// The Newton step for the current `rc` (the matrix factored): `dz`,
     /// then each side's `ds` and `dlam`.
     fn direction(&mut self, qp: &BandedQp, refine: bool) {
-        let rows = qp.rows();
         for (r, d) in self.rhs.iter_mut().zip(&self.rd) {
             *r = -d;
         }
-        for r in 0..rows {
-            // - G^T S^-1 (rc + Lam rp): lower side's row is +a/tau, upper side's -a/tau
-            let mut t = 0.0;
-            if self.lo.on[r] {
-                t += (self.lo.rc[r] + self.lo.lam[r] * self.lo.rp[r]) / self.lo.s[r];
+        // - G^T S^-1 (rc + Lam rp): lower side's row is +a/tau, upper side's -a/tau; the rows' weights in dv
+        self.dv.fill(0.0);
+        for (side, sign) in [(&self.lo, 1.0), (&self.up, -1.0)] {
+            let terms = side.rc.iter().zip(&side.lam).zip(side.rp.iter().zip(&side.s));
+            for ((t, on), ((rc, lam), (rp, s))) in self.dv.iter_mut().zip(&side.on).zip(terms) {
+                if *on {
+                    *t += sign * ((rc + lam * rp) / s);
+                }
             }
-            if self.up.on[r] {
-                t -= (self.up.rc[r] + self.up.lam[r] * self.up.rp[r]) / self.up.s[r];
-            }
-            if t != 0.0 {
-                for (j, a) in scaled(qp, &self.sval, r) {
+        }
+        for (t, (cols, vals)) in self.dv.iter().zip(scaled_rows(qp, &self.sval)) {
+            if *t != 0.0 {
+                for (&j, a) in cols.iter().zip(vals) {
                     self.rhs[j] -= a * t;
                 }
             }
@@ -588,14 +494,17 @@ impl IpmWorkspace {
                 *d -= f;
             }
         }
-        for r in 0..rows {
-            self.dv[r] = scaled(qp, &self.sval, r).map(|(j, a)| a * self.dz[j]).sum();
+        for (dv, (cols, vals)) in self.dv.iter_mut().zip(scaled_rows(qp, &self.sval)) {
+            *dv = cols.iter().zip(vals).map(|(&j, a)| a * self.dz[j]).sum();
         }
         for (side, sign) in [(&mut self.lo, 1.0), (&mut self.up, -1.0)] {
-            for r in 0..rows {
-                if side.on[r] {
-                    side.ds[r] = sign * self.dv[r] + side.rp[r];
-                    side.dlam[r] = -(side.rc[r] + side.lam[r] * side.ds[r]) / side.s[r];
+            let Side { s, lam, ds, dlam, rp, rc, on } = side;
+            let state = on.iter().zip(s.iter().zip(lam.iter())).zip(rp.iter().zip(rc.iter()));
+            let steps = ds.iter_mut().zip(dlam.iter_mut()).zip(&self.dv);
+            for (((on, (s, lam)), (rp, rc)), ((ds, dlam), dv)) in state.zip(steps) {
+                if *on {
+                    *ds = sign * dv + rp;
+                    *dlam = -(rc + lam * *ds) / s;
                 }
             }
         }
@@ -607,13 +516,12 @@ impl IpmWorkspace {
         for side in [&self.lo, &self.up] {
             let steps = side.s.iter().zip(&side.ds).zip(side.lam.iter().zip(&side.dlam));
             for (on, ((s, ds), (l, dl))) in side.on.iter().zip(steps) {
-                if *on {
-                    if *ds < 0.0 {
-                        alpha = alpha.min(-s / ds);
-                    }
-                    if *dl < 0.0 {
-                        alpha = alpha.min(-l / dl);
-                    }
+                // a NaN ratio is passed over, as by f64::min
+                if *on && *ds < 0.0 && -s / ds < alpha {
+                    alpha = -s / ds;
+                }
+                if *on && *dl < 0.0 && -l / dl < alpha {
+                    alpha = -l / dl;
                 }
             }
         }
