@@ -8,6 +8,7 @@ the output went away (``diffik fk panda --json | head -c 10``), as for tools kil
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
@@ -266,13 +267,20 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return demo.command(args.out, robot=args.robot, quick=args.quick, plots=not args.no_plots)
 
 
+def _extra_command(layer: str):
+    """The ``_command`` module of an optional layer (sim, viewer), or None after saying what is missing."""
+    try:
+        return importlib.import_module(f".{layer}._command", __package__)
+    except ImportError as e:
+        print(f"diffik: error: {e}", file=sys.stderr)
+        return None
+
+
 def _cmd_sim(args: argparse.Namespace) -> int:
     if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
         os.environ["MUJOCO_GL"] = "egl"  # MuJoCo's offscreen renderer without a display
-    try:
-        from .sim import _command
-    except ImportError as e:
-        print(f"diffik: error: {e}", file=sys.stderr)
+    _command = _extra_command("sim")
+    if _command is None:
         return EXIT_BAD_INPUT
     return _command.command(
         args.robot,
@@ -287,10 +295,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    try:
-        from .viewer import _command
-    except ImportError as e:
-        print(f"diffik: error: {e}", file=sys.stderr)
+    _command = _extra_command("viewer")
+    if _command is None:
         return EXIT_BAD_INPUT
     return _command.command(
         args.robot,
