@@ -148,8 +148,14 @@ def test_the_page_renders_the_robot_in_a_browser_and_it_follows(viewer, tmp_path
     from PIL import Image
 
     before = screenshot(viewer.url, str(tmp_path / "before.png"), viewer)
-    image = np.asarray(Image.open(tmp_path / "before.png").convert("RGB")).astype(float)
-    assert image.std() > 20  # not blank
+    pixels = np.asarray(Image.open(tmp_path / "before.png").convert("RGB")).reshape(-1, 3).astype(int)
+    # Not blank: a page that drew nothing is one colour. The scene (grid, robot, gizmo, panels) covers
+    # 8-15 % of the window with colours away from the background (the most common colour); the robot's
+    # own colour is counted below. (The contents of the control panel may or may not be drawn yet.)
+    colours, counts = np.unique(pixels, axis=0, return_counts=True)
+    background = colours[counts.argmax()]
+    drawn = (np.abs(pixels - background).max(axis=1) > 10).mean()
+    assert drawn > 0.02, f"only {100 * drawn:.1f} % of the page differs from its background"
     assert before.sum() > 2000, f"only {before.sum()} robot pixels"
     target = viewer.target
     target[:3, 3] += [0.0, 0.25, 0.0]
