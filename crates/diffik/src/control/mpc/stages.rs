@@ -26,7 +26,7 @@ use nalgebra::{DMatrix, DVector};
 use super::super::limits::Bounds;
 use super::super::result::{ActiveConstraint, ConstraintKind};
 use super::condense::{predict, Costs, Inputs};
-use crate::dense::ipm::{BandedQp, IpmStatus, IpmWorkspace, COLD_START, WARM_START};
+use crate::dense::ipm::{BandedQp, IpmStatus, IpmWorkspace, Start};
 use crate::error::Result;
 use crate::Model;
 
@@ -230,13 +230,14 @@ impl Stages {
     /// Solves the filled problem from the linearisation point; on success
     /// the rates `u_0 .. u_{N-1}` are in `x`. With `warm` (the point is the
     /// previous plan shifted) the interior point starts close to the
-    /// boundary, and from well inside when that fails.
+    /// boundary with the last solve's multipliers (its rows are in the same
+    /// order every step), and from well inside when that fails.
     pub fn solve(&mut self, q0: &[f64], x: &mut DVector<f64>, warm: bool) -> IpmStatus {
-        let mut status = self.ipm.solve(&self.qp, &mut self.z, if warm { WARM_START } else { COLD_START });
+        let mut status = self.ipm.solve(&self.qp, &mut self.z, if warm { Start::Warm } else { Start::Cold });
         self.spent = self.ipm.iterations();
         if warm && status != IpmStatus::Solved {
             self.z.copy_from_slice(&self.qbar[self.n..]);
-            status = self.ipm.solve(&self.qp, &mut self.z, COLD_START);
+            status = self.ipm.solve(&self.qp, &mut self.z, Start::Cold);
             self.spent += self.ipm.iterations();
         }
         if status == IpmStatus::Solved {

@@ -18,8 +18,12 @@
 //!
 //! On [`IpmStatus::Solved`]: every row holds to `1e-9` of its scale
 //! (half-width or normal length) and the solution's objective is within
-//! `1e-9 (1 + |objective|)` of the optimum by the duality gap; the tests
-//! compare with clarabel and with the dense active-set solver ([`crate::qp`]).
+//! `1e-9 (1 + |objective|)` of the optimum by the duality gap, or, when
+//! polishing (the rows found active held as equalities) ended the solve, the
+//! point meets the optimality conditions: rows to `1e-10 (1 + |a^T z|)` in
+//! row scale, multipliers of the right signs, stationarity to `1e-8` of its
+//! rounding scale. The tests compare with clarabel and with the dense
+//! active-set solver ([`crate::qp`]).
 //! The solver does not certify infeasibility: a problem it cannot solve in
 //! [`MAX_ITERATIONS`] ends as [`IpmStatus::Infeasible`] when its rows are
 //! still violated and [`IpmStatus::IterationLimit`] otherwise; callers fall
@@ -46,6 +50,12 @@ const DUAL_TOLERANCE: f64 = 1e-8;
 const STEP_FRACTION: f64 = 0.995;
 /// Duality measure below which each Newton step is refined once.
 const REFINE_BELOW: f64 = 1e-6;
+/// Row violation (in row scale) and duality gap (relative to `1 +
+/// |objective|`) at which polishing is first tried, once in a solve: from a
+/// warm start, often the first iterate, whose active set is the last
+/// solve's. Chosen on the Panda MPC of the benchmark (instructions per step
+/// against 1e-9 .. 1; trying at every iteration costs more than it saves).
+const POLISH_FROM: f64 = 1e-2;
 /// Penalty of the polishing step, relative to `H`'s largest diagonal entry.
 const POLISH_PENALTY: f64 = 1e6;
 /// Solves of the polishing step's method of multipliers.
@@ -53,10 +63,37 @@ const POLISH_ROUNDS: usize = 6;
 /// Row violation a polished point may have, relative to `1 + |a_r^T z|` in row scale.
 const POLISH_FEASIBILITY: f64 = 1e-10;
 /// Smallest starting slack (in row scale) from an arbitrary point: well inside.
-pub(crate) const COLD_START: f64 = 1.0;
+const COLD_SLACK: f64 = 1.0;
 /// Smallest starting slack from a point near the solution (the previous
 /// step's plan, shifted): close to the boundary, about half the iterations.
-pub(crate) const WARM_START: f64 = 1e-3;
+const WARM_SLACK: f64 = 1e-3;
+/// Smallest starting multiplier taken over from the last solve: the
+/// inactive rows' multipliers end near zero, and an interior point needs
+/// them positive. Chosen on the Panda MPC of the benchmark (iterations per
+/// step against 1e-2 .. 1e-8).
+const WARM_MULTIPLIER: f64 = 1e-5;
+
+/// Where a solve starts its slacks and multipliers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Start {
+    /// From an arbitrary point: slacks at least [`COLD_SLACK`], multipliers 1.
+    Cold,
+    /// From a point near the solution (a previous step's plan, shifted):
+    /// slacks at least [`WARM_SLACK`], and each row's multipliers those the
+    /// last solve ended with (at least [`WARM_MULTIPLIER`]) when it had as
+    /// many rows, else 1. A row is taken to be the same row as before when
+    /// it has the same index: the caller keeps its rows in a fixed order.
+    Warm,
+}
+
+/// A warm start's multiplier from the last solve's `lam` (1 if that was not finite).
+fn warm_multiplier(lam: f64) -> f64 {
+    if lam.is_finite() {
+        lam.max(WARM_MULTIPLIER)
+    } else {
+        1.0
+    }
+}
 
 /// The problem: `H`'s band, `g` and the rows, filled by the caller.
 #[derive(Debug, Clone)]
@@ -162,10 +199,15 @@ struct Side {
 }
 
 impl Side {
-    fn reset(&mut self, rows: usize) {
-        for v in [&mut self.s, &mut self.lam, &mut self.ds, &mut self.dlam, &mut self.rp, &mut self.rc] {
+    /// Zeros for `rows` rows; the multipliers kept as they are with `keep_lam`.
+    fn reset(&mut self, rows: usize, keep_lam: bool) {
+        for v in [&mut self.s, &mut self.ds, &mut self.dlam, &mut self.rp, &mut self.rc] {
             v.clear();
             v.resize(rows, 0.0);
+        }
+        if !keep_lam {
+            self.lam.clear();
+            self.lam.resize(rows, 0.0);
         }
         self.on.clear();
         self.on.resize(rows, false);
@@ -219,8 +261,10 @@ impl IpmWorkspace {
             up: side(),
             iterations: 0,
         };
-        ws.lo.reset(rows);
-        ws.up.reset(rows);
+        ws.lo.reset(rows, false);
+        ws.up.reset(rows, false);
+        // no multipliers to start warm from yet
+        ws.lo.lam.clear();
         ws
     }
 
@@ -245,15 +289,22 @@ impl IpmWorkspace {
     }
 
     /// Solves `qp` from the starting point `z`, leaving the solution (or the
-    /// last iterate) in `z`; slacks start at least `start` (in row scale):
-    /// [`COLD_START`] from any point, [`WARM_START`] from one near the
-    /// solution (fewer iterations there, more or a failure elsewhere).
-    pub(crate) fn solve(&mut self, qp: &BandedQp, z: &mut [f64], start: f64) -> IpmStatus {
+    /// last iterate) in `z`. [`Start::Warm`] from a point near the solution
+    /// takes fewer iterations there, more or a failure elsewhere.
+    ///
+    /// Polishing is tried once early (at [`POLISH_FROM`]) and ends the solve
+    /// when it gives a point that meets the tolerances as a solution
+    /// (feasible, multipliers of the right signs, stationary: the optimum of
+    /// a strictly convex problem); else the iteration goes on to a duality
+    /// gap of [`TIGHT_GAP`] for the last digits, and is polished there.
+    pub(crate) fn solve(&mut self, qp: &BandedQp, z: &mut [f64], start: Start) -> IpmStatus {
         let rows = qp.rows();
         let n = qp.g.len();
         self.iterations = 0;
-        self.lo.reset(rows);
-        self.up.reset(rows);
+        // the last solve's multipliers are kept for a warm start of as many rows
+        let warm = start == Start::Warm && self.lo.lam.len() == rows;
+        self.lo.reset(rows, warm);
+        self.up.reset(rows, warm);
         self.scale.clear();
         self.sval.clear();
         self.outer.clear();
@@ -290,16 +341,30 @@ impl IpmWorkspace {
         }
         // starting slacks from the starting point, multipliers centred on a common product
         self.scaled_products(qp, z);
+        let slack = if start == Start::Warm { WARM_SLACK } else { COLD_SLACK };
         for r in 0..rows {
             let (l, u) = qp.bounds(r);
             let tau = self.scale[r];
+            // (a side without a bound keeps a zero multiplier)
+            self.lo.lam[r] = if !self.lo.on[r] {
+                0.0
+            } else if warm {
+                warm_multiplier(self.lo.lam[r])
+            } else {
+                1.0
+            };
+            self.up.lam[r] = if !self.up.on[r] {
+                0.0
+            } else if warm {
+                warm_multiplier(self.up.lam[r])
+            } else {
+                1.0
+            };
             if self.lo.on[r] {
-                self.lo.s[r] = (self.v[r] - l / tau).max(start);
-                self.lo.lam[r] = 1.0;
+                self.lo.s[r] = (self.v[r] - l / tau).max(slack);
             }
             if self.up.on[r] {
-                self.up.s[r] = (u / tau - self.v[r]).max(start);
-                self.up.lam[r] = 1.0;
+                self.up.s[r] = (u / tau - self.v[r]).max(slack);
             }
         }
         if sides == 0 {
@@ -317,6 +382,7 @@ impl IpmWorkspace {
         }
         let mut worst_rp = f64::INFINITY;
         let mut accepted = false;
+        let mut tried = false;
         while self.iterations < MAX_ITERATIONS {
             self.scaled_products(qp, z);
             // residuals: dual r_d = H z + g - sum a_r (lam_lo - lam_up) / tau, primal per side
@@ -355,7 +421,15 @@ impl IpmWorkspace {
             let gap = mu * sides as f64;
             // the objective (a band product) only once the residuals are small
             let near = worst_rp <= TOLERANCE && worst_rd <= DUAL_TOLERANCE;
-            let size = if near { 1.0 + self.objective(qp, z).abs() } else { f64::INFINITY };
+            let polish = !tried && worst_rp <= POLISH_FROM;
+            let size = if near || polish { 1.0 + self.objective(qp, z).abs() } else { f64::INFINITY };
+            // polishing tried once, early: near a warm start's solution its active set is often already right
+            if polish && gap <= POLISH_FROM * size {
+                tried = true;
+                if self.polish(qp, z) {
+                    return IpmStatus::Solved;
+                }
+            }
             if near && gap <= TOLERANCE * size {
                 accepted = true;
                 self.best[..n].copy_from_slice(&z[..n]);

@@ -11,8 +11,10 @@ impl IpmWorkspace {
     /// factorisation, [`POLISH_ROUNDS`] solves). Kept only when every row
     /// then holds to [`POLISH_FEASIBILITY`] of its scale and every
     /// multiplier has its side's sign: the interior point's slow last digits
-    /// become an active-set solution's exact ones.
-    pub(super) fn polish(&mut self, qp: &BandedQp, z: &mut [f64]) {
+    /// become an active-set solution's exact ones. Whether it was kept; the
+    /// iterate's slacks, multipliers and dual residual `rd` are left as they
+    /// were; `rc`, `rhs`, `fix`, `dz` and the matrices are not.
+    pub(super) fn polish(&mut self, qp: &BandedQp, z: &mut [f64]) -> bool {
         let n = qp.g.len();
         let rows = qp.rows();
         let rho = POLISH_PENALTY * (0..n).map(|i| qp.h.get(i, i)).fold(1.0_f64, f64::max);
@@ -39,9 +41,6 @@ impl IpmWorkspace {
             };
             any |= lo || up;
         }
-        if !any {
-            return;
-        }
         self.m.copy_from(&qp.h);
         for r in 0..rows {
             if self.up.rc[r].is_nan() {
@@ -58,9 +57,10 @@ impl IpmWorkspace {
         }
         self.m0.copy_from(&self.m);
         if !self.m.factor() {
-            return;
+            return false;
         }
-        for _ in 0..POLISH_ROUNDS {
+        // without active rows the first solve is the (unconstrained) answer
+        for _ in 0..if any { POLISH_ROUNDS } else { 1 } {
             // (H + rho A^T A) z = -g + A^T (y + rho b), then y -= rho (A z - b)
             for (r, g) in self.rhs.iter_mut().zip(&qp.g) {
                 *r = -g;
@@ -79,14 +79,12 @@ impl IpmWorkspace {
             self.dz.copy_from_slice(&self.rhs);
             self.m.solve(&mut self.dz);
             // one refinement through the assembled matrix
-            self.dv.truncate(n);
-            self.dv.resize(n, 0.0);
-            for (f, r) in self.dv.iter_mut().zip(&self.rhs) {
+            for (f, r) in self.fix.iter_mut().zip(&self.rhs) {
                 *f = -r;
             }
-            self.m0.mul_add(&self.dz, &mut self.dv);
-            self.m.solve(&mut self.dv);
-            for (d, f) in self.dz.iter_mut().zip(&self.dv) {
+            self.m0.mul_add(&self.dz, &mut self.fix);
+            self.m.solve(&mut self.fix);
+            for (d, f) in self.dz.iter_mut().zip(&self.fix) {
                 *d -= f;
             }
             for r in 0..rows {
@@ -107,25 +105,27 @@ impl IpmWorkspace {
             let sign_ok = b.is_nan() || (if b == l / tau { y >= 0.0 } else { y <= 0.0 });
             let tol = POLISH_FEASIBILITY * (1.0 + v.abs());
             if v < l / tau - tol || v > u / tau + tol || !sign_ok || !v.is_finite() {
-                return;
+                return false;
             }
         }
         // and stationary: H z + g - sum_r a_r y_r / tau_r = 0, relative to the terms' sizes
-        self.rd.copy_from_slice(&qp.g);
-        qp.h.mul_add(&self.dz, &mut self.rd);
-        self.fix.iter_mut().zip(&self.rd).for_each(|(s, r)| *s = r.abs());
+        // (the residual in fix, its rounding scale in rhs: rd is still the iteration's)
+        self.fix.copy_from_slice(&qp.g);
+        qp.h.mul_add(&self.dz, &mut self.fix);
+        self.rhs.iter_mut().zip(&self.fix).for_each(|(s, r)| *s = r.abs());
         for r in 0..rows {
             if !self.up.rc[r].is_nan() {
                 for (j, a) in qp.row(r) {
                     let t = a / self.scale[r] * self.lo.rc[r];
-                    self.rd[j] -= t;
-                    self.fix[j] += t.abs();
+                    self.fix[j] -= t;
+                    self.rhs[j] += t.abs();
                 }
             }
         }
-        if self.rd.iter().zip(&self.fix).any(|(r, s)| r.abs() > DUAL_TOLERANCE * (1.0 + s)) {
-            return;
+        if self.fix.iter().zip(&self.rhs).any(|(r, s)| r.abs() > DUAL_TOLERANCE * (1.0 + s)) {
+            return false;
         }
         z[..n].copy_from_slice(&self.dz[..n]);
+        true
     }
 }

@@ -127,27 +127,63 @@ fn random_horizon_problems_match_the_active_set_solver() {
         let n = blocks * k;
         let mut ws = IpmWorkspace::new(n, 2 * k, case.qp.rows());
         let mut z = vec![0.0; n];
-        assert_eq!(ws.solve(&case.qp, &mut z, COLD_START), IpmStatus::Solved, "case {case_no}");
+        assert_eq!(ws.solve(&case.qp, &mut z, Start::Cold), IpmStatus::Solved, "case {case_no}");
         worst_iterations = worst_iterations.max(ws.iterations());
-        // the dense solver on the same problem
-        let g = DVector::from_column_slice(&case.qp.g);
-        let inf = vec![f64::INFINITY; n];
-        let ninf = vec![f64::NEG_INFINITY; n];
-        let dense =
-            QpProblem { h: &case.h, g: &g, lower: &ninf, upper: &inf, c: &case.c, d: case.d.as_slice(), e: None };
-        let mut dws = QpWorkspace::new(n, case.c.nrows(), 0);
-        let mut x = DVector::zeros(n);
-        assert_eq!(dws.solve(&dense, &mut x).unwrap().status, QpStatus::Solved, "dense, case {case_no}");
-        let (fi, fd) = (objective(&case.h, &case.qp.g, &z), objective(&case.h, &case.qp.g, x.as_slice()));
-        assert!((fi - fd).abs() <= 1e-8 * (1.0 + fd.abs()), "case {case_no}: objective {fi} vs {fd}");
-        // f(z) - f(x*) >= |z - x*|_H^2 / 2 for a feasible z: the solution error the objective's allows
-        let lmin = case.h.clone().symmetric_eigenvalues().min();
-        let dz = DVector::from_column_slice(&z) - &x;
-        let allowed = (2.0 * (fi - fd).abs().max(1e-12 * (1.0 + fd.abs())) / lmin).sqrt();
-        assert!(dz.amax() <= 1.5 * allowed + 1e-9, "case {case_no}: |z - x| {} > {allowed}", dz.amax());
-        assert!(violation(&case, &z) <= 1e-8, "case {case_no}: rows violated by {}", violation(&case, &z));
+        assert_matches_dense(&case, &z, case_no);
     }
     assert!(worst_iterations <= 40, "at most 40 iterations, saw {worst_iterations}");
+}
+
+/// `z` against the dense active-set solver's solution of the same problem:
+/// the objective to `1e-8`, the point as close as that objective allows, the rows to `1e-8`.
+fn assert_matches_dense(case: &Case, z: &[f64], case_no: usize) {
+    let n = z.len();
+    let g = DVector::from_column_slice(&case.qp.g);
+    let inf = vec![f64::INFINITY; n];
+    let ninf = vec![f64::NEG_INFINITY; n];
+    let dense = QpProblem { h: &case.h, g: &g, lower: &ninf, upper: &inf, c: &case.c, d: case.d.as_slice(), e: None };
+    let mut dws = QpWorkspace::new(n, case.c.nrows(), 0);
+    let mut x = DVector::zeros(n);
+    assert_eq!(dws.solve(&dense, &mut x).unwrap().status, QpStatus::Solved, "dense, case {case_no}");
+    let (fi, fd) = (objective(&case.h, &case.qp.g, z), objective(&case.h, &case.qp.g, x.as_slice()));
+    assert!((fi - fd).abs() <= 1e-8 * (1.0 + fd.abs()), "case {case_no}: objective {fi} vs {fd}");
+    // f(z) - f(x*) >= |z - x*|_H^2 / 2 for a feasible z: the solution error the objective's allows
+    let lmin = case.h.clone().symmetric_eigenvalues().min();
+    let dz = DVector::from_column_slice(z) - &x;
+    let allowed = (2.0 * (fi - fd).abs().max(1e-12 * (1.0 + fd.abs())) / lmin).sqrt();
+    assert!(dz.amax() <= 1.5 * allowed + 1e-9, "case {case_no}: |z - x| {} > {allowed}", dz.amax());
+    assert!(violation(case, z) <= 1e-8, "case {case_no}: rows violated by {}", violation(case, z));
+}
+
+/// As a controller uses it: solved, then the problem moves a little (its
+/// linear term, a target that moved) and is solved again from the last
+/// solution with the last multipliers. The warm answer is the dense
+/// solver's, and takes fewer iterations in all than a cold start.
+#[test]
+fn a_warm_start_after_a_small_change_gives_the_answer_in_fewer_iterations() {
+    let mut rng = Rng(0x0dd_ba11_5eed_1e55);
+    let (mut warm_iterations, mut cold_iterations) = (0, 0);
+    for case_no in 0..cases().min(200) {
+        let (blocks, k) = (2 + case_no % 10, 1 + (case_no / 10) % 7);
+        let mut case = random_case(&mut rng, blocks, k);
+        let n = blocks * k;
+        let mut ws = IpmWorkspace::new(n, 2 * k, case.qp.rows());
+        let mut z = vec![0.0; n];
+        // a warm start with nothing to start from is a cold one
+        assert_eq!(ws.solve(&case.qp, &mut z, Start::Warm), IpmStatus::Solved, "case {case_no}");
+        for g in case.qp.g.iter_mut() {
+            *g += 0.01 * rng.normal();
+        }
+        let mut cold = IpmWorkspace::new(n, 2 * k, case.qp.rows());
+        let mut z_cold = vec![0.0; n];
+        assert_eq!(cold.solve(&case.qp, &mut z_cold, Start::Cold), IpmStatus::Solved, "cold, case {case_no}");
+        assert_eq!(ws.solve(&case.qp, &mut z, Start::Warm), IpmStatus::Solved, "warm, case {case_no}");
+        assert_matches_dense(&case, &z, case_no);
+        warm_iterations += ws.iterations();
+        cold_iterations += cold.iterations();
+    }
+    println!("iterations: warm {warm_iterations}, cold {cold_iterations}");
+    assert!(warm_iterations < cold_iterations, "warm {warm_iterations} against cold {cold_iterations}");
 }
 
 #[test]
@@ -158,7 +194,7 @@ fn a_sample_matches_clarabel() {
         let n = case.h.nrows();
         let mut ws = IpmWorkspace::new(n, 14, case.qp.rows());
         let mut z = vec![0.0; n];
-        assert_eq!(ws.solve(&case.qp, &mut z, COLD_START), IpmStatus::Solved);
+        assert_eq!(ws.solve(&case.qp, &mut z, Start::Cold), IpmStatus::Solved);
         let triu: Vec<Vec<f64>> =
             (0..n).map(|r| (0..n).map(|c| if c >= r { case.h[(r, c)] } else { 0.0 }).collect()).collect();
         let rows: Vec<Vec<f64>> = (0..case.c.nrows()).map(|r| case.c.row(r).iter().copied().collect()).collect();
@@ -199,13 +235,13 @@ fn conflicting_rows_end_infeasible_and_bad_bounds_at_once() {
     qp.push_row([(0, 1.0), (1, 1.0)], f64::NEG_INFINITY, -1.0);
     let mut ws = IpmWorkspace::new(2, 1, 4);
     let mut z = vec![0.0; 2];
-    assert_ne!(ws.solve(&qp, &mut z, COLD_START), IpmStatus::Solved);
+    assert_ne!(ws.solve(&qp, &mut z, Start::Cold), IpmStatus::Solved);
     assert!(z.iter().all(|v| v.is_finite()));
     qp.clear_rows();
     qp.push_row([(0, 1.0)], 2.0, 1.0);
-    assert_eq!(ws.solve(&qp, &mut z, COLD_START), IpmStatus::Infeasible);
+    assert_eq!(ws.solve(&qp, &mut z, Start::Cold), IpmStatus::Infeasible);
     qp.clear_rows();
     qp.g.copy_from_slice(&[-1.0, 2.0]);
-    assert_eq!(ws.solve(&qp, &mut z, COLD_START), IpmStatus::Solved);
+    assert_eq!(ws.solve(&qp, &mut z, Start::Cold), IpmStatus::Solved);
     assert_eq!(z, vec![1.0, -2.0]);
 }
