@@ -4,7 +4,9 @@
 
 Each controller follows a target 5 cm and 0.1 rad away from q0 with the model's position and speed
 limits and an acceleration limit of 20 rad/s^2, stepped 50 times from rest (then reset), as in a control
-loop; the time is the median per `mpc.step(q, target)` call, building the returned rates included. Rows:
+loop; the time is the median per `mpc.step(q, target)` call, building the returned rates included (the
+mean and the 95th percentile beside it for the band rows: the first steps, while the tool moves and
+the active set changes, cost the most). Rows:
 
 - diffik, band: `MPC(solver="banded")` (the default), the horizon's QP over the predicted configurations
   on the band interior-point solver;
@@ -61,7 +63,7 @@ def target_pose(robot: dk.Model) -> np.ndarray:
 
 
 def time_steps(robot: dk.Model, factory, loops: int, keep_qps: bool = False):
-    """Median seconds per step over `loops` loops of LOOP steps, each from a fresh controller (made by
+    """Seconds of every step over `loops` loops of LOOP steps, each from a fresh controller (made by
     `factory()`, not timed) at rest; optionally the QPs of the first timed loop."""
     target = target_pose(robot)
     times, qps = [], []
@@ -77,7 +79,7 @@ def time_steps(robot: dk.Model, factory, loops: int, keep_qps: bool = False):
             if keep_qps and loop == 1:
                 qps.append(fresh.last_qp())
             q = q + DT * v
-    return float(np.median(times)), qps
+    return np.array(times), qps
 
 
 class Quiet:
@@ -153,27 +155,30 @@ def main() -> None:
     except ImportError:
         have_osqp = False
         print("# osqp is not installed (pip install osqp): its rows are left out")
-    header = f"{'N':>3} {'band us':>9} {'dense us':>9} {'dense/band':>10} {'band+3 obst us':>15}"
+    header = f"{'N':>3} {'band us':>9} {'mean':>6} {'p95':>6} {'dense us':>9} {'dense/band':>10}"
+    header += f" {'band+3 obst us':>15} {'mean':>6} {'p95':>6}"
     if have_osqp:
         header += f" {'OSQP upd+solve us':>18} {'OSQP/band':>10} {'OSQP setup+solve us':>20} {'|z-z_band|':>11}"
         header += f" {'unsolved':>9}"
     print(header)
     for horizon in args.horizons:
-        row = {}
+        row, spread = {}, {}
         for name, solver, obstacles in [("band", "banded", False), ("dense", "dense", False), ("obst", "banded", True)]:
             if name == "dense" and horizon == 40 and args.quick:
-                row[name] = float("nan")
+                row[name], spread[name] = float("nan"), ""
                 continue
 
             def factory(h=horizon, s=solver, o=obstacles):
                 return make(robot, h, s, o)
 
-            row[name], qps = time_steps(robot, factory, loops, keep_qps=(name == "band"))
+            times, qps = time_steps(robot, factory, loops, keep_qps=(name == "band"))
+            row[name] = float(np.median(times))
+            spread[name] = f" {times.mean() * 1e6:>6.0f} {np.percentile(times, 95) * 1e6:>6.0f}"
             if name == "band":
                 band_qps = [qp for qp in qps if qp is not None]
         line = (
-            f"{horizon:>3} {row['band'] * 1e6:>9.0f} {row['dense'] * 1e6:>9.0f} {row['dense'] / row['band']:>10.2f}"
-            f" {row['obst'] * 1e6:>15.0f}"
+            f"{horizon:>3} {row['band'] * 1e6:>9.0f}{spread['band']} {row['dense'] * 1e6:>9.0f}"
+            f" {row['dense'] / row['band']:>10.2f} {row['obst'] * 1e6:>15.0f}{spread['obst']}"
         )
         if have_osqp:
             with Quiet():  # once around the whole run: the timed calls are not slowed

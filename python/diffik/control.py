@@ -230,7 +230,10 @@ class MPC(Controller):
     position-level residuals (their gains are not used; the first ``FrameTask`` follows the target);
     ``MPC(robot)`` takes ``FrameTask()`` on the tip and ``PostureTask(cost=1e-6)``. ``input_cost``
     (default 1e-5) weighs ``|u_k|^2``, ``rate_cost`` (1e-6) ``|u_k - u_{k-1}|^2``, ``terminal_weight``
-    (10) the last step. One QP per step, linearised along the shifted previous plan (real-time
+    (10) the last step; ``clearance_cost`` (default 0, none; needs a ``CollisionLimit``) weighs
+    ``(influence - d)^2`` (m^-2, against m^2 of tip error) for every pair within the influence distance
+    at every predicted configuration, so that the plan moves away from an obstacle as soon as the
+    horizon sees it coming (0.1-0.3 on the Panda; docs/control.md). One QP per step, linearised along the shifted previous plan (real-time
     iteration); ``iterations > 1`` re-linearises (SQP). ``solver="banded"`` solves each QP over the
     predicted configurations with the band interior-point solver (a step costs O(N)); ``"dense"``
     condenses it to the rates and uses the active-set solver (O(N^3), faster for short horizons);
@@ -253,6 +256,7 @@ class MPC(Controller):
         input_cost: float | None = None,
         rate_cost: float | None = None,
         terminal_weight: float | None = None,
+        clearance_cost: float | None = None,
         iterations: int = 1,
         solver: str = "auto",
     ) -> MPC:
@@ -264,6 +268,7 @@ class MPC(Controller):
             input_cost=input_cost,
             rate_cost=rate_cost,
             terminal_weight=terminal_weight,
+            clearance_cost=clearance_cost,
             iterations=int(iterations),
             solver=str(solver),
         )

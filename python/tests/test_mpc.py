@@ -58,6 +58,53 @@ def test_the_band_and_dense_solvers_agree(panda: dk.Model) -> None:
         q = q + DT * rb.q_dot
 
 
+def test_a_clearance_cost_keeps_the_tool_farther_from_a_ball(panda: dk.Model) -> None:
+    # a ball 6 cm above the middle of a 0.3 m move: with the clearance cost the tool keeps farther from
+    # it on average (an independent distance query at every reached q; both keep the safety distance),
+    # and the band and dense forms still pose the same problem
+    start = panda.fk(Q0)
+    target = start.copy()
+    target[:3, 3] += [0.0, 0.3, 0.0]
+    ball = np.eye(4)
+    ball[:3, 3] = start[:3, 3] + [0.0, 0.15, 0.06]
+    cm = dk.collision.CollisionModel.builtin(panda)
+    cm.add_obstacle("ball", dk.collision.Sphere(0.04), ball)
+
+    def clearance(q: np.ndarray) -> float:
+        d = cm.distances(q)
+        return min(dist for (_, b), dist in zip(d.names, d.distance, strict=True) if b == "ball")
+
+    limits = [dk.control.PositionLimit(), dk.control.VelocityLimit(), dk.control.CollisionLimit(cm, 0.1, 0.02, 0.5)]
+    closest = {}
+    for cost in [0.0, 0.3]:
+        band = dk.control.MPC(panda, limits=limits, horizon=15, clearance_cost=cost, solver="banded")
+        # the first step, from the same (resting) linearisation point: the same QP in both forms
+        dense = dk.control.MPC(panda, limits=limits, horizon=15, clearance_cost=cost, solver="dense")
+        rd = dense.solve(Q0, target, dt=DT)
+        q, d = Q0.copy(), []
+        for step in range(60):
+            rb = band.solve(q, target, dt=DT)
+            assert rb.status == "ok"
+            if step == 0:
+                # the dense plan is feasible for the band QP and as good by its objective: the same problem
+                # (the far steps' rates are weakly determined, so the plans are compared by the objective)
+                assert rd.status == "ok"
+                qp = band.last_qp()
+                assert qp is not None
+                zd, zb = dense.plan.q[1:].ravel(), qp["z"]
+                assert np.all(qp["A"] @ zd <= qp["u"] + 1e-9) and np.all(qp["A"] @ zd >= qp["l"] - 1e-9)
+
+                def f(x: np.ndarray, qp: dict = qp) -> float:
+                    return 0.5 * x @ qp["P"] @ x + qp["q"] @ x
+
+                assert abs(f(zd) - f(zb)) <= 1e-9 * (1 + abs(f(zb))), (cost, f(zd), f(zb))
+            q = q + DT * rb.q_dot
+            d.append(clearance(q))
+        closest[cost] = (min(d), float(np.mean(d)))
+    assert min(closest[0.0][0], closest[0.3][0]) >= 0.02 - 1e-3, closest
+    assert closest[0.3][1] > closest[0.0][1] + 0.01, closest
+
+
 def test_the_horizon_qp_matches_clarabel(panda: dk.Model) -> None:
     # the band solver's answer against an independent interior-point solve of the exported QP
     import clarabel
@@ -139,6 +186,10 @@ def test_bad_options_are_refused(panda: dk.Model) -> None:
         dk.control.MPC(panda, tasks=[[dk.control.FrameTask()], [dk.control.PostureTask()]])
     with pytest.raises(dk.InvalidParameterError, match="valid: auto, banded, dense"):
         dk.control.MPC(panda, solver="osqp")
+    with pytest.raises(dk.InvalidParameterError, match="clearance cost must be finite and >= 0"):
+        dk.control.MPC(panda, clearance_cost=-1.0)
+    with pytest.raises(dk.InvalidParameterError, match="needs a collision limit"):
+        dk.control.MPC(panda, clearance_cost=0.2)
     with pytest.raises(dk.InvalidParameterError, match="no collision limit"):
         dk.control.MPC(panda).set_obstacle_velocity("ball", [0.0, 0.1, 0.0])
     with pytest.raises(dk.InvalidParameterError, match="only an MPC"):

@@ -296,8 +296,18 @@ pub(crate) fn qp_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDic
 /// The MPC options from `MPC(robot, tasks=..., limits=..., horizon=..., dt=..., ...)`: the tasks
 /// (one level) and limits as for QP; `None` takes the MPC's defaults.
 pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDict>) -> PyResult<MpcOptions> {
-    const KEYS: [&str; 9] =
-        ["tasks", "limits", "horizon", "dt", "input_cost", "rate_cost", "terminal_weight", "iterations", "solver"];
+    const KEYS: [&str; 10] = [
+        "tasks",
+        "limits",
+        "horizon",
+        "dt",
+        "input_cost",
+        "rate_cost",
+        "terminal_weight",
+        "clearance_cost",
+        "iterations",
+        "solver",
+    ];
     for key in kwargs.keys() {
         let key: String = key.extract()?;
         if !KEYS.contains(&key.as_str()) {
@@ -345,6 +355,7 @@ pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDi
     float("input_cost", &mut o.input_cost)?;
     float("rate_cost", &mut o.rate_cost)?;
     float("terminal_weight", &mut o.terminal_weight)?;
+    float("clearance_cost", &mut o.clearance_cost)?;
     if let Some(v) = get("iterations") {
         o.iterations = v.extract()?;
     }

@@ -258,74 +258,132 @@ fn an_impossible_stop_is_reported_with_finite_rates() {
     let r = m.solve(&q, DT).unwrap();
     assert!(r.q_dot.iter().all(|v| v.is_finite()));
 }
-/// A ball just above the tool's straight path: with the collision rows at
-/// every predicted configuration the MPC keeps every robot capsule at least
-/// the safety distance from it (to the linearisation's error, 1 mm) and gets
-/// farther past it than the one-step QP with the velocity dampers, which
-/// stalls against it. (Both leave the line at about the same step: the MPC
-/// defers the detour, which costs tracking error, to the last step it can.)
-#[test]
-fn the_mpc_keeps_clear_of_an_obstacle_and_gets_past_it() {
-    let (dz, radius) = (0.06, 0.04);
-    use diffik::collision::{CollisionModel, Shape, Side};
-    use diffik::control::CollisionLimit;
+/// The robot's capsules and a ball of radius 4 cm `dz` above the middle of
+/// the tool's 0.4 m straight path from `q0` (no self-collision pairs).
+struct BallScene {
+    model: Arc<Model>,
+    cm: diffik::collision::CollisionModel,
+    q0: Vec<f64>,
+    start: diffik::SE3,
+    shift: Vector3<f64>,
+}
+
+const BALL_SAFETY: f64 = 0.02;
+
+fn ball_scene(dz: f64) -> BallScene {
+    use diffik::collision::{CollisionModel, Shape};
     let model = panda();
-    let (influence, safety, gain) = (0.10, 0.02, 0.5);
     let q0 = vec![0.0, 0.0, 0.0, -2.0, 0.0, 1.9, 0.8];
     let shift = Vector3::new(0.0, 0.4, 0.0);
     let start = model.fk(&mut model.data(), &q0).unwrap();
     let ball = start.translation + 0.5 * shift + Vector3::new(0.0, 0.0, dz);
-    // the robot's capsules against the ball only (no self-collision pairs)
     let builtin = CollisionModel::builtin(&model).unwrap();
     let mut cm = CollisionModel::new(&model, builtin.geometries().to_vec(), Some(&[])).unwrap();
-    cm.add_obstacle("ball", Shape::sphere(radius).unwrap(), diffik::SE3::new(nalgebra::Matrix3::identity(), ball))
+    cm.add_obstacle("ball", Shape::sphere(0.04).unwrap(), diffik::SE3::new(nalgebra::Matrix3::identity(), ball))
         .unwrap();
-    let limit = CollisionLimit { collision: cm.clone(), influence, safety, gain };
-    let path = Arc::new(line(&model, &q0, shift, 1.5));
-    let mut m = MpcController::new(
-        model.clone(),
-        MpcOptions { horizon: 15, collision: Some(limit.clone()), ..MpcOptions::defaults(&model).unwrap() },
-    )
-    .unwrap();
-    m.set_reference(path.clone(), 0.0).unwrap();
-    let lm = run(&mut m, path.as_ref(), &q0);
-    let mut p =
-        QpController::new(model.clone(), QpOptions { collision: Some(limit), ..QpOptions::defaults(&model).unwrap() })
-            .unwrap();
-    let lp = run(&mut p, path.as_ref(), &q0);
-    // an independent query at every logged q: the closest robot-obstacle pair, and the first step off the line
-    let measure = |log: &TrackLog| {
-        let (mut data, mut cdata) = (model.data(), cm.data(&model));
+    BallScene { model, cm, q0, start, shift }
+}
+
+impl BallScene {
+    fn limit(&self) -> diffik::control::CollisionLimit {
+        diffik::control::CollisionLimit { collision: self.cm.clone(), influence: 0.10, safety: BALL_SAFETY, gain: 0.5 }
+    }
+
+    /// An independent query at every logged q: the closest robot-ball
+    /// distance (m), and the first step the tool is 2 mm off the line.
+    fn measure(&self, log: &TrackLog) -> (f64, usize) {
+        use diffik::collision::Side;
+        let (model, cm) = (&self.model, &self.cm);
+        let (mut data, mut cdata) = (model.data(), cm.data(model));
         let mut closest = f64::INFINITY;
         let mut first_off = None;
         let n = log.nv;
+        let along = self.shift.normalize();
         for k in 0..log.len() {
-            let q = &log.q[k * n..k * n + n];
-            model.forward_kinematics(&mut data, q).unwrap();
-            cm.compute(&model, &data, &mut cdata, f64::INFINITY).unwrap();
+            model.forward_kinematics(&mut data, &log.q[k * n..k * n + n]).unwrap();
+            cm.compute(model, &data, &mut cdata, f64::INFINITY).unwrap();
             for (pair, r) in cm.pairs().iter().zip(cdata.results()) {
                 if matches!(pair.b, Side::Obstacle(_)) {
                     closest = closest.min(r.distance);
                 }
             }
-            let off = log.pose[k].translation - start.translation;
-            let lateral = (off - shift.normalize() * off.dot(&shift.normalize())).norm();
-            if first_off.is_none() && lateral > 0.002 {
+            let off = log.pose[k].translation - self.start.translation;
+            if first_off.is_none() && (off - along * off.dot(&along)).norm() > 0.002 {
                 first_off = Some(k);
             }
         }
         (closest, first_off.unwrap_or(usize::MAX))
-    };
-    let ((dm, km), (dp, kp)) = (measure(&lm), measure(&lp));
+    }
+}
+
+/// A ball just above the tool's straight path: with the collision rows at
+/// every predicted configuration the MPC keeps every robot capsule at least
+/// the safety distance from it (to the linearisation's error, 1 mm) and gets
+/// farther past it than the one-step QP with the velocity dampers, which
+/// stalls against it. (Without a clearance cost both leave the line at
+/// about the same step: the MPC defers the detour, which costs tracking
+/// error, to the last step it can; see the next test.)
+#[test]
+fn the_mpc_keeps_clear_of_an_obstacle_and_gets_past_it() {
+    let scene = ball_scene(0.06);
+    let model = &scene.model;
+    let path = Arc::new(line(model, &scene.q0, scene.shift, 1.5));
+    let options = MpcOptions { horizon: 15, collision: Some(scene.limit()), ..MpcOptions::defaults(model).unwrap() };
+    let mut m = MpcController::new(model.clone(), options).unwrap();
+    m.set_reference(path.clone(), 0.0).unwrap();
+    let lm = run(&mut m, path.as_ref(), &scene.q0);
+    let qp_options = QpOptions { collision: Some(scene.limit()), ..QpOptions::defaults(model).unwrap() };
+    let mut p = QpController::new(model.clone(), qp_options).unwrap();
+    let lp = run(&mut p, path.as_ref(), &scene.q0);
+    let ((dm, km), (dp, kp)) = (scene.measure(&lm), scene.measure(&lp));
     println!("MPC: closest {dm:.4} m, off the line from step {km}; QP: closest {dp:.4} m, from step {kp}");
     println!(
         "final errors: MPC {:.4} m, QP {:.4} m",
         lm.position_error.last().unwrap(),
         lp.position_error.last().unwrap()
     );
-    assert!(dm >= safety - 1e-3, "the MPC came within {dm} m");
+    assert!(dm >= BALL_SAFETY - 1e-3, "the MPC came within {dm} m");
     let (em, ep) = (lm.position_error.last().unwrap(), lp.position_error.last().unwrap());
     assert!(em + 0.05 < *ep, "the MPC ended {em} m from the target, the QP {ep} m");
+}
+
+/// The same ball with a clearance cost: the MPC sees the robot within the
+/// ball's influence distance at the far steps of its horizon and leaves the
+/// line well before the one-step QP, whose damper acts only once the
+/// present configuration is within the influence distance, keeping the
+/// safety distance (to the linearisation's error, 1 mm). With the larger
+/// weight it plans round the ball and reaches the target, where the QP
+/// stalls against it.
+#[test]
+fn with_a_clearance_cost_the_mpc_deviates_before_the_one_step_qp() {
+    let scene = ball_scene(0.06);
+    let model = &scene.model;
+    let path = Arc::new(line(model, &scene.q0, scene.shift, 1.5));
+    let qp_options = QpOptions { collision: Some(scene.limit()), ..QpOptions::defaults(model).unwrap() };
+    let mut p = QpController::new(model.clone(), qp_options).unwrap();
+    let lp = run(&mut p, path.as_ref(), &scene.q0);
+    let (dp, kp) = scene.measure(&lp);
+    let ep = *lp.position_error.last().unwrap();
+    println!("QP: closest {dp:.4} m, off the line from step {kp}, final error {ep:.4} m");
+    for clearance_cost in [0.1, 0.3] {
+        let options = MpcOptions {
+            horizon: 15,
+            collision: Some(scene.limit()),
+            clearance_cost,
+            ..MpcOptions::defaults(model).unwrap()
+        };
+        let mut m = MpcController::new(model.clone(), options).unwrap();
+        m.set_reference(path.clone(), 0.0).unwrap();
+        let lm = run(&mut m, path.as_ref(), &scene.q0);
+        let (dm, km) = scene.measure(&lm);
+        let em = *lm.position_error.last().unwrap();
+        println!("MPC, clearance cost {clearance_cost}: closest {dm:.4} m, off the line from step {km}, final error {em:.4} m");
+        assert!(dm >= BALL_SAFETY - 1e-3, "the MPC came within {dm} m");
+        assert!(km + 10 < kp, "the MPC left the line at step {km}, the QP at {kp}");
+        if clearance_cost >= 0.3 {
+            assert!(em < 0.05 && em + 0.2 < ep, "the MPC ended {em} m from the target, the QP {ep} m");
+        }
+    }
 }
 
 /// A ball thrown at the held tool at 0.3 m/s: told the ball's velocity, the
@@ -411,6 +469,8 @@ fn the_band_and_dense_solvers_give_the_same_plan() {
         let options = |solver| MpcOptions {
             horizon: 15,
             limits: limits(&model, 30.0),
+            // a clearance cost in half the cases with the ball
+            clearance_cost: if case % 4 == 0 { 10.0 } else { 0.0 },
             collision: (case % 2 == 0).then(|| CollisionLimit {
                 collision: collision.clone(),
                 influence: 0.1,
@@ -447,6 +507,8 @@ fn the_band_and_dense_solvers_give_the_same_plan() {
             let (fb, fd) = (f(&zb), f(&zd));
             let df = fd - fb;
             assert!(df >= -1e-9 * (1.0 + fd.abs()), "case {case}: band objective {fb} above dense {fd}");
+            // and the dense plan is as good for the band QP: the two formulations pose the same problem
+            assert!(df <= 1e-9 * (1.0 + fd.abs()), "case {case}: dense objective {fd} above band {fb}");
             let lmin = qp.h.clone().symmetric_eigenvalues().min();
             let allowed = (2.0 * df.max(1e-12 * (1.0 + fd.abs())) / lmin).sqrt();
             let gap = (&zb - &zd).amax();

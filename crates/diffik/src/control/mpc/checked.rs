@@ -38,10 +38,18 @@ pub(super) fn check(model: &Model, options: &MpcOptions) -> Result<Checked> {
     check_dt(options.dt)?;
     positive("input_cost", options.input_cost, "the input cost (it keeps the QP strictly convex)")?;
     positive("terminal_weight", options.terminal_weight, "the terminal weight")?;
-    if !(options.rate_cost.is_finite() && options.rate_cost >= 0.0) {
+    for (name, what, x) in [
+        ("rate_cost", "the rate cost", options.rate_cost),
+        ("clearance_cost", "the clearance cost", options.clearance_cost),
+    ] {
+        if !(x.is_finite() && x >= 0.0) {
+            return Err(Error::invalid(name, format!("{what} must be finite and >= 0, got {}", readable(x))));
+        }
+    }
+    if options.clearance_cost > 0.0 && options.collision.is_none() {
         return Err(Error::invalid(
-            "rate_cost",
-            format!("the rate cost must be finite and >= 0, got {}", readable(options.rate_cost)),
+            "clearance_cost",
+            "a clearance cost needs a collision limit (CollisionLimit) to measure the clearance; add one or set it to 0",
         ));
     }
     if options.iterations == 0 || options.iterations > 100 {

@@ -127,6 +127,14 @@ impl Inputs<'_> {
     }
 }
 
+/// The clearance cost's residual at the linearisation point for collision
+/// row `slot` (filled by `fill_distance`): `influence - d` (m, > 0: the
+/// rows are the pairs within the influence distance).
+pub(super) fn shortfall(rows: &CollisionRows, slot: usize) -> f64 {
+    let (_, d) = rows.rows();
+    rows.limit.influence - (d[slot] + rows.limit.safety)
+}
+
 /// The predicted configurations `qbar_0 = q0`, `qbar_{k+1} = qbar_k + dt ubar_k`, row-major.
 pub(super) fn predict(q0: &[f64], ubar: &DVector<f64>, dt: f64, qbar: &mut [f64]) {
     let n = q0.len();
@@ -139,10 +147,12 @@ pub(super) fn predict(q0: &[f64], ubar: &DVector<f64>, dt: f64, qbar: &mut [f64]
 }
 
 /// The weights of the objective.
+#[derive(Debug, Clone, Copy)]
 pub(super) struct Costs {
     pub input: f64,
     pub rate: f64,
     pub terminal: f64,
+    pub clearance: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -348,6 +358,20 @@ impl Condensed {
             self.a.tr_mul_to(&self.b, &mut self.tmp);
             self.r.axpy(-w, &self.tmp, 1.0);
             self.r.axpy(-w, &self.lin, 1.0);
+            let collision = inputs.collision_at(k, dt, moving)?;
+            if let (Some(rows), true) = (collision, costs.clearance > 0.0) {
+                // clearance/2 (cr (q_k - q0) - (cr c_k - shortfall))^2 for each pair
+                let (cr, _) = rows.rows();
+                for slot in 0..rows.count().min(self.pairs) {
+                    let c0 = (0..n).map(|i| cr[(slot, i)] * self.ck[i]).sum::<f64>() - shortfall(rows, slot);
+                    for a in 0..n {
+                        self.r[a] -= costs.clearance * cr[(slot, a)] * c0;
+                        for b in 0..n {
+                            self.p[(a, b)] += costs.clearance * cr[(slot, a)] * cr[(slot, b)];
+                        }
+                    }
+                }
+            }
             let m = k - 1;
             let dt2 = dt * dt;
             for col in 0..=m {
@@ -362,7 +386,7 @@ impl Condensed {
             for a in 0..n {
                 self.g[m * n + a] = dt * self.r[a];
             }
-            if let Some(rows) = inputs.collision_at(k, dt, moving)? {
+            if let Some(rows) = collision {
                 let (cr, dr) = rows.rows();
                 let count = rows.count().min(self.pairs);
                 for slot in 0..self.pairs {

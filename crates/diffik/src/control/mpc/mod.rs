@@ -13,6 +13,7 @@
 //! ```text
 //! minimise    sum_{k=1..N} w_k sum_tasks 1/2 |A_k (q_k - qbar_k) - b_k|^2
 //!             + input_cost/2 sum_k |u_k|^2 + rate_cost/2 sum_k |u_k - u_{k-1}|^2
+//!             + clearance_cost/2 sum_k sum_pairs (influence - d_k - J_d,k (q_k - qbar_k))^2
 //! subject to  |u_k| <= v, |u_0 - u_{-1}| <= a dt          (box)
 //!             lower <= q_k <= upper, |u_k - u_{k-1}| <= a dt  (rows)
 //!             d_k + J_d,k (q_k - qbar_k) >= d_s            (collision rows, pairs within influence)
@@ -22,7 +23,11 @@
 //! at each predicted configuration `qbar_k` as position-level residuals
 //! (gain 1, no feedforward): the first frame task's rows are `J_k (q_k -
 //! qbar_k) ~ e_k`, the error to the reference at `t + k dt`, and a posture
-//! task's `q_k - q_ref`. `w_k = 1`, and `w_N` is the terminal weight.
+//! task's `q_k - q_ref`. `w_k = 1`, and `w_N` is the terminal weight. The
+//! clearance cost (off by default) is over the pairs within the collision
+//! limit's influence distance at each predicted configuration: it pushes
+//! the plan away from an obstacle as soon as any step of the horizon comes
+//! near it, where the hard rows only bind at the safety distance.
 //!
 //! The nonlinear tip pose is linearised along the previous plan shifted by
 //! one step (real-time iteration: one QP per control step); with
@@ -82,9 +87,7 @@ pub struct MpcController {
     horizon: usize,
     dt: f64,
     frame: FrameId,
-    input_cost: f64,
-    rate_cost: f64,
-    terminal_weight: f64,
+    costs: condense::Costs,
     iterations: usize,
     /// The velocity and acceleration limits, for the first step's box.
     box_limits: Vec<QpLimit>,
@@ -185,9 +188,12 @@ impl MpcController {
             horizon: options.horizon,
             dt: options.dt,
             frame,
-            input_cost: options.input_cost,
-            rate_cost: options.rate_cost,
-            terminal_weight: options.terminal_weight,
+            costs: condense::Costs {
+                input: options.input_cost,
+                rate: options.rate_cost,
+                terminal: options.terminal_weight,
+                clearance: options.clearance_cost,
+            },
             iterations: options.iterations,
             box_limits,
             vmax,
@@ -414,7 +420,7 @@ impl MpcController {
                     q0,
                     &self.last_prev,
                     &self.ubar,
-                    condense::Costs { input: self.input_cost, rate: self.rate_cost, terminal: self.terminal_weight },
+                    self.costs,
                     &self.bounds0,
                 );
                 filled?;
@@ -447,7 +453,7 @@ impl MpcController {
                 q0,
                 &self.last_prev,
                 &self.ubar,
-                condense::Costs { input: self.input_cost, rate: self.rate_cost, terminal: self.terminal_weight },
+                self.costs,
             );
             filled?;
             self.min_distance = min_d;
@@ -502,7 +508,7 @@ impl MpcController {
         r.q_dot.copy_from_slice(&self.plan.as_slice()[..n]);
         r.status = status;
         r.scale = 1.0;
-        r.damping = self.input_cost;
+        r.damping = self.costs.input;
         r.active.clear();
         let push = |r: &mut ControlResult, a: ActiveConstraint| {
             if !r.active.contains(&a) {

@@ -58,6 +58,12 @@ pub struct MpcOptions {
     pub rate_cost: f64,
     /// Weight of the tasks at the last step, relative to the others; > 0.
     pub terminal_weight: f64,
+    /// Weight of `(influence - d)^2` (m^-2, relative to m^2 of tip error)
+    /// for each pair of the collision limit within its influence distance,
+    /// at every predicted configuration; >= 0, 0 (the default) for none.
+    /// It makes the plan move away from an obstacle as soon as the horizon
+    /// sees it coming, not only when a hard row binds at the safety distance.
+    pub clearance_cost: f64,
     /// QPs per control step: 1 is real-time iteration, more re-linearise (SQP).
     pub iterations: usize,
     /// Collision avoidance (hard rows at every predicted configuration).
@@ -87,6 +93,7 @@ impl MpcOptions {
             input_cost: 1e-5,
             rate_cost: 1e-6,
             terminal_weight: 10.0,
+            clearance_cost: 0.0,
             iterations: 1,
             collision: None,
             solver: MpcSolver::Auto,

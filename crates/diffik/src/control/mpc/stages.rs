@@ -25,7 +25,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::super::limits::Bounds;
 use super::super::result::{ActiveConstraint, ConstraintKind};
-use super::condense::{predict, Costs, Inputs};
+use super::condense::{predict, shortfall, Costs, Inputs};
 use crate::dense::ipm::{BandedQp, IpmStatus, IpmWorkspace, Start};
 use crate::error::Result;
 use crate::Model;
@@ -160,6 +160,16 @@ impl Stages {
                     self.qp.push_row((0..n).map(|i| (base + i, cr[(slot, i)])), f64::NEG_INFINITY, dr[slot] + shift);
                     let kind = ActiveConstraint { kind: ConstraintKind::Collision, index: rows.pair(slot) };
                     self.tags.push(Tag::Limit(kind));
+                    if costs.clearance > 0.0 {
+                        // clearance/2 (cr q_k - (cr qbar_k - shortfall))^2
+                        let c0 = shift - shortfall(rows, slot);
+                        for i in 0..n {
+                            self.qp.g[base + i] -= costs.clearance * cr[(slot, i)] * c0;
+                            for j in 0..=i {
+                                self.qp.h.add(base + i, base + j, costs.clearance * cr[(slot, i)] * cr[(slot, j)]);
+                            }
+                        }
+                    }
                 }
             }
         }
