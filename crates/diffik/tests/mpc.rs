@@ -386,6 +386,76 @@ fn with_a_clearance_cost_the_mpc_deviates_before_the_one_step_qp() {
     }
 }
 
+/// A ball that moves onto the tool's path: it starts 20 cm to the side of
+/// the middle of the line and crosses it at 0.2 m/s a quarter second after
+/// the tool would pass. Told the ball's velocity and with a clearance cost,
+/// the MPC keeps the safety distance at every step and leaves the line
+/// before the one-step QP, which sees the ball where it is and reacts once
+/// the arm is within the influence distance (both measured by an
+/// independent distance query with the ball where it is at each step).
+#[test]
+fn a_ball_moving_onto_the_path_is_avoided_earlier_by_the_mpc() {
+    use diffik::collision::Side;
+    let mut scene = ball_scene(0.0);
+    let model = scene.model.clone();
+    let (mid, velocity) = (scene.start.translation + 0.5 * scene.shift, Vector3::new(-0.2, 0.0, 0.0));
+    let at = |t: f64| diffik::SE3::new(nalgebra::Matrix3::identity(), mid + Vector3::new(0.2, 0.0, 0.0) + velocity * t);
+    scene.cm.set_obstacle_pose("ball", at(0.0)).unwrap();
+    let path = Arc::new(line(&model, &scene.q0, scene.shift, 1.5));
+    let options = MpcOptions {
+        horizon: 15,
+        collision: Some(scene.limit()),
+        clearance_cost: 0.3,
+        ..MpcOptions::defaults(&model).unwrap()
+    };
+    let mut m = MpcController::new(model.clone(), options).unwrap();
+    m.set_reference(path.clone(), 0.0).unwrap();
+    m.set_obstacle_velocity("ball", velocity).unwrap();
+    let qp_options = QpOptions { collision: Some(scene.limit()), ..QpOptions::defaults(&model).unwrap() };
+    let mut p = QpController::new(model.clone(), qp_options).unwrap();
+    let along = scene.shift.normalize();
+    let mut probe = scene.cm.clone();
+    let (mut data, mut cdata) = (model.data(), probe.data(&model));
+    let mut measure = |mpc: bool| {
+        let (mut q, mut closest, mut first_off) = (scene.q0.clone(), f64::INFINITY, usize::MAX);
+        for k in 0..=150 {
+            let t = k as f64 * DT;
+            let r = if mpc {
+                m.collision_mut().unwrap().set_obstacle_pose("ball", at(t)).unwrap();
+                m.solve(&q, DT).unwrap().clone()
+            } else {
+                let sample = path.sample(t).unwrap();
+                p.set_target(sample.pose, sample.twist);
+                p.collision_mut().unwrap().set_obstacle_pose("ball", at(t)).unwrap();
+                p.solve(&q, DT).unwrap().clone()
+            };
+            for (qi, v) in q.iter_mut().zip(r.q_dot.iter()) {
+                *qi += DT * v;
+            }
+            probe.set_obstacle_pose("ball", at(t + DT)).unwrap();
+            model.forward_kinematics(&mut data, &q).unwrap();
+            probe.compute(&model, &data, &mut cdata, f64::INFINITY).unwrap();
+            for (pair, r) in probe.pairs().iter().zip(cdata.results()) {
+                if matches!(pair.b, Side::Obstacle(_)) {
+                    closest = closest.min(r.distance);
+                }
+            }
+            // the tool at q_k (the result's pose), off the line by more than 2 mm
+            let off = r.pose.translation - scene.start.translation;
+            if first_off == usize::MAX && (off - along * off.dot(&along)).norm() > 0.002 {
+                first_off = k;
+            }
+        }
+        (closest, first_off)
+    };
+    let ((dm, km), (dp, kp)) = (measure(true), measure(false));
+    println!(
+        "ball onto the path: MPC closest {dm:.4} m, off the line from step {km}; QP closest {dp:.4} m, from step {kp}"
+    );
+    assert!(dm >= BALL_SAFETY - 1e-3, "the MPC came within {dm} m");
+    assert!(km < kp, "the MPC left the line at step {km}, the QP at {kp}");
+}
+
 /// A ball thrown at the held tool at 0.3 m/s: told the ball's velocity, the
 /// MPC predicts it at every step of the horizon and dodges it keeping the
 /// safety distance; predicting it at rest (the velocity unknown), it lets
