@@ -355,7 +355,7 @@ impl MpcController {
     /// iteration converges to the SQP solution of that problem.
     pub fn refine(&mut self) -> Result<&ControlResult> {
         self.ubar.copy_from(&self.plan);
-        self.run(1, true)?;
+        self.run(1, true, false)?;
         Ok(&self.result)
     }
 
@@ -389,18 +389,20 @@ impl MpcController {
     }
 
     /// `iterations` QPs around `ubar` for the state in `last_*`; fills the
-    /// plan and the result.
-    fn run(&mut self, iterations: usize, analyse: bool) -> Result<()> {
+    /// plan and the result. `shifted`: `ubar` is the last step's plan
+    /// shifted by a step (the first QP of a control step), not a plan of
+    /// this step (a refinement).
+    fn run(&mut self, iterations: usize, analyse: bool, shifted: bool) -> Result<()> {
         let n = self.model.nv();
         let q0 = std::mem::take(&mut self.last_q);
-        let out = self.run_at(&q0, iterations, analyse);
+        let out = self.run_at(&q0, iterations, analyse, shifted);
         self.last_q = q0;
         out?;
         self.prev.copy_from_slice(&self.plan.as_slice()[..n]);
         Ok(())
     }
 
-    fn run_at(&mut self, q0: &[f64], iterations: usize, analyse: bool) -> Result<()> {
+    fn run_at(&mut self, q0: &[f64], iterations: usize, analyse: bool, shifted: bool) -> Result<()> {
         self.references(self.last_t)?;
         // the first step's box: speed and acceleration limits from the rates applied last
         self.bounds0.compute(&self.model, &self.box_limits, q0, &self.last_prev, self.dt);
@@ -412,6 +414,7 @@ impl MpcController {
         self.banded = false;
         // the first QP starts from the shifted plan (warm) when there is one; later ones from a solution
         let mut warm = self.have_plan;
+        let mut shifted = shifted && self.have_plan;
         for _ in 0..iterations {
             let mut min_d = f64::INFINITY;
             if let Some(st) = self.stages.as_mut() {
@@ -425,7 +428,8 @@ impl MpcController {
                 );
                 filled?;
                 self.min_distance = min_d;
-                let ipm = st.solve(q0, &mut self.x, warm);
+                let ipm = st.solve(q0, &mut self.x, warm, shifted);
+                shifted = false;
                 solves += 1;
                 its += st.iterations();
                 if ipm == IpmStatus::Solved && self.x.iter().all(|v| v.is_finite()) {
@@ -610,7 +614,7 @@ impl Controller for MpcController {
             Source::Timed { clock, .. } => *clock,
             Source::Target { .. } => 0.0,
         };
-        self.run(self.iterations, analyse)?;
+        self.run(self.iterations, analyse, true)?;
         if let Source::Timed { clock, .. } = &mut self.source {
             *clock += dt;
         }

@@ -41,6 +41,16 @@ enum Tag {
     Limit(ActiveConstraint),
 }
 
+/// The kinds of row that can move along the horizon, for [`Stages::key`].
+#[derive(Debug, Clone, Copy)]
+enum Kind {
+    First,
+    Velocity,
+    Acceleration,
+    Position,
+    Collision,
+}
+
 #[derive(Debug, Clone)]
 pub(super) struct Stages {
     n: usize,
@@ -54,6 +64,11 @@ pub(super) struct Stages {
     ipm: IpmWorkspace,
     z: Vec<f64>,
     tags: Vec<Tag>,
+    /// Each row's step and kind ([`Stages::key`]), this fill's and the last's, and a table from the
+    /// last fill's keys to its rows (+1; 0 for none), to carry the multipliers a step along.
+    keys: Vec<usize>,
+    last_keys: Vec<usize>,
+    table: Vec<usize>,
     spent: usize,
     a: DMatrix<f64>,
     b: DVector<f64>,
@@ -82,6 +97,9 @@ impl Stages {
             ipm: IpmWorkspace::new(nn, 2 * n, rows),
             z: vec![0.0; nn],
             tags: Vec::with_capacity(rows),
+            keys: Vec::with_capacity(rows),
+            last_keys: Vec::with_capacity(rows),
+            table: vec![0; (steps + 1) * (4 * n + pairs)],
             spent: 0,
             a: DMatrix::zeros(task_rows, n),
             b: DVector::zeros(task_rows),
@@ -90,6 +108,20 @@ impl Stages {
             tmp: DVector::zeros(n),
             qbar: vec![0.0; (steps + 1) * n],
         }
+    }
+
+    /// The key of a row of `kind` at horizon step `k` for joint (or
+    /// collision slot) `index`: `k (4 n + pairs) + offset`, unique.
+    fn key(&self, k: usize, kind: Kind, index: usize) -> usize {
+        let n = self.n;
+        let offset = match kind {
+            Kind::First => 0,
+            Kind::Velocity => n,
+            Kind::Acceleration => 2 * n,
+            Kind::Position => 3 * n,
+            Kind::Collision => 4 * n,
+        };
+        k * (4 * n + self.pairs) + offset + index
     }
 
     /// Interior-point iterations of the last solve (both starts).
@@ -136,6 +168,8 @@ impl Stages {
         self.qp.g.fill(0.0);
         self.qp.clear_rows();
         self.tags.clear();
+        std::mem::swap(&mut self.keys, &mut self.last_keys);
+        self.keys.clear();
         for k in 1..=steps {
             let w = if k == steps { costs.terminal } else { 1.0 };
             let base = (k - 1) * n;
@@ -160,6 +194,7 @@ impl Stages {
                     self.qp.push_row((0..n).map(|i| (base + i, cr[(slot, i)])), f64::NEG_INFINITY, dr[slot] + shift);
                     let kind = ActiveConstraint { kind: ConstraintKind::Collision, index: rows.pair(slot) };
                     self.tags.push(Tag::Limit(kind));
+                    self.keys.push(self.key(k, Kind::Collision, slot));
                     if costs.clearance > 0.0 {
                         // clearance/2 (cr q_k - (cr qbar_k - shortfall))^2
                         let c0 = shift - shortfall(rows, slot);
@@ -199,6 +234,7 @@ impl Stages {
             let (lo, hi) = (bounds0.lower[i], bounds0.upper[i]);
             self.qp.push_row([(i, 1.0)], q0[i] + dt * lo, q0[i] + dt * hi);
             self.tags.push(Tag::First(i));
+            self.keys.push(self.key(0, Kind::First, i));
         }
         for k in 1..steps {
             for i in 0..n {
@@ -206,6 +242,7 @@ impl Stages {
                 if v.is_finite() {
                     self.qp.push_row([((k - 1) * n + i, -1.0), (k * n + i, 1.0)], -v, v);
                     self.tags.push(Tag::Limit(ActiveConstraint { kind: ConstraintKind::Velocity, index: i }));
+                    self.keys.push(self.key(k, Kind::Velocity, i));
                 }
                 let Some(amax) = &self.amax else { continue };
                 let a = amax[i] * dt * dt;
@@ -218,6 +255,7 @@ impl Stages {
                         self.qp.push_row([((k - 2) * n + i, 1.0), ((k - 1) * n + i, -2.0), (k * n + i, 1.0)], -a, a);
                     }
                     self.tags.push(kind);
+                    self.keys.push(self.key(k, Kind::Acceleration, i));
                 }
             }
         }
@@ -231,6 +269,7 @@ impl Stages {
                     if lo.is_finite() || hi.is_finite() {
                         self.qp.push_row([((k - 1) * n + i, 1.0)], lo, hi);
                         self.tags.push(Tag::Position(i));
+                        self.keys.push(self.key(k, Kind::Position, i));
                     }
                 }
             }
@@ -238,11 +277,24 @@ impl Stages {
     }
 
     /// Solves the filled problem from the linearisation point; on success
-    /// the rates `u_0 .. u_{N-1}` are in `x`. With `warm` (the point is the
-    /// previous plan shifted) the interior point starts close to the
-    /// boundary with the last solve's multipliers (its rows are in the same
-    /// order every step), and from well inside when that fails.
-    pub fn solve(&mut self, q0: &[f64], x: &mut DVector<f64>, warm: bool) -> IpmStatus {
+    /// the rates `u_0 .. u_{N-1}` are in `x`. With `warm` (the point is a
+    /// plan, the last step's shifted or this step's) the interior point
+    /// starts close to the boundary with the last solve's multipliers, and
+    /// from well inside when that fails; with `shifted` (the last step's
+    /// plan) each row takes the multipliers of the row it continues a step
+    /// later ([`carried`]).
+    pub fn solve(&mut self, q0: &[f64], x: &mut DVector<f64>, warm: bool, shifted: bool) -> IpmStatus {
+        if warm && shifted {
+            self.table.fill(0);
+            for (row, &key) in self.last_keys.iter().enumerate() {
+                if let Some(t) = self.table.get_mut(key) {
+                    *t = row + 1;
+                }
+            }
+            let width = 4 * self.n + self.pairs;
+            let (keys, table) = (&self.keys, &self.table);
+            self.ipm.carry_multipliers(self.qp.rows(), |r| carried(keys, table, width, self.n, r));
+        }
         let mut status = self.ipm.solve(&self.qp, &mut self.z, if warm { Start::Warm } else { Start::Cold });
         self.spent = self.ipm.iterations();
         if warm && status != IpmStatus::Solved {
@@ -291,6 +343,25 @@ impl Stages {
             Tag::Limit(a) => Some(*a),
         })
     }
+}
+
+/// The last fill's row that this fill's row `r` continues, the plan being
+/// shifted by a step: the same kind and index one step later (`width` keys
+/// a step), or at the same step for the horizon's last step; the first
+/// step's box continues the acceleration and speed rows of step 1 (the
+/// larger multiplier is taken); `table` maps the last fill's keys to its
+/// rows + 1.
+fn carried(keys: &[usize], table: &[usize], width: usize, n: usize, r: usize) -> [Option<usize>; 2] {
+    let Some(&key) = keys.get(r) else { return [None, None] };
+    let row = |k: usize| table.get(k).copied().filter(|&row| row > 0).map(|row| row - 1);
+    if key < n {
+        // the first step's box of joint i (key i) bounds u_0, which was u_1: its acceleration and speed rows
+        let (acceleration, speed) = (row(width + 2 * n + key), row(width + n + key));
+        if acceleration.is_some() || speed.is_some() {
+            return [acceleration, speed];
+        }
+    }
+    [row(key + width).or(row(key)), None]
 }
 
 /// The joint limits the problem's rows come from.

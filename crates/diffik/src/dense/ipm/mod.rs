@@ -268,6 +268,21 @@ impl IpmWorkspace {
         ws
     }
 
+    /// Reorders the last solve's multipliers for a problem of `rows` rows
+    /// whose row `r` continues the rows `from(r)` of the last one (a horizon
+    /// shifted by a step; the larger multiplier of two), for a
+    /// [`Start::Warm`]; rows without one get 1.
+    pub(crate) fn carry_multipliers(&mut self, rows: usize, from: impl Fn(usize) -> [Option<usize>; 2]) {
+        for side in [&mut self.lo, &mut self.up] {
+            side.dlam.clear();
+            side.dlam.extend((0..rows).map(|r| {
+                let old = from(r).into_iter().flatten().filter_map(|o| side.lam.get(o).copied());
+                old.reduce(f64::max).unwrap_or(1.0)
+            }));
+            std::mem::swap(&mut side.lam, &mut side.dlam);
+        }
+    }
+
     /// Iterations of the last solve.
     pub(crate) fn iterations(&self) -> usize {
         self.iterations
