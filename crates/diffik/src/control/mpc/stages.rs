@@ -51,6 +51,15 @@ enum Kind {
     Collision,
 }
 
+/// Interior-point iterations of the last step above which a step starts
+/// cold: where the active set changes at every step (a reference out of
+/// reach, limits taking turns) a warm start from the shifted plan takes 25
+/// to 40 iterations and a cold one 12 to 15. Chosen on the benchmark's step
+/// and on example 08 (mean iterations per step 13.5 warm only, 11.1 with
+/// this rule, 10.4 with 12, which costs the benchmark's warm steps twice as
+/// many).
+const WARM_UNTIL: usize = 15;
+
 #[derive(Debug, Clone)]
 pub(super) struct Stages {
     n: usize,
@@ -284,6 +293,8 @@ impl Stages {
     /// plan) each row takes the multipliers of the row it continues a step
     /// later ([`carried`]).
     pub fn solve(&mut self, q0: &[f64], x: &mut DVector<f64>, warm: bool, shifted: bool) -> IpmStatus {
+        // a warm start that needed many iterations last step is not trusted this step
+        let warm = warm && self.spent <= WARM_UNTIL;
         if warm && shifted {
             self.table.fill(0);
             for (row, &key) in self.last_keys.iter().enumerate() {
