@@ -120,12 +120,15 @@ pub(crate) fn check_q0(model: &Model, bounds: &[Bound], q0: &[f64], what: &str) 
 
 /// [`check_q0`] into `out` (`nq` values), which it leaves unspecified on error.
 pub(crate) fn check_q0_into(model: &Model, bounds: &[Bound], q0: &[f64], what: &str, out: &mut [f64]) -> Result<()> {
-    check_vector(&format!("joint values in {what}"), q0, model.nq()).map_err(|e| match e {
-        Error::NonFinite { index, value, .. } => {
-            Error::NonFinite { what: format!("{what} (joint '{}')", model.joints()[index].name), index, value }
-        }
-        other => other,
-    })?;
+    // The message is made only on failure (a solve per call checks its start).
+    if q0.len() != model.nq() || q0.iter().any(|v| !v.is_finite()) {
+        check_vector(&format!("joint values in {what}"), q0, model.nq()).map_err(|e| match e {
+            Error::NonFinite { index, value, .. } => {
+                Error::NonFinite { what: format!("{what} (joint '{}')", model.joints()[index].name), index, value }
+            }
+            other => other,
+        })?;
+    }
     for (i, ((b, &v), o)) in bounds.iter().zip(q0).zip(out.iter_mut()).enumerate() {
         let excess = if b.wraps { 0.0 } else { (b.lower - v).max(v - b.upper) };
         if excess > Q0_LIMIT_SLACK {

@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{is_rotation, orthonormalize, SE3};
+use super::{orthonormalize, SE3};
 use crate::error::{sci, Error, Result};
 
 /// A rotation given by a user may deviate from `R^T R = I`, `det R = 1` by at
@@ -26,8 +26,11 @@ pub fn check_pose(pose: &SE3, what: &str) -> Result<SE3> {
         let index = if i < 9 { 4 * (i % 3) + i / 3 } else { 4 * (i - 9) + 3 };
         return Err(Error::NonFinite { what: what.to_string(), index, value: *v });
     }
-    if !is_rotation(r, POSE_ROTATION_TOLERANCE) {
-        let orth = (r.transpose() * r - Matrix3::identity()).amax();
+    // `is_rotation`'s two deviations, computed once for both thresholds.
+    let orth = (r.transpose() * r - Matrix3::identity()).amax();
+    let det = (r.determinant() - 1.0).abs();
+    let within = |tol: f64| orth <= tol && det <= tol;
+    if !within(POSE_ROTATION_TOLERANCE) {
         return Err(Error::invalid(
             what,
             format!(
@@ -38,7 +41,7 @@ pub fn check_pose(pose: &SE3, what: &str) -> Result<SE3> {
             ),
         ));
     }
-    if is_rotation(r, EXACT_ENOUGH) {
+    if within(EXACT_ENOUGH) {
         return Ok(*pose);
     }
     Ok(SE3::new(orthonormalize(r)?, pose.translation))
