@@ -83,6 +83,17 @@ impl Workspace {
     }
 }
 
+/// Which configuration an evaluation poses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Trial {
+    /// `ws.q`, its sines and cosines computed afresh.
+    Current,
+    /// `ws.q_new`, its sines and cosines carried from those of `ws.q`.
+    Carried,
+    /// `ws.q_new`, its sines and cosines computed afresh.
+    Exact,
+}
+
 /// How one attempt ended.
 struct Attempt {
     status: IkStatus,
@@ -146,9 +157,19 @@ impl<'a> Solver<'a> {
     /// (with the collision query, when there is a collision model).
     #[inline]
     fn evaluate(&self, ws: &mut Workspace, task: &Task, use_new: bool) -> Evaluation {
+        self.evaluate_at(ws, task, if use_new { Trial::Carried } else { Trial::Current })
+    }
+
+    /// [`evaluate`](Self::evaluate) at `ws.q` or `ws.q_new`, the sines and
+    /// cosines of `ws.q_new` carried or computed afresh.
+    #[inline]
+    fn evaluate_at(&self, ws: &mut Workspace, task: &Task, at: Trial) -> Evaluation {
         let Workspace { data, q, q_new, trig, trig_new, .. } = ws;
         let posed = self.chain.posed;
-        if use_new {
+        if at == Trial::Exact {
+            trig_new.exact(self.model, q_new, posed);
+            fk::joint_poses(self.model, data, q_new, trig_new, posed);
+        } else if at == Trial::Carried {
             trig_new.step(self.model, trig, q, q_new, posed);
             fk::joint_poses(self.model, data, q_new, trig_new, posed);
         } else {
@@ -157,7 +178,7 @@ impl<'a> Solver<'a> {
         }
         let mut ev = task.evaluate(&self.model.frame_pose_unchecked(data, self.chain.frame));
         if let (Some(c), Some(state), true) = (self.collision, ws.collision.as_mut(), ws.constrained) {
-            ev.clearance = state.query(c, self.model, &ws.data, use_new);
+            ev.clearance = state.query(c, self.model, &ws.data, at != Trial::Current);
         }
         ev
     }
@@ -406,7 +427,9 @@ impl<'a> Solver<'a> {
             if Self::take_step(ws, self.options.max_step).is_none() {
                 return;
             }
-            let ev_new = self.evaluate(ws, task, true);
+            // Sines and cosines afresh: a kept step is then the answer as
+            // it is reported, and `settle` has nothing left to do.
+            let ev_new = self.evaluate_at(ws, task, Trial::Exact);
             if !(ev_new.energy < 0.5 * ev.energy && Self::done(task, &ev_new)) {
                 return;
             }

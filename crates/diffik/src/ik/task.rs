@@ -152,6 +152,11 @@ impl Task {
     #[inline]
     pub fn scale_jacobian(&self, j: &Matrix6xX<f64>, ev: &Evaluation, out: &mut Matrix6xX<f64>) {
         if self.axes.is_none() && !self.exact_rotation {
+            if self.sqrt_w == [1.0; 6] {
+                // Unit weights (the default): J itself.
+                out.copy_from(j);
+                return;
+            }
             // Base axes and the plain J: only the weights, row by row.
             for (src, dst) in j.as_slice().chunks_exact(6).zip(out.as_mut_slice().chunks_exact_mut(6)) {
                 for ((d, s), w) in dst.iter_mut().zip(src).zip(&self.sqrt_w) {
