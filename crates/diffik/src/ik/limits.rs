@@ -1,5 +1,5 @@
 //! Joint limits during the search: every iterate is projected back inside
-//! them, and restarts draw uniformly inside them. Continuous joints wrap to
+//! them, and restarts draw inside them. Continuous joints wrap to
 //! `[-pi, pi]`; a limited angular joint whose range spans at least a full
 //! turn (UR5's +-2 pi) is shifted by whole turns into its range, which is the
 //! same pose and never blocks the search; any other joint is clamped.
@@ -90,9 +90,21 @@ pub(crate) fn bounds(model: &Model) -> Vec<Bound> {
 /// `[-pi, pi]`, unlimited prismatic joints in `[-1, 1]` m).
 #[inline]
 pub(crate) fn sample(bounds: &[Bound], rng: &mut Rng, q: &mut [f64]) {
+    sample_within(bounds, rng, 1.0, q);
+}
+
+/// [`sample`] with the joints that block drawn from the middle `spread`
+/// (in (0, 1]) of their ranges; the others from their whole range.
+#[inline]
+pub(crate) fn sample_within(bounds: &[Bound], rng: &mut Rng, spread: f64, q: &mut [f64]) {
     for (b, v) in bounds.iter().zip(q.iter_mut()) {
         let (lo, hi) = b.sample;
-        *v = b.project(lo + (hi - lo) * rng.next_f64());
+        let u = rng.next_f64();
+        *v = if spread < 1.0 && b.blocks() {
+            b.project(0.5 * (lo + hi) + (u - 0.5) * spread * (hi - lo))
+        } else {
+            b.project(lo + (hi - lo) * u)
+        };
     }
 }
 

@@ -31,10 +31,14 @@
 //! when the error stops falling ([`IkOptions::stall_window`]: attempts
 //! caught at a limit or in a local minimum plateau, and an early restart is
 //! the cheapest way on), or after `max_iterations`. The search then restarts
-//! from a configuration drawn uniformly within the limits, within
-//! `max_restarts` (and `max_time`, when one is set: by default there is
-//! none, so that results do not depend on the load); restarts are deterministic in
-//! `options.seed`.
+//! from a random configuration within the limits, within `max_restarts` (and
+//! `max_time`, when one is set: by default there is none, so that results do
+//! not depend on the load); restarts are deterministic in `options.seed`.
+//! Failed attempts mostly end against a joint limit, so the first restarts
+//! draw the joints that can block from the middle of their ranges: the middle
+//! quarter, half and three quarters for restarts 1, 2 and 3, the whole range
+//! from restart 4 on (joints that wrap or span a full turn always from their
+//! whole range).
 //!
 //! Every 6 x 6 system is solved on the stack (Cholesky of `J J^T + D`,
 //! an eigen pseudo-inverse when singular), and a solve's workspace is made

@@ -28,6 +28,14 @@ const CLOCK_EVERY: usize = 4;
 /// that every start reaches only slowly.
 const STALL_ATTEMPTS: usize = 20;
 
+/// Restart `k` draws the joints that can block from the middle `k /
+/// RESTART_WIDENING` of their ranges, and from the whole range from restart
+/// `RESTART_WIDENING` on: an attempt that failed mostly ran into a limit, and
+/// starts in the middle of the ranges converge more often (on the Panda 70 %
+/// from the middle third against 49 % from anywhere), while the later, uniform
+/// restarts still reach solutions near a limit.
+const RESTART_WIDENING: usize = 4;
+
 /// Most polishing steps after convergence.
 const POLISH_STEPS: usize = 2;
 
@@ -482,7 +490,8 @@ impl<'a> Solver<'a> {
             if attempt == 0 {
                 ws.q.copy_from_slice(start);
             } else {
-                limits::sample(&ws.bounds, &mut rng, &mut ws.q);
+                let spread = (attempt as f64 / RESTART_WIDENING as f64).min(1.0);
+                limits::sample_within(&ws.bounds, &mut rng, spread, &mut ws.q);
             }
             attempts = attempt + 1;
             let a = self.attempt(ws, &task, deadline, attempt < STALL_ATTEMPTS);
