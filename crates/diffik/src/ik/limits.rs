@@ -26,6 +26,9 @@ pub(crate) struct Bound {
     pub periodic: bool,
     /// Interval that restarts sample.
     sample: (f64, f64),
+    /// Middle and half-width of the range of a joint that blocks and has two
+    /// finite limits (what the limit avoidance pulls towards); else `None`.
+    pub centre: Option<(f64, f64)>,
 }
 
 impl Bound {
@@ -79,7 +82,10 @@ pub(crate) fn bound(j: &Joint) -> Bound {
     // Not a helical joint: a whole turn of it moves the tip along its axis.
     let rotates = matches!(j.kind, JointKind::Revolute | JointKind::Continuous);
     let periodic = !wraps && rotates && j.upper - j.lower >= TAU;
-    Bound { lower: j.lower, upper: j.upper, wraps, periodic, sample: (lo, hi) }
+    let blocks = !(wraps || periodic);
+    let centre = (blocks && j.lower.is_finite() && j.upper.is_finite())
+        .then_some((0.5 * (j.lower + j.upper), 0.5 * (j.upper - j.lower)));
+    Bound { lower: j.lower, upper: j.upper, wraps, periodic, sample: (lo, hi), centre }
 }
 
 pub(crate) fn bounds(model: &Model) -> Vec<Bound> {

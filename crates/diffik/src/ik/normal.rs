@@ -50,7 +50,22 @@ pub(crate) fn gram(j: &Matrix6xX<f64>) -> Sym6 {
         }
         m
     };
-    let (pp, rr, rp) = (block(0, 0), block(3, 3), block(3, 0));
+    // The diagonal blocks are symmetric: their upper triangles (6 of 9 sums).
+    let upper = |r0: usize| {
+        let mut m = [0.0; 6];
+        for col in cols.clone() {
+            let c = col6(col);
+            let (x, y, z) = (c[r0], c[r0 + 1], c[r0 + 2]);
+            m[0] += x * x;
+            m[1] += x * y;
+            m[2] += x * z;
+            m[3] += y * y;
+            m[4] += y * z;
+            m[5] += z * z;
+        }
+        [[m[0], m[1], m[2]], [m[1], m[3], m[4]], [m[2], m[4], m[5]]]
+    };
+    let (pp, rr, rp) = (upper(0), upper(3), block(3, 0));
     let mut a: Sym6 = [[0.0; 6]; 6];
     for r in 0..3 {
         for s in 0..3 {

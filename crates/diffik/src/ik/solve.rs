@@ -312,9 +312,16 @@ impl<'a> Solver<'a> {
             let d = d * scale;
             finite &= d.is_finite();
             let target = q + d;
-            let moved = if b.blocks() { target.clamp(b.lower, b.upper) - q } else { d };
+            let moved = if b.blocks() {
+                // `project` of a joint that blocks is this clamp.
+                let clamped = target.clamp(b.lower, b.upper);
+                *q_new = clamped;
+                clamped - q
+            } else {
+                *q_new = b.project(target);
+                d
+            };
             step2 += moved * moved;
-            *q_new = b.project(target);
         }
         finite.then(|| step2.sqrt())
     }

@@ -190,15 +190,14 @@ impl Step<'_> {
             return false;
         }
         for ((b, &q), z) in bounds.iter().zip(q).zip(z.as_mut_slice()) {
-            *z = if b.blocks() && b.lower.is_finite() && b.upper.is_finite() {
-                let mid = 0.5 * (b.lower + b.upper);
-                let half = 0.5 * (b.upper - b.lower);
-                // Quadratic in the distance from the middle: weak in the
-                // middle of the range, strong near the limits.
-                let u = (q - mid) / half;
-                -gain * half * u * u.abs()
-            } else {
-                0.0
+            *z = match b.centre {
+                Some((mid, half)) => {
+                    // Quadratic in the distance from the middle: weak in the
+                    // middle of the range, strong near the limits.
+                    let u = (q - mid) / half;
+                    -gain * half * u * u.abs()
+                }
+                None => 0.0,
             };
         }
         true
