@@ -125,7 +125,9 @@ def singularity(robot: _diffik.Model, setup: Setup, dt: float, tick: Tick) -> Sc
 
     start, end = at(-1.0), at(1.0)
     line = _diffik.Trajectory.line(start, end, duration=2.0)
-    found = ik(robot, start, q0=q_s)
+    # The scenario's figures were set on the configuration that LM with an initial damping factor of 1
+    # reaches from q_s (the redundant arm's solutions differ along its self-motion): kept fixed here.
+    found = ik(robot, start, q0=q_s, damping=1.0)
     if not found.success:  # pragma: no cover - the built-in model and options are fixed
         raise RuntimeError(f"IK of the line's start did not converge ({found.status})")
     q0 = found.q

@@ -141,7 +141,9 @@ pub struct IkOptions {
     /// step is scaled down. Default: infinite for LM and Newton.
     pub max_step: f64,
     /// Levenberg-Marquardt: the initial factor `mu` of the damping
-    /// `lambda = mu * E + damping_bias`. Default 1.
+    /// `lambda = mu * E + damping_bias`. Default 0.25: 5-7 % fewer iterations
+    /// per solve than 1 on the Panda, UR5, iiwa, xArm7, Z1 and UR10 (random
+    /// targets and starts), every solve still converging.
     pub damping: f64,
     /// Levenberg-Marquardt: the floor of the damping, so that steps stay
     /// bounded at singular configurations where `E` is small. Default 1e-9:
@@ -205,7 +207,7 @@ impl IkOptions {
             prefer_nearest: false,
             collision: None,
             max_step,
-            damping: 1.0,
+            damping: 0.25,
             damping_bias: 1e-9,
             stall_window,
             stall_ratio: 0.7,
