@@ -64,6 +64,10 @@ class Setup:
     """What the Panda scenarios need of a robot."""
 
     q_singular: tuple[float, ...]  # a configuration a hair from a wrist singularity
+    # The configuration at the start of the line through it: an IK solution found once from q_singular,
+    # kept here so that the scenario does not depend on which of the redundant arm's solutions a search
+    # reaches first (that follows its damping and restart schedule).
+    q_line_start: tuple[float, ...]
     q_circle: tuple[float, ...]  # the start of the drift circle
     q_obstacle: tuple[float, ...]  # the start of the obstacle arc
     forearm: tuple[str, tuple[float, float, float]]  # a point on the forearm near the elbow: frame, offset (m)
@@ -73,6 +77,15 @@ class Setup:
 SETUPS = {
     "panda": Setup(
         q_singular=(0.0, 0.0, 0.0, -np.pi / 2, 0.0, 3.331, 0.0),
+        q_line_start=(
+            -1.3527706867455074,
+            -0.018213321426710387,
+            1.2973722535721186,
+            -1.3700443288850093,
+            1.516630668248221,
+            2.9426161563031497,
+            -1.4873528965606087,
+        ),
         q_circle=(0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8),
         q_obstacle=(-0.75, 0.16, 0.3, -1.4, -0.4, 2.1, 0.1),
         forearm=("panda_link5", (0.0, 0.0, -0.26)),  # the centre of the forearm's capsule
@@ -125,9 +138,7 @@ def singularity(robot: _diffik.Model, setup: Setup, dt: float, tick: Tick) -> Sc
 
     start, end = at(-1.0), at(1.0)
     line = _diffik.Trajectory.line(start, end, duration=2.0)
-    # The scenario's figures were set on the configuration that LM with an initial damping factor of 1
-    # reaches from q_s (the redundant arm's solutions differ along its self-motion): kept fixed here.
-    found = ik(robot, start, q0=q_s, damping=1.0)
+    found = ik(robot, start, q0=np.array(setup.q_line_start))
     if not found.success:  # pragma: no cover - the built-in model and options are fixed
         raise RuntimeError(f"IK of the line's start did not converge ({found.status})")
     q0 = found.q

@@ -354,7 +354,7 @@ class IkOptions:
         """Largest joint step per iteration, rad or m; default inf (lm, newton), 0.5 (transpose)."""
     @property
     def damping(self) -> float:
-        """LM's initial mu of lambda = mu E + damping_bias; default 0.25."""
+        """LM's initial mu of lambda = mu E + damping_bias; default 0.1."""
     @property
     def damping_bias(self) -> float:
         """LM's floor of the damping; default 1e-9."""

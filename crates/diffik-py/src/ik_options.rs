@@ -480,7 +480,7 @@ impl PyIkOptions {
     }
 
     /// Levenberg-Marquardt: the initial factor mu of the damping
-    /// lambda = mu E + damping_bias (E: the error energy). Default 0.25.
+    /// lambda = mu E + damping_bias (E: the error energy). Default 0.1.
     #[getter]
     fn damping(&self) -> f64 {
         self.settings.core.damping

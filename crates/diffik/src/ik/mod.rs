@@ -12,9 +12,8 @@
 //!   `lambda = mu E + bias`, `E = |e|^2 / 2`. Scaling the damping by the
 //!   error is Sugihara's rule (T. Sugihara, "Solvability-unconcerned inverse
 //!   kinematics by the Levenberg-Marquardt method", IEEE T-RO 27(5), 2011);
-//!   `mu` adapts as in Marquardt's method: a step that lowers `E` is
-//!   accepted and `mu` halves, one that does not is rejected and `mu` grows
-//!   eightfold.
+//!   a step that lowers `E` is accepted (and keeps `mu`), one that does not
+//!   is rejected and `mu` grows fourfold, as in Marquardt's method.
 //! - **Newton-Raphson**: `dq = J^+ e`, every step taken, as in the notes.
 //! - **Transpose**: `dq = alpha J^T e`, gradient descent (teaching).
 //!

@@ -141,9 +141,8 @@ pub struct IkOptions {
     /// step is scaled down. Default: infinite for LM and Newton.
     pub max_step: f64,
     /// Levenberg-Marquardt: the initial factor `mu` of the damping
-    /// `lambda = mu * E + damping_bias`. Default 0.25: 5-7 % fewer iterations
-    /// per solve than 1 on the Panda, UR5, iiwa, xArm7, Z1 and UR10 (random
-    /// targets and starts), every solve still converging.
+    /// `lambda = mu * E + damping_bias`; `mu` grows fourfold on a rejected
+    /// step and is kept on an accepted one. Default 0.1.
     pub damping: f64,
     /// Levenberg-Marquardt: the floor of the damping, so that steps stay
     /// bounded at singular configurations where `E` is small. Default 1e-9:
@@ -207,7 +206,7 @@ impl IkOptions {
             prefer_nearest: false,
             collision: None,
             max_step,
-            damping: 0.25,
+            damping: 0.1,
             damping_bias: 1e-9,
             stall_window,
             stall_ratio: 0.7,

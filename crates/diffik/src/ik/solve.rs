@@ -45,7 +45,7 @@ const POLISH_STEPS: usize = 2;
 const POLISHED_ENERGY: f64 = 1e-18;
 
 /// With stall detection on, this many rejected Levenberg-Marquardt steps in
-/// a row (the damping grown by `8^5`) end the attempt as stalled.
+/// a row (the damping grown by `4^5`) end the attempt as stalled.
 const MAX_REJECTIONS: usize = 5;
 
 /// Everything one solve touches, allocated once and reused by the attempts

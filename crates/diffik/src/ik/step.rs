@@ -8,12 +8,17 @@
 //!   `lambda = E + bias` (T. Sugihara, "Solvability-unconcerned inverse
 //!   kinematics by the Levenberg-Marquardt method", IEEE Transactions on
 //!   Robotics 27(5):984-991, 2011) makes steps short far from the target and
-//!   Gauss-Newton-fast near it; the factor `mu` is Marquardt's adaptation
-//!   (D. W. Marquardt, SIAM J. Appl. Math. 11(2), 1963): a step that lowers
-//!   `E` is accepted and `mu` shrinks, one that does not is rejected and `mu`
-//!   grows ([`next_mu`]). The factors below were chosen on the Panda
-//!   benchmark of `examples/05_ik.rs` (iterations per solve, over a grid of
-//!   factors).
+//!   Gauss-Newton-fast near it; the factor `mu` grows as in Marquardt's
+//!   method (D. W. Marquardt, SIAM J. Appl. Math. 11(2), 1963): a step that
+//!   lowers `E` is accepted and keeps `mu`, one that does not is rejected and
+//!   `mu` grows ([`next_mu`]). Since `lambda` already falls with `E`, a `mu`
+//!   that also shrank on every accepted step left the first steps from a far
+//!   start too long and the later ones too short: with the initial `mu` of
+//!   0.1 ([`IkOptions::damping`]) and `mu` kept on acceptance, a solve takes
+//!   13 % fewer iterations on the Panda, 15 % on the UR5 and 10 % on the
+//!   iiwa14 than with `mu` from 1 halving on acceptance and growing eightfold
+//!   on rejection (the benchmark of `examples/05_ik.rs`; the factors chosen
+//!   over a grid of the three).
 //! - **Newton-Raphson**, the loop of the lecture notes: `dq = J^+ e`, through
 //!   `J J^T` when there are at least as many joints as selected task rows,
 //!   else through `J^T J` (least squares).
@@ -34,10 +39,10 @@ use super::normal::{col6, column_space_step, downdate, gram, rhs, row_space_step
 use super::options::{IkMethod, IkOptions};
 use super::task::{Evaluation, Task};
 
-/// Levenberg-Marquardt: `mu` after an accepted step.
-const ACCEPT_FACTOR: f64 = 0.5;
+/// Levenberg-Marquardt: `mu` after an accepted step (kept).
+const ACCEPT_FACTOR: f64 = 1.0;
 /// Levenberg-Marquardt: `mu` after a rejected step.
-const REJECT_FACTOR: f64 = 8.0;
+const REJECT_FACTOR: f64 = 4.0;
 /// Bounds of `mu`, so a long run of accepts or rejects cannot underflow or overflow it.
 const MU_MIN: f64 = 1e-6;
 const MU_MAX: f64 = 1e12;
