@@ -7,6 +7,18 @@ use pyo3::types::PyDict;
 
 use crate::errors::{raise, to_py};
 
+/// A copy of `obj`'s values when it is a C-contiguous float64 array of
+/// `shape`; `None` for anything else (then [`f64_array`] converts or
+/// explains). A copy skips numpy's borrow tracking, which costs more than
+/// copying the few values of one pose or one configuration.
+pub(crate) fn small_f64(obj: &Bound<'_, PyAny>, shape: &[usize]) -> Option<Vec<f64>> {
+    let a = obj.cast::<PyArrayDyn<f64>>().ok()?;
+    if a.shape() != shape || !a.is_c_contiguous() {
+        return None;
+    }
+    a.to_vec().ok()
+}
+
 /// Views `obj` as a C-contiguous float64 array, converting (lists, ints,
 /// float32, strided or read-only views) only when it is not one already.
 pub(crate) fn f64_array<'py>(obj: &Bound<'py, PyAny>, what: &str) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {

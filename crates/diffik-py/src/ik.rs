@@ -14,7 +14,7 @@ use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyDict;
 
-use crate::convert::{f64_array, interruptible, shape_of, shape_str, slice, to_numpy};
+use crate::convert::{f64_array, interruptible, shape_of, shape_str, slice, small_f64, to_numpy};
 use crate::errors::{raise, IntoPyResult};
 use crate::ik_options::{PyIkOptions, Settings};
 use crate::model::PyModel;
@@ -316,10 +316,23 @@ fn solve_targets(
     one: impl FnOnce(&SE3, Option<&[f64]>, &(dyn Fn() -> bool + Sync)) -> diffik::Result<IkResult> + Send,
 ) -> PyResult<Py<PyAny>> {
     let nq = model.nq();
-    match targets(py, target)? {
+    // One target, or its start, given as a float64 array (the common call) is
+    // copied out; `targets` and `start` convert anything else.
+    let single = small_f64(target, &[4, 4]).map(|v| target_from_row_major(&v, "target").py(py)).transpose()?;
+    let targets = match single {
+        Some(t) => Targets::One(t),
+        None => targets(py, target)?,
+    };
+    match targets {
         Targets::One(t) => {
-            let start = start(py, q0, nq, None)?;
-            let q0 = start.as_ref().map(slice).transpose()?;
+            let q0 = match q0.map(|q| (small_f64(q, &[nq]), q)) {
+                None => None,
+                Some((Some(v), _)) => Some(v),
+                Some((None, q)) => {
+                    start(py, Some(q), nq, None)?.as_ref().map(|a| slice(a).map(<[f64]>::to_vec)).transpose()?
+                }
+            };
+            let q0 = q0.as_deref();
             let r = solve_one(py, options, |interrupted| one(&t, q0, interrupted))?;
             Ok(Py::new(py, r)?.into_any())
         }
