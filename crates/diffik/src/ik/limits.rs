@@ -1,5 +1,5 @@
 //! Joint limits during the search: every iterate is projected back inside
-//! them, and restarts draw uniformly inside them. Continuous joints wrap to
+//! them, and restarts draw inside them. Continuous joints wrap to
 //! `[-pi, pi]`; a limited angular joint whose range spans at least a full
 //! turn (UR5's +-2 pi) is shifted by whole turns into its range, which is the
 //! same pose and never blocks the search; any other joint is clamped.
@@ -26,6 +26,9 @@ pub(crate) struct Bound {
     pub periodic: bool,
     /// Interval that restarts sample.
     sample: (f64, f64),
+    /// Middle and half-width of the range of a joint that blocks and has two
+    /// finite limits (what the limit avoidance pulls towards); else `None`.
+    pub centre: Option<(f64, f64)>,
 }
 
 impl Bound {
@@ -79,7 +82,10 @@ pub(crate) fn bound(j: &Joint) -> Bound {
     // Not a helical joint: a whole turn of it moves the tip along its axis.
     let rotates = matches!(j.kind, JointKind::Revolute | JointKind::Continuous);
     let periodic = !wraps && rotates && j.upper - j.lower >= TAU;
-    Bound { lower: j.lower, upper: j.upper, wraps, periodic, sample: (lo, hi) }
+    let blocks = !(wraps || periodic);
+    let centre = (blocks && j.lower.is_finite() && j.upper.is_finite())
+        .then_some((0.5 * (j.lower + j.upper), 0.5 * (j.upper - j.lower)));
+    Bound { lower: j.lower, upper: j.upper, wraps, periodic, sample: (lo, hi), centre }
 }
 
 pub(crate) fn bounds(model: &Model) -> Vec<Bound> {
@@ -90,9 +96,21 @@ pub(crate) fn bounds(model: &Model) -> Vec<Bound> {
 /// `[-pi, pi]`, unlimited prismatic joints in `[-1, 1]` m).
 #[inline]
 pub(crate) fn sample(bounds: &[Bound], rng: &mut Rng, q: &mut [f64]) {
+    sample_within(bounds, rng, 1.0, q);
+}
+
+/// [`sample`] with the joints that block drawn from the middle `spread`
+/// (in (0, 1]) of their ranges; the others from their whole range.
+#[inline]
+pub(crate) fn sample_within(bounds: &[Bound], rng: &mut Rng, spread: f64, q: &mut [f64]) {
     for (b, v) in bounds.iter().zip(q.iter_mut()) {
         let (lo, hi) = b.sample;
-        *v = b.project(lo + (hi - lo) * rng.next_f64());
+        let u = rng.next_f64();
+        *v = if spread < 1.0 && b.blocks() {
+            b.project(0.5 * (lo + hi) + (u - 0.5) * spread * (hi - lo))
+        } else {
+            b.project(lo + (hi - lo) * u)
+        };
     }
 }
 
@@ -120,12 +138,15 @@ pub(crate) fn check_q0(model: &Model, bounds: &[Bound], q0: &[f64], what: &str) 
 
 /// [`check_q0`] into `out` (`nq` values), which it leaves unspecified on error.
 pub(crate) fn check_q0_into(model: &Model, bounds: &[Bound], q0: &[f64], what: &str, out: &mut [f64]) -> Result<()> {
-    check_vector(&format!("joint values in {what}"), q0, model.nq()).map_err(|e| match e {
-        Error::NonFinite { index, value, .. } => {
-            Error::NonFinite { what: format!("{what} (joint '{}')", model.joints()[index].name), index, value }
-        }
-        other => other,
-    })?;
+    // The message is made only on failure (a solve per call checks its start).
+    if q0.len() != model.nq() || q0.iter().any(|v| !v.is_finite()) {
+        check_vector(&format!("joint values in {what}"), q0, model.nq()).map_err(|e| match e {
+            Error::NonFinite { index, value, .. } => {
+                Error::NonFinite { what: format!("{what} (joint '{}')", model.joints()[index].name), index, value }
+            }
+            other => other,
+        })?;
+    }
     for (i, ((b, &v), o)) in bounds.iter().zip(q0).zip(out.iter_mut()).enumerate() {
         let excess = if b.wraps { 0.0 } else { (b.lower - v).max(v - b.upper) };
         if excess > Q0_LIMIT_SLACK {

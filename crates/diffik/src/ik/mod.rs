@@ -12,9 +12,8 @@
 //!   `lambda = mu E + bias`, `E = |e|^2 / 2`. Scaling the damping by the
 //!   error is Sugihara's rule (T. Sugihara, "Solvability-unconcerned inverse
 //!   kinematics by the Levenberg-Marquardt method", IEEE T-RO 27(5), 2011);
-//!   `mu` adapts as in Marquardt's method: a step that lowers `E` is
-//!   accepted and `mu` halves, one that does not is rejected and `mu` grows
-//!   eightfold.
+//!   a step that lowers `E` is accepted (and keeps `mu`), one that does not
+//!   is rejected and `mu` grows fourfold, as in Marquardt's method.
 //! - **Newton-Raphson**: `dq = J^+ e`, every step taken, as in the notes.
 //! - **Transpose**: `dq = alpha J^T e`, gradient descent (teaching).
 //!
@@ -31,10 +30,14 @@
 //! when the error stops falling ([`IkOptions::stall_window`]: attempts
 //! caught at a limit or in a local minimum plateau, and an early restart is
 //! the cheapest way on), or after `max_iterations`. The search then restarts
-//! from a configuration drawn uniformly within the limits, within
-//! `max_restarts` (and `max_time`, when one is set: by default there is
-//! none, so that results do not depend on the load); restarts are deterministic in
-//! `options.seed`.
+//! from a random configuration within the limits, within `max_restarts` (and
+//! `max_time`, when one is set: by default there is none, so that results do
+//! not depend on the load); restarts are deterministic in `options.seed`.
+//! Failed attempts mostly end against a joint limit, so the first restarts
+//! draw the joints that can block from the middle of their ranges: the middle
+//! quarter, half and three quarters for restarts 1, 2 and 3, the whole range
+//! from restart 4 on (joints that wrap or span a full turn always from their
+//! whole range).
 //!
 //! Every 6 x 6 system is solved on the stack (Cholesky of `J J^T + D`,
 //! an eigen pseudo-inverse when singular), and a solve's workspace is made

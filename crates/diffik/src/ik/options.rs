@@ -141,7 +141,8 @@ pub struct IkOptions {
     /// step is scaled down. Default: infinite for LM and Newton.
     pub max_step: f64,
     /// Levenberg-Marquardt: the initial factor `mu` of the damping
-    /// `lambda = mu * E + damping_bias`. Default 1.
+    /// `lambda = mu * E + damping_bias`; `mu` grows fourfold on a rejected
+    /// step and is kept on an accepted one. Default 0.1.
     pub damping: f64,
     /// Levenberg-Marquardt: the floor of the damping, so that steps stay
     /// bounded at singular configurations where `E` is small. Default 1e-9:
@@ -205,7 +206,7 @@ impl IkOptions {
             prefer_nearest: false,
             collision: None,
             max_step,
-            damping: 1.0,
+            damping: 0.1,
             damping_bias: 1e-9,
             stall_window,
             stall_ratio: 0.7,

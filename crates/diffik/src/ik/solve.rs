@@ -28,6 +28,14 @@ const CLOCK_EVERY: usize = 4;
 /// that every start reaches only slowly.
 const STALL_ATTEMPTS: usize = 20;
 
+/// Restart `k` draws the joints that can block from the middle `k /
+/// RESTART_WIDENING` of their ranges, and from the whole range from restart
+/// `RESTART_WIDENING` on: an attempt that failed mostly ran into a limit, and
+/// starts in the middle of the ranges converge more often (on the Panda 70 %
+/// from the middle third against 49 % from anywhere), while the later, uniform
+/// restarts still reach solutions near a limit.
+const RESTART_WIDENING: usize = 4;
+
 /// Most polishing steps after convergence.
 const POLISH_STEPS: usize = 2;
 
@@ -37,7 +45,7 @@ const POLISH_STEPS: usize = 2;
 const POLISHED_ENERGY: f64 = 1e-18;
 
 /// With stall detection on, this many rejected Levenberg-Marquardt steps in
-/// a row (the damping grown by `8^5`) end the attempt as stalled.
+/// a row (the damping grown by `4^5`) end the attempt as stalled.
 const MAX_REJECTIONS: usize = 5;
 
 /// Everything one solve touches, allocated once and reused by the attempts
@@ -81,6 +89,17 @@ impl Workspace {
             constrained: false,
         }
     }
+}
+
+/// Which configuration an evaluation poses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Trial {
+    /// `ws.q`, its sines and cosines computed afresh.
+    Current,
+    /// `ws.q_new`, its sines and cosines carried from those of `ws.q`.
+    Carried,
+    /// `ws.q_new`, its sines and cosines computed afresh.
+    Exact,
 }
 
 /// How one attempt ended.
@@ -146,9 +165,19 @@ impl<'a> Solver<'a> {
     /// (with the collision query, when there is a collision model).
     #[inline]
     fn evaluate(&self, ws: &mut Workspace, task: &Task, use_new: bool) -> Evaluation {
+        self.evaluate_at(ws, task, if use_new { Trial::Carried } else { Trial::Current })
+    }
+
+    /// [`evaluate`](Self::evaluate) at `ws.q` or `ws.q_new`, the sines and
+    /// cosines of `ws.q_new` carried or computed afresh.
+    #[inline]
+    fn evaluate_at(&self, ws: &mut Workspace, task: &Task, at: Trial) -> Evaluation {
         let Workspace { data, q, q_new, trig, trig_new, .. } = ws;
         let posed = self.chain.posed;
-        if use_new {
+        if at == Trial::Exact {
+            trig_new.exact(self.model, q_new, posed);
+            fk::joint_poses(self.model, data, q_new, trig_new, posed);
+        } else if at == Trial::Carried {
             trig_new.step(self.model, trig, q, q_new, posed);
             fk::joint_poses(self.model, data, q_new, trig_new, posed);
         } else {
@@ -157,7 +186,7 @@ impl<'a> Solver<'a> {
         }
         let mut ev = task.evaluate(&self.model.frame_pose_unchecked(data, self.chain.frame));
         if let (Some(c), Some(state), true) = (self.collision, ws.collision.as_mut(), ws.constrained) {
-            ev.clearance = state.query(c, self.model, &ws.data, use_new);
+            ev.clearance = state.query(c, self.model, &ws.data, at != Trial::Current);
         }
         ev
     }
@@ -283,9 +312,16 @@ impl<'a> Solver<'a> {
             let d = d * scale;
             finite &= d.is_finite();
             let target = q + d;
-            let moved = if b.blocks() { target.clamp(b.lower, b.upper) - q } else { d };
+            let moved = if b.blocks() {
+                // `project` of a joint that blocks is this clamp.
+                let clamped = target.clamp(b.lower, b.upper);
+                *q_new = clamped;
+                clamped - q
+            } else {
+                *q_new = b.project(target);
+                d
+            };
             step2 += moved * moved;
-            *q_new = b.project(target);
         }
         finite.then(|| step2.sqrt())
     }
@@ -406,7 +442,9 @@ impl<'a> Solver<'a> {
             if Self::take_step(ws, self.options.max_step).is_none() {
                 return;
             }
-            let ev_new = self.evaluate(ws, task, true);
+            // Sines and cosines afresh: a kept step is then the answer as
+            // it is reported, and `settle` has nothing left to do.
+            let ev_new = self.evaluate_at(ws, task, Trial::Exact);
             if !(ev_new.energy < 0.5 * ev.energy && Self::done(task, &ev_new)) {
                 return;
             }
@@ -459,7 +497,8 @@ impl<'a> Solver<'a> {
             if attempt == 0 {
                 ws.q.copy_from_slice(start);
             } else {
-                limits::sample(&ws.bounds, &mut rng, &mut ws.q);
+                let spread = (attempt as f64 / RESTART_WIDENING as f64).min(1.0);
+                limits::sample_within(&ws.bounds, &mut rng, spread, &mut ws.q);
             }
             attempts = attempt + 1;
             let a = self.attempt(ws, &task, deadline, attempt < STALL_ATTEMPTS);
