@@ -258,6 +258,22 @@ fn an_impossible_stop_is_reported_with_finite_rates() {
     let r = m.solve(&q, DT).unwrap();
     assert!(r.q_dot.iter().all(|v| v.is_finite()));
 }
+/// The smallest distance (m) from the robot at `q` to an obstacle of `cm`,
+/// by an independent query of every pair.
+fn obstacle_distance(
+    model: &Model,
+    cm: &diffik::collision::CollisionModel,
+    data: &mut diffik::Data,
+    cdata: &mut diffik::collision::CollisionData,
+    q: &[f64],
+) -> f64 {
+    use diffik::collision::Side;
+    model.forward_kinematics(data, q).unwrap();
+    cm.compute(model, data, cdata, f64::INFINITY).unwrap();
+    let pairs = cm.pairs().iter().zip(cdata.results());
+    pairs.filter(|(pair, _)| matches!(pair.b, Side::Obstacle(_))).map(|(_, r)| r.distance).fold(f64::INFINITY, f64::min)
+}
+
 /// The robot's capsules and a ball of radius 4 cm `dz` above the middle of
 /// the tool's 0.4 m straight path from `q0` (no self-collision pairs).
 struct BallScene {
@@ -292,7 +308,6 @@ impl BallScene {
     /// An independent query at every logged q: the closest robot-ball
     /// distance (m), and the first step the tool is 2 mm off the line.
     fn measure(&self, log: &TrackLog) -> (f64, usize) {
-        use diffik::collision::Side;
         let (model, cm) = (&self.model, &self.cm);
         let (mut data, mut cdata) = (model.data(), cm.data(model));
         let mut closest = f64::INFINITY;
@@ -300,13 +315,7 @@ impl BallScene {
         let n = log.nv;
         let along = self.shift.normalize();
         for k in 0..log.len() {
-            model.forward_kinematics(&mut data, &log.q[k * n..k * n + n]).unwrap();
-            cm.compute(model, &data, &mut cdata, f64::INFINITY).unwrap();
-            for (pair, r) in cm.pairs().iter().zip(cdata.results()) {
-                if matches!(pair.b, Side::Obstacle(_)) {
-                    closest = closest.min(r.distance);
-                }
-            }
+            closest = closest.min(obstacle_distance(model, cm, &mut data, &mut cdata, &log.q[k * n..k * n + n]));
             let off = log.pose[k].translation - self.start.translation;
             if first_off.is_none() && (off - along * off.dot(&along)).norm() > 0.002 {
                 first_off = Some(k);
@@ -395,7 +404,6 @@ fn with_a_clearance_cost_the_mpc_deviates_before_the_one_step_qp() {
 /// independent distance query with the ball where it is at each step).
 #[test]
 fn a_ball_moving_onto_the_path_is_avoided_earlier_by_the_mpc() {
-    use diffik::collision::Side;
     let mut scene = ball_scene(0.0);
     let model = scene.model.clone();
     let (mid, velocity) = (scene.start.translation + 0.5 * scene.shift, Vector3::new(-0.2, 0.0, 0.0));
@@ -433,13 +441,7 @@ fn a_ball_moving_onto_the_path_is_avoided_earlier_by_the_mpc() {
                 *qi += DT * v;
             }
             probe.set_obstacle_pose("ball", at(t + DT)).unwrap();
-            model.forward_kinematics(&mut data, &q).unwrap();
-            probe.compute(&model, &data, &mut cdata, f64::INFINITY).unwrap();
-            for (pair, r) in probe.pairs().iter().zip(cdata.results()) {
-                if matches!(pair.b, Side::Obstacle(_)) {
-                    closest = closest.min(r.distance);
-                }
-            }
+            closest = closest.min(obstacle_distance(&model, &probe, &mut data, &mut cdata, &q));
             // the tool at q_k (the result's pose), off the line by more than 2 mm
             let off = r.pose.translation - scene.start.translation;
             if first_off == usize::MAX && (off - along * off.dot(&along)).norm() > 0.002 {
@@ -462,7 +464,7 @@ fn a_ball_moving_onto_the_path_is_avoided_earlier_by_the_mpc() {
 /// the ball come closer.
 #[test]
 fn a_moving_obstacle_is_dodged_when_its_velocity_is_known() {
-    use diffik::collision::{CollisionModel, Shape, Side};
+    use diffik::collision::{CollisionModel, Shape};
     use diffik::control::CollisionLimit;
     let model = panda();
     let (influence, safety) = (0.10, 0.02);
@@ -494,13 +496,7 @@ fn a_moving_obstacle_is_dodged_when_its_velocity_is_known() {
                 *qi += DT * v;
             }
             probe.set_obstacle_pose("ball", at(t + DT)).unwrap();
-            model.forward_kinematics(&mut data, &q).unwrap();
-            probe.compute(&model, &data, &mut cdata, f64::INFINITY).unwrap();
-            for (pair, r) in probe.pairs().iter().zip(cdata.results()) {
-                if matches!(pair.b, Side::Obstacle(_)) {
-                    closest = closest.min(r.distance);
-                }
-            }
+            closest = closest.min(obstacle_distance(&model, &probe, &mut data, &mut cdata, &q));
         }
         closest
     };
