@@ -357,24 +357,17 @@ impl IpmWorkspace {
         // starting slacks from the starting point, multipliers centred on a common product
         self.scaled_products(qp, z);
         let slack = if start == Start::Warm { WARM_SLACK } else { COLD_SLACK };
+        // a side without a bound keeps a zero multiplier
+        let first = |on: bool, lam: f64| match (on, warm) {
+            (false, _) => 0.0,
+            (true, true) => warm_multiplier(lam),
+            (true, false) => 1.0,
+        };
         for r in 0..rows {
             let (l, u) = qp.bounds(r);
             let tau = self.scale[r];
-            // (a side without a bound keeps a zero multiplier)
-            self.lo.lam[r] = if !self.lo.on[r] {
-                0.0
-            } else if warm {
-                warm_multiplier(self.lo.lam[r])
-            } else {
-                1.0
-            };
-            self.up.lam[r] = if !self.up.on[r] {
-                0.0
-            } else if warm {
-                warm_multiplier(self.up.lam[r])
-            } else {
-                1.0
-            };
+            self.lo.lam[r] = first(self.lo.on[r], self.lo.lam[r]);
+            self.up.lam[r] = first(self.up.on[r], self.up.lam[r]);
             if self.lo.on[r] {
                 self.lo.s[r] = (self.v[r] - l / tau).max(slack);
             }
