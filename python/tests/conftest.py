@@ -1,4 +1,4 @@
-"""Shared fixtures: where the reference URDFs live, seeds and case counts."""
+"""Shared fixtures: where the reference URDFs live, seeds and case counts, a ball scene."""
 
 from __future__ import annotations
 
@@ -31,3 +31,20 @@ def reference_urdf(name: str) -> tuple[pathlib.Path, str | None, str, str]:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(SEED)
+
+
+def ball_scene(robot, centre: np.ndarray, radius: float):
+    """The robot's built-in capsules and a ball of ``radius`` (m) at ``centre`` (base frame), and a function
+    giving the smallest robot-ball distance (m) at a configuration, by an independent query of every pair."""
+    import diffik as dk
+
+    pose = np.eye(4)
+    pose[:3, 3] = centre
+    cm = dk.collision.CollisionModel.builtin(robot)
+    cm.add_obstacle("ball", dk.collision.Sphere(radius), pose)
+
+    def clearance(q: np.ndarray) -> float:
+        d = cm.distances(q)
+        return min(dist for (_, b), dist in zip(d.names, d.distance, strict=True) if b == "ball")
+
+    return cm, clearance

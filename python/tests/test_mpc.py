@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import ball_scene
 
 import diffik as dk
 
@@ -65,15 +66,7 @@ def test_a_clearance_cost_keeps_the_tool_farther_from_a_ball(panda: dk.Model) ->
     start = panda.fk(Q0)
     target = start.copy()
     target[:3, 3] += [0.0, 0.3, 0.0]
-    ball = np.eye(4)
-    ball[:3, 3] = start[:3, 3] + [0.0, 0.15, 0.06]
-    cm = dk.collision.CollisionModel.builtin(panda)
-    cm.add_obstacle("ball", dk.collision.Sphere(0.04), ball)
-
-    def clearance(q: np.ndarray) -> float:
-        d = cm.distances(q)
-        return min(dist for (_, b), dist in zip(d.names, d.distance, strict=True) if b == "ball")
-
+    cm, clearance = ball_scene(panda, start[:3, 3] + [0.0, 0.15, 0.06], 0.04)
     limits = [dk.control.PositionLimit(), dk.control.VelocityLimit(), dk.control.CollisionLimit(cm, 0.1, 0.02, 0.5)]
     closest = {}
     for cost in [0.0, 0.3]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import clarabel
 import numpy as np
 import pytest
+from conftest import ball_scene
 from scipy import sparse
 
 import diffik as dk
@@ -131,15 +132,7 @@ def test_collision_limit_keeps_the_arm_off_a_ball_on_its_path(panda):
     start = panda.fk(q)
     target = start.copy()
     target[:3, 3] += [0.0, 0.5, 0.0]
-    ball = np.eye(4)
-    ball[:3, 3] = start[:3, 3] + [0.0, 0.25, 0.0]
-    cm = dk.collision.CollisionModel.builtin(panda)
-    cm.add_obstacle("ball", dk.collision.Sphere(0.05), ball)
-
-    def clearance(q: np.ndarray) -> float:
-        d = cm.distances(q)
-        return min(dist for (_, b), dist in zip(d.names, d.distance, strict=True) if b == "ball")
-
+    cm, clearance = ball_scene(panda, start[:3, 3] + [0.0, 0.25, 0.0], 0.05)
     assert clearance(q) > 0.1
     limits = [dk.control.PositionLimit(), dk.control.VelocityLimit(), dk.control.CollisionLimit(cm, 0.1, 0.02, 0.5)]
     guarded, free = dk.control.QP(panda, limits=limits), dk.control.QP(panda)
@@ -153,8 +146,8 @@ def test_collision_limit_keeps_the_arm_off_a_ball_on_its_path(panda):
     assert closest["guarded"] >= 0.02, closest
     assert closest["free"] < 0.0, closest
     # the obstacle moves through the controller's own copy
-    away = ball.copy()
-    away[:3, 3] += [2.0, 0.0, 0.0]
+    away = np.eye(4)
+    away[:3, 3] = start[:3, 3] + [2.0, 0.25, 0.0]
     guarded.set_obstacle_pose("ball", away)
     with pytest.raises(dk.UnknownNameError, match="ball"):
         guarded.set_obstacle_pose("cube", away)
