@@ -173,11 +173,13 @@ pub(crate) fn inverse_trace(l: &[f64], k: usize, w: &mut [f64]) -> f64 {
 }
 
 /// `(A + diag(shift))^-1 b` for a symmetric `6 x 6` `A` (both triangles
-/// stored, `a[r][s] = a[s][r]`; only the lower one is read): the Cholesky
-/// factorisation `A + diag(shift) = L L^T` written out on the stack, and the
-/// two triangular solves. `None` when a pivot `L_ii^2` is not above
-/// `pivot_rcond` times the largest diagonal entry of `A + diag(shift)` (or is
-/// NaN), or the solution is not finite.
+/// stored, `a[r][s] = a[s][r]`; only the lower one is read): the
+/// factorisation `A + diag(shift) = L D L^T` (unit lower `L`, the pivots in
+/// `D`: Cholesky's `L D^(1/2)` without its square roots, which the chain of
+/// pivots would wait on) written out on the stack, and the two triangular
+/// solves. `None` when a pivot is not above `pivot_rcond` times the largest
+/// diagonal entry of `A + diag(shift)` (or is NaN), or the solution is not
+/// finite.
 #[inline(always)]
 pub(crate) fn cholesky6_shifted_solve(
     a: &[[f64; 6]; 6],
@@ -190,64 +192,67 @@ pub(crate) fn cholesky6_shifted_solve(
         *d += a[i][i];
     }
     let floor = pivot_rcond * diag.iter().fold(0.0, |m: f64, v| m.max(*v));
-    // Straight-line code: `l_rc` is `L[r][c]`, `i_c` the reciprocal of `L[c][c]`.
+    // Straight-line code: `w_rc` is `L[r][c] D[c]`, `l_rc` is `L[r][c]`,
+    // `d_c` the pivot `D[c]` and `i_c` its reciprocal.
     let d0 = diag[0];
     if !above(d0, floor) {
         return None;
     }
-    let i0 = 1.0 / d0.sqrt();
-    let l10 = a[1][0] * i0;
-    let l20 = a[2][0] * i0;
-    let l30 = a[3][0] * i0;
-    let l40 = a[4][0] * i0;
-    let l50 = a[5][0] * i0;
-    let d1 = diag[1] - l10 * l10;
+    let i0 = 1.0 / d0;
+    let (w10, w20, w30, w40, w50) = (a[1][0], a[2][0], a[3][0], a[4][0], a[5][0]);
+    let (l10, l20, l30, l40, l50) = (w10 * i0, w20 * i0, w30 * i0, w40 * i0, w50 * i0);
+    let d1 = diag[1] - l10 * w10;
     if !above(d1, floor) {
         return None;
     }
-    let i1 = 1.0 / d1.sqrt();
-    let l21 = (a[2][1] - l20 * l10) * i1;
-    let l31 = (a[3][1] - l30 * l10) * i1;
-    let l41 = (a[4][1] - l40 * l10) * i1;
-    let l51 = (a[5][1] - l50 * l10) * i1;
-    let d2 = diag[2] - l20 * l20 - l21 * l21;
+    let i1 = 1.0 / d1;
+    let w21 = a[2][1] - l20 * w10;
+    let w31 = a[3][1] - l30 * w10;
+    let w41 = a[4][1] - l40 * w10;
+    let w51 = a[5][1] - l50 * w10;
+    let (l21, l31, l41, l51) = (w21 * i1, w31 * i1, w41 * i1, w51 * i1);
+    let d2 = diag[2] - l20 * w20 - l21 * w21;
     if !above(d2, floor) {
         return None;
     }
-    let i2 = 1.0 / d2.sqrt();
-    let l32 = (a[3][2] - l30 * l20 - l31 * l21) * i2;
-    let l42 = (a[4][2] - l40 * l20 - l41 * l21) * i2;
-    let l52 = (a[5][2] - l50 * l20 - l51 * l21) * i2;
-    let d3 = diag[3] - l30 * l30 - l31 * l31 - l32 * l32;
+    let i2 = 1.0 / d2;
+    let w32 = a[3][2] - l30 * w20 - l31 * w21;
+    let w42 = a[4][2] - l40 * w20 - l41 * w21;
+    let w52 = a[5][2] - l50 * w20 - l51 * w21;
+    let (l32, l42, l52) = (w32 * i2, w42 * i2, w52 * i2);
+    let d3 = diag[3] - l30 * w30 - l31 * w31 - l32 * w32;
     if !above(d3, floor) {
         return None;
     }
-    let i3 = 1.0 / d3.sqrt();
-    let l43 = (a[4][3] - l40 * l30 - l41 * l31 - l42 * l32) * i3;
-    let l53 = (a[5][3] - l50 * l30 - l51 * l31 - l52 * l32) * i3;
-    let d4 = diag[4] - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43;
+    let i3 = 1.0 / d3;
+    let w43 = a[4][3] - l40 * w30 - l41 * w31 - l42 * w32;
+    let w53 = a[5][3] - l50 * w30 - l51 * w31 - l52 * w32;
+    let (l43, l53) = (w43 * i3, w53 * i3);
+    let d4 = diag[4] - l40 * w40 - l41 * w41 - l42 * w42 - l43 * w43;
     if !above(d4, floor) {
         return None;
     }
-    let i4 = 1.0 / d4.sqrt();
-    let l54 = (a[5][4] - l50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) * i4;
-    let d5 = diag[5] - l50 * l50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54;
+    let i4 = 1.0 / d4;
+    let w54 = a[5][4] - l50 * w40 - l51 * w41 - l52 * w42 - l53 * w43;
+    let l54 = w54 * i4;
+    let d5 = diag[5] - l50 * w50 - l51 * w51 - l52 * w52 - l53 * w53 - l54 * w54;
     if !above(d5, floor) {
         return None;
     }
-    let i5 = 1.0 / d5.sqrt();
-    let y0 = b[0] * i0;
-    let y1 = (b[1] - l10 * y0) * i1;
-    let y2 = (b[2] - l20 * y0 - l21 * y1) * i2;
-    let y3 = (b[3] - l30 * y0 - l31 * y1 - l32 * y2) * i3;
-    let y4 = (b[4] - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3) * i4;
-    let y5 = (b[5] - l50 * y0 - l51 * y1 - l52 * y2 - l53 * y3 - l54 * y4) * i5;
+    let i5 = 1.0 / d5;
+    // L y = b, then L^T x = D^-1 y.
+    let y0 = b[0];
+    let y1 = b[1] - l10 * y0;
+    let y2 = b[2] - l20 * y0 - l21 * y1;
+    let y3 = b[3] - l30 * y0 - l31 * y1 - l32 * y2;
+    let y4 = b[4] - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3;
+    let y5 = b[5] - l50 * y0 - l51 * y1 - l52 * y2 - l53 * y3 - l54 * y4;
     let x5 = y5 * i5;
-    let x4 = (y4 - l54 * x5) * i4;
-    let x3 = (y3 - l43 * x4 - l53 * x5) * i3;
-    let x2 = (y2 - l32 * x3 - l42 * x4 - l52 * x5) * i2;
-    let x1 = (y1 - l21 * x2 - l31 * x3 - l41 * x4 - l51 * x5) * i1;
-    let x0 = (y0 - l10 * x1 - l20 * x2 - l30 * x3 - l40 * x4 - l50 * x5) * i0;
+    let x4 = y4 * i4 - l54 * x5;
+    let x3 = y3 * i3 - l43 * x4 - l53 * x5;
+    let x2 = y2 * i2 - l32 * x3 - l42 * x4 - l52 * x5;
+    let x1 = y1 * i1 - l21 * x2 - l31 * x3 - l41 * x4 - l51 * x5;
+    let x0 = y0 * i0 - l10 * x1 - l20 * x2 - l30 * x3 - l40 * x4 - l50 * x5;
     let x = [x0, x1, x2, x3, x4, x5];
     x.iter().all(|v| v.is_finite()).then_some(x)
 }

@@ -46,9 +46,12 @@ pub fn exp_so3(w: &Vector3<f64>) -> Matrix3<f64> {
 pub fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
     let a = vee(r);
     let c = 0.5 * (r.trace() - 1.0);
-    let theta = a.norm().atan2(c);
+    let s = a.norm();
+    let theta = s.atan2(c);
     if c > ANTISYMMETRIC_AXIS_ABOVE_COS {
-        return a / sinc(theta);
+        // `a = sin(theta) k` and `s = sin(theta)`: `theta k = a theta / s`
+        // (no call to sin; `theta / s` tends to 1 with the angle).
+        return if s > 0.0 { a * (theta / s) } else { a };
     }
     // The symmetric part is cos(theta) I + (1 - cos(theta)) k k^T; its largest
     // diagonal entry gives the best-conditioned column of k k^T.
