@@ -111,19 +111,24 @@ impl Model {
 /// search (which carries its sines and cosines from iterate to iterate).
 #[inline(always)]
 pub(crate) fn chain_poses(model: &Model, poses: &mut [SE3], q: &[f64], trig: &[(f64, f64)], count: usize) {
+    // Every slice cut to the same length first, so that the loop indexes
+    // them without a bounds check each.
+    let n = count.min(poses.len()).min(q.len()).min(trig.len()).min(model.joints.len()).min(model.placements.len());
+    let (poses, q, trig) = (&mut poses[..n], &q[..n], &trig[..n]);
+    let (joints, placements) = (&model.joints[..n], &model.placements[..n]);
     let mut t = SE3::identity();
-    let links = model.placements.iter().zip(&model.joints).zip(q.iter().zip(trig));
-    for (i, (pose, ((placement, joint), (&qi, &(s, c))))) in poses.iter_mut().zip(links).take(count).enumerate() {
-        t = if i == 0 { *placement } else { t.mul(placement) };
-        match joint.kind {
+    for i in 0..n {
+        t = if i == 0 { placements[0] } else { t.mul(&placements[i]) };
+        let (s, c) = trig[i];
+        match joints[i].kind {
             JointKind::Revolute | JointKind::Continuous => rotate_z(&mut t, s, c),
-            JointKind::Prismatic => translate_z(&mut t, qi),
+            JointKind::Prismatic => translate_z(&mut t, q[i]),
             JointKind::Helical { pitch } => {
-                translate_z(&mut t, pitch * qi);
+                translate_z(&mut t, pitch * q[i]);
                 rotate_z(&mut t, s, c);
             }
         }
-        *pose = t;
+        poses[i] = t;
     }
 }
 

@@ -36,9 +36,11 @@ impl Trig {
     /// `(sin q_i, cos q_i)` of the angular joints, computed afresh.
     #[inline]
     pub fn exact(&mut self, model: &Model, q: &[f64], count: usize) {
-        for ((sc, joint), &qi) in self.sc.iter_mut().zip(&model.joints).zip(q).take(count) {
-            if joint.kind.is_angular() {
-                *sc = qi.sin_cos();
+        let n = count.min(self.sc.len()).min(model.joints.len()).min(q.len());
+        let (sc, joints, q) = (&mut self.sc[..n], &model.joints[..n], &q[..n]);
+        for i in 0..n {
+            if joints[i].kind.is_angular() {
+                sc[i] = q[i].sin_cos();
             }
         }
         self.age = 0;
@@ -50,15 +52,18 @@ impl Trig {
         if from.age >= RESYNC {
             return self.exact(model, q_new, count);
         }
-        let joints = model.joints.iter().zip(q.iter().zip(q_new));
-        for ((sc, &(s, c)), (joint, (&a, &b))) in self.sc.iter_mut().zip(&from.sc).zip(joints).take(count) {
-            if joint.kind.is_angular() {
-                let d = b - a;
-                *sc = if d.abs() <= SERIES_MAX {
+        let n = count.min(self.sc.len()).min(from.sc.len()).min(model.joints.len()).min(q.len()).min(q_new.len());
+        let (sc, old, joints) = (&mut self.sc[..n], &from.sc[..n], &model.joints[..n]);
+        let (q, q_new) = (&q[..n], &q_new[..n]);
+        for i in 0..n {
+            if joints[i].kind.is_angular() {
+                let (s, c) = old[i];
+                let d = q_new[i] - q[i];
+                sc[i] = if d.abs() <= SERIES_MAX {
                     let (sd, cd) = small_sin_cos(d);
                     (s * cd + c * sd, c * cd - s * sd)
                 } else {
-                    b.sin_cos()
+                    q_new[i].sin_cos()
                 };
             }
         }
