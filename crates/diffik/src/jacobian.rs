@@ -4,7 +4,7 @@ use nalgebra::{Matrix3xX, Matrix6xX, Vector3};
 
 use crate::error::{Error, Result};
 use crate::model::{FrameId, JointKind};
-use crate::spatial::{euler_rate_matrix_inverse, matrix_to_euler, EulerConvention};
+use crate::spatial::{euler_rate_matrix_inverse, matrix_to_euler, EulerConvention, SE3};
 use crate::{Data, Model};
 
 /// In which frame a Jacobian expresses the tip's velocity.
@@ -160,14 +160,31 @@ impl Model {
 
     /// Fills `data.jacobian` from the joint poses already in `data`.
     pub(crate) fn jacobian_from_poses(&self, data: &mut Data, frame: FrameId, reference: Reference) {
-        let moving = self.joints_moving(frame);
-        let p = self.frame_pose_unchecked(data, frame);
+        let Data { joint_poses, jacobian, .. } = data;
+        self.jacobian_of_poses(joint_poses, frame, reference, jacobian);
+    }
+
+    /// The Jacobian of `frame` (`6 x nv`) into `out` from the joint poses
+    /// `poses` (those of [`Model::forward_kinematics`]).
+    #[inline]
+    pub(crate) fn jacobian_of_poses(
+        &self,
+        poses: &[SE3],
+        frame: FrameId,
+        reference: Reference,
+        out: &mut Matrix6xX<f64>,
+    ) {
+        let p = match self.frames[frame.0].parent_joint {
+            Some(j) => poses[j].mul(&self.frames[frame.0].offset),
+            None => self.frames[frame.0].offset,
+        };
         let tip = p.translation;
-        let jac = &mut data.jacobian;
-        for i in 0..moving {
-            let t = &data.joint_poses[i];
+        // Cut to one length, so that the loop indexes without bounds checks.
+        let moving = self.joints_moving(frame).min(poses.len()).min(self.joints.len()).min(out.ncols());
+        let (columns, rest) = out.as_mut_slice().split_at_mut(6 * moving);
+        for ((col, t), joint) in columns.chunks_exact_mut(6).zip(&poses[..moving]).zip(&self.joints[..moving]) {
             let z = Vector3::new(t.rotation[(0, 2)], t.rotation[(1, 2)], t.rotation[(2, 2)]);
-            let (v, w) = match self.joints[i].kind {
+            let (v, w) = match joint.kind {
                 JointKind::Revolute | JointKind::Continuous => (z.cross(&(tip - t.translation)), z),
                 JointKind::Prismatic => (z, Vector3::zeros()),
                 JointKind::Helical { pitch } => (z.cross(&(tip - t.translation)) + z * pitch, z),
@@ -177,17 +194,9 @@ impl Model {
                 Reference::Body => (p.rotation.tr_mul(&v), p.rotation.tr_mul(&w)),
                 Reference::Space => (v + tip.cross(&w), w),
             };
-            let mut col = jac.column_mut(i);
-            col[0] = v.x;
-            col[1] = v.y;
-            col[2] = v.z;
-            col[3] = w.x;
-            col[4] = w.y;
-            col[5] = w.z;
+            col.copy_from_slice(&[v.x, v.y, v.z, w.x, w.y, w.z]);
         }
-        for i in moving..self.nv() {
-            jac.column_mut(i).fill(0.0);
-        }
+        rest.fill(0.0);
     }
 }
 

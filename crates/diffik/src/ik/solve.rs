@@ -258,8 +258,13 @@ impl<'a> Solver<'a> {
     /// are in `ws.data`.
     #[inline]
     fn jacobian(&self, ws: &mut Workspace, task: &Task, ev: &Evaluation) {
-        self.model.jacobian_from_poses(&mut ws.data, self.chain.frame, Reference::World);
-        task.scale_jacobian(&ws.data.jacobian, ev, &mut ws.step.jac);
+        if task.unscaled() {
+            // The world Jacobian is the step's: made in place.
+            self.model.jacobian_of_poses(&ws.data.joint_poses, self.chain.frame, Reference::World, &mut ws.step.jac);
+        } else {
+            self.model.jacobian_from_poses(&mut ws.data, self.chain.frame, Reference::World);
+            task.scale_jacobian(&ws.data.jacobian, ev, &mut ws.step.jac);
+        }
         self.stepper().new_jacobian(&mut ws.step, task);
         if let (Some(c), Some(state), true) = (self.collision, ws.collision.as_mut(), ws.constrained) {
             state.linearise(c, self.model, &ws.data);

@@ -140,6 +140,13 @@ impl Task {
         ev.position_error <= self.position_tolerance && ev.rotation_error <= self.rotation_tolerance
     }
 
+    /// Whether [`Task::scale_jacobian`] is the identity: base axes, unit
+    /// weights (the defaults), so the step's Jacobian is the world one.
+    #[inline]
+    pub fn unscaled(&self) -> bool {
+        self.axes.is_none() && !self.exact_rotation && self.sqrt_w == [1.0; 6]
+    }
+
     /// `out = sqrt(W) A J'`, the Jacobian of `-e` at the evaluation `ev`.
     ///
     /// `J'` is the world Jacobian, with its angular rows multiplied by the
@@ -152,8 +159,7 @@ impl Task {
     #[inline]
     pub fn scale_jacobian(&self, j: &Matrix6xX<f64>, ev: &Evaluation, out: &mut Matrix6xX<f64>) {
         if self.axes.is_none() && !self.exact_rotation {
-            if self.sqrt_w == [1.0; 6] {
-                // Unit weights (the default): J itself.
+            if self.unscaled() {
                 out.copy_from(j);
                 return;
             }
