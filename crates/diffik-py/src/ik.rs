@@ -501,7 +501,10 @@ fn targets(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Targets> {
                 ))
             })?;
             for (i, m) in v.chunks_exact(16).enumerate() {
-                out.push(target_from_row_major(m, &format!("targets[{i}]")).py(py)?);
+                // The name is made only for a bad item: converted again under it.
+                let t =
+                    target_from_row_major(m, "targets").or_else(|_| target_from_row_major(m, &format!("targets[{i}]")));
+                out.push(t.py(py)?);
             }
             Ok(Targets::Many(out))
         }

@@ -30,7 +30,8 @@ impl Model {
         let checked: Vec<SE3> = targets
             .iter()
             .enumerate()
-            .map(|(i, t)| check_target(t, &format!("targets[{i}]")))
+            // Each name is made only for a bad item: checked again under it.
+            .map(|(i, t)| check_target(t, "targets").or_else(|_| check_target(t, &format!("targets[{i}]"))))
             .collect::<Result<_>>()?;
         let starts: Vec<Vec<f64>> = match q0 {
             None => vec![solver.start(&ws, None, "q0")?],
@@ -38,7 +39,9 @@ impl Model {
             Some(q) if q.len() == n * nq => q
                 .chunks(nq.max(1))
                 .enumerate()
-                .map(|(i, row)| solver.start(&ws, Some(row), &format!("q0[{i}]")))
+                .map(|(i, row)| {
+                    solver.start(&ws, Some(row), "q0").or_else(|_| solver.start(&ws, Some(row), &format!("q0[{i}]")))
+                })
                 .collect::<Result<_>>()?,
             Some(q) => {
                 return Err(Error::SizeMismatch {

@@ -20,17 +20,20 @@ const EXACT_ENOUGH: f64 = 1e-12;
 /// `what` names it in the error ("tool", "targets[3]").
 pub fn check_pose(pose: &SE3, what: &str) -> Result<SE3> {
     let r = &pose.rotation;
+    // The usual pose, finite and exactly a rotation, passes on this first
+    // test; the messages are made only on failure.
+    let (orth, det) = deviations(r);
+    let finite = r.iter().fold(true, |ok, v| ok & v.is_finite()) & pose.translation.iter().all(|v| v.is_finite());
+    if finite && orth <= EXACT_ENOUGH && det <= EXACT_ENOUGH {
+        return Ok(*pose);
+    }
     let values = r.iter().chain(pose.translation.iter());
     if let Some((i, v)) = values.enumerate().find(|(_, v)| !v.is_finite()) {
         // Report the row-major index of the 4 x 4 matrix.
         let index = if i < 9 { 4 * (i % 3) + i / 3 } else { 4 * (i - 9) + 3 };
         return Err(Error::NonFinite { what: what.to_string(), index, value: *v });
     }
-    // `is_rotation`'s two deviations, computed once for both thresholds.
-    let orth = (r.transpose() * r - Matrix3::identity()).amax();
-    let det = (r.determinant() - 1.0).abs();
-    let within = |tol: f64| orth <= tol && det <= tol;
-    if !within(POSE_ROTATION_TOLERANCE) {
+    if !(orth <= POSE_ROTATION_TOLERANCE && det <= POSE_ROTATION_TOLERANCE) {
         return Err(Error::invalid(
             what,
             format!(
@@ -41,10 +44,25 @@ pub fn check_pose(pose: &SE3, what: &str) -> Result<SE3> {
             ),
         ));
     }
-    if within(EXACT_ENOUGH) {
-        return Ok(*pose);
-    }
     Ok(SE3::new(orthonormalize(r)?, pose.translation))
+}
+
+/// `is_rotation`'s two deviations of `r`: the largest entry of `R^T R - I`
+/// (its six distinct entries) and `|det R - 1|`, for a finite `r`.
+#[inline]
+fn deviations(r: &Matrix3<f64>) -> (f64, f64) {
+    let c = [r.column(0).into_owned(), r.column(1).into_owned(), r.column(2).into_owned()];
+    let gram = [
+        c[0].dot(&c[0]) - 1.0,
+        c[1].dot(&c[1]) - 1.0,
+        c[2].dot(&c[2]) - 1.0,
+        c[0].dot(&c[1]),
+        c[0].dot(&c[2]),
+        c[1].dot(&c[2]),
+    ];
+    let orth = gram.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let det = (c[0].dot(&c[1].cross(&c[2])) - 1.0).abs();
+    (orth, det)
 }
 
 /// A pose from a row-major 4 x 4 homogeneous matrix (16 values), checked as
