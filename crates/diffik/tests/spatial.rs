@@ -166,6 +166,20 @@ fn log_so3_at_special_angles() {
 }
 
 #[test]
+fn log_so3_is_exact_on_both_sides_of_its_small_angle_series() {
+    // Below tan(theta) = 1/16 the angle comes from a series, above from atan2:
+    // both keep every digit of small angles (relative error), and they meet.
+    let mut rng = Rng::new(9);
+    for i in 0..=400 {
+        let angle = 1e-10 * (2e9_f64).powf(i as f64 / 400.0); // 1e-10 .. 0.2 rad
+        let w = rng.unit_vector() * angle;
+        let back = log_so3(&exp_so3(&w));
+        let err = max_diff(&back, &w) / angle;
+        assert!(err < 1e-15, "angle {angle:e}: rel err {err:e}");
+    }
+}
+
+#[test]
 fn log_so3_near_pi_keeps_the_sign_of_the_axis() {
     // Just below pi the antisymmetric part is tiny but still fixes the sign.
     let mut rng = Rng::new(4);

@@ -19,6 +19,17 @@ pub const ROTATION_TOLERANCE: f64 = 1e-6;
 /// it reads it from the symmetric part.
 const ANTISYMMETRIC_AXIS_ABOVE_COS: f64 = -0.5;
 
+/// Below this `tan(theta)` (an angle of 3.6 degrees) the log takes the
+/// angle from a series instead of `atan2`; see [`atan_over_t`].
+const SMALL_ANGLE_TAN: f64 = 1.0 / 16.0;
+
+/// `atan(t) / t` for `x = t^2 <= 1 / 256`, by the series `sum (-x)^k / (2k + 1)`
+/// to `k = 6` (the first omitted term, `x^7 / 15`, is below 1e-18).
+#[inline(always)]
+fn atan_over_t(x: f64) -> f64 {
+    1.0 + x * (-1.0 / 3.0 + x * (1.0 / 5.0 + x * (-1.0 / 7.0 + x * (1.0 / 9.0 + x * (-1.0 / 11.0 + x * (1.0 / 13.0))))))
+}
+
 /// The skew matrix `S(w)` (the notes' S(k)) with `S(w) p = w x p`.
 pub fn hat(w: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -w.z, w.y, w.z, 0.0, -w.x, -w.y, w.x, 0.0)
@@ -47,10 +58,17 @@ pub fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
     let a = vee(r);
     let c = 0.5 * (r.trace() - 1.0);
     let s = a.norm();
+    if SMALL_ANGLE_TAN * c > s {
+        // `a = sin(theta) k`, `s = sin(theta)`, `c = cos(theta)`: `theta k =
+        // a theta / s`, and `theta / s = atan(t) / (t c)` with `t = s / c`
+        // small, by its series (the angles of the last iterations of IK).
+        let inv_c = 1.0 / c;
+        let x = s * s * inv_c * inv_c;
+        return a * (atan_over_t(x) * inv_c);
+    }
     let theta = s.atan2(c);
     if c > ANTISYMMETRIC_AXIS_ABOVE_COS {
-        // `a = sin(theta) k` and `s = sin(theta)`: `theta k = a theta / s`
-        // (no call to sin; `theta / s` tends to 1 with the angle).
+        // As above, `theta / s`, which tends to 1 with the angle.
         return if s > 0.0 { a * (theta / s) } else { a };
     }
     // The symmetric part is cos(theta) I + (1 - cos(theta)) k k^T; its largest
