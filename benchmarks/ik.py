@@ -9,7 +9,8 @@ rotation angle < 1e-4 rad and every joint within the limits, re-checked with an 
 (Pinocchio on the URDF robots, and on the same URDFs for the built-in Panda, UR5 and iiwa14; diffik's
 own FK on the other built-ins, which have no URDF). ``--held-out`` adds robots the solver was not tuned
 on (xArm7, Unitree Z1, UR10 of example-robot-data), checked the same way. Times are per single
-Python call, failures included; the batch is one ``dk.ik(robot, targets, q0s)`` call.
+Python call, failures included; the batch is one ``dk.ik(robot, targets, q0s)`` call (the median of
+three such calls).
 
 diffik runs twice: ``dk.ik`` per call and a ``dk.IkSolver`` built once (``solver.solve(T, q0)``), both
 with a 5 ms budget. Peers on the URDF robots: TRAC-IK itself (pytracik) in its Speed and Distance modes
@@ -44,6 +45,10 @@ except ImportError:  # progress bars are optional
 
     def tqdm(it, **_kw):
         return it
+
+
+# Batch calls per robot and start; the median time is reported.
+BATCH_REPEATS = 3
 
 
 def time_calls(solve, targets, starts, label, quiet):
@@ -137,9 +142,13 @@ def bench_robot(name, robot, fk_many, lower, upper, args, peers, rng) -> dict:
         Qs, ts = time_calls(ours_solver, targets, Q0, f"{name} IkSolver", quiet)
         run["diffik_solver"] = stats(_peers.check(fk_many, lower, upper, Qs, targets), ts)
         print(row("diffik IkSolver.solve (single)", run["diffik_solver"], ref))
-        t0 = time.perf_counter()
-        res = dk.ik(robot, targets, Q0, budget)
-        t_batch = time.perf_counter() - t0
+        # The median of a few calls: the first also starts the worker threads.
+        batch_times = []
+        for _ in range(BATCH_REPEATS):
+            t0 = time.perf_counter()
+            res = dk.ik(robot, targets, Q0, budget)
+            batch_times.append(time.perf_counter() - t0)
+        t_batch = float(np.median(batch_times))
         ok_b = _peers.check(fk_many, lower, upper, res.q, targets)
         run["diffik_batch"] = {"solved": float(np.mean(ok_b)), "n": n, "seconds": t_batch, "per_s": n / t_batch}
         run["diffik_batch_reported_success"] = float(np.mean(res.success))

@@ -1,7 +1,7 @@
 //! Cholesky factorisation `G = L L^T` of small symmetric positive definite
 //! matrices, in two forms: column-major `k x k` (any `k`, in place, left-looking
 //! by columns) and a straight-line `6 x 6` with a diagonal shift `A + diag(d)`
-//! on the stack for the IK step. Also the Gram matrix `A^T A + lambda^2 I`
+//! on the stack for the IK step, in the square-root-free form `L D L^T`. Also the Gram matrix `A^T A + lambda^2 I`
 //! and `trace(G^-1)` from the factor, which the Gram route's acceptance test
 //! uses.
 //!
@@ -181,7 +181,7 @@ pub(crate) fn inverse_trace(l: &[f64], k: usize, w: &mut [f64]) -> f64 {
 /// diagonal entry of `A + diag(shift)` (or is NaN), or the solution is not
 /// finite.
 #[inline(always)]
-pub(crate) fn cholesky6_shifted_solve(
+pub(crate) fn ldl6_shifted_solve(
     a: &[[f64; 6]; 6],
     shift: &[f64; 6],
     b: &[f64; 6],
@@ -324,7 +324,7 @@ mod tests {
                 std::array::from_fn(|r| std::array::from_fn(|c| if r >= c { g[(r, c)] } else { g[(c, r)] }));
             let shift: [f64; 6] = std::array::from_fn(|i| 0.01 * i as f64);
             let b: [f64; 6] = std::array::from_fn(|_| rng.normal());
-            let x = cholesky6_shifted_solve(&sym, &shift, &b, 1e-14).unwrap();
+            let x = ldl6_shifted_solve(&sym, &shift, &b, 1e-14).unwrap();
             let mut gs = g.clone();
             for (i, s) in shift.iter().enumerate() {
                 gs[(i, i)] += s;
@@ -339,10 +339,10 @@ mod tests {
         }
         // singular and NaN systems are refused
         let zero = [[0.0; 6]; 6];
-        assert!(cholesky6_shifted_solve(&zero, &[0.0; 6], &[1.0; 6], 1e-14).is_none());
+        assert!(ldl6_shifted_solve(&zero, &[0.0; 6], &[1.0; 6], 1e-14).is_none());
         let mut nan = [[0.0; 6]; 6];
         nan[2][2] = f64::NAN;
-        assert!(cholesky6_shifted_solve(&nan, &[1.0; 6], &[1.0; 6], 1e-14).is_none());
+        assert!(ldl6_shifted_solve(&nan, &[1.0; 6], &[1.0; 6], 1e-14).is_none());
         let mut g = DMatrix::from_element(3, 3, 1.0);
         assert!(!cholesky_in_place(&mut g));
     }

@@ -39,7 +39,7 @@
 //! from restart 4 on (joints that wrap or span a full turn always from their
 //! whole range).
 //!
-//! Every 6 x 6 system is solved on the stack (Cholesky of `J J^T + D`,
+//! Every 6 x 6 system is solved on the stack (LDL^T of `J J^T + D`,
 //! an eigen pseudo-inverse when singular), and a solve's workspace is made
 //! once (by [`Model::ik`] per call, by [`IkSolver`] once for all its solves,
 //! by a batch once per thread's share): nothing allocates per iteration.

@@ -4,19 +4,19 @@
 //!
 //! The Jacobian is `6 x n` column-major, so each joint's column is six
 //! contiguous values; the products below run over those fixed-size columns
-//! and the 6 x 6 factorisation is written out (Cholesky, with an eigen
+//! and the 6 x 6 factorisation is written out (LDL^T, with an eigen
 //! pseudo-inverse fallback for a singular system), so nothing allocates.
 
 use nalgebra::{DVector, Matrix6xX, Vector6};
 
-use crate::dense::cholesky::cholesky6_shifted_solve;
+use crate::dense::cholesky::ldl6_shifted_solve;
 use crate::dense::eigen::symmetric_eigen;
 
 /// Eigenvalues below this fraction of the largest count as zero in the
 /// pseudo-inverse fallback (a singular-value ratio of 1e-6).
 const EIGEN_RCOND: f64 = 1e-12;
 
-/// Pivots of the Cholesky factorisation below this fraction of the largest
+/// Pivots of the LDL^T factorisation below this fraction of the largest
 /// diagonal entry send the system to the eigen fallback.
 const PIVOT_RCOND: f64 = 1e-14;
 
@@ -180,10 +180,10 @@ fn dot6(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// `(A + diag(shift))^-1 b` for a symmetric positive semi-definite
-/// `A + diag(shift)`: Cholesky, or the eigen pseudo-inverse when it is singular.
+/// `A + diag(shift)`: LDL^T, or the eigen pseudo-inverse when it is singular.
 #[inline]
 fn solve_psd(a: &Sym6, shift: &[f64; 6], b: &[f64; 6]) -> [f64; 6] {
-    match cholesky6_shifted_solve(a, shift, b, PIVOT_RCOND) {
+    match ldl6_shifted_solve(a, shift, b, PIVOT_RCOND) {
         Some(x) => x,
         None => eigen_solve(a, shift, b),
     }
