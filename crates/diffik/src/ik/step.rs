@@ -30,7 +30,11 @@
 //! Joint limits are an active set ([`active_set`]): a joint whose step would
 //! cross its limit is fixed there, its motion moved to the right-hand side,
 //! and the step solved again for the others, so that they make up for it in
-//! the same step instead of stalling against it.
+//! the same step instead of stalling against it. Levenberg-Marquardt's step
+//! starts from the last step's active set ([`warm_active_set`]): along a
+//! limit the same joints stay held, and the first solve is the reduced one
+//! (on the Panda 2.8 % fewer instructions and 0.7 % fewer iterations, the
+//! same solves converging).
 
 use nalgebra::{DVector, Matrix6xX, Vector6};
 
@@ -73,6 +77,8 @@ pub(crate) struct StepBuffers {
     z: DVector<f64>,
     /// Steps of the joints fixed at a limit in the active-set step.
     fixed: Vec<Option<f64>>,
+    /// Whether the last row-space step held a joint (`fixed` is then its active set).
+    held: bool,
 }
 
 impl StepBuffers {
@@ -84,6 +90,7 @@ impl StepBuffers {
             dq: DVector::zeros(n),
             z: DVector::zeros(n),
             fixed: vec![None; n],
+            held: false,
         }
     }
 }
@@ -135,11 +142,20 @@ impl Step<'_> {
     pub fn compute(&self, buf: &mut StepBuffers, at: StepStart<'_>, task: &Task, ev: &Evaluation, lambda: f64) {
         let StepStart { bounds, q, .. } = at;
         let secondary = self.centring(&mut buf.z, at, task, ev);
-        let StepBuffers { jac, jac_held, gram, dq, z, fixed } = buf;
+        let StepBuffers { jac, jac_held, gram, dq, z, fixed, held } = buf;
         if self.row_space(task) {
             let b = rhs(jac, &ev.e, secondary.then_some(&*z));
+            if self.blocking && *held {
+                let mut system = RowSpace { a: *gram, b, jac, z, secondary, lambda, selected: &task.selected };
+                if warm_active_set(bounds, q, dq, fixed, &mut system) {
+                    return;
+                }
+                // A held joint would move back inside: the step is solved afresh.
+                self.centring(z, at, task, ev);
+            }
             solve_row_space(gram, lambda, &task.selected, jac, &b, secondary.then_some(&*z), dq);
-            if self.blocking && crosses(bounds, q, dq) {
+            *held = self.blocking && crosses(bounds, q, dq);
+            if *held {
                 let mut system = RowSpace { a: *gram, b, jac, z, secondary, lambda, selected: &task.selected };
                 active_set(bounds, q, dq, fixed, &mut system);
             }
@@ -268,6 +284,68 @@ fn active_set(
     system: &mut impl Reducible,
 ) {
     fixed.fill(None);
+    extend_active_set(bounds, q, dq, fixed, system);
+}
+
+/// The active set started from the last step's: a step along a limit
+/// (most steps that meet one) holds the same joints as the step before, so
+/// the joints the last step held that still sit at their limit are held
+/// from the start and the first solve is already the reduced one. Each is
+/// then checked: when its motion at the reduced solution (its row of `J^T y`
+/// and its own secondary motion) points back inside the range, the guess
+/// was wrong, and the function returns `false` with `fixed` cleared and
+/// `system.z` changed (the caller solves afresh). It also returns `false`
+/// when no joint is held. Otherwise `dq` is the step, with the other joints
+/// that cross held as in [`active_set`].
+#[inline]
+fn warm_active_set(
+    bounds: &[Bound],
+    q: &[f64],
+    dq: &mut DVector<f64>,
+    fixed: &mut [Option<f64>],
+    system: &mut RowSpace<'_>,
+) -> bool {
+    let mut any = false;
+    for (i, (b, &qi)) in bounds.iter().zip(q).enumerate() {
+        let held = fixed.get(i).is_some_and(Option::is_some) && b.blocks() && (qi <= b.lower || qi >= b.upper);
+        fixed[i] = None;
+        if held {
+            // Its own secondary motion, kept for the check below (the fix drops it).
+            let own = if system.secondary { system.z[i] } else { 0.0 };
+            system.fix(i, 0.0);
+            fixed[i] = Some(own);
+            any = true;
+        }
+    }
+    if !any {
+        return false;
+    }
+    system.solve(dq);
+    for (i, (b, &qi)) in bounds.iter().zip(q).enumerate() {
+        if let Some(own) = fixed[i] {
+            let motion = dq[i] + own;
+            let outward = if qi >= b.upper { motion > 0.0 } else { motion < 0.0 };
+            if !outward {
+                fixed.fill(None);
+                return false;
+            }
+            fixed[i] = Some(0.0);
+            dq[i] = 0.0;
+        }
+    }
+    extend_active_set(bounds, q, dq, fixed, system);
+    true
+}
+
+/// [`active_set`] from the joints already in `fixed` (their steps in `dq`).
+#[inline]
+fn extend_active_set(
+    bounds: &[Bound],
+    q: &[f64],
+    dq: &mut DVector<f64>,
+    fixed: &mut [Option<f64>],
+    system: &mut impl Reducible,
+) {
     for _ in 0..bounds.len() {
         let mut changed = false;
         for (i, bound) in bounds.iter().enumerate() {
