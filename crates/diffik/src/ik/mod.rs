@@ -64,8 +64,8 @@
 // Reading order: options.rs (what the caller asks; objective.rs and
 // collision.rs its parts) -> task.rs (the pose error and its Jacobian) ->
 // step.rs (one iteration's joint step, limits as an active set) -> solve.rs
-// (attempts and restarts; `IkSolver`); batch.rs and all.rs build on the
-// solve; fk.rs, limits.rs, normal.rs, result.rs and target.rs are the
+// (attempts and restarts) -> solver.rs (`Model::ik`, `IkSolver`); batch.rs
+// and all.rs build on the solve; fk.rs, limits.rs, normal.rs, result.rs and target.rs are the
 // helpers beneath. Each module imports only those before it.
 mod all;
 mod batch;
@@ -77,6 +77,7 @@ mod objective;
 mod options;
 mod result;
 mod solve;
+mod solver;
 mod step;
 mod target;
 mod task;
@@ -86,6 +87,6 @@ pub use limits::Q0_LIMIT_SLACK;
 pub use objective::{IkObjective, MERGE_TOLERANCE};
 pub use options::{IkMethod, IkOptions, TaskAxes, FULL_POSE, ORIENTATION_ONLY, POSITION_ONLY, STALL_WINDOW_MAX};
 pub use result::{IkResult, IkStatus};
-pub use solve::IkSolver;
+pub use solver::IkSolver;
 pub use target::{check_target, target_from_row_major, TARGET_ROTATION_TOLERANCE};
 pub use task::pose_error;

@@ -1,8 +1,7 @@
 //! The search: attempts of the chosen iteration from `q0` and then from
-//! random configurations, within the iteration, restart and time budget;
-//! [`IkSolver`], a solver that keeps its workspace between solves.
+//! random configurations, within the iteration, restart and time budget.
+//! Its entry points are in `solver.rs`.
 
-use std::borrow::Borrow;
 use std::time::Instant;
 
 use super::collision::{CollisionState, IkCollision, BLOCKED_BAND};
@@ -12,7 +11,6 @@ use super::objective::{self, Distinct, IkObjective, MERGE_TOLERANCE};
 use super::options::{IkMethod, IkOptions, STALL_WINDOW_MAX};
 use super::result::{IkResult, IkStatus};
 use super::step::{next_mu, Step, StepBuffers, StepStart};
-use super::target::check_target;
 use super::task::{Evaluation, Task};
 use crate::error::Result;
 use crate::jacobian::Reference;
@@ -585,154 +583,5 @@ impl<'a> Solver<'a> {
             elapsed: t0.elapsed(),
             alternatives: Vec::new(),
         }
-    }
-}
-
-impl Model {
-    /// Inverse kinematics: a configuration that puts `options.frame` (default:
-    /// the tip) at `target` (a pose in the base frame).
-    ///
-    /// The search starts at `q0` (`nq` values within the limits; default the
-    /// neutral configuration) and restarts from random configurations drawn
-    /// from `options.seed` until it converges or the budget
-    /// (`max_iterations` per attempt, `max_restarts`, `max_time`) is spent.
-    /// Not converging is a status of the result, not an error: the result
-    /// then holds the configuration with the smallest weighted error found.
-    ///
-    /// Errors: invalid options, a non-finite target or one whose rotation is
-    /// not orthonormal within [`super::TARGET_ROTATION_TOLERANCE`], a `q0` of
-    /// the wrong size, non-finite, or outside the limits by more than
-    /// [`super::Q0_LIMIT_SLACK`].
-    ///
-    /// ```
-    /// use diffik::{robots, ik::IkOptions};
-    /// let robot = robots::panda()?;
-    /// let mut data = robot.data();
-    /// let goal = robot.fk(&mut data, &[0.3, -0.5, 0.2, -2.0, 0.1, 1.8, 0.6])?;
-    /// let r = robot.ik(&goal, None, &IkOptions::default())?;
-    /// assert!(r.success && r.position_error <= 1e-6 && r.rotation_error <= 1e-6);
-    /// assert!(robot.within_limits(&r.q));
-    /// # Ok::<(), diffik::Error>(())
-    /// ```
-    pub fn ik(&self, target: &SE3, q0: Option<&[f64]>, options: &IkOptions) -> Result<IkResult> {
-        self.ik_until(target, q0, options, &|| false)
-    }
-
-    /// [`Model::ik`] that asks `interrupted` before each restart and stops
-    /// with [`Error::Interrupted`](crate::Error::Interrupted) when it answers
-    /// true (e.g. on Ctrl-C during a solve with a large restart budget).
-    pub fn ik_until(
-        &self,
-        target: &SE3,
-        q0: Option<&[f64]>,
-        options: &IkOptions,
-        interrupted: &dyn Fn() -> bool,
-    ) -> Result<IkResult> {
-        let solver = Solver::new(self, options)?;
-        let target = check_target(target, "target")?;
-        let mut ws = Workspace::new(self);
-        let start = solver.start(&ws, q0, "q0");
-        let result = start.map(|s| solver.solve_until(&mut ws, &target, &s, options.seed, interrupted));
-        match result {
-            Ok(_) if interrupted() => Err(crate::Error::Interrupted),
-            other => other,
-        }
-    }
-}
-
-/// A solver for one model and one set of options that keeps its workspace
-/// between solves: the options are validated once, when it is made, and a
-/// solve allocates nothing but its result. For a control loop that solves
-/// IK at every tick. `M` is anything that lends a [`Model`]: `Model`,
-/// `&Model`, `Arc<Model>`.
-///
-/// A solve gives the same result as [`Model::ik`] with the same options.
-///
-/// ```
-/// use diffik::{robots, ik::{IkOptions, IkSolver}};
-/// let robot = robots::panda()?;
-/// let mut data = robot.data();
-/// let mut solver = IkSolver::new(&robot, IkOptions::default())?;
-/// let mut q = robot.neutral();
-/// for k in 0..3 {
-///     let goal = robot.fk(&mut data, &[0.1 * k as f64, -0.5, 0.2, -2.0, 0.1, 1.8, 0.6])?;
-///     let r = solver.solve(&goal, Some(&q))?; // warm start from the last answer
-///     assert!(r.success);
-///     q = r.q;
-/// }
-/// # Ok::<(), diffik::Error>(())
-/// ```
-pub struct IkSolver<M: Borrow<Model> = Model> {
-    model: M,
-    options: IkOptions,
-    chain: Chain,
-    ws: Workspace,
-    start: Vec<f64>,
-}
-
-impl<M: Borrow<Model>> IkSolver<M> {
-    /// A solver of `model` with `options`, which are validated here
-    /// ([`IkOptions::validate`]).
-    pub fn new(model: M, options: IkOptions) -> Result<Self> {
-        let m = model.borrow();
-        let chain = Chain::new(m, &options)?;
-        let ws = Workspace::new(m);
-        let start = vec![0.0; m.nq()];
-        Ok(Self { model, options, chain, ws, start })
-    }
-
-    /// The model.
-    pub fn model(&self) -> &Model {
-        self.model.borrow()
-    }
-
-    /// The options (validated).
-    pub fn options(&self) -> &IkOptions {
-        &self.options
-    }
-
-    /// [`Model::ik`] with this solver's options and workspace.
-    pub fn solve(&mut self, target: &SE3, q0: Option<&[f64]>) -> Result<IkResult> {
-        self.solve_until(target, q0, &|| false)
-    }
-
-    /// [`Model::ik_until`] with this solver's options and workspace: asks
-    /// `interrupted` before each restart and stops with
-    /// [`Error::Interrupted`](crate::Error::Interrupted) when it answers true.
-    pub fn solve_until(
-        &mut self,
-        target: &SE3,
-        q0: Option<&[f64]>,
-        interrupted: &dyn Fn() -> bool,
-    ) -> Result<IkResult> {
-        let Self { model, options, chain, ws, start } = self;
-        let model = (*model).borrow();
-        let solver = Solver::with_chain(model, options, *chain);
-        let target = check_target(target, "target")?;
-        match q0 {
-            Some(q) => limits::check_q0_into(model, &ws.bounds, q, "q0", start)?,
-            None => {
-                for ((s, v), b) in start.iter_mut().zip(model.neutral()).zip(&ws.bounds) {
-                    *s = b.project(v);
-                }
-            }
-        }
-        let result = solver.solve_until(ws, &target, start, options.seed, interrupted);
-        if interrupted() {
-            return Err(crate::Error::Interrupted);
-        }
-        Ok(result)
-    }
-
-    /// [`Model::ik_batch`] with this solver's options (the items run on the
-    /// threads' own workspaces).
-    pub fn solve_batch(&self, targets: &[SE3], q0: Option<&[f64]>) -> Result<Vec<IkResult>> {
-        self.model().ik_batch(targets, q0, &self.options)
-    }
-}
-
-impl<M: Borrow<Model>> std::fmt::Debug for IkSolver<M> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("IkSolver").field("model", &self.model().name()).field("options", &self.options).finish()
     }
 }
