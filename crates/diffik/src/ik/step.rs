@@ -306,14 +306,14 @@ fn warm_active_set(
     system: &mut RowSpace<'_>,
 ) -> bool {
     let mut any = false;
-    for (i, (b, &qi)) in bounds.iter().zip(q).enumerate() {
-        let held = fixed.get(i).is_some_and(Option::is_some) && b.blocks() && (qi <= b.lower || qi >= b.upper);
-        fixed[i] = None;
+    for (i, ((b, &qi), f)) in bounds.iter().zip(q).zip(fixed.iter_mut()).enumerate() {
+        let held = f.is_some() && b.blocks() && (qi <= b.lower || qi >= b.upper);
+        *f = None;
         if held {
             // Its own secondary motion, kept for the check below (the fix drops it).
             let own = if system.secondary { system.z[i] } else { 0.0 };
             system.fix(i, 0.0);
-            fixed[i] = Some(own);
+            *f = Some(own);
             any = true;
         }
     }

@@ -4,6 +4,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::so3::rotation_deviations;
 use super::{orthonormalize, SE3};
 use crate::error::{sci, Error, Result};
 
@@ -22,7 +23,7 @@ pub fn check_pose(pose: &SE3, what: &str) -> Result<SE3> {
     let r = &pose.rotation;
     // The usual pose, finite and exactly a rotation, passes on this first
     // test; the messages are made only on failure.
-    let (orth, det) = deviations(r);
+    let (orth, det) = rotation_deviations(r);
     let finite = r.iter().fold(true, |ok, v| ok & v.is_finite()) & pose.translation.iter().all(|v| v.is_finite());
     if finite && orth <= EXACT_ENOUGH && det <= EXACT_ENOUGH {
         return Ok(*pose);
@@ -45,24 +46,6 @@ pub fn check_pose(pose: &SE3, what: &str) -> Result<SE3> {
         ));
     }
     Ok(SE3::new(orthonormalize(r)?, pose.translation))
-}
-
-/// `is_rotation`'s two deviations of `r`: the largest entry of `R^T R - I`
-/// (its six distinct entries) and `|det R - 1|`, for a finite `r`.
-#[inline]
-fn deviations(r: &Matrix3<f64>) -> (f64, f64) {
-    let c = [r.column(0).into_owned(), r.column(1).into_owned(), r.column(2).into_owned()];
-    let gram = [
-        c[0].dot(&c[0]) - 1.0,
-        c[1].dot(&c[1]) - 1.0,
-        c[2].dot(&c[2]) - 1.0,
-        c[0].dot(&c[1]),
-        c[0].dot(&c[2]),
-        c[1].dot(&c[2]),
-    ];
-    let orth = gram.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    let det = (c[0].dot(&c[1].cross(&c[2])) - 1.0).abs();
-    (orth, det)
 }
 
 /// A pose from a row-major 4 x 4 homogeneous matrix (16 values), checked as

@@ -125,9 +125,26 @@ pub fn axis_angle(r: &Matrix3<f64>) -> Result<(Vector3<f64>, f64)> {
 /// Whether `r` is finite, `|R^T R - I|` (largest entry) is at most `tol` and
 /// `|det R - 1|` is at most `tol`.
 pub fn is_rotation(r: &Matrix3<f64>, tol: f64) -> bool {
-    r.iter().all(|v| v.is_finite())
-        && (r.transpose() * r - Matrix3::identity()).amax() <= tol
-        && (r.determinant() - 1.0).abs() <= tol
+    let (orth, det) = rotation_deviations(r);
+    r.iter().all(|v| v.is_finite()) && orth <= tol && det <= tol
+}
+
+/// How far a finite `r` is from a rotation: the largest entry of `R^T R - I`
+/// (its six distinct entries, the columns' dot products) and `|det R - 1|`.
+#[inline]
+pub(crate) fn rotation_deviations(r: &Matrix3<f64>) -> (f64, f64) {
+    let c = [r.column(0).into_owned(), r.column(1).into_owned(), r.column(2).into_owned()];
+    let gram = [
+        c[0].dot(&c[0]) - 1.0,
+        c[1].dot(&c[1]) - 1.0,
+        c[2].dot(&c[2]) - 1.0,
+        c[0].dot(&c[1]),
+        c[0].dot(&c[2]),
+        c[1].dot(&c[2]),
+    ];
+    let orth = gram.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let det = (c[0].dot(&c[1].cross(&c[2])) - 1.0).abs();
+    (orth, det)
 }
 
 /// The rotation nearest to `m` in the Frobenius norm (`U diag(1, 1, d) V^T`
@@ -190,10 +207,10 @@ pub(crate) fn check_rotation(name: &str, r: &Matrix3<f64>) -> Result<()> {
     if let Some((index, value)) = r.transpose().iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(Error::NonFinite { what: name.to_string(), index, value: *value });
     }
-    if is_rotation(r, ROTATION_TOLERANCE) {
+    let (orth, det) = rotation_deviations(r);
+    if orth <= ROTATION_TOLERANCE && det <= ROTATION_TOLERANCE {
         return Ok(());
     }
-    let orth = (r.transpose() * r - Matrix3::identity()).amax();
     Err(Error::invalid(
         name,
         format!(
