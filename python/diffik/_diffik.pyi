@@ -330,13 +330,13 @@ class IkOptions:
         """Per attempt; default 60 (lm), 100 (newton), 2000 (transpose)."""
     @property
     def max_restarts(self) -> int:
-        """Further attempts from random configurations; default 100."""
+        """Further attempts: the pose library's entries nearest the target (ten), then random configurations; default 100."""
     @property
     def max_time(self) -> float | None:
         """s per solve (per item of a batch); None (default): no limit, results independent of load."""
     @property
     def seed(self) -> int:
-        """Seed of the restarts; batch item i uses seed + i. Default 0."""
+        """Seed of the restarts' random draws (after the pose library's); batch item i uses seed + i. Default 0."""
     @property
     def objective(self) -> str:
         """ "first" (default), "nearest", "manipulability" or "limit_margin": which of the distinct solutions to return."""

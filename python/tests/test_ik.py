@@ -142,14 +142,17 @@ def test_seed_determinism():
 
 
 def test_restarts_depend_on_seed():
-    """An unreachable target uses every restart; the restarts' random starts come from the seed."""
+    """An unreachable target uses every restart: the first ten start from the model's pose library
+    (nearest the target, whatever the seed), the later ones from random starts drawn from the seed."""
     robot = dk.robots.panda()
     target = np.eye(4)
     target[:3, 3] = [2.0, 0.0, 0.5]
-    a = dk.ik(robot, target, seed=1, max_restarts=5, max_time=None)
-    b = dk.ik(robot, target, seed=2, max_restarts=5, max_time=None)
-    assert a.restarts == b.restarts == 5
-    assert not np.array_equal(a.q, b.q)
+    a, b = (dk.ik(robot, target, seed=s, max_restarts=10, max_time=None) for s in (1, 2))
+    assert a.restarts == b.restarts == 10
+    assert np.array_equal(a.q, b.q) and a.iterations == b.iterations
+    a, b = (dk.ik(robot, target, seed=s, max_restarts=15, max_time=None) for s in (1, 2))
+    assert a.restarts == b.restarts == 15
+    assert not (np.array_equal(a.q, b.q) and a.iterations == b.iterations)
 
 
 def test_batch_equals_singles():

@@ -420,7 +420,9 @@ impl PyIkOptions {
         self.settings.core.max_iterations
     }
 
-    /// Further attempts from random configurations within the limits. Default 100.
+    /// Further attempts: from the model's pose-library entries nearest the
+    /// target (the first ten), then from random configurations within the
+    /// limits. Default 100.
     #[getter]
     fn max_restarts(&self) -> usize {
         self.settings.core.max_restarts
@@ -434,7 +436,8 @@ impl PyIkOptions {
         self.settings.core.max_time.map(|d| d.as_secs_f64())
     }
 
-    /// Seed of the restarts; item i of a batch uses seed + i. Default 0.
+    /// Seed of the restarts' random draws (those after the pose library's);
+    /// item i of a batch uses seed + i. Default 0.
     #[getter]
     fn seed(&self) -> u64 {
         self.settings.core.seed

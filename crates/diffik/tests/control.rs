@@ -92,7 +92,9 @@ fn through_wrist_singularity(model: &Model) -> (Trajectory, Vec<f64>) {
         SE3::new(r, singular.translation + lin * (0.1 * s))
     };
     let (start, end) = (at(-1.0), at(1.0));
-    let q0 = model.ik(&start, Some(&q_s), &diffik::ik::IkOptions::default()).unwrap();
+    // The solution nearest q_s: the path from it runs through the singularity.
+    let nearest = diffik::ik::IkOptions { prefer_nearest: true, ..Default::default() };
+    let q0 = model.ik(&start, Some(&q_s), &nearest).unwrap();
     assert!(q0.success);
     let traj = Trajectory::new(Path::Line { start, end }, TimeScaling::Quintic { duration: 2.0 }).unwrap();
     (traj, q0.q)

@@ -224,14 +224,33 @@ fn results_depend_on_the_seed_alone() {
         let b = model.ik(&target, Some(&q0), &opts).unwrap();
         assert!(same(&a, &b));
     }
-    // Another seed changes the restarts, so somewhere the path differs.
+    // The first restarts start from the model's pose library, nearest the
+    // target first, whatever the seed: with no more of them, another seed
+    // gives the same answer.
     let other = IkOptions { seed: 7, ..opts.clone() };
-    let differs = (0..cases().max(20)).any(|_| {
+    let mut restarted = 0;
+    for _ in 0..cases().max(20) {
         let target = model.fk(&mut data, &random_q(&model, &mut rng)).unwrap();
         let q0 = random_q(&model, &mut rng);
         let a = model.ik(&target, Some(&q0), &opts).unwrap();
-        let b = model.ik(&target, Some(&q0), &other).unwrap();
-        a.restarts > 0 && !same(&a, &b)
+        if a.restarts > 0 && a.restarts <= 10 {
+            restarted += 1;
+            assert!(same(&a, &model.ik(&target, Some(&q0), &other).unwrap()), "{a:?}");
+        }
+    }
+    assert!(restarted > 0);
+    // After the library's restarts every restart is a draw from the seed:
+    // on targets out of reach (all 16 attempts fail), somewhere the path differs.
+    let long = IkOptions { max_restarts: 15, ..opts.clone() };
+    let long_other = IkOptions { seed: 7, ..long.clone() };
+    let differs = (0..cases().max(20)).any(|_| {
+        let mut target = model.fk(&mut data, &random_q(&model, &mut rng)).unwrap();
+        target.translation.x += 2.0;
+        let q0 = random_q(&model, &mut rng);
+        let a = model.ik(&target, Some(&q0), &long).unwrap();
+        let b = model.ik(&target, Some(&q0), &long_other).unwrap();
+        assert!(!a.success && a.restarts == 15, "{a:?}");
+        !same(&a, &b)
     });
     assert!(differs);
 }

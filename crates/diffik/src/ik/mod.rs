@@ -64,7 +64,7 @@
 // Reading order: options.rs (what the caller asks; objective.rs and
 // collision.rs its parts) -> task.rs (the pose error and its Jacobian) ->
 // step.rs (one iteration's joint step, limits as an active set) -> solve.rs
-// (attempts and restarts) -> solver.rs (`Model::ik`, `IkSolver`); batch.rs
+// (attempts; restart.rs where the restarts start) -> solver.rs (`Model::ik`, `IkSolver`); batch.rs
 // and all.rs build on the solve; fk.rs, limits.rs, normal.rs, result.rs and target.rs are the
 // helpers beneath. Each module imports only those before it.
 mod all;
@@ -75,6 +75,7 @@ mod limits;
 mod normal;
 mod objective;
 mod options;
+mod restart;
 mod result;
 mod solve;
 mod solver;

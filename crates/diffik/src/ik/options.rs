@@ -113,14 +113,16 @@ pub struct IkOptions {
     pub step_tolerance: f64,
     /// Iterations per attempt before a restart.
     pub max_iterations: usize,
-    /// Attempts from random seeds after the first one from `q0`.
+    /// Attempts after the first one from `q0`: from the entries of the
+    /// model's pose library nearest the target (the first ten), then from
+    /// random configurations (see the restart strategy in docs/ik.md).
     pub max_restarts: usize,
     /// Wall-time budget of a solve (of each item of a batch); `None`, the
     /// default, for no limit: `max_iterations` and `max_restarts` bound the
     /// work, and the result does not depend on the machine's load.
     pub max_time: Option<Duration>,
-    /// Seed of the restarts' random configurations. Results depend on it
-    /// alone, unless a `max_time` runs out.
+    /// Seed of the restarts' random configurations (those after the pose
+    /// library's). Results depend on it alone, unless a `max_time` runs out.
     pub seed: u64,
     /// Which solution to return when there are several
     /// ([`IkObjective`]): the first (default), or the best by a criterion

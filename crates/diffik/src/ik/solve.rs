@@ -9,6 +9,7 @@ use super::fk::{self, Trig};
 use super::limits::{self, Bound};
 use super::objective::{self, Distinct, IkObjective, MERGE_TOLERANCE};
 use super::options::{IkMethod, IkOptions, STALL_WINDOW_MAX};
+use super::restart::{Restarts, SeedQuery};
 use super::result::{IkResult, IkStatus};
 use super::step::{next_mu, Step, StepBuffers, StepStart};
 use super::task::{Evaluation, Task};
@@ -25,14 +26,6 @@ const CLOCK_EVERY: usize = 4;
 /// later ones run to `max_iterations`, for targets (near a singularity, say)
 /// that every start reaches only slowly.
 const STALL_ATTEMPTS: usize = 20;
-
-/// Restart `k` draws the joints that can block from the middle `k /
-/// RESTART_WIDENING` of their ranges, and from the whole range from restart
-/// `RESTART_WIDENING` on: an attempt that failed mostly ran into a limit, and
-/// starts in the middle of the ranges converge more often (on the Panda 70 %
-/// from the middle third against 49 % from anywhere), while the later, uniform
-/// restarts still reach solutions near a limit.
-const RESTART_WIDENING: usize = 4;
 
 /// Most polishing steps after convergence.
 const POLISH_STEPS: usize = 2;
@@ -67,6 +60,7 @@ pub(crate) struct Workspace {
     /// and holds its steps to their rows (from the first converged pose in
     /// collision on; see [`Solver::finished`]).
     constrained: bool,
+    restarts: Restarts,
 }
 
 impl Workspace {
@@ -85,6 +79,7 @@ impl Workspace {
             best: None,
             collision: None,
             constrained: false,
+            restarts: Restarts::new(),
         }
     }
 }
@@ -118,6 +113,8 @@ pub(crate) struct Chain {
     posed: usize,
     /// Whether any joint has limits that a step can run into.
     blocking: bool,
+    /// What restarts ask the pose library.
+    seeds: Option<SeedQuery>,
 }
 
 impl Chain {
@@ -128,7 +125,8 @@ impl Chain {
         let moving = model.joints_moving(frame);
         let posed = if options.collision.is_some() { model.nq() } else { moving };
         let blocking = model.joints().iter().any(|j| limits::bound(j).blocks());
-        Ok(Self { frame, moving, posed, blocking })
+        let seeds = SeedQuery::new(model, frame, options);
+        Ok(Self { frame, moving, posed, blocking, seeds })
     }
 }
 
@@ -482,6 +480,7 @@ impl<'a> Solver<'a> {
         let task = Task::new(*target, o);
         let mut rng = Rng::new(seed);
         ws.best = None;
+        ws.restarts.reset();
         ws.anchor.copy_from_slice(start);
         if let Some(c) = self.collision {
             if ws.collision.as_ref().is_none_or(|state| !state.fits(self.model, c)) {
@@ -500,8 +499,8 @@ impl<'a> Solver<'a> {
             if attempt == 0 {
                 ws.q.copy_from_slice(start);
             } else {
-                let spread = (attempt as f64 / RESTART_WIDENING as f64).min(1.0);
-                limits::sample_within(&ws.bounds, &mut rng, spread, &mut ws.q);
+                let query = self.chain.seeds.as_ref();
+                ws.restarts.start(attempt, self.model, query, target, &ws.bounds, &mut rng, &mut ws.q);
             }
             attempts = attempt + 1;
             let a = self.attempt(ws, &task, deadline, attempt < STALL_ATTEMPTS);

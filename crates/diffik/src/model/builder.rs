@@ -162,6 +162,7 @@ impl ModelBuilder {
             frames: self.frames.clone(),
             tip: FrameId(index),
             analysis_cache: Default::default(),
+            pose_libraries: Default::default(),
         })
     }
 }

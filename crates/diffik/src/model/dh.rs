@@ -117,6 +117,7 @@ impl Model {
             frames,
             tip: FrameId(rows.len()),
             analysis_cache: Default::default(),
+            pose_libraries: Default::default(),
         };
         if let Some(tool) = tool {
             model = model.with_tool("tool", tool)?;

@@ -5,6 +5,7 @@ mod builder;
 mod dh;
 mod frame;
 mod joint;
+mod pose_library;
 mod rng;
 pub mod robots;
 mod screws;
@@ -16,6 +17,7 @@ pub use builder::{Limits, ModelBuilder};
 pub use dh::{DhConvention, DhRow};
 pub use frame::{Frame, FrameId};
 pub use joint::{Joint, JointKind};
+pub(crate) use pose_library::{take_best, PoseLibrary, PosesOf};
 pub(crate) use rng::Rng;
 pub use screws::ScrewAxis;
 pub use urdf::UrdfOptions;
@@ -51,6 +53,8 @@ pub struct Model {
     pub(crate) tip: FrameId,
     /// What the singularity analysis samples once per task (rows, generic rank).
     pub(crate) analysis_cache: crate::analysis::StructureCache,
+    /// IK's restart seeds, per joint, made on first use ([`Model::pose_library`]).
+    pub(crate) pose_libraries: pose_library::PoseLibraries,
 }
 
 impl Model {

@@ -99,7 +99,15 @@ impl Model {
         if r.at != bytes.len() {
             return Err(bad(format!("{} bytes follow the model", bytes.len() - r.at)));
         }
-        Ok(Model { name, joints, placements, frames, tip: FrameId(tip), analysis_cache: Default::default() })
+        Ok(Model {
+            name,
+            joints,
+            placements,
+            frames,
+            tip: FrameId(tip),
+            analysis_cache: Default::default(),
+            pose_libraries: Default::default(),
+        })
     }
 }
 

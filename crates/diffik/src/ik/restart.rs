@@ -1,0 +1,159 @@
+//! Where the restarts of a search start: first from the configurations of
+//! the model's pose library whose poses are nearest the target, then from
+//! random draws that widen from the middle of the ranges to all of them.
+//!
+//! An attempt that failed mostly ran into a joint limit on its way from a
+//! start far from any solution. A start whose pose is already near the
+//! target has less of the way to go: on 10,000 random targets each, with
+//! the first attempt from a random start / the middle of the ranges,
+//! restarts from the library cut the iterations per solve from 15.7 to
+//! 13.1 / 14.3 to 11.2 on the Panda, from 13.8 to 11.7 / 14.4 to 12.0 on
+//! the UR5 and from 10.3 to 9.5 / 8.7 to 8.4 on the iiwa14, and the 99th
+//! percentile from 80 to 58 / 90 to 51 iterations on the Panda.
+
+use std::sync::Arc;
+
+use super::limits::{self, Bound};
+use super::options::IkOptions;
+use crate::model::{take_best, FrameId, PoseLibrary, PosesOf, Rng};
+use crate::spatial::SE3;
+use crate::Model;
+
+/// Restarts that start from library entries, the nearest first. On the
+/// Panda from random starts (with a 16,384-entry library) one such restart
+/// gave 13.6 iterations per solve, three 12.6, ten 12.3 (15.7 without).
+const LIBRARY_RESTARTS: usize = 10;
+
+/// The weight of the rotation in the library's distance
+/// `|dp|^2 + w theta^2` (m^2, rad^2): on the 2,004 of 4,000 Panda targets
+/// whose first attempt (from a random start) failed, a restart from the
+/// nearest of 16,384 entries converged in 79.6 % with 0.1, 76.5 % with 1
+/// and 57.4 % by position alone.
+const ROTATION_WEIGHT: f64 = 0.1;
+
+/// The draws after the library's: draw `k` takes the joints that can block
+/// from the middle `k / RESTART_WIDENING` of their ranges, and from the whole
+/// range from draw `RESTART_WIDENING` on. Starts in the middle of the ranges
+/// converge more often (on the Panda 73 % from the middle quarter against
+/// 46 % from anywhere, where the first attempt failed), while the later,
+/// uniform draws still reach solutions near a limit.
+const RESTART_WIDENING: usize = 4;
+
+/// What the library is asked for a solve: whose poses, what pose of them
+/// the target asks for, and the weight of the rotation.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SeedQuery {
+    of: PosesOf,
+    /// The target of the library's frame is `target * to_library`.
+    to_library: SE3,
+    rotation_weight: f64,
+}
+
+impl SeedQuery {
+    /// The query for `frame` under `options`; `None` when no joint moves
+    /// the frame or the task does not select the whole position (an
+    /// orientation-only task: the library is bucketed by position).
+    ///
+    /// A full-pose task asks the library of the joint that carries the
+    /// frame, for the pose the target gives that joint: its origin depends
+    /// on fewer joints than the frame's, and the Panda's solves took 13.1
+    /// iterations against 13.3 with the frame's own library (random starts). Without the whole
+    /// rotation the target does not fix the joint's pose, and the task asks
+    /// the frame's library by position alone.
+    pub fn new(model: &Model, frame: FrameId, options: &IkOptions) -> Option<Self> {
+        let f = model.frames().get(frame.index())?;
+        let joint = f.parent_joint?;
+        let w = &options.weights;
+        if w[..3].iter().any(|&v| v <= 0.0) {
+            return None;
+        }
+        Some(if w[3..].iter().all(|&v| v > 0.0) {
+            Self { of: PosesOf::Joint(joint), to_library: f.offset.inverse(), rotation_weight: ROTATION_WEIGHT }
+        } else {
+            Self { of: PosesOf::Frame(frame), to_library: SE3::identity(), rotation_weight: 0.0 }
+        })
+    }
+}
+
+/// The model's library, as far as a workspace has asked for it.
+enum Library {
+    /// Not asked yet (made or fetched at the first restart).
+    Unknown,
+    Ready(Arc<PoseLibrary>),
+    /// It could not be made (no memory for it): restarts draw.
+    Unavailable,
+}
+
+/// The restarts of one solve after another, kept by a workspace.
+pub(crate) struct Restarts {
+    library: Library,
+    /// The library's candidates for the current target, `(score, entry)`;
+    /// each library restart takes the best left.
+    candidates: Vec<(f32, u32)>,
+    /// Library restarts of the current solve so far.
+    taken: usize,
+    /// Whether `candidates` are those of the current target.
+    found: bool,
+}
+
+impl Restarts {
+    pub fn new() -> Self {
+        Self { library: Library::Unknown, candidates: Vec::new(), taken: 0, found: false }
+    }
+
+    /// A new target: its seeds are looked up at its first restart.
+    #[inline]
+    pub fn reset(&mut self) {
+        self.found = false;
+        self.taken = 0;
+    }
+
+    /// The start of restart `k >= 1` for `target` into `q`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn start(
+        &mut self,
+        k: usize,
+        model: &Model,
+        query: Option<&SeedQuery>,
+        target: &SE3,
+        bounds: &[Bound],
+        rng: &mut Rng,
+        q: &mut [f64],
+    ) {
+        if !self.found {
+            self.found = true;
+            self.find(model, query, target);
+        }
+        if let Library::Ready(library) = &self.library {
+            if self.taken < LIBRARY_RESTARTS {
+                if let Some(entry) = take_best(&mut self.candidates) {
+                    self.taken += 1;
+                    library.configuration(entry as usize, q);
+                    for (v, b) in q.iter_mut().zip(bounds) {
+                        // The entry was drawn within the limits; its f32 rounding may not be.
+                        *v = b.project(*v);
+                    }
+                    return;
+                }
+            }
+        }
+        let draw = k - self.taken;
+        let spread = (draw as f64 / RESTART_WIDENING as f64).min(1.0);
+        limits::sample_within(bounds, rng, spread, q);
+    }
+
+    /// The library's candidates for `target` (none without a query or a library).
+    fn find(&mut self, model: &Model, query: Option<&SeedQuery>, target: &SE3) {
+        self.candidates.clear();
+        let Some(query) = query else { return };
+        if matches!(self.library, Library::Unknown) {
+            self.library = match model.pose_library(query.of) {
+                Ok(library) => Library::Ready(library),
+                Err(_) => Library::Unavailable,
+            };
+        }
+        if let Library::Ready(library) = &self.library {
+            library.candidates(&target.mul(&query.to_library), query.rotation_weight, &mut self.candidates);
+        }
+    }
+}
