@@ -352,7 +352,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="time budget, s (default: none, so the answer does not depend on the machine's load; the iteration "
         "and restart budget bounds the work)",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the random restarts (default 0)")
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the restarts' random draws, after the pose library's (default 0)"
+    )
     p.add_argument(
         "--objective",
         default="first",

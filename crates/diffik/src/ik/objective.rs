@@ -6,7 +6,7 @@
 //! With an objective other than [`IkObjective::First`] the search does not
 //! stop at its first solution: it runs through every attempt of its budget
 //! (`max_restarts + 1`, within `max_time`), with the same iteration and the
-//! same random restarts as the first-solution search, keeps the distinct
+//! same restarts as the first-solution search, keeps the distinct
 //! converged configurations, and returns the best by the objective. The
 //! first solution is among them, so the answer is never worse by the
 //! criterion than `"first"`'s on the same target, options and seed.

@@ -18,8 +18,10 @@ impl Model {
     /// the tip) at `target` (a pose in the base frame).
     ///
     /// The search starts at `q0` (`nq` values within the limits; default the
-    /// neutral configuration) and restarts from random configurations drawn
-    /// from `options.seed` until it converges or the budget
+    /// neutral configuration) and restarts, first from the configurations of
+    /// the model's pose library whose poses are nearest the target, then
+    /// from random configurations drawn from `options.seed`, until it
+    /// converges or the budget
     /// (`max_iterations` per attempt, `max_restarts`, `max_time`) is spent.
     /// Not converging is a status of the result, not an error: the result
     /// then holds the configuration with the smallest weighted error found.
