@@ -84,7 +84,7 @@ impl PoseLibrary {
         let oom = || Error::OutOfMemory {
             what: "IK's pose library".to_string(),
             count: count as u128,
-            item_bytes: (4 * nq + 48) as u128,
+            item_bytes: (4 * nq + 28) as u128,
         };
         let mut q: Vec<f32> = Vec::new();
         q.try_reserve_exact(count.checked_mul(nq).ok_or_else(oom)?).map_err(|_| oom())?;
@@ -107,7 +107,7 @@ impl PoseLibrary {
         if !finite || count == 0 {
             return Ok(Self::empty(nq));
         }
-        Self::bucketed(nq, q, poses)
+        Ok(Self::bucketed(nq, q, poses))
     }
 
     fn empty(nq: usize) -> Self {
@@ -124,7 +124,7 @@ impl PoseLibrary {
     }
 
     /// The entries sorted into the cells of a grid over their positions.
-    fn bucketed(nq: usize, q: Vec<f32>, poses: Vec<[f32; 7]>) -> Result<Self> {
+    fn bucketed(nq: usize, q: Vec<f32>, poses: Vec<[f32; 7]>) -> Self {
         let count = poses.len();
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
@@ -191,7 +191,7 @@ impl PoseLibrary {
         library.cols = (0..7).flat_map(|c| order.iter().map(move |&i| poses[i][c])).collect();
         library.count = count;
         library.cell_start = start;
-        Ok(library)
+        library
     }
 
     /// Number of entries.
