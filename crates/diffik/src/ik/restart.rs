@@ -79,9 +79,20 @@ impl SeedQuery {
 enum Library {
     /// Not asked yet (made or fetched at the first restart).
     Unknown,
-    Ready(Arc<PoseLibrary>),
-    /// It could not be made (no memory for it): restarts draw.
-    Unavailable,
+    /// The library of these poses.
+    Ready(PosesOf, Arc<PoseLibrary>),
+    /// The library of these poses could not be made (no memory for it): restarts draw.
+    Unavailable(PosesOf),
+}
+
+impl Library {
+    /// Whether this is the answer for the poses of `of`.
+    fn is_for(&self, of: PosesOf) -> bool {
+        match self {
+            Self::Unknown => false,
+            Self::Ready(k, _) | Self::Unavailable(k) => *k == of,
+        }
+    }
 }
 
 /// The restarts of one solve after another, kept by a workspace.
@@ -124,7 +135,7 @@ impl Restarts {
             self.found = true;
             self.find(model, query, target);
         }
-        if let Library::Ready(library) = &self.library {
+        if let Library::Ready(_, library) = &self.library {
             if self.taken < LIBRARY_RESTARTS {
                 if let Some(entry) = take_best(&mut self.candidates) {
                     self.taken += 1;
@@ -146,13 +157,15 @@ impl Restarts {
     fn find(&mut self, model: &Model, query: Option<&SeedQuery>, target: &SE3) {
         self.candidates.clear();
         let Some(query) = query else { return };
-        if matches!(self.library, Library::Unknown) {
+        // A workspace serves one model and one solver's options; a query for
+        // other poses fetches their library.
+        if !self.library.is_for(query.of) {
             self.library = match model.pose_library(query.of) {
-                Ok(library) => Library::Ready(library),
-                Err(_) => Library::Unavailable,
+                Ok(library) => Library::Ready(query.of, library),
+                Err(_) => Library::Unavailable(query.of),
             };
         }
-        if let Library::Ready(library) = &self.library {
+        if let Library::Ready(_, library) = &self.library {
             library.candidates(&target.mul(&query.to_library), query.rotation_weight, &mut self.candidates);
         }
     }
