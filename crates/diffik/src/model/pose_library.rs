@@ -42,6 +42,22 @@ pub(crate) enum PosesOf {
     Joint(usize),
 }
 
+impl PosesOf {
+    /// The joints that move these poses; an error for a frame or joint the
+    /// model does not have.
+    fn moving(self, model: &Model) -> Result<usize> {
+        let nq = model.nq();
+        match self {
+            Self::Frame(frame) => {
+                model.check_frame(frame)?;
+                Ok(model.joints_moving(frame))
+            }
+            Self::Joint(j) if j < nq => Ok(j + 1),
+            Self::Joint(j) => Err(Error::invalid("joint", format!("{j} is not a joint of this {nq}-joint model"))),
+        }
+    }
+}
+
 /// Configurations and the poses they give one frame, in grid-cell order.
 #[derive(Debug)]
 pub(crate) struct PoseLibrary {
@@ -71,16 +87,7 @@ impl PoseLibrary {
     /// find nothing.
     pub(crate) fn build(model: &Model, of: PosesOf, count: usize) -> Result<Self> {
         let nq = model.nq();
-        let moving = match of {
-            PosesOf::Frame(frame) => {
-                model.check_frame(frame)?;
-                model.joints_moving(frame)
-            }
-            PosesOf::Joint(j) if j < nq => j + 1,
-            PosesOf::Joint(j) => {
-                return Err(Error::invalid("joint", format!("{j} is not a joint of this {nq}-joint model")))
-            }
-        };
+        let moving = of.moving(model)?;
         let oom = || Error::OutOfMemory {
             what: "IK's pose library".to_string(),
             count: count as u128,
@@ -333,11 +340,7 @@ impl Model {
     /// entries, fewer beyond 64 moving joints), built on the first call and
     /// kept.
     pub(crate) fn pose_library(&self, of: PosesOf) -> Result<Arc<PoseLibrary>> {
-        let moving = match of {
-            PosesOf::Frame(frame) => self.frames.get(frame.0).map_or(0, |_| self.joints_moving(frame)),
-            PosesOf::Joint(j) => j + 1,
-        };
-        let count = POSE_LIBRARY_SIZE.min(POSE_LIBRARY_WORK / moving.max(1)).max(1);
+        let count = POSE_LIBRARY_SIZE.min(POSE_LIBRARY_WORK / of.moving(self)?.max(1)).max(1);
         self.pose_libraries.get_or_build(of, || PoseLibrary::build(self, of, count))
     }
 }
