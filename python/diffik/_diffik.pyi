@@ -435,7 +435,9 @@ def ik(
     **overrides: Unpack[_IkFields],
 ) -> IkResult | IkBatchResult:
     """Joint values placing the options' frame (default: tip) at target: (4, 4) base-frame pose (m) -> IkResult,
-    or (N, 4, 4) -> IkBatchResult (then q0 is (n,) shared or (N, n)). A q0 up to 1e-4 outside a limit is clamped.
+    or (N, 4, 4) -> IkBatchResult (then q0 is (n,) shared or (N, n)). Without q0 the first attempt starts from the
+    pose library's configuration nearest the target (objectives other than "first": the neutral configuration).
+    A q0 up to 1e-4 outside a limit is clamped.
     Keyword overrides change fields of options for this call."""
 
 def ik_all(

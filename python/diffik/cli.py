@@ -341,7 +341,13 @@ def build_parser() -> argparse.ArgumentParser:
     orient = p.add_mutually_exclusive_group()
     orient.add_argument("--rpy", nargs=3, type=float, metavar=("R", "P", "Y"), help="roll, pitch, yaw (R = Rz Ry Rx)")
     orient.add_argument("--quat", nargs=4, type=float, metavar=("X", "Y", "Z", "W"), help="quaternion (x, y, z, w)")
-    p.add_argument("--q0", nargs="+", type=float, metavar="Q", help="initial guess (default: the neutral pose)")
+    p.add_argument(
+        "--q0",
+        nargs="+",
+        type=float,
+        metavar="Q",
+        help="initial guess (default: the pose library's entry nearest the target)",
+    )
     p.add_argument("--task", choices=["full", "position", "orientation"], help="components to solve")
     p.add_argument("--method", default="lm", help="lm (default), newton or transpose")
     p.add_argument("--frame", help="frame to place (default: the tip)")

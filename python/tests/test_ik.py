@@ -142,17 +142,19 @@ def test_seed_determinism():
 
 
 def test_restarts_depend_on_seed():
-    """An unreachable target uses every restart: the first ten start from the model's pose library
-    (nearest the target, whatever the seed), the later ones from random starts drawn from the seed."""
+    """An unreachable target uses every restart: after q0, the first ten start from the model's pose
+    library (nearest the target, whatever the seed), the later ones from random starts drawn from the
+    seed. Without q0 the first attempt takes the first of the library's ten starts."""
     robot = dk.robots.panda()
     target = np.eye(4)
     target[:3, 3] = [2.0, 0.0, 0.5]
-    a, b = (dk.ik(robot, target, seed=s, max_restarts=10, max_time=None) for s in (1, 2))
-    assert a.restarts == b.restarts == 10
-    assert np.array_equal(a.q, b.q) and a.iterations == b.iterations
-    a, b = (dk.ik(robot, target, seed=s, max_restarts=15, max_time=None) for s in (1, 2))
-    assert a.restarts == b.restarts == 15
-    assert not (np.array_equal(a.q, b.q) and a.iterations == b.iterations)
+    for q0, library_only in ((robot.neutral(), 10), (None, 9)):
+        a, b = (dk.ik(robot, target, q0, seed=s, max_restarts=library_only, max_time=None) for s in (1, 2))
+        assert a.restarts == b.restarts == library_only
+        assert np.array_equal(a.q, b.q) and a.iterations == b.iterations
+        a, b = (dk.ik(robot, target, q0, seed=s, max_restarts=15, max_time=None) for s in (1, 2))
+        assert a.restarts == b.restarts == 15
+        assert not (np.array_equal(a.q, b.q) and a.iterations == b.iterations)
 
 
 def test_batch_equals_singles():
@@ -183,7 +185,7 @@ def test_batch_shared_start_and_no_start():
     for i in (0, 9):
         assert np.array_equal(shared.q[i], dk.ik(robot, T[i], q0, seed=i, max_time=None).q)
     none = dk.ik(robot, T, max_time=None)
-    assert np.array_equal(none.q[3], dk.ik(robot, T[3], robot.neutral(), seed=3, max_time=None).q)
+    assert np.array_equal(none.q[3], dk.ik(robot, T[3], seed=3, max_time=None).q)
 
 
 def test_batch_independent_of_thread_count():

@@ -351,7 +351,10 @@ fn solve_targets(
 /// `target` may also be a batch (N, 4, 4): it is solved over the cores with
 /// the GIL released, item i restarting from seed `seed + i`, and an
 /// IkBatchResult is returned. `q0` is the start, (n,) rad or m (for a batch
-/// also (N, n)); default: the neutral configuration. A start up to 1e-4
+/// also (N, n)); default: none, and then the search for the first solution
+/// starts from the configuration of the model's pose library whose pose is
+/// nearest the target (the objectives from the neutral configuration, which
+/// "nearest" measures from). A start up to 1e-4
 /// outside a limit is clamped; further out it is an InvalidParameterError
 /// saying by how much. The target's rotation must be orthonormal within
 /// 1e-6 (it is then made exact); NaN or inf raises NonFiniteError.

@@ -1,6 +1,7 @@
 //! Position IK under TRAC-IK's protocol: targets from forward kinematics of
 //! configurations drawn uniformly within the limits, initial guesses from a
-//! separate uniform draw. Single solves cycle through a fixed set of 1000
+//! separate uniform draw, or none (the first attempt then starts from the
+//! pose library's entry nearest the target). Single solves cycle through a fixed set of 1000
 //! targets (so a sample is the mean over that set, failures and restarts
 //! included); the batch solves the whole set on all cores.
 //!
@@ -48,7 +49,7 @@ fn single(c: &mut Criterion) {
             })
         });
         let mut i = 0;
-        group.bench_function(format!("{name}_single_neutral_q0"), |b| {
+        group.bench_function(format!("{name}_single_no_q0"), |b| {
             b.iter(|| {
                 i = (i + 1) % SET;
                 p.model.ik(black_box(&p.targets[i]), None, &options).unwrap().success

@@ -2,7 +2,7 @@
 //!
 //! For each robot: 10,000 targets from forward kinematics of configurations
 //! drawn uniformly within the limits, initial guesses from a separate
-//! uniform draw (and a second run from the neutral configuration). A solve
+//! uniform draw (and a second run without them, from the pose library). A solve
 //! counts as a success when an independent forward kinematics puts the tip
 //! within 1e-5 m and 1e-4 rad of the target and every joint is within its
 //! limits. Prints the solve rate, the time per single solve (median, mean,
@@ -62,7 +62,7 @@ fn run(name: &str, robot: &Model, n: usize, guesses: Option<&[f64]>) -> Result<(
     }
     let mean = times.iter().sum::<f64>() / n as f64;
     times.sort_by(f64::total_cmp);
-    let start = if guesses.is_some() { "random q0" } else { "neutral q0" };
+    let start = if guesses.is_some() { "random q0" } else { "no q0" };
     println!(
         "{name:7} {start:10}: solved {solved}/{n} ({:.2} %), us per solve: median {:.2}, mean {:.2}, p95 {:.2}, max \
          {:.0}; {:.1} iterations, {:.3} restarts per solve; {timeouts} timeouts",

@@ -68,3 +68,38 @@ fn a_cloned_model_solves_as_the_original() {
         assert_eq!(a, b);
     }
 }
+
+/// Without a `q0` the first attempt starts from the library's entry
+/// nearest the target instead of the neutral configuration: on 10,000
+/// Panda targets 8.80 iterations per solve against 12.19 (median 5 against
+/// 9), the UR5 8.01 against 12.03, the iiwa14 5.82 against 8.37. Held here
+/// on 500 targets per robot: fewer iterations in all, every solve
+/// converging, and the objectives still measured from the neutral
+/// configuration.
+#[test]
+fn without_q0_the_first_attempt_starts_from_the_library() {
+    for model in [robots::panda().unwrap(), robots::ur5().unwrap(), robots::iiwa14().unwrap()] {
+        let nq = model.nq();
+        let mut data = model.data();
+        let neutral = model.neutral();
+        let mut solver = IkSolver::new(&model, IkOptions::default()).unwrap();
+        let (mut unseeded, mut from_neutral) = (0, 0);
+        for q in model.random_configurations(500, 31).unwrap().chunks(nq) {
+            let target = model.fk(&mut data, q).unwrap();
+            let a = solver.solve(&target, None).unwrap();
+            let b = solver.solve(&target, Some(&neutral)).unwrap();
+            assert!(a.success && b.success, "{}", model.name());
+            unseeded += a.iterations;
+            from_neutral += b.iterations;
+        }
+        assert!((unseeded as f64) < 0.9 * from_neutral as f64, "{}: {unseeded} vs {from_neutral}", model.name());
+    }
+    // "nearest" measures from q0, the neutral configuration when none is given: it starts there.
+    let panda = robots::panda().unwrap();
+    let target = panda.fk(&mut panda.data(), &[0.3, -0.5, 0.2, -2.0, 0.1, 1.8, 0.6]).unwrap();
+    let nearest = IkOptions { objective: diffik::ik::IkObjective::Nearest, max_restarts: 3, ..IkOptions::default() };
+    let mut a = panda.ik(&target, None, &nearest).unwrap();
+    let b = panda.ik(&target, Some(&panda.neutral()), &nearest).unwrap();
+    a.elapsed = b.elapsed;
+    assert_eq!(a, b);
+}

@@ -7,7 +7,7 @@ use super::limits;
 use super::objective::{Distinct, IkObjective};
 use super::options::IkOptions;
 use super::result::IkResult;
-use super::solve::{Solver, Workspace};
+use super::solve::{Solver, Start, Workspace};
 use super::target::check_target;
 use crate::error::{Error, Result};
 use crate::spatial::SE3;
@@ -51,7 +51,9 @@ impl Model {
             if attempt > 0 {
                 limits::sample(&ws.bounds, &mut rng_seed_source, &mut q);
             }
-            let mut r = solver.solve(&mut ws, &target, &q, 0);
+            // Every search from its own start: `q0` (or the neutral
+            // configuration), then the draws.
+            let mut r = solver.solve(&mut ws, &target, Start { q: &q, given: true }, 0);
             if r.success && found.is_new(&ws.bounds, &r.q) {
                 r.restarts = attempt;
                 r.elapsed = t0.elapsed();

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 
 use super::options::IkOptions;
 use super::result::IkResult;
-use super::solve::{Solver, Workspace};
+use super::solve::{Solver, Start, Workspace};
 use super::target::check_target;
 use crate::error::{Error, Result};
 use crate::spatial::SE3;
@@ -18,8 +18,8 @@ use crate::Model;
 const PARALLEL_MIN: usize = 8;
 
 impl Model {
-    /// Solves each of `targets`. `q0` is `None` (start at the neutral
-    /// configuration), `nq` values shared by every item, or `N * nq` values
+    /// Solves each of `targets`. `q0` is `None` (each item starts as
+    /// [`Model::ik`] without a `q0`), `nq` values shared by every item, or `N * nq` values
     /// row-major (one start per item). Every target and start is checked
     /// before any solve; the error names the first bad item.
     pub fn ik_batch(&self, targets: &[SE3], q0: Option<&[f64]>, options: &IkOptions) -> Result<Vec<IkResult>> {
@@ -51,7 +51,8 @@ impl Model {
                 })
             }
         };
-        let start = |i: usize| if starts.len() == 1 { &starts[0] } else { &starts[i] };
+        let given = q0.is_some();
+        let start = |i: usize| Start { q: if starts.len() == 1 { &starts[0] } else { &starts[i] }, given };
         let seed = |i: usize| options.seed.wrapping_add(i as u64);
         if n < PARALLEL_MIN {
             let mut ws = ws;

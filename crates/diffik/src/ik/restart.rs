@@ -1,6 +1,7 @@
-//! Where the restarts of a search start: first from the configurations of
-//! the model's pose library whose poses are nearest the target, then from
-//! random draws that widen from the middle of the ranges to all of them.
+//! Where the restarts of a search start (and its first attempt, when the
+//! caller gave no `q0`): first from the configurations of the model's pose
+//! library whose poses are nearest the target, then from random draws that
+//! widen from the middle of the ranges to all of them.
 //!
 //! An attempt that failed mostly ran into a joint limit on its way from a
 //! start far from any solution. A start whose pose is already near the
@@ -101,15 +102,17 @@ pub(crate) struct Restarts {
     /// The library's candidates for the current target, `(score, entry)`;
     /// each library restart takes the best left.
     candidates: Vec<(f32, u32)>,
-    /// Library restarts of the current solve so far.
+    /// Library starts of the current solve so far.
     taken: usize,
+    /// Random draws of the current solve so far.
+    draws: usize,
     /// Whether `candidates` are those of the current target.
     found: bool,
 }
 
 impl Restarts {
     pub fn new() -> Self {
-        Self { library: Library::Unknown, candidates: Vec::new(), taken: 0, found: false }
+        Self { library: Library::Unknown, candidates: Vec::new(), taken: 0, draws: 0, found: false }
     }
 
     /// A new target: its seeds are looked up at its first restart.
@@ -117,13 +120,14 @@ impl Restarts {
     pub fn reset(&mut self) {
         self.found = false;
         self.taken = 0;
+        self.draws = 0;
     }
 
-    /// The start of restart `k >= 1` for `target` into `q`.
-    #[allow(clippy::too_many_arguments)]
+    /// The start of the next restart for `target` into `q`: the library's
+    /// best entry not yet tried, while there are [`LIBRARY_RESTARTS`] of
+    /// them, then a widening draw.
     pub fn start(
         &mut self,
-        k: usize,
         model: &Model,
         query: Option<&SeedQuery>,
         target: &SE3,
@@ -131,26 +135,42 @@ impl Restarts {
         rng: &mut Rng,
         q: &mut [f64],
     ) {
+        if self.library_entry(model, query, target, bounds, q) {
+            return;
+        }
+        self.draws += 1;
+        let spread = (self.draws as f64 / RESTART_WIDENING as f64).min(1.0);
+        limits::sample_within(bounds, rng, spread, q);
+    }
+
+    /// The best library entry not yet tried into `q`, while fewer than
+    /// [`LIBRARY_RESTARTS`] have been; whether there was one (`q` is
+    /// untouched when not, as when the task has no library). Also the start
+    /// of a first attempt that has no `q0`.
+    pub fn library_entry(
+        &mut self,
+        model: &Model,
+        query: Option<&SeedQuery>,
+        target: &SE3,
+        bounds: &[Bound],
+        q: &mut [f64],
+    ) -> bool {
         if !self.found {
             self.found = true;
             self.find(model, query, target);
         }
-        if let Library::Ready(_, library) = &self.library {
-            if self.taken < LIBRARY_RESTARTS {
-                if let Some(entry) = take_best(&mut self.candidates) {
-                    self.taken += 1;
-                    library.configuration(entry as usize, q);
-                    for (v, b) in q.iter_mut().zip(bounds) {
-                        // The entry was drawn within the limits; its f32 rounding may not be.
-                        *v = b.project(*v);
-                    }
-                    return;
-                }
-            }
+        let Library::Ready(_, library) = &self.library else { return false };
+        if self.taken >= LIBRARY_RESTARTS {
+            return false;
         }
-        let draw = k - self.taken;
-        let spread = (draw as f64 / RESTART_WIDENING as f64).min(1.0);
-        limits::sample_within(bounds, rng, spread, q);
+        let Some(entry) = take_best(&mut self.candidates) else { return false };
+        self.taken += 1;
+        library.configuration(entry as usize, q);
+        for (v, b) in q.iter_mut().zip(bounds) {
+            // The entry was drawn within the limits; its f32 rounding may not be.
+            *v = b.project(*v);
+        }
+        true
     }
 
     /// The library's candidates for `target` (none without a query or a library).
@@ -168,5 +188,40 @@ impl Restarts {
         if let Library::Ready(_, library) = &self.library {
             library.candidates(&target.mul(&query.to_library), query.rotation_weight, &mut self.candidates);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+    use super::*;
+    use crate::ik::IkSolver;
+    use crate::robots;
+
+    /// A solve without `q0` whose first attempt converges is the solve from
+    /// the library's entry nearest the target given as `q0`.
+    #[test]
+    fn the_unseeded_first_attempt_is_the_nearest_entrys() {
+        let model = robots::panda().unwrap();
+        let options = IkOptions::default();
+        let query = SeedQuery::new(&model, model.tip(), &options).unwrap();
+        let bounds = limits::bounds(&model);
+        let mut solver = IkSolver::new(&model, options).unwrap();
+        let mut data = model.data();
+        let mut first = 0;
+        for q in model.random_configurations(60, 41).unwrap().chunks(7) {
+            let target = model.fk(&mut data, q).unwrap();
+            let unseeded = solver.solve(&target, None).unwrap();
+            let mut entry = vec![0.0; 7];
+            assert!(Restarts::new().library_entry(&model, Some(&query), &target, &bounds, &mut entry));
+            if unseeded.restarts == 0 {
+                let seeded = solver.solve(&target, Some(&entry)).unwrap();
+                assert_eq!((seeded.q, seeded.iterations), (unseeded.q, unseeded.iterations));
+                first += 1;
+            }
+        }
+        // About four in five converge in their first attempt.
+        assert!(first >= 40, "{first} of 60");
     }
 }

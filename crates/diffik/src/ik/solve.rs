@@ -1,6 +1,7 @@
-//! The search: attempts of the chosen iteration from `q0` and then from
-//! random configurations, within the iteration, restart and time budget.
-//! Its entry points are in `solver.rs`.
+//! The search: attempts of the chosen iteration from `q0` (or, none given,
+//! from the pose library's entry nearest the target) and then from the
+//! restarts' starts, within the iteration, restart and time budget. Its
+//! entry points are in `solver.rs`.
 
 use std::time::Instant;
 
@@ -38,6 +39,16 @@ const POLISHED_ENERGY: f64 = 1e-18;
 /// With stall detection on, this many rejected Levenberg-Marquardt steps in
 /// a row (the damping grown by `4^5`) end the attempt as stalled.
 const MAX_REJECTIONS: usize = 5;
+
+/// The start of a search: the caller's `q0`, or, when none was given, the
+/// neutral configuration, which a search for the first solution replaces by
+/// the pose library's entry nearest the target (the objectives keep it: it
+/// is the configuration `"nearest"` measures from).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Start<'a> {
+    pub q: &'a [f64],
+    pub given: bool,
+}
 
 /// Everything one solve touches, allocated once and reused by the attempts
 /// (and by the items of a batch on one thread).
@@ -148,7 +159,8 @@ impl<'a> Solver<'a> {
         Self { model, options, chain, collision: options.collision.as_ref() }
     }
 
-    /// The checked start of the search: `q0`, or the neutral configuration.
+    /// The checked start of the search: `q0`, or the neutral configuration
+    /// (see [`Start`]).
     pub fn start(&self, ws: &Workspace, q0: Option<&[f64]>, what: &str) -> Result<Vec<f64>> {
         match q0 {
             Some(q) => limits::check_q0(self.model, &ws.bounds, q, what),
@@ -460,7 +472,7 @@ impl<'a> Solver<'a> {
 
     /// The whole search for one target from a checked `start`, restarts
     /// drawn from `seed`.
-    pub fn solve(&self, ws: &mut Workspace, target: &SE3, start: &[f64], seed: u64) -> IkResult {
+    pub fn solve(&self, ws: &mut Workspace, target: &SE3, start: Start<'_>, seed: u64) -> IkResult {
         self.solve_until(ws, target, start, seed, &|| false)
     }
 
@@ -470,10 +482,11 @@ impl<'a> Solver<'a> {
         &self,
         ws: &mut Workspace,
         target: &SE3,
-        start: &[f64],
+        start: Start<'_>,
         seed: u64,
         interrupted: &dyn Fn() -> bool,
     ) -> IkResult {
+        let Start { q: start, given } = start;
         let t0 = Instant::now();
         let o = self.options;
         let deadline = o.max_time.map(|t| t0 + t);
@@ -488,6 +501,7 @@ impl<'a> Solver<'a> {
             }
         }
         let objective = o.effective_objective();
+        let from_library = !given && objective == IkObjective::First;
         let mut solutions: Distinct<Evaluation> = Distinct::new(MERGE_TOLERANCE);
         let mut iterations = 0;
         let mut status = IkStatus::MaxIterations;
@@ -496,11 +510,11 @@ impl<'a> Solver<'a> {
             if attempt > 0 && interrupted() {
                 break;
             }
-            if attempt == 0 {
+            let query = self.chain.seeds.as_ref();
+            if attempt > 0 {
+                ws.restarts.start(self.model, query, target, &ws.bounds, &mut rng, &mut ws.q);
+            } else if !(from_library && ws.restarts.library_entry(self.model, query, target, &ws.bounds, &mut ws.q)) {
                 ws.q.copy_from_slice(start);
-            } else {
-                let query = self.chain.seeds.as_ref();
-                ws.restarts.start(attempt, self.model, query, target, &ws.bounds, &mut rng, &mut ws.q);
             }
             attempts = attempt + 1;
             let a = self.attempt(ws, &task, deadline, attempt < STALL_ATTEMPTS);
