@@ -12,8 +12,9 @@ on (xArm7, Unitree Z1, UR10 of example-robot-data), checked the same way. Times 
 Python call, failures included; the batch is one ``dk.ik(robot, targets, q0s)`` call (the median of
 three such calls).
 
-diffik runs twice: ``dk.ik`` per call and a ``dk.IkSolver`` built once (``solver.solve(T, q0)``), both
-with a 5 ms budget. Peers on the URDF robots: TRAC-IK itself (pytracik) in its Speed and Distance modes
+diffik runs three times: ``dk.ik`` per call and a ``dk.IkSolver`` built once (``solver.solve(T, q0)``),
+and the same solver without a start (``solver.solve(T)``: the first attempt from the pose library's entry
+nearest the target), all with a 5 ms budget. Peers on the URDF robots: TRAC-IK itself (pytracik) in its Speed and Distance modes
 at its defaults (5 ms, eps 1e-5; benchmarks/_tracik.py), the Robotics Toolbox's ``ik_LM`` (C++,
 prebuilt ETS, tol 1e-12), KDL's NR_JL and LMA with random restarts (python3-pykdl), the Pinocchio
 tutorial loop (its CLIK example, not a solver) and ikpy (each on a subset, ``--pin-n`` and ``--ikpy-n``:
@@ -81,6 +82,10 @@ def stats(ok, times, reached=None) -> dict:
     }
 
 
+# diffik's rows besides dk.ik's, by their key in a run.
+OWN_ROWS = {"diffik_solver": "diffik IkSolver", "diffik_solver_no_q0": "diffik IkSolver, no q0"}
+
+
 def row(name, s, ref=None) -> str:
     ratio = ""
     if ref is not None:
@@ -142,6 +147,15 @@ def bench_robot(name, robot, fk_many, lower, upper, args, peers, rng) -> dict:
         Qs, ts = time_calls(ours_solver, targets, Q0, f"{name} IkSolver", quiet)
         run["diffik_solver"] = stats(_peers.check(fk_many, lower, upper, Qs, targets), ts)
         print(row("diffik IkSolver.solve (single)", run["diffik_solver"], ref))
+        # Without q0, the call of a user with no start to give (the first attempt then starts from the
+        # pose library's entry nearest the target): the same solves in both start sets.
+
+        def ours_unseeded(t, q0, solve=solver.solve):
+            return solve(t).q
+
+        Qn, tn = time_calls(ours_unseeded, targets, Q0, f"{name} IkSolver, no q0", quiet)
+        run["diffik_solver_no_q0"] = stats(_peers.check(fk_many, lower, upper, Qn, targets), tn)
+        print(row(OWN_ROWS["diffik_solver_no_q0"], run["diffik_solver_no_q0"], ref))
         # The median of a few calls: the first also starts the worker threads.
         batch_times = []
         for _ in range(BATCH_REPEATS):
@@ -283,7 +297,7 @@ def summary(results) -> str:
             for label, s in run.items():
                 if label in ("diffik", "diffik_batch", "diffik_batch_reported_success"):
                     continue
-                name = "IkSolver" if label == "diffik_solver" else label.split(" (")[0]
+                name = OWN_ROWS[label].removeprefix("diffik ") if label in OWN_ROWS else label.split(" (")[0]
                 base = s.get("diffik_median_us_same_targets", ref["median_us"])
                 parts.append(f"{name} {s['median_us'] / base:.2f}x {100 * s['solved']:.1f}%")
             b = run["diffik_batch"]
@@ -304,7 +318,7 @@ def markdown(results) -> str:
             for label, s in run.items():
                 if label in ("diffik_batch", "diffik_batch_reported_success"):
                     continue
-                name = {"diffik": "diffik", "diffik_solver": "diffik IkSolver"}.get(label, label.split(" (")[0])
+                name = {"diffik": "diffik", **OWN_ROWS}.get(label, label.split(" (")[0])
                 if s["n"] != ref["n"]:
                     name += f" (first {s['n']})"
                 base = s.get("diffik_median_us_same_targets", ref["median_us"])
