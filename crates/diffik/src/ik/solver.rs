@@ -19,14 +19,13 @@ impl Model {
     ///
     /// The search starts at `q0` (`nq` values within the limits) and
     /// restarts, first from the configurations of the model's pose library
-    /// whose poses are nearest the target, then
-    /// from random configurations drawn from `options.seed`, until it
-    /// converges or the budget
+    /// whose poses are nearest the target, then from random configurations
+    /// drawn from `options.seed`, until it converges or the budget
     /// (`max_iterations` per attempt, `max_restarts`, `max_time`) is spent.
     /// Without `q0`, a search for the first solution starts from the
-    /// library's nearest entry (a fifth to a third fewer iterations than
-    /// from the neutral configuration on the built-in arms); with another
-    /// objective from the neutral configuration, which `"nearest"`
+    /// library's nearest entry (about 30 % fewer iterations than from the
+    /// neutral configuration on the built-in Panda, UR5 and iiwa14); with
+    /// another objective from the neutral configuration, which `"nearest"`
     /// measures from.
     /// Not converging is a status of the result, not an error: the result
     /// then holds the configuration with the smallest weighted error found.
@@ -63,10 +62,10 @@ impl Model {
         let solver = Solver::new(self, options)?;
         let target = check_target(target, "target")?;
         let mut ws = Workspace::new(self);
-        let start = solver.start(&ws, q0, "q0");
-        let start = start.map(|q| (q, q0.is_some()));
-        let result = start
-            .map(|(q, given)| solver.solve_until(&mut ws, &target, Start { q: &q, given }, options.seed, interrupted));
+        let given = q0.is_some();
+        let result = solver
+            .start(&ws, q0, "q0")
+            .map(|q| solver.solve_until(&mut ws, &target, Start { q: &q, given }, options.seed, interrupted));
         match result {
             Ok(_) if interrupted() => Err(crate::Error::Interrupted),
             other => other,
