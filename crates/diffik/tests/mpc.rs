@@ -68,9 +68,8 @@ fn position_only(tasks: &mut [QpTask]) {
 
 /// A line out of reach drives joint 4 (the elbow) toward its upper limit at
 /// speed; with acceleration limits the MPC brakes in time, never breaking
-/// the acceleration or position limits, while the one-step QP finds out too
-/// late: it has infeasible steps that break the acceleration limit (keeping
-/// the position limit), and no smaller tracking error.
+/// the acceleration or position limits, and so does the one-step QP through
+/// its braking bound (no faster than it can stop before the limit).
 #[test]
 fn the_mpc_brakes_in_time_for_a_joint_limit() {
     let model = panda();
@@ -104,14 +103,8 @@ fn the_mpc_brakes_in_time_for_a_joint_limit() {
     assert!(am <= amax * (1.0 + 1e-9), "the MPC broke the acceleration limit: {am}");
     assert!(om <= 0.0 && op <= 0.0, "a position limit was broken: {om} {op}");
     assert_eq!(sm.failed_steps, 0);
-    let qp_broke = sp.failed_steps > 0 && ap > amax * (1.0 + 1e-6);
-    assert!(
-        qp_broke || sp.rms_position_error > sm.rms_position_error,
-        "the QP kept its limits ({ap}) with an error {} <= the MPC's {}",
-        sp.rms_position_error,
-        sm.rms_position_error
-    );
-    assert!(qp_broke, "the QP met the acceleration limit here ({ap}); the scenario is meant to break it");
+    assert!(ap <= amax * (1.0 + 1e-9), "the QP broke the acceleration limit: {ap}");
+    assert_eq!(sp.failed_steps, 0, "the QP's braking bound keeps every step feasible");
 }
 
 /// A fast corner (two straight segments, at rest at the via point) within

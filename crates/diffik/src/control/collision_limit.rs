@@ -7,16 +7,34 @@
 //! ```
 //!
 //! so the distance may shrink at most at a rate that vanishes at the
-//! safety distance `d_s`. In steps of `dt` the distance then contracts by at
-//! most the factor `1 - xi dt / (d_i - d_s)` per step toward `d_s` (to first
-//! order), so it cannot cross `d_s` while `xi dt <= d_i - d_s`, which is
+//! safety distance `d_s`. In steps of `dt` the linearised distance then
+//! contracts by at most the factor `1 - xi dt / (d_i - d_s)` per step toward
+//! `d_s`, so it cannot cross `d_s` while `xi dt <= d_i - d_s`, which is
 //! checked.
+//!
+//! The damper is first order: the true distance at `q + dt q_dot` differs
+//! from `d + dt J_d q_dot` by the curvature of the distance along the step.
+//! [`CollisionRows::correct`] measures that difference at the new
+//! configuration and tightens the rows that promised too much, so that the
+//! QP's answer keeps the damper's promise on the true distance,
+//!
+//! ```text
+//! d(q + dt q_dot) >= d - dt xi (d - d_s) / (d_i - d_s) - PROMISE_TOLERANCE
+//! ```
+//!
+//! (`>= d_s - PROMISE_TOLERANCE` from `d >= d_s`; a pair inside `d_s`
+//! moves out at the damper's rate) for every pair within the influence
+//! distance at `q`.
 
 use nalgebra::{DMatrix, DVector};
 
 use crate::collision::{CollisionData, CollisionModel};
 use crate::error::{readable, Error, Result};
 use crate::{Data, Model};
+
+/// How far (m) the true distance at the next configuration may fall short
+/// of the damper's promise after [`CollisionRows::correct`].
+pub const PROMISE_TOLERANCE: f64 = 1e-7;
 
 /// The collision limit of a [`QpController`](super::QpController).
 #[derive(Debug, Clone)]
@@ -88,6 +106,13 @@ pub(crate) struct CollisionRows {
     current: usize,
     /// The pair of each packed row.
     pair_of_row: Vec<usize>,
+    /// Per packed row: the distance at `q` and the right-hand side as filled.
+    distance: Vec<f64>,
+    rhs: Vec<f64>,
+    /// The next configuration's query, for [`CollisionRows::correct`].
+    probe_data: Data,
+    probe: CollisionData,
+    q_next: Vec<f64>,
 }
 
 impl CollisionRows {
@@ -109,6 +134,11 @@ impl CollisionRows {
             buffers,
             current: 0,
             pair_of_row: Vec::with_capacity(pairs),
+            distance: Vec::with_capacity(pairs),
+            rhs: Vec::with_capacity(pairs),
+            probe_data: model.data(),
+            probe: limit.collision.data(model),
+            q_next: vec![0.0; model.nv()],
             limit,
         })
     }
@@ -154,9 +184,13 @@ impl CollisionRows {
         collision.compute(model, data, &mut self.cdata, *influence)?;
         collision.compute_jacobians(model, data, &mut self.cdata, *influence)?;
         self.pair_of_row.clear();
+        self.distance.clear();
+        self.rhs.clear();
         for (p, r) in self.cdata.results().iter().enumerate() {
             if r.computed && r.distance < *influence {
                 self.pair_of_row.push(p);
+                self.distance.push(r.distance);
+                self.rhs.push(rhs(r.distance));
             }
         }
         let rows = self.pair_of_row.len();
@@ -177,6 +211,36 @@ impl CollisionRows {
             }
         }
         Ok(())
+    }
+
+    /// After a solve `x` of the rows of [`fill`](Self::fill) at `q`: the true
+    /// distance of every row's pair at `q + dt x` against the damper's
+    /// promise `d - dt rhs`. Each row short of it by more than a tenth of
+    /// [`PROMISE_TOLERANCE`] is tightened by the shortfall and half the
+    /// tolerance (over `dt`); returns whether any was, so that the caller solves
+    /// again. The shortfall is the linearisation error along the step,
+    /// locally constant, so a few rounds settle it.
+    pub fn correct(&mut self, model: &Model, q: &[f64], x: &[f64], dt: f64) -> Result<bool> {
+        if self.pair_of_row.is_empty() {
+            return Ok(false);
+        }
+        for ((next, q), x) in self.q_next.iter_mut().zip(q).zip(x) {
+            *next = q + dt * x;
+        }
+        model.forward_kinematics(&mut self.probe_data, &self.q_next)?;
+        let CollisionLimit { collision, influence, .. } = &self.limit;
+        collision.compute(model, &self.probe_data, &mut self.probe, *influence)?;
+        let (_, d) = &mut self.buffers[self.current];
+        let mut tightened = false;
+        for (i, &p) in self.pair_of_row.iter().enumerate() {
+            let promise = self.distance[i] - dt * self.rhs[i];
+            let shortfall = promise - self.probe.results()[p].distance;
+            if shortfall > 0.1 * PROMISE_TOLERANCE {
+                d[i] -= (shortfall + 0.5 * PROMISE_TOLERANCE) / dt;
+                tightened = true;
+            }
+        }
+        Ok(tightened)
     }
 
     /// Distances of the last [`fill`](Self::fill) (pairs out of range report a lower bound).

@@ -37,7 +37,7 @@ pub mod trajectory;
 pub mod waypoints;
 
 pub use batch::step_batch;
-pub use collision_limit::CollisionLimit;
+pub use collision_limit::{CollisionLimit, PROMISE_TOLERANCE};
 pub use controller::{CartesianController, ControlOptions, Law, DEFAULT_GAIN};
 pub use inverse::{Inverse, DEFAULT_DAMPING, DEFAULT_THRESHOLD};
 pub use limits::QpLimit;

@@ -22,7 +22,7 @@ use super::result::{check_dt, ActiveConstraint, ConstraintKind, ControlResult, C
 use super::task::FrameTask;
 use crate::error::{readable, Error, Result};
 use crate::linalg::LinalgWorkspace;
-use crate::qp::{QpProblem, QpStatus, QpWorkspace, Side};
+use crate::qp::{QpProblem, QpStatus, QpWorkspace};
 use crate::spatial::SE3;
 use crate::{Data, Model};
 
@@ -45,6 +45,16 @@ pub struct QpOptions {
 /// Penalty of the elastic fallback's slacks: rows are broken by at most
 /// about `|multiplier| / rho` where they conflict with the bounds.
 const ELASTIC_RHO: f64 = 1e8;
+
+/// Most re-solves per step with the damping raised by [`DAMPING_RAISE`].
+const MAX_DAMPING_RAISES: usize = 4;
+
+/// The factor of each raise of the damping.
+const DAMPING_RAISE: f64 = 10.0;
+
+/// Most re-solves per step with collision rows tightened to the true
+/// distance at the next configuration ([`CollisionRows::correct`]).
+const MAX_CORRECTIONS: usize = 8;
 
 impl QpOptions {
     /// The safe default: the tip follows a target (cost 1 on every
@@ -96,6 +106,20 @@ pub struct QpController {
     solver: QpWorkspace,
     x: DVector<f64>,
     prev: Vec<f64>,
+    /// The bounds without the acceleration limits, for when those give way.
+    relaxed: Bounds,
+    relaxed_in_use: bool,
+    limits_without_acceleration: Vec<QpLimit>,
+    has_acceleration: bool,
+    last_q: Vec<f64>,
+    last_dt: f64,
+    accepted_active: Vec<ActiveConstraint>,
+    /// The damping of this step (raised where a step would undo the last).
+    damping_now: f64,
+    /// `q + dt q_dot` of the last step, and whether this step starts there
+    /// (the caller follows the rates).
+    expected_q: Vec<f64>,
+    following: bool,
     ws: LinalgWorkspace,
     result: ControlResult,
 }
@@ -139,6 +163,9 @@ impl QpController {
         let max_eq = eq_rows.last().copied().unwrap_or(0);
         let collision = options.collision.map(|c| CollisionRows::new(&model, c)).transpose()?;
         let rows = collision.as_ref().map_or(0, |c| c.max_rows());
+        let limits_without_acceleration: Vec<QpLimit> =
+            options.limits.iter().filter(|l| !matches!(l, QpLimit::Acceleration { .. })).cloned().collect();
+        let has_acceleration = limits_without_acceleration.len() < options.limits.len();
         Ok(Self {
             levels,
             limits: options.limits,
@@ -157,6 +184,16 @@ impl QpController {
             solver: QpWorkspace::new(n, rows, max_eq),
             x: DVector::zeros(n),
             prev: vec![0.0; n],
+            relaxed: Bounds::new(n),
+            relaxed_in_use: false,
+            limits_without_acceleration,
+            has_acceleration,
+            last_q: vec![0.0; n],
+            last_dt: 1.0,
+            accepted_active: Vec::with_capacity(4 * n),
+            damping_now: options.damping,
+            expected_q: vec![f64::NAN; n],
+            following: false,
             ws: LinalgWorkspace::new(6, n),
             result: ControlResult::new(n),
             model,
@@ -229,11 +266,197 @@ impl QpController {
         let level = &self.levels[k];
         level.a.tr_mul_to(&level.a, &mut self.h);
         for i in 0..self.h.nrows() {
-            self.h[(i, i)] += self.damping;
+            self.h[(i, i)] += self.damping_now;
         }
         level.a.tr_mul_to(&level.b, &mut self.g);
         self.g.neg_mut();
         self.g -= &level.lin;
+    }
+}
+
+impl QpController {
+    /// Whether `x` undoes the last step: it points against the previous
+    /// rates (cosine below -1/2) and differs from them by more than 0.5 rad/s
+    /// (or m/s). A near-singular self-motion of the linearised problem does
+    /// that, step after step, at the speed limits. Only when the caller
+    /// follows the rates (this `q` is the last one moved on by them), so that
+    /// calls at unrelated configurations are answered alike.
+    fn reverses(&self) -> bool {
+        let (mut dot, mut xx, mut pp, mut diff) = (0.0, 0.0, 0.0, 0.0);
+        for (x, p) in self.x.iter().zip(&self.prev) {
+            dot += x * p;
+            xx += x * x;
+            pp += p * p;
+            diff += (x - p) * (x - p);
+        }
+        self.following && dot < -0.5 * (xx * pp).sqrt() && diff > 0.25
+    }
+
+    /// The bounds the levels are solved within: the limits' own, or without
+    /// the acceleration limits once those had to give way.
+    fn active_bounds(&self) -> &Bounds {
+        if self.relaxed_in_use {
+            &self.relaxed
+        } else {
+            &self.bounds
+        }
+    }
+
+    /// Every level in turn within the bounds and rows of this step; the
+    /// answer in `x`, its active constraints in `accepted_active`.
+    ///
+    /// Level 0 falls back in this order when its rows conflict with the
+    /// bounds: without the acceleration limits (position, speed and
+    /// collision limits kept), then the elastic solve (position and speed
+    /// limits kept, the collision rows broken least). An iteration limit
+    /// keeps the last iterate when it meets every bound and row, else the
+    /// elastic solve's, else the rates nearest zero within the bounds.
+    fn solve_levels(&mut self) -> Result<ControlStatus> {
+        let mut status = ControlStatus::Ok;
+        self.relaxed_in_use = false;
+        for k in 0..self.levels.len() {
+            self.objective(k);
+            let e = (k > 0).then(|| (&self.e[k], self.f[k].as_slice()));
+            let (c, d) = match &self.collision {
+                Some(rows) => rows.rows(),
+                None => (&self.no_rows, &[][..]),
+            };
+            let b = if self.relaxed_in_use { &self.relaxed } else { &self.bounds };
+            let problem = QpProblem { h: &self.h, g: &self.g, lower: &b.lower, upper: &b.upper, c, d, e };
+            let mut solution = self.solver.solve(&problem, &mut self.x_try)?;
+            if k > 0 {
+                if solution.status != QpStatus::Solved {
+                    // a lower level that cannot be solved keeps the higher levels' answer
+                    break;
+                }
+            } else if solution.status == QpStatus::Infeasible && !d.is_empty() {
+                // the dampers conflict with the bounds: first without the acceleration limits
+                status = ControlStatus::Infeasible;
+                if self.has_acceleration {
+                    self.relaxed.compute(
+                        &self.model,
+                        &self.limits_without_acceleration,
+                        &self.last_q,
+                        &self.prev,
+                        self.last_dt,
+                    );
+                    self.relaxed_in_use = true;
+                    let b = &self.relaxed;
+                    let problem = QpProblem { h: &self.h, g: &self.g, lower: &b.lower, upper: &b.upper, c, d, e };
+                    solution = self.solver.solve(&problem, &mut self.x_try)?;
+                }
+                if solution.status != QpStatus::Solved {
+                    // then position and speed limits kept, the rows broken least
+                    let b = if self.relaxed_in_use { &self.relaxed } else { &self.bounds };
+                    let problem = QpProblem { h: &self.h, g: &self.g, lower: &b.lower, upper: &b.upper, c, d, e };
+                    solution = self.solver.solve_elastic(&problem, ELASTIC_RHO, &mut self.x_try)?;
+                }
+                if solution.status != QpStatus::Solved {
+                    let b = if self.relaxed_in_use { &self.relaxed } else { &self.bounds };
+                    brake(&mut self.x_try, b);
+                }
+            } else if solution.status != QpStatus::Solved {
+                status = ControlStatus::IterationLimit;
+                if !self.feasible(&self.x_try) {
+                    let b = &self.bounds;
+                    let problem = QpProblem { h: &self.h, g: &self.g, lower: &b.lower, upper: &b.upper, c, d, e };
+                    let elastic = self.solver.solve_elastic(&problem, ELASTIC_RHO, &mut self.x_try)?;
+                    if elastic.status != QpStatus::Solved || !self.feasible(&self.x_try) {
+                        brake(&mut self.x_try, &self.bounds);
+                    }
+                }
+            }
+            self.x.copy_from(&self.x_try);
+            self.record_active();
+            if k + 1 < self.levels.len() {
+                // level k+1 keeps levels 0..=k: their rows and the values A q_dot they reached
+                let (head, tail) = self.e.split_at_mut(k + 1);
+                let (fh, ft) = self.f.split_at_mut(k + 1);
+                let (prev_rows, next) = (head[k].nrows(), &mut tail[0]);
+                next.rows_mut(0, prev_rows).copy_from(&head[k]);
+                ft[0].rows_mut(0, prev_rows).copy_from(&fh[k]);
+                let a = &self.levels[k].a;
+                for r in 0..a.nrows() {
+                    next.row_mut(prev_rows + r).copy_from(&a.row(r));
+                    ft[0][prev_rows + r] = a.row(r).dot(&self.x.transpose());
+                }
+            }
+        }
+        if self.relaxed_in_use {
+            // the joints whose acceleration limit gave way
+            let b = &self.bounds;
+            for j in 0..self.x.len() {
+                if self.x[j] < b.lower[j] || self.x[j] > b.upper[j] {
+                    let a = ActiveConstraint { kind: ConstraintKind::Acceleration, index: j };
+                    if !self.accepted_active.contains(&a) {
+                        self.accepted_active.push(a);
+                    }
+                }
+            }
+        }
+        Ok(status)
+    }
+
+    /// Whether `x` meets this step's bounds and collision rows.
+    fn feasible(&self, x: &DVector<f64>) -> bool {
+        let b = self.active_bounds();
+        let in_box = x.iter().enumerate().all(|(j, v)| *v >= b.lower[j] && *v <= b.upper[j]);
+        let rows = match &self.collision {
+            Some(rows) => {
+                let (c, d) = rows.rows();
+                (0..c.nrows()).all(|i| {
+                    let (mut lhs, mut scale) = (0.0, d[i].abs());
+                    for (cij, xj) in c.row(i).iter().zip(x.iter()) {
+                        lhs += cij * xj;
+                        scale += (cij * xj).abs();
+                    }
+                    lhs - d[i] <= crate::qp::FEASIBILITY_TOLERANCE * scale
+                })
+            }
+            None => true,
+        };
+        in_box && rows
+    }
+
+    /// The constraints active at the accepted answer of the last level solved.
+    fn record_active(&mut self) {
+        self.accepted_active.clear();
+        let b = if self.relaxed_in_use { &self.relaxed } else { &self.bounds };
+        for j in 0..self.x.len() {
+            let at_upper = self.x[j] >= b.upper[j];
+            let at_lower = self.x[j] <= b.lower[j];
+            let found = if at_upper {
+                b.active(j, true)
+            } else if at_lower {
+                b.active(j, false)
+            } else {
+                None
+            };
+            if let Some(a) = found {
+                self.accepted_active.push(a);
+            }
+        }
+        if let Some(rows) = &self.collision {
+            let (c, d) = rows.rows();
+            for (i, di) in d.iter().enumerate().take(rows.count()) {
+                let (mut lhs, mut scale) = (0.0, di.abs());
+                for (cij, xj) in c.row(i).iter().zip(self.x.iter()) {
+                    lhs += cij * xj;
+                    scale += (cij * xj).abs();
+                }
+                if lhs - di >= -1e-9 * scale.max(1e-300) {
+                    self.accepted_active
+                        .push(ActiveConstraint { kind: ConstraintKind::Collision, index: rows.pair(i) });
+                }
+            }
+        }
+    }
+}
+
+/// The rates nearest zero within `b`.
+fn brake(x: &mut DVector<f64>, b: &Bounds) {
+    for j in 0..x.len() {
+        x[j] = 0.0f64.max(b.lower[j]).min(b.upper[j]);
     }
 }
 
@@ -254,6 +477,7 @@ impl Controller for QpController {
 
     fn reset_from(&mut self, original: &Self) {
         self.prev.copy_from_slice(&original.prev);
+        self.expected_q.copy_from_slice(&original.expected_q);
     }
 
     fn compute(&mut self, q: &[f64], dt: f64, analyse: bool) -> Result<&ControlResult> {
@@ -261,73 +485,52 @@ impl Controller for QpController {
         self.model.forward_kinematics(&mut self.data, q)?;
         let state = self.evaluate(q)?;
         self.bounds.compute(&self.model, &self.limits, q, &self.prev, dt);
+        self.last_q.copy_from_slice(q);
+        self.last_dt = dt;
+        self.following = q.iter().zip(&self.expected_q).all(|(a, b)| (a - b).abs() <= 1e-9 * (1.0 + a.abs()));
         if let Some(c) = &mut self.collision {
             c.fill(&self.model, &self.data, dt)?;
         }
-        let mut status = if self.bounds.conflicts.is_empty() { ControlStatus::Ok } else { ControlStatus::Infeasible };
-        for k in 0..self.levels.len() {
-            self.objective(k);
-            let e = (k > 0).then(|| (&self.e[k], self.f[k].as_slice()));
-            let (c, d) = match &self.collision {
-                Some(rows) => rows.rows(),
-                None => (&self.no_rows, &[][..]),
-            };
-            let problem =
-                QpProblem { h: &self.h, g: &self.g, lower: &self.bounds.lower, upper: &self.bounds.upper, c, d, e };
-            let mut solution = self.solver.solve(&problem, &mut self.x_try)?;
-            if solution.status == QpStatus::Infeasible && k == 0 && !d.is_empty() {
-                // the dampers conflict with the bounds: keep the bounds, break the rows least
-                solution = self.solver.solve_elastic(&problem, ELASTIC_RHO, &mut self.x_try)?;
-                if solution.status == QpStatus::Solved {
-                    status = ControlStatus::Infeasible;
-                }
+        // the damping raised against chattering decays by a tenth a step while the caller follows the rates
+        self.damping_now = if self.following { (0.9 * self.damping_now).max(self.damping) } else { self.damping };
+        let mut status = self.solve_levels()?;
+        // a step that undoes the last one is taken again with more damping: it stops the chattering of a
+        // near-singular self-motion, which the tiny default damping leaves free
+        for _ in 0..MAX_DAMPING_RAISES {
+            if !self.reverses() {
+                break;
             }
-            match solution.status {
-                QpStatus::Solved => self.x.copy_from(&self.x_try),
-                // a lower level that cannot be solved keeps the higher levels' answer
-                _ if k > 0 => break,
-                QpStatus::Infeasible => {
-                    status = ControlStatus::Infeasible;
-                    self.x.copy_from(&self.x_try);
-                }
-                QpStatus::IterationLimit => {
-                    status = ControlStatus::IterationLimit;
-                    self.x.copy_from(&self.x_try);
-                }
+            self.damping_now *= DAMPING_RAISE;
+            status = self.solve_levels()?;
+        }
+        // the dampers are first order: where the true distance at q + dt q_dot falls short of their promise,
+        // tighten those rows and solve again
+        for _ in 0..MAX_CORRECTIONS {
+            let Some(c) = &mut self.collision else { break };
+            if !c.correct(&self.model, q, self.x.as_slice(), dt)? {
+                break;
             }
-            if k + 1 < self.levels.len() {
-                // level k+1 keeps levels 0..=k: their rows and the values A q_dot they reached
-                let (head, tail) = self.e.split_at_mut(k + 1);
-                let (fh, ft) = self.f.split_at_mut(k + 1);
-                let (prev_rows, next) = (head[k].nrows(), &mut tail[0]);
-                next.rows_mut(0, prev_rows).copy_from(&head[k]);
-                ft[0].rows_mut(0, prev_rows).copy_from(&fh[k]);
-                let a = &self.levels[k].a;
-                for r in 0..a.nrows() {
-                    next.row_mut(prev_rows + r).copy_from(&a.row(r));
-                    ft[0][prev_rows + r] = a.row(r).dot(&self.x.transpose());
-                }
-            }
+            status = self.solve_levels()?;
+        }
+        if !self.bounds.conflicts.is_empty() && status == ControlStatus::Ok {
+            status = ControlStatus::Infeasible;
         }
         let r = &mut self.result;
         r.q_dot.copy_from(&self.x);
         self.prev.copy_from_slice(self.x.as_slice());
+        for ((e, q), x) in self.expected_q.iter_mut().zip(q).zip(self.x.iter()) {
+            *e = q + dt * x;
+        }
         r.status = status;
         r.scale = 1.0;
-        r.damping = self.damping;
+        r.damping = self.damping_now;
         r.active.clear();
-        for (joint, side, _) in self.solver.active_bounds() {
-            if let Some(a) = self.bounds.active(joint, side == Side::Upper) {
+        r.active.extend_from_slice(&self.accepted_active);
+        for &joint in &self.bounds.conflicts {
+            let a = ActiveConstraint { kind: ConstraintKind::Acceleration, index: joint };
+            if !r.active.contains(&a) {
                 r.active.push(a);
             }
-        }
-        if let Some(rows) = &self.collision {
-            for (row, _) in self.solver.active_rows() {
-                r.active.push(ActiveConstraint { kind: ConstraintKind::Collision, index: rows.pair(row) });
-            }
-        }
-        for &joint in &self.bounds.conflicts {
-            r.active.push(ActiveConstraint { kind: ConstraintKind::Acceleration, index: joint });
         }
         if let Some(s) = state {
             r.error = s.error;
