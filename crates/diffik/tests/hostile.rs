@@ -192,3 +192,195 @@ fn long_work_stops_when_asked() {
     let r = panda.ik_until(&far, None, &small, &|| false).unwrap();
     assert!(!r.success);
 }
+
+/// The error of `r`, which must be an `InvalidParameter` naming `name`.
+fn invalid<T: std::fmt::Debug>(r: diffik::Result<T>, name: &str) -> String {
+    match r {
+        Err(Error::InvalidParameter { name: n, reason }) if n == name => reason,
+        other => panic!("expected an invalid {name}, got {other:?}"),
+    }
+}
+
+#[test]
+fn trajectories_that_would_sample_nan_are_refused() {
+    use diffik::control::{Path, TimeScaling, Trajectory, Waypoints};
+    let start = SE3::from_translation(Vector3::new(0.4, 0.0, 0.5));
+    let end = SE3::from_translation(Vector3::new(10.4, 0.0, 0.5));
+    let line = Path::Line { start, end };
+    let trapezoid = |v_max, a_max| TimeScaling::Trapezoidal { v_max, a_max, w_max: 1.0, alpha_max: 1.0 };
+    // a subnormal acceleration or speed bound: a duration of inf, a NaN pose
+    assert!(invalid(Trajectory::new(line, trapezoid(1.0, 5e-324)), "a_max").contains("never end"));
+    assert!(invalid(Trajectory::new(line, trapezoid(5e-324, 1.0)), "v_max").contains("never end"));
+    // a quintic so short that 1 / T^2 overflows
+    let quick = TimeScaling::Quintic { duration: 1e-200 };
+    assert!(invalid(Trajectory::new(line, quick), "duration").contains("overflows"));
+    // a circle of 1e200 rad; one whose radius x angle^2 overflows
+    let circle = |center: Vector3<f64>, angle| Path::Circle { start, center, axis: Vector3::z(), angle };
+    let second = TimeScaling::Quintic { duration: 1.0 };
+    let far = circle(Vector3::new(0.4, 0.1, 0.5), 1e200);
+    assert!(invalid(Trajectory::new(far, second), "angle").contains("at most 1.00e+06 rad"));
+    let wide = Path::Circle {
+        start: SE3::from_translation(Vector3::new(1e300, 0.0, 0.0)),
+        center: Vector3::new(-1e300, 0.0, 0.0),
+        axis: Vector3::z(),
+        angle: 6.0,
+    };
+    assert!(Trajectory::new(wide, second).is_err());
+    // what is accepted samples finite values everywhere
+    for (path, timing) in [(line, trapezoid(1e-3, 1e-300)), (circle(Vector3::new(0.4, 0.1, 0.5), 9e5), second)] {
+        let t = Trajectory::new(path, timing).unwrap();
+        assert!(t.duration().is_finite());
+        for s in [0.0, 0.3, 0.5, 0.9, 1.0] {
+            let x = t.sample(s * t.duration()).unwrap();
+            let pose = x.pose.translation.iter().chain(x.pose.rotation.iter());
+            assert!(pose.chain(x.twist.iter()).chain(x.acceleration.iter()).all(|v| v.is_finite()), "{x:?}");
+        }
+    }
+    // waypoints whose durations add up to more than a double
+    let slow = TimeScaling::Trapezoidal { v_max: 2e-298, a_max: 1.0, w_max: 1.0, alpha_max: 1.0 };
+    let huge = SE3::from_translation(Vector3::new(1e10, 0.0, 0.0));
+    assert!(Trajectory::new(Path::Line { start, end: huge }, slow).unwrap().duration().is_finite());
+    assert!(invalid(Waypoints::new(&[start, huge, start, huge, start], slow), "poses").contains("add up"));
+}
+
+#[test]
+fn shapes_whose_distances_would_overflow_are_refused() {
+    use diffik::collision::Shape;
+    let bound = "at most 1.00e+06 m";
+    assert!(invalid(Shape::capsule(0.1, 1e150), "capsule length").contains(bound));
+    assert!(invalid(Shape::capsule(1e7, 0.1), "capsule radius").contains(bound));
+    assert!(invalid(Shape::sphere(1e300), "sphere radius").contains(bound));
+    assert!(invalid(Shape::cuboid(Vector3::new(1.0, 1.0, 1e200)), "box half extent along z").contains(bound));
+    let (a, b) = (Vector3::new(-8e5, 0.0, 0.0), Vector3::new(8e5, 0.0, 0.0));
+    assert!(invalid(Shape::capsule_between(a, b, 0.1), "capsule length").contains(bound));
+    assert!(Shape::capsule_between(Vector3::new(1e200, 0.0, 0.0), Vector3::zeros(), 0.1).is_err());
+    assert!(Shape::half_space(Vector3::z(), 1e300).is_err());
+    let corners: Vec<Vector3<f64>> =
+        (0..8).map(|i| Vector3::new(f64::from(i & 1), f64::from((i >> 1) & 1), f64::from(i >> 2)) * 1e150).collect();
+    assert!(Shape::convex_hull(&corners).is_err());
+    // a huge normal is a direction: scaled before it is normalised
+    match Shape::half_space(Vector3::new(1e200, 1e200, 0.0), 0.0).unwrap() {
+        Shape::HalfSpace { normal, .. } => {
+            assert!((normal - Vector3::new(1.0, 1.0, 0.0) / 2f64.sqrt()).amax() < 1e-15, "{normal}")
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(invalid(Shape::half_space(Vector3::zeros(), 0.0), "half-space normal").contains("length 0"));
+}
+
+/// A binary STL of one tetrahedron.
+fn tetrahedron_stl() -> Vec<u8> {
+    let p = [[0.0f32, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]];
+    let faces = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+    let mut out = vec![0u8; 80];
+    out.extend_from_slice(&4u32.to_le_bytes());
+    for f in faces {
+        out.extend_from_slice(&[0u8; 12]);
+        for v in f {
+            for c in p[v] {
+                out.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        out.extend_from_slice(&[0u8; 2]);
+    }
+    out
+}
+
+#[test]
+fn package_meshes_outside_the_package_directories_are_refused() {
+    use diffik::collision::{CollisionModel, CollisionUrdfOptions};
+    let root = std::env::temp_dir().join(format!("diffik-hostile-package-{}", std::process::id()));
+    let package = root.join("pkg");
+    std::fs::create_dir_all(package.join("meshes")).unwrap();
+    std::fs::write(root.join("x.stl"), tetrahedron_stl()).unwrap();
+    std::fs::write(package.join("meshes").join("m.stl"), tetrahedron_stl()).unwrap();
+    let panda = robots::panda().unwrap();
+    let urdf = |file: &str| {
+        format!(
+            r#"<robot name="p"><link name="panda_link0"/><link name="panda_link1">
+               <collision><geometry><mesh filename="{file}"/></geometry></collision></link>
+               <joint name="j" type="revolute"><parent link="panda_link0"/><child link="panda_link1"/>{LIMIT}</joint></robot>"#
+        )
+    };
+    let options = CollisionUrdfOptions { package_dirs: vec![package.clone()], ..CollisionUrdfOptions::default() };
+    // the package directory itself is named pkg, so package://pkg/meshes/m.stl is DIR/meshes/m.stl
+    assert!(CollisionModel::from_urdf_str(&panda, &urdf("package://pkg/meshes/m.stl"), &options).is_ok());
+    for escape in [
+        "package://../x.stl",
+        "package://pkg/../../x.stl",
+        "package://pkg/meshes/../../x.stl",
+        "package://pkg//etc/passwd",
+    ] {
+        match CollisionModel::from_urdf_str(&panda, &urdf(escape), &options) {
+            Err(Error::Urdf(m)) => assert!(m.contains("leaves its package"), "{escape}: {m}"),
+            other => panic!("{escape}: expected a URDF error, got {other:?}"),
+        }
+    }
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
+#[test]
+fn controllers_refuse_what_they_cannot_run() {
+    use diffik::control::{CartesianController, ControlOptions, Controller, Inverse, Law, MpcController, MpcOptions};
+    use std::sync::Arc;
+    // a model without joints
+    let rigid = Arc::new(ModelBuilder::new("rigid", "base").build("base").unwrap());
+    let clik = CartesianController::new(rigid.clone(), Law::Clik, ControlOptions::default());
+    assert!(invalid(clik, "model").contains("no joints"));
+    assert!(invalid(MpcController::new(rigid.clone(), MpcOptions::defaults(&rigid).unwrap()), "model")
+        .contains("no joints"));
+    // no screw axes
+    assert!(invalid(Model::from_space_screws("s", SE3::identity(), &[]), "screw axes").contains("none"));
+    // damping beyond any use
+    let panda = Arc::new(robots::panda().unwrap());
+    let damped = ControlOptions { inverse: Inverse::Dls { damping: 1e300 }, ..ControlOptions::default() };
+    let reason = invalid(CartesianController::new(panda.clone(), Law::Clik, damped), "damping");
+    assert!(reason.contains("at most 1.00e+06") && reason.contains("1.00e+300") && reason.len() < 200, "{reason}");
+    // an MPC step so long that the costs overflow; costs that do
+    let mut long = MpcOptions::defaults(&panda).unwrap();
+    long.dt = 1e300;
+    assert!(invalid(MpcController::new(panda.clone(), long), "dt").contains("at most 10 s"));
+    let mut costly = MpcOptions::defaults(&panda).unwrap();
+    costly.input_cost = 1e300;
+    assert!(invalid(MpcController::new(panda.clone(), costly), "costs").contains("at most 1.00e+100"));
+    // a NaN twist: an error naming it, not NaN rates with status ok
+    let q = [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8];
+    let mut c =
+        CartesianController::new(panda.clone(), Law::Transpose { alpha: None }, ControlOptions::default()).unwrap();
+    let target = panda.fk(&mut panda.data(), &q).unwrap();
+    c.set_target(target, nalgebra::Vector6::repeat(f64::NAN));
+    match c.solve(&q, 0.01) {
+        Err(Error::NonFinite { what, .. }) => assert_eq!(what, "target twist"),
+        other => panic!("expected a NonFinite error, got {other:?}"),
+    }
+}
+
+#[test]
+fn track_asks_for_interrupts_by_time() {
+    use diffik::control::{track, CartesianController, ControlOptions, Law, Sample, Timed};
+    use std::sync::Arc;
+    /// A trajectory whose every sample takes 10 ms: 1,024 steps would take 10 s.
+    struct Slow(SE3);
+    impl Timed for Slow {
+        fn duration(&self) -> f64 {
+            100.0
+        }
+        fn sample(&self, t: f64) -> diffik::Result<Sample> {
+            std::thread::sleep(Duration::from_millis(10));
+            Ok(Sample { t, pose: self.0, twist: nalgebra::Vector6::zeros(), acceleration: nalgebra::Vector6::zeros() })
+        }
+    }
+    let panda = Arc::new(robots::panda().unwrap());
+    let q = [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8];
+    let target = panda.fk(&mut panda.data(), &q).unwrap();
+    let mut c = CartesianController::new(panda, Law::Clik, ControlOptions::default()).unwrap();
+    let asked = std::cell::Cell::new(0);
+    let second_time = || {
+        asked.set(asked.get() + 1);
+        asked.get() > 1
+    };
+    let start = Instant::now();
+    let r = track(&mut c, &Slow(target), 0.01, &q, &second_time, &mut |_, _| {});
+    assert_eq!(r.unwrap_err(), Error::Interrupted);
+    assert!(start.elapsed() < Duration::from_secs(2), "stopped after {:?}", start.elapsed());
+}

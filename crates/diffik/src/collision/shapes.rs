@@ -15,6 +15,13 @@ use crate::error::{readable, Error, Result};
 /// 1.4 s for 100,000 points on a sphere), and a collision mesh needs far fewer.
 pub const MAX_HULL_POINTS: usize = 100_000;
 
+/// Largest size of a shape (m): every radius, half extent, capsule end,
+/// hull point and half-space offset is at most this far from the origin.
+/// Distances square such sizes (and products of them); at 1e6 m (a thousand
+/// kilometres) they stay far from overflow, where a capsule of 1e150 m gave
+/// NaN distances.
+pub const MAX_SHAPE_SIZE: f64 = 1e6;
+
 /// A collision shape in its geometry frame (metres).
 #[derive(Debug, Clone)]
 pub enum Shape {
@@ -93,16 +100,37 @@ impl ShapeKind {
 
 fn positive(what: &str, v: f64) -> Result<f64> {
     if v.is_finite() && v > 0.0 {
-        Ok(v)
+        within(what, v)
     } else {
         Err(Error::invalid(what, format!("got {}; it must be positive and finite (m)", readable(v))))
+    }
+}
+
+/// Refuses a size beyond [`MAX_SHAPE_SIZE`] (in absolute value).
+fn within(what: &str, v: f64) -> Result<f64> {
+    if v.abs() <= MAX_SHAPE_SIZE {
+        Ok(v)
+    } else {
+        Err(Error::invalid(
+            what,
+            format!(
+                "got {} m; a shape's sizes and coordinates must be at most {} m so that distances stay finite",
+                readable(v),
+                readable(MAX_SHAPE_SIZE)
+            ),
+        ))
     }
 }
 
 fn finite3(what: &str, v: &Vector3<f64>) -> Result<()> {
     match v.iter().position(|x| !x.is_finite()) {
         Some(index) => Err(Error::NonFinite { what: what.to_string(), index, value: v[index] }),
-        None => Ok(()),
+        None => {
+            for x in v.iter() {
+                within(what, *x)?;
+            }
+            Ok(())
+        }
     }
 }
 
@@ -122,6 +150,7 @@ impl Shape {
                 format!("got {}; it must be >= 0 and finite (m, between the end-cap centres)", readable(length)),
             ));
         }
+        within("capsule length", length)?;
         let h = 0.5 * length;
         Shape::Capsule { a: Vector3::new(0.0, 0.0, -h), b: Vector3::new(0.0, 0.0, h), radius }.checked()
     }
@@ -201,6 +230,7 @@ impl Shape {
             Shape::Capsule { a, b, radius } => {
                 finite3("capsule end a", &a)?;
                 finite3("capsule end b", &b)?;
+                within("capsule length", (b - a).norm())?;
                 Ok(Shape::Capsule { a, b, radius: positive("capsule radius", radius)? })
             }
             Shape::Box { half_extents: h } => {
@@ -210,18 +240,28 @@ impl Shape {
                 Ok(Shape::Box { half_extents: h })
             }
             Shape::HalfSpace { normal, offset } => {
-                finite3("half-space normal", &normal)?;
+                // the normal is a direction: any finite size, scaled by its largest entry first
+                // so that [1e200, 1e200, 0] keeps its direction (as a joint axis does)
+                if let Some(index) = normal.iter().position(|x| !x.is_finite()) {
+                    return Err(Error::NonFinite { what: "half-space normal".into(), index, value: normal[index] });
+                }
                 if !offset.is_finite() {
                     return Err(Error::NonFinite { what: "half-space offset".into(), index: 0, value: offset });
                 }
-                let n = normal.norm();
-                if !(n > 1e-12 && n.is_finite()) {
+                within("half-space offset", offset)?;
+                let scale = normal.amax();
+                let n = if scale > 0.0 { scale * (normal / scale).norm() } else { 0.0 };
+                if n.is_nan() || n <= 1e-12 {
                     return Err(Error::invalid(
                         "half-space normal",
-                        "it has length 0; give the outward normal of the solid side, e.g. [0, 0, 1] for a floor",
+                        format!(
+                            "it has length {}; give the outward normal of the solid side, e.g. [0, 0, 1] for a floor",
+                            readable(n)
+                        ),
                     ));
                 }
-                Ok(Shape::HalfSpace { normal: normal / n, offset })
+                let unit = normal / scale;
+                Ok(Shape::HalfSpace { normal: unit / unit.norm(), offset })
             }
             hull @ Shape::ConvexHull(_) => Ok(hull),
         }

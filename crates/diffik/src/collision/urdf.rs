@@ -153,12 +153,31 @@ fn shape_of(g: &urdf_rs::Geometry, options: &CollisionUrdfOptions, where_: &str)
     }
 }
 
+/// Refuses a `package://` name whose package or path would leave the
+/// package directories (`..`, an absolute path, a drive prefix): a URDF's
+/// mesh names choose files only inside the directories it was given.
+pub(crate) fn check_inside_package(filename: &str, package: &str, inner: &str, where_: &str) -> Result<()> {
+    use std::path::Component;
+    let package_ok = !package.is_empty()
+        && matches!(Path::new(package).components().collect::<Vec<_>>().as_slice(), [Component::Normal(_)]);
+    let inner_ok = Path::new(inner).components().all(|c| matches!(c, Component::Normal(_) | Component::CurDir));
+    if package_ok && inner_ok && !package.contains('\\') && !inner.contains('\\') {
+        return Ok(());
+    }
+    Err(Error::Urdf(format!(
+        "{where_}: mesh '{}' leaves its package (a package name and a path inside it, without '..' or a leading '/', \
+         are expected: package://NAME/path/to/mesh.stl)",
+        short(filename)
+    )))
+}
+
 /// The file a mesh `filename` names: `package://NAME/rest` through the
 /// package directories, `file://path`, an absolute path, or a path relative
 /// to the base directory.
 fn resolve(filename: &str, options: &CollisionUrdfOptions, where_: &str) -> Result<PathBuf> {
     if let Some(rest) = filename.strip_prefix("package://") {
         let (package, inner) = rest.split_once('/').unwrap_or((rest, ""));
+        check_inside_package(filename, package, inner, where_)?;
         let mut tried = Vec::new();
         for dir in &options.package_dirs {
             let candidates = [dir.join(package).join(inner), dir.join(inner)];

@@ -12,7 +12,7 @@ use super::inverse::Inverse;
 use super::nullspace::{NullspaceTask, Objectives};
 use super::result::{ControlResult, ControlStatus, Controller};
 use super::task::{check_gain, select_rows, FrameTask, TaskMask};
-use crate::error::{readable, Error, Result};
+use crate::error::{check_finite, readable, short, Error, Result};
 use crate::linalg::{LinalgWorkspace, DEFAULT_RCOND};
 use crate::model::FrameId;
 use crate::spatial::{OrientationErrorKind, SE3};
@@ -86,20 +86,39 @@ impl Default for ControlOptions {
 
 /// Checks `limits` (n values, each > 0; inf is no limit).
 pub(crate) fn check_velocity_limits(limits: &[f64], nv: usize) -> Result<()> {
+    check_rate_limits("velocity_limits", "rad/s or m/s", limits, nv)
+}
+
+/// Checks per-joint limits called `name` in messages (`unit` their unit): n
+/// values, each > 0 (inf is no limit). The velocity and acceleration limits.
+pub fn check_rate_limits(name: &str, unit: &str, limits: &[f64], nv: usize) -> Result<()> {
     if limits.len() != nv {
         return Err(Error::SizeMismatch {
-            what: "velocity limits (one per joint)".into(),
+            what: format!("{} (one per joint)", name.replace('_', " ")),
             expected: nv,
             got: limits.len(),
         });
     }
     match limits.iter().find(|v| v.is_nan() || **v <= 0.0) {
-        Some(v) => Err(Error::invalid(
-            "velocity_limits",
-            format!("each limit must be > 0 (rad/s or m/s; inf for none), got {}", readable(*v)),
-        )),
+        Some(v) => {
+            Err(Error::invalid(name, format!("each limit must be > 0 ({unit}; inf for none), got {}", readable(*v))))
+        }
         None => Ok(()),
     }
+}
+
+/// Refuses a model without joints: a controller has no rate to give it.
+pub fn check_has_joints(model: &Model) -> Result<()> {
+    if model.nv() == 0 {
+        return Err(Error::invalid(
+            "model",
+            format!(
+                "'{}' has no joints, so a controller has nothing to move; load a chain with movable joints",
+                short(model.name())
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// A resolved-rate, CLIK or transpose controller for one frame.
@@ -128,6 +147,7 @@ impl CartesianController {
     /// [`Controller::set_target`] or pass it to [`Controller::solve`].
     pub fn new(model: Arc<Model>, law: Law, options: ControlOptions) -> Result<Self> {
         let n = model.nv();
+        check_has_joints(&model)?;
         let frame = options.frame.unwrap_or(model.tip());
         model.frame(frame)?;
         options.inverse.check(n)?;
@@ -220,6 +240,7 @@ impl Controller for CartesianController {
 
     fn compute(&mut self, q: &[f64], dt: f64, analyse: bool) -> Result<&ControlResult> {
         super::result::check_dt(dt)?;
+        check_finite("target twist", self.task.target_twist.as_slice())?;
         let state = self.task.evaluate(&self.model, &mut self.data, q, &mut self.j6)?;
         select_rows(&self.task.mask, &self.j6, &state.velocity, &mut self.js, &mut self.vs);
         let damping = match self.law {

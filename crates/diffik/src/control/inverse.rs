@@ -14,6 +14,10 @@ use crate::linalg::{LinalgWorkspace, DEFAULT_RCOND, DEFAULT_SDLS_GAMMA_MAX};
 pub const DEFAULT_DAMPING: f64 = 0.05;
 /// Default `sigma_min` below which [`Inverse::Adaptive`] starts to damp.
 pub const DEFAULT_THRESHOLD: f64 = 0.05;
+/// Largest damping (and adaptive threshold) accepted: a million times a
+/// Jacobian entry of a metre-sized arm. Far below it the rates are already
+/// nil (`|v| / lambda`); far above, `lambda^2` overflows.
+pub const MAX_DAMPING: f64 = 1e6;
 
 /// A generalised inverse `J#` for `q_dot = J# v`.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,12 +117,26 @@ impl Inverse {
             }
             Ok(())
         };
+        let bounded = |name: &str, x: f64, zero_ok: bool| {
+            positive(name, x, zero_ok)?;
+            if x > MAX_DAMPING {
+                return Err(Error::invalid(
+                    name,
+                    format!(
+                        "must be at most {} (units of J: m/rad for the position rows), got {}",
+                        readable(MAX_DAMPING),
+                        readable(x)
+                    ),
+                ));
+            }
+            Ok(())
+        };
         match self {
             Self::Pinv { rcond } => positive("rcond", *rcond, true),
-            Self::Dls { damping } => positive("damping", *damping, true),
+            Self::Dls { damping } => bounded("damping", *damping, true),
             Self::Adaptive { threshold, lambda_max } => {
-                positive("threshold", *threshold, false)?;
-                positive("damping", *lambda_max, true)
+                bounded("threshold", *threshold, false)?;
+                bounded("damping", *lambda_max, true)
             }
             Self::Selective { gamma_max } => positive("gamma_max", *gamma_max, false),
             Self::Weighted { joint_weights } => {

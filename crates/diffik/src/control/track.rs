@@ -2,7 +2,7 @@
 //! measured `q`, integrate with Euler steps `q += dt q_dot` (the notes'
 //! loop), and log every step.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use super::result::{check_dt, ActiveConstraint, ControlStatus, Controller};
 use super::waypoints::Timed;
@@ -11,6 +11,9 @@ use crate::spatial::SE3;
 
 /// Most steps one [`track`] call runs (the log holds every one).
 pub const MAX_TRACK_STEPS: usize = 10_000_000;
+
+/// Longest time [`track`] runs without asking whether it was interrupted.
+const POLL_PERIOD: Duration = Duration::from_millis(50);
 
 /// Every step of a [`track`] run, as flat arrays (`K` steps, `n` joints).
 #[derive(Debug, Clone, Default)]
@@ -104,8 +107,10 @@ impl TrackLog {
 /// Runs `controller` along `trajectory` from `q0` with period `dt`: at each
 /// `t_k = k dt` for `k = 0 ..= floor(duration / dt)`, the target is the
 /// sample at `t_k` (pose and twist), the controller answers at `q_k`, and
-/// `q_{k+1} = q_k + dt q_dot_k`. `interrupted` is polled every 1024 steps
-/// (Ctrl-C); `progress(done, total)` is called as often.
+/// `q_{k+1} = q_k + dt q_dot_k`. `interrupted` (Ctrl-C) and
+/// `progress(done, total)` are called every 1024 steps, and after any step
+/// that ends 50 ms (`POLL_PERIOD`) or more after the last call, so a slow
+/// controller (an MPC over a long horizon) stops within a step or two.
 pub fn track(
     controller: &mut dyn Controller,
     trajectory: &dyn Timed,
@@ -147,12 +152,14 @@ pub fn track(
     log.status.reserve(steps);
     let mut q = q0.to_vec();
     let mut seconds = 0.0;
+    let mut polled = Instant::now();
     for k in 0..steps {
-        if k % 1024 == 0 {
+        if k % 1024 == 0 || polled.elapsed() >= POLL_PERIOD {
             if interrupted() {
                 return Err(Error::Interrupted);
             }
             progress(k, steps);
+            polled = Instant::now();
         }
         let t = k as f64 * dt;
         let sample = trajectory.sample(t)?;

@@ -12,6 +12,11 @@ use nalgebra::{Vector3, Vector6};
 use crate::error::{check_finite, readable, Error, Result};
 use crate::spatial::{check_pose, exp_so3, log_so3, SE3};
 
+/// Largest angle a circle may sweep (rad, either sign): a million radians,
+/// about 159,000 turns. Beyond it `angle * s` loses the precision of the
+/// pose, and the centripetal term `r angle^2` soon overflows.
+pub const MAX_CIRCLE_ANGLE: f64 = 1e6;
+
 /// A geometric path of the tool, parametrised by `s` in `[0, 1]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Path {
@@ -94,19 +99,34 @@ pub struct Trajectory {
 impl Trajectory {
     /// A trajectory along `path` timed by `timing`. Errors: poses that are
     /// not rigid, non-finite or non-positive bounds, a zero circle axis, a
-    /// circle start on its axis.
+    /// circle start on its axis, a circle angle beyond
+    /// [`MAX_CIRCLE_ANGLE`], and bounds or a duration that make the motion
+    /// take forever or its speed or acceleration overflow (a subnormal
+    /// `a_max`, a quintic of `1e-200` s): a trajectory never samples NaN.
     pub fn new(path: Path, timing: TimeScaling) -> Result<Self> {
         let path = checked_path(path)?;
-        let (length, turn_angle, turn) = match &path {
+        // (length, turn, body rotation vector, centripetal factor r angle^2)
+        let (length, turn_angle, turn, centripetal) = match &path {
             Path::Line { start, end } => {
                 let w = log_so3(&(start.rotation.transpose() * end.rotation));
-                ((end.translation - start.translation).norm(), w.norm(), w)
+                ((end.translation - start.translation).norm(), w.norm(), w, 0.0)
             }
             Path::Circle { start, center, axis, angle } => {
                 let radius = radial(&start.translation, center, axis).norm();
-                (radius * angle.abs(), 0.0, Vector3::zeros())
+                (radius * angle.abs(), 0.0, Vector3::zeros(), radius * angle * angle)
             }
         };
+        if !(length.is_finite() && centripetal.is_finite()) {
+            return Err(Error::invalid(
+                "path",
+                format!(
+                    "its length ({} m) or its centripetal term (radius x angle^2 = {} m) overflows; \
+                     keep the poses and the circle's centre within a range whose distances are finite",
+                    readable(length),
+                    readable(centripetal)
+                ),
+            ));
+        }
         let mut t = Trajectory { path, turn, s_dot_max: 0.0, s_ddot_max: 0.0, duration: 0.0, quintic: false };
         match timing {
             TimeScaling::Quintic { duration } => {
@@ -115,7 +135,8 @@ impl Trajectory {
                 t.quintic = true;
             }
             TimeScaling::Trapezoidal { v_max, a_max, w_max, alpha_max } => {
-                for (name, v) in [("v_max", v_max), ("a_max", a_max), ("w_max", w_max), ("alpha_max", alpha_max)] {
+                let bounds = [("v_max", v_max), ("a_max", a_max), ("w_max", w_max), ("alpha_max", alpha_max)];
+                for (name, v) in bounds {
                     positive(name, v)?;
                 }
                 // s_dot <= v_max / L and w_max / theta; likewise for s_ddot
@@ -138,9 +159,70 @@ impl Trajectory {
                     t.s_ddot_max = ad;
                     t.duration = 1.0 / vd + vd / ad;
                 }
+                if !t.duration.is_finite() {
+                    // the tighter bound of a pair underflowed to 0 once divided by the path
+                    let per_path = |linear: f64, angular: f64| {
+                        let a = if length > 0.0 { linear / length } else { f64::INFINITY };
+                        let b = if turn_angle > 0.0 { angular / turn_angle } else { f64::INFINITY };
+                        a <= b
+                    };
+                    let accel = ad == 0.0 || (vd / ad).is_infinite();
+                    let name = match (accel, per_path(a_max, alpha_max), per_path(v_max, w_max)) {
+                        (true, true, _) => "a_max",
+                        (true, false, _) => "alpha_max",
+                        (false, _, true) => "v_max",
+                        (false, _, false) => "w_max",
+                    };
+                    let value = bounds.iter().find(|(n, _)| *n == name).map_or(f64::NAN, |(_, v)| *v);
+                    return Err(Error::invalid(
+                        name,
+                        format!(
+                            "{name} = {} is too small for this path ({} m, {} rad): the motion would never end \
+                             (duration {} s); give a larger bound",
+                            readable(value),
+                            readable(length),
+                            readable(turn_angle),
+                            readable(t.duration)
+                        ),
+                    ));
+                }
             }
         }
+        t.check_peaks(length, turn_angle, centripetal)?;
         Ok(t)
+    }
+
+    /// Refuses a profile whose largest speed or acceleration is not finite
+    /// (a quintic of a tiny duration: `1 / T^2` overflows).
+    fn check_peaks(&self, length: f64, turn_angle: f64, centripetal: f64) -> Result<()> {
+        let (s_dot, s_ddot) = if self.quintic {
+            // peaks of the quintic: 15 / (8 T) at the middle, 10 / (sqrt(3) T^2) at the ends' inflexions
+            (15.0 / (8.0 * self.duration), 10.0 / (3f64.sqrt() * self.duration * self.duration))
+        } else {
+            (self.s_dot_max, self.s_ddot_max)
+        };
+        let peaks = [
+            length * s_dot,
+            turn_angle * s_dot,
+            length * s_ddot + centripetal * s_dot * s_dot,
+            turn_angle * s_ddot,
+            s_dot,
+            s_ddot,
+        ];
+        if peaks.iter().all(|p| p.is_finite()) {
+            return Ok(());
+        }
+        let name = if self.quintic { "duration" } else { "trajectory bounds" };
+        Err(Error::invalid(
+            name,
+            format!(
+                "the motion's peak speed or acceleration overflows (duration {} s for {} m and {} rad): \
+                 give a longer duration or smaller bounds",
+                readable(self.duration),
+                readable(length),
+                readable(turn_angle)
+            ),
+        ))
     }
 
     /// The path.
@@ -243,6 +325,17 @@ fn checked_path(path: Path) -> Result<Path> {
             check_finite("center", center.as_slice())?;
             check_finite("axis", axis.as_slice())?;
             check_finite("angle", &[angle])?;
+            if angle.abs() > MAX_CIRCLE_ANGLE {
+                return Err(Error::invalid(
+                    "angle",
+                    format!(
+                        "the circle sweeps {} rad; at most {} rad (about 159,000 turns) is accepted: \
+                         split the motion, or run a shorter circle more than once",
+                        readable(angle),
+                        readable(MAX_CIRCLE_ANGLE)
+                    ),
+                ));
+            }
             let n = axis.norm();
             if n <= 1e-12 {
                 return Err(Error::invalid("axis", "the circle's axis is zero; give its direction, e.g. [0, 0, 1]"));

@@ -51,6 +51,15 @@ impl Waypoints {
             t += segment.duration();
             segments.push(segment);
         }
+        if !t.is_finite() {
+            return Err(Error::invalid(
+                "poses",
+                format!(
+                    "the {} segments' durations add up to more than a double holds; use fewer poses or larger bounds",
+                    segments.len()
+                ),
+            ));
+        }
         Ok(Self { segments, starts, duration: t })
     }
 

@@ -31,6 +31,9 @@ impl Model {
     /// (the tip). Joints have no limits.
     pub fn from_space_screws(name: &str, home: SE3, screws: &[ScrewAxis]) -> Result<Model> {
         let home = check_pose(&home, "home")?;
+        if screws.is_empty() {
+            return Err(Error::invalid("screw axes", "there are none; give one screw axis per joint"));
+        }
         let mut b = ModelBuilder::new(name, "base");
         let mut previous = Vector3::zeros();
         let mut parent = "base".to_string();

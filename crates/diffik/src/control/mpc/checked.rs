@@ -32,10 +32,30 @@ fn positive(name: &str, x: f64, what: &str) -> Result<()> {
     }
 }
 
+/// Longest step of the horizon (s): a kinematic plan of steps longer than
+/// this previews minutes, and `dt^2` enters the costs.
+pub(super) const MAX_MPC_DT: f64 = 10.0;
+
+/// Largest weight the horizon's QP may give a term: every cost times the
+/// terminal weight times `(horizon dt)^2` (the squared reach of a rate over
+/// the horizon). The solver squares such entries; 1e100 keeps them finite.
+const MAX_WEIGHT: f64 = 1e100;
+
 /// Checks `options` (the horizon is checked by the caller) against `model`.
 pub(super) fn check(model: &Model, options: &MpcOptions) -> Result<Checked> {
     let n = model.nv();
+    crate::control::controller::check_has_joints(model)?;
     check_dt(options.dt)?;
+    if options.dt > MAX_MPC_DT {
+        return Err(Error::invalid(
+            "dt",
+            format!(
+                "the MPC's step must be at most {} s (the horizon previews horizon * dt seconds), got {} s",
+                readable(MAX_MPC_DT),
+                readable(options.dt)
+            ),
+        ));
+    }
     positive("input_cost", options.input_cost, "the input cost (it keeps the QP strictly convex)")?;
     positive("terminal_weight", options.terminal_weight, "the terminal weight")?;
     for (name, what, x) in [
@@ -56,6 +76,32 @@ pub(super) fn check(model: &Model, options: &MpcOptions) -> Result<Checked> {
         return Err(Error::invalid(
             "iterations",
             format!("give 1 (real-time iteration) to 100 QPs per step, got {}", options.iterations),
+        ));
+    }
+    let span = options.horizon as f64 * options.dt;
+    let largest_cost = options
+        .tasks
+        .iter()
+        .map(|t| match t {
+            QpTask::Frame { cost, .. } => cost.iter().copied().fold(0.0, f64::max),
+            QpTask::Posture { cost, .. } | QpTask::Damping { cost } => *cost,
+            _ => 0.0,
+        })
+        .chain([options.input_cost, options.rate_cost, options.clearance_cost])
+        .fold(0.0, f64::max);
+    let weight = largest_cost * options.terminal_weight.max(1.0) * span.max(1.0) * span.max(1.0);
+    if !weight.is_finite() || weight > MAX_WEIGHT {
+        return Err(Error::invalid(
+            "costs",
+            format!(
+                "the largest cost ({}) times the terminal weight ({}) times (horizon * dt)^2 ({} s)^2 is {}; \
+                 keep it at most {} so that the horizon's QP stays finite (smaller costs, or a shorter horizon)",
+                readable(largest_cost),
+                readable(options.terminal_weight),
+                readable(span),
+                readable(weight),
+                readable(MAX_WEIGHT)
+            ),
         ));
     }
     let Some(frame) = options.tasks.iter().find_map(|t| match t {
