@@ -13,7 +13,7 @@ use nalgebra::{Vector3, Vector6};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{f64_array, filled_array, shape_of, shape_str, slice, to_numpy};
+use crate::convert::{f64_array, shape_of, shape_str, slice, to_numpy};
 use crate::errors::{raise, IntoPyResult};
 use crate::model::{pose_from_numpy, pose_to_numpy, PyModel};
 
@@ -329,6 +329,7 @@ fn twist(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vector6<f64
             if shape_of(&a) != [6] {
                 return Err(raise(py, "ShapeError", "expected target_twist of shape (6,): [v; w] in base axes".into()));
             }
+            crate::exclusive::finite_twists(py, slice(&a)?)?;
             Ok(Vector6::from_column_slice(slice(&a)?))
         }
     }
@@ -346,6 +347,7 @@ impl PyController {
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let model: Arc<Model> = robot.borrow(py).inner.clone();
+        diffik::control::controller::check_has_joints(&model).py(py)?;
         let empty = PyDict::new(py);
         let kwargs = options.unwrap_or(&empty);
         let inner = match law {
@@ -400,8 +402,8 @@ impl PyController {
 
     /// The robot this controller drives.
     #[getter]
-    fn robot(&self, py: Python<'_>) -> Py<PyModel> {
-        self.robot.clone_ref(py)
+    fn robot(slf: &Bound<'_, Self>) -> PyResult<Py<PyModel>> {
+        Ok(crate::exclusive::shared(slf)?.robot.clone_ref(slf.py()))
     }
 
     /// Joint rates for `q` (n,) toward `target` (4, 4) moving with `target_twist` (6,):
@@ -409,26 +411,28 @@ impl PyController {
     /// `target_twist` (N, 6), steps N robots at once on all cores: shape (N, n).
     #[pyo3(signature = (q, target, target_twist=None, dt=0.01))]
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         target: &Bound<'py, PyAny>,
         target_twist: Option<&Bound<'py, PyAny>>,
         dt: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
+        let mut this = crate::exclusive::exclusive(slf)?;
+        let this = &mut *this;
         let qa = f64_array(q, "q")?;
         let shape = shape_of(&qa);
-        let n = self.inner.get().model().nv();
+        let n = this.inner.get().model().nv();
         match shape.as_slice() {
             [m] if *m == n => {
                 let pose = pose_from_numpy(target, "target")?;
                 let tw = twist(py, target_twist)?;
-                let c = self.inner.get();
+                let c = this.inner.get();
                 c.set_target(pose, tw);
                 let q_dot = c.step(slice(&qa)?, dt).py(py)?;
                 to_numpy(py, &[n], q_dot.as_slice().to_vec())
             }
-            [rows, m] if *m == n => self.step_many(py, slice(&qa)?, *rows, target, target_twist, dt),
+            [rows, m] if *m == n => this.step_many(py, slice(&qa)?, *rows, target, target_twist, dt),
             _ => Err(raise(
                 py,
                 "ShapeError",
@@ -567,21 +571,22 @@ impl PyController {
     /// The full result of one step: rates, error, sigma_min, scale, status, active constraints.
     #[pyo3(signature = (q, target, target_twist=None, dt=0.01))]
     fn solve(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'_>,
         q: &Bound<'_, PyAny>,
         target: &Bound<'_, PyAny>,
         target_twist: Option<&Bound<'_, PyAny>>,
         dt: f64,
     ) -> PyResult<PyControlResult> {
+        let mut this = crate::exclusive::exclusive(slf)?;
         let qa = f64_array(q, "q")?;
-        let n = self.inner.get().model().nv();
+        let n = this.inner.get().model().nv();
         if shape_of(&qa) != [n] {
             return Err(raise(py, "ShapeError", format!("expected q of shape ({n},); batches go to step()")));
         }
         let pose = pose_from_numpy(target, "target")?;
         let tw = twist(py, target_twist)?;
-        let c = self.inner.get();
+        let c = this.inner.get();
         c.set_target(pose, tw);
         let r = c.solve(slice(&qa)?, dt).py(py)?;
         Ok(PyControlResult { inner: r.clone() })
@@ -626,6 +631,7 @@ impl PyController {
             Some(a) => slice(a)?,
             None => &[],
         };
+        crate::exclusive::finite_twists(py, twists)?;
         let n = self.inner.get().model().nv();
         let inner = &self.inner;
         let shared = tshape.len() == 2;
@@ -634,11 +640,17 @@ impl PyController {
             let at = if shared { 0 } else { 16 * r };
             diffik::spatial::pose_from_row_major(&raw[at..at + 16], "target")
         };
-        filled_array(py, &[rows, n], |out| match inner {
-            Inner::Cartesian(c) => step_batch(c, qs, &target, twists, dt, out),
-            Inner::Qp(c) => step_batch(c, qs, &target, twists, dt, out),
-            Inner::Priority(c) => step_batch(c, qs, &target, twists, dt, out),
-            Inner::Mpc(c) => step_batch(c, qs, &target, twists, dt, out),
+        // in blocks of rows, Ctrl-C checked between them
+        crate::exclusive::filled_rows(py, rows, n, |r: std::ops::Range<usize>, out: &mut [f64]| {
+            let (qs, start) = (&qs[r.start * n..r.end * n], r.start);
+            let twists = if twists.is_empty() { twists } else { &twists[r.start * 6..r.end * 6] };
+            let target = |k: usize| target(start + k);
+            match inner {
+                Inner::Cartesian(c) => step_batch(c, qs, &target, twists, dt, out),
+                Inner::Qp(c) => step_batch(c, qs, &target, twists, dt, out),
+                Inner::Priority(c) => step_batch(c, qs, &target, twists, dt, out),
+                Inner::Mpc(c) => step_batch(c, qs, &target, twists, dt, out),
+            }
         })?
         .py(py)
     }

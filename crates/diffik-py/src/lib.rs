@@ -7,6 +7,7 @@ mod constructors;
 mod control;
 mod convert;
 mod errors;
+mod exclusive;
 mod ik;
 mod ik_options;
 mod linalg;

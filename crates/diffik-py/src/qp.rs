@@ -151,7 +151,16 @@ pub struct PyAccelerationLimit {
 impl PyAccelerationLimit {
     #[new]
     fn new(limits: &Bound<'_, PyAny>) -> PyResult<Self> {
-        Ok(Self { limits: slice(&f64_array(limits, "limits")?)?.to_vec() })
+        let py = limits.py();
+        let limits = slice(&f64_array(limits, "limits")?)?.to_vec();
+        if let Some(a) = limits.iter().find(|a| a.is_nan() || **a <= 0.0) {
+            return Err(raise(
+                py,
+                "InvalidParameterError",
+                format!("acceleration limits: each must be > 0 (rad/s^2 or m/s^2; inf for none), got {a}"),
+            ));
+        }
+        Ok(Self { limits })
     }
 }
 
@@ -342,8 +351,24 @@ pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDi
         o.limits = qp.limits;
         o.collision = qp.collision;
     }
-    if let Some(v) = get("horizon") {
-        o.horizon = v.extract()?;
+    // counts given as any integer: out of range is this error, not OverflowError
+    let count = |k: &str, most: usize, what: &str| -> PyResult<Option<usize>> {
+        let Some(v) = get(k) else { return Ok(None) };
+        match v.extract::<usize>() {
+            Ok(x) if (1..=most).contains(&x) => Ok(Some(x)),
+            _ => {
+                let shown = v.repr().map(|r| r.to_string()).unwrap_or_default();
+                let shown = if shown.chars().count() > 40 {
+                    format!("{}... ({} characters)", shown.chars().take(40).collect::<String>(), shown.chars().count())
+                } else {
+                    shown
+                };
+                Err(raise(py, "InvalidParameterError", format!("{k} must be 1 to {most} {what}, got {shown}")))
+            }
+        }
+    };
+    if let Some(h) = count("horizon", diffik::control::mpc::MAX_HORIZON, "steps")? {
+        o.horizon = h;
     }
     let float = |k: &str, into: &mut f64| -> PyResult<()> {
         if let Some(v) = get(k) {
@@ -356,8 +381,8 @@ pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDi
     float("rate_cost", &mut o.rate_cost)?;
     float("terminal_weight", &mut o.terminal_weight)?;
     float("clearance_cost", &mut o.clearance_cost)?;
-    if let Some(v) = get("iterations") {
-        o.iterations = v.extract()?;
+    if let Some(i) = count("iterations", 100, "QPs per step")? {
+        o.iterations = i;
     }
     if let Some(v) = get("solver") {
         let name: String = v.extract()?;

@@ -1,5 +1,5 @@
 //! `diffik.control.track`: a whole path run in Rust with the GIL released,
-//! Ctrl-C and a progress callback checked every 1024 steps.
+//! Ctrl-C and a progress callback checked every 1024 steps or 50 ms.
 
 use diffik::control::{track, TrackLog};
 use pyo3::prelude::*;
@@ -115,7 +115,7 @@ impl PyTrackResult {
 }
 
 /// Runs `controller` along `trajectory` from `q0` with Euler steps of `dt`; `progress`
-/// (a callable taking (done, total)) is called every 1024 steps.
+/// (a callable taking (done, total)) is called every 1024 steps or 50 ms.
 #[pyfunction]
 #[pyo3(signature = (trajectory, controller, dt, q0, progress=None))]
 fn _track(
@@ -127,7 +127,7 @@ fn _track(
     progress: Option<Py<PyAny>>,
 ) -> PyResult<PyTrackResult> {
     let qa = f64_array(q0, "q0")?;
-    let mut c = controller.borrow_mut();
+    let mut c = crate::exclusive::exclusive(controller)?;
     let n = c.inner.get().model().nv();
     if shape_of(&qa) != [n] {
         return Err(raise(py, "ShapeError", format!("expected q0 of shape ({n},)")));
