@@ -36,6 +36,35 @@ def _lines_per_chunk(chunk_size, queries_per_line: int) -> int:
     return max(1, int(round(int(chunk_size) / queries_per_line)))
 
 
+_CHUNK_KEYS = ("reachable", "manipulability", "min_sigma", "best_q", "queries", "filtered", "solved")
+
+
+def _checked_chunk(store: Checkpoint, i: int, lines: tuple[int, int], nx: int, k: int, n: int, solutions: bool):
+    """Chunk ``i`` read back from ``store``, its arrays of the shapes this run gives a chunk of ``lines``."""
+    keys = _CHUNK_KEYS + (("q",) if solutions else ())
+    arrays = store.read(i, keys)
+    v = (lines[1] - lines[0]) * nx
+    want = {
+        "reachable": (v, k),
+        "manipulability": (v,),
+        "min_sigma": (v,),
+        "best_q": (v, n),
+        "queries": (),
+        "filtered": (),
+        "solved": (),
+    }
+    if solutions:
+        want["q"] = (v, k, n)
+    for key, shape in want.items():
+        a = arrays[key]
+        if a.shape != shape or a.dtype.kind not in "biuf":
+            raise InvalidParameterError(
+                f"invalid checkpoint: {store.path / f'chunk-{i:06d}.npz'} holds '{key}' of shape {a.shape} "
+                f"({a.dtype}), expected {shape}; remove it and rerun to compute that chunk again"
+            )
+    return arrays
+
+
 def map(  # the public name is dk.reach.map (shadows the builtin here only)
     robot,
     region=None,
@@ -121,9 +150,9 @@ def map(  # the public name is dk.reach.map (shadows the builtin here only)
         for key in counts:
             counts[key] += int(arrays[key])
 
-    done = sorted(store.done()) if store is not None else []
+    done = sorted(store.done(len(chunks))) if store is not None else []
     for i in done:
-        take(i, store.read(i))  # type: ignore[union-attr]
+        take(i, _checked_chunk(store, i, chunks[i], nx, k, n, solutions))  # type: ignore[arg-type]
     finished_before = set(done)
     todo = [i for i in range(len(chunks)) if i not in finished_before]
     resumed = sum((chunks[i][1] - chunks[i][0]) * nx * k for i in done)

@@ -148,34 +148,90 @@ class ReachMap:
             np.savez_compressed(f, **arrays)
 
 
+_MAP_KEYS = (
+    "format",
+    "meta",
+    "grid_lower",
+    "grid_resolution",
+    "grid_shape",
+    "rotations",
+    "reachable_bits",
+    "orientations",
+    "manipulability",
+    "min_sigma",
+    "best_q",
+)
+
+
 def load(path) -> ReachMap:
-    """A map written by :meth:`ReachMap.save`."""
+    """A map written by :meth:`ReachMap.save`. A damaged, truncated, foreign or inconsistent file raises
+    InvalidParameterError naming the file and what is wrong; every size is checked against the data
+    stored (nothing is allocated from a size the file merely declares)."""
+    from .store import read_npz
+
+    hint = "give a file written by ReachMap.save"
+
+    def bad(reason: str) -> InvalidParameterError:
+        return InvalidParameterError(f"invalid map file {path}: {reason}; {hint}")
+
+    if isinstance(path, str | bytes) or hasattr(path, "__fspath__"):
+        try:
+            z = read_npz(path, "map file")
+        except InvalidParameterError as e:
+            raise InvalidParameterError(f"{e}; {hint}") from None
+    else:
+        raise InvalidParameterError(f"invalid map file: got {path!r:.80}; give the path of a file")
+    if "format" not in z or z["format"].shape != () or str(z["format"]) != FORMAT:
+        raise bad(f"not a diffik reach map ({FORMAT})")
+    missing = [k for k in _MAP_KEYS if k not in z]
+    if missing:
+        raise bad(f"it lacks {', '.join(missing)}; it is damaged or was not written by ReachMap.save")
+
+    def array(key: str, ndim: int, kind: str = "f") -> np.ndarray:
+        a = z[key]
+        if a.ndim != ndim or a.dtype.kind not in kind:
+            raise bad(f"'{key}' has shape {a.shape} and dtype {a.dtype}; expected {ndim} dimension(s) of numbers")
+        return a
+
+    lo = array("grid_lower", 1, "if")
+    shape = array("grid_shape", 1, "iu")
+    h = array("grid_resolution", 0, "if")
+    if lo.shape != (3,) or shape.shape != (3,) or not np.all(np.isfinite(lo)):
+        raise bad(f"the grid's corner {lo.tolist()} and shape {shape.tolist()} must be 3 finite values and 3 counts")
+    if not (np.isfinite(h) and h > 0):
+        raise bad(f"the grid's resolution is {float(h)}; it must be a positive size in metres")
+    if np.any(shape < 1):
+        raise bad(f"the grid's shape {shape.tolist()} must be positive counts")
+    v = int(np.prod(shape.astype(object)))
+    k_arr = array("orientations", 0, "iu")
+    k = int(k_arr)
+    bits = array("reachable_bits", 2, "u")
+    rotations = array("rotations", 3)
+    manipulability = array("manipulability", 1)
+    min_sigma = array("min_sigma", 1)
+    best_q = array("best_q", 2)
+    if not (1 <= k and rotations.shape == (k, 3, 3) and bits.shape == (v, -(-k // 8))):
+        raise bad(
+            f"{k} orientations, {rotations.shape[0]} rotations and reachability bits of shape {bits.shape} "
+            f"do not agree with each other and with the grid's {v} voxels"
+        )
+    for key, a in (("manipulability", manipulability), ("min_sigma", min_sigma), ("best_q", best_q)):
+        if a.shape[0] != v:
+            raise bad(f"'{key}' has {a.shape[0]} rows for the grid's {v} voxels {tuple(shape.tolist())}")
+    q = None
+    if "q" in z:
+        q = array("q", 3)
+        if q.shape[:2] != (v, k) or q.shape[2] != best_q.shape[1]:
+            raise bad(f"'q' has shape {q.shape}, expected ({v}, {k}, {best_q.shape[1]})")
     try:
-        z = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as e:
-        raise InvalidParameterError(f"invalid map file {path}: {e}; give a file written by ReachMap.save") from None
-    with z:
-        if "format" not in z.files or str(z["format"]) != FORMAT:
-            raise InvalidParameterError(f"invalid map file {path}: not a diffik reach map ({FORMAT})")
-        k = int(z["orientations"])
-        lo, shape = z["grid_lower"], z["grid_shape"]
-        grid = Grid(
-            (float(lo[0]), float(lo[1]), float(lo[2])),
-            float(z["grid_resolution"]),
-            (int(shape[0]), int(shape[1]), int(shape[2])),
-        )
-        reachable = np.unpackbits(z["reachable_bits"], axis=1, count=k).astype(bool)
-        q = z["q"] if "q" in z.files else None
-        return ReachMap(
-            grid,
-            z["rotations"],
-            reachable,
-            z["manipulability"],
-            z["min_sigma"],
-            z["best_q"],
-            json.loads(str(z["meta"])),
-            q,
-        )
+        meta = json.loads(str(z["meta"]))
+    except (ValueError, TypeError) as e:
+        raise bad(f"its metadata is not JSON ({str(e)[:80]})") from None
+    if not isinstance(meta, dict):
+        raise bad(f"its metadata is a JSON {type(meta).__name__}, not an object")
+    grid = Grid((float(lo[0]), float(lo[1]), float(lo[2])), float(h), (int(shape[0]), int(shape[1]), int(shape[2])))
+    reachable = np.unpackbits(bits, axis=1, count=k).astype(bool)
+    return ReachMap(grid, rotations, reachable, manipulability, min_sigma, best_q, meta, q)
 
 
 __all__ = ["AXES", "FORMAT", "ReachMap", "Slice", "load", "model_hash"]

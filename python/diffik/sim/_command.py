@@ -24,6 +24,11 @@ READY = {
 }
 
 
+#: The largest circle ``diffik sim`` draws (m): far beyond any arm's reach, and far below where the errors'
+#: squares overflow (a radius of 1e300 gave "RMS inf").
+MAX_RADIUS = 10.0
+
+
 def _qp(robot, position_only: bool):
     if not position_only:
         return control.QP(robot)
@@ -66,8 +71,11 @@ def command(
 
     if controller not in CONTROLLERS:
         raise InvalidParameterError(f"unknown controller '{controller}'; choose one of {', '.join(CONTROLLERS)}")
-    if not (np.isfinite(radius) and radius > 0):
-        raise InvalidParameterError(f"radius = {radius} m; give a positive radius, e.g. 0.1")
+    if not (np.isfinite(radius) and 0 < radius <= MAX_RADIUS):
+        raise InvalidParameterError(
+            f"radius = {radius:.3g} m; give a positive radius of at most {MAX_RADIUS:g} m (the circle starts at the "
+            "tip), e.g. 0.1"
+        )
     robot = robots.load(robot_name)
     q0 = np.array(READY.get(robot_name, robot.neutral()), dtype=float)
     report = analyze(robot, q0, task="position")

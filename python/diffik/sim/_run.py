@@ -16,6 +16,14 @@ from ._mjcf import MujocoModel, _mujoco
 #: The most control steps one run logs (each keeps a few hundred bytes of arrays).
 MAX_STEPS = 1e7
 
+#: The most MuJoCo time steps one run takes, over all its control steps (a day of simulated time at 1 ms,
+#: hours of wall time): a rate of 1e-300 Hz would ask for 1e303 of them.
+MAX_PHYSICS_STEPS = 1e8
+
+#: The most MuJoCo time steps between two control steps (10 s at 1 ms): a slower controller is no control
+#: loop, and each of its steps would run for seconds without a way to stop.
+MAX_SUBSTEPS = 1e4
+
 
 @dataclass
 class SimResult:
@@ -101,6 +109,12 @@ def simulate(
     if not (math.isfinite(rate) and rate > 0):
         raise InvalidParameterError(f"rate = {rate} Hz; give a positive control rate, e.g. 1000")
     substeps = 1.0 / (rate * timestep)
+    if not (math.isfinite(substeps) and substeps <= MAX_SUBSTEPS):
+        raise InvalidParameterError(
+            f"rate = {rate:.3g} Hz with MuJoCo's time step {timestep} s is {substeps:.3g} time steps per control "
+            f"step; at most {MAX_SUBSTEPS:g} are run between two control steps: give a rate of at least "
+            f"{1.0 / (MAX_SUBSTEPS * timestep):.3g} Hz, e.g. {1.0 / timestep:g}"
+        )
     if substeps < 1 - 1e-9 or abs(substeps - round(substeps)) > 1e-6:
         raise InvalidParameterError(
             f"rate = {rate} Hz with MuJoCo's time step {timestep} s: the control period must be a whole number "
@@ -116,6 +130,11 @@ def simulate(
             "are logged: shorten the run or lower the rate"
         )
     steps = int(math.floor(duration * rate + 1e-9)) + 1
+    if steps * substeps > MAX_PHYSICS_STEPS:
+        raise InvalidParameterError(
+            f"duration = {duration:.3g} s at {rate:g} Hz with MuJoCo's time step {timestep} s is "
+            f"{steps * substeps:.3g} time steps; at most {MAX_PHYSICS_STEPS:g} are run: shorten the run"
+        )
     data = mujoco.MjData(model)
     data.qpos[:] = q0
     data.qvel[:] = 0.0

@@ -48,6 +48,16 @@ def _viser() -> Any:
     return viser
 
 
+def check_port(port: Any) -> int:
+    """``port`` as a TCP port number (0 to 65535; 0 lets the system choose), or InvalidParameterError: checked
+    before a server or a thread starts (viser searches upward from a port it cannot bind, so a port of -1
+    would never return)."""
+    if isinstance(port, (bool, np.bool_)) or not isinstance(port, (int, np.integer)) or not 0 <= port <= 65535:
+        shown = repr(port) if len(repr(port)) <= 40 else repr(port)[:40] + "..."
+        raise InvalidParameterError(f"port = {shown}; give a TCP port number from 0 to 65535, e.g. 8080")
+    return int(port)
+
+
 class Viewer:
     """The viewer's server: a viser server on ``host:port`` showing ``robot``.
 
@@ -76,6 +86,7 @@ class Viewer:
             raise InvalidParameterError(f"unknown follow mode '{follow}'; choose one of {', '.join(FOLLOW)}")
         if not (np.isfinite(rate) and 1.0 <= rate <= 1000.0):
             raise InvalidParameterError(f"rate = {rate} Hz; give a rate in [1, 1000] Hz")
+        check_port(port)
         viser = _viser()
         self.robot = robot
         self.rate = float(rate)

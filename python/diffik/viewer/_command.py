@@ -8,7 +8,7 @@ from typing import Any
 
 from .._diffik import Model
 from .._errors import DiffikError, InvalidParameterError
-from . import Viewer
+from . import Viewer, check_port
 
 
 def load(
@@ -55,6 +55,7 @@ def command(
     package_dirs: list[str] | None = None,
 ) -> int:
     """``diffik view``: serves until Ctrl-C."""
+    check_port(port)
     robot, collision, visuals, what = load(source, base, tip, package_dirs)
     viewer = Viewer(robot, collision, host=host, port=port, follow=controller, visuals=visuals)
     print(f"diffik view: {what}, following the target by {controller}")

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from .._diffik import Model
-from .._errors import DiffikError, InvalidParameterError
+from .._errors import DiffikError, InvalidParameterError, UrdfError
 from ..ik import rpy_matrix
 
 
@@ -100,9 +100,17 @@ def rotation_from_wxyz(wxyz: np.ndarray) -> np.ndarray:
 
 def _resolve(filename: str, urdf_dir: pathlib.Path, package_dirs: list[pathlib.Path]) -> pathlib.Path | None:
     """The file a URDF mesh name points at: ``package://NAME/rest`` in ``DIR/NAME/rest`` (or ``DIR/rest``
-    when DIR is named NAME) for each of ``package_dirs``, ``file://`` paths, or paths relative to the URDF."""
+    when DIR is named NAME) for each of ``package_dirs``, ``file://`` paths, or paths relative to the URDF.
+    A ``package://`` name that leaves its package (``..``, an absolute path) raises UrdfError."""
     if filename.startswith("package://"):
         name, _, rest = filename[len("package://") :].partition("/")
+        parts = pathlib.PurePosixPath(rest).parts
+        if name in ("", ".", "..") or "\\" in filename or rest.startswith("/") or any(p == ".." for p in parts):
+            shown = filename if len(filename) <= 80 else filename[:80] + "..."
+            raise UrdfError(
+                f"mesh '{shown}' leaves its package (a package name and a path inside it, without '..' or a "
+                "leading '/', are expected: package://NAME/path/to/mesh)"
+            )
         for d in package_dirs:
             for candidate in (d / name / rest, d / rest if d.name == name else None):
                 if candidate is not None and candidate.is_file():
@@ -158,6 +166,8 @@ def urdf_visuals(
                     mesh = trimesh.creation.icosphere(subdivisions=2, radius=float(shape.get("radius", 0)))
                 else:
                     return None
+            except UrdfError:
+                raise  # a mesh name that leaves its package is an error, not a visual to skip
             except (ValueError, OSError, ImportError, KeyError, IndexError):
                 return None
             out.append((name, mesh, placement))
