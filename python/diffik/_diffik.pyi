@@ -650,7 +650,7 @@ class Controller:
         self, q: ArrayLike, target: ArrayLike, target_twist: ArrayLike | None = None, dt: float = 0.01
     ) -> ControlResult: ...
     def set_task_target(self, k: int, pose: ArrayLike, twist: ArrayLike | None = None) -> None:
-        """Sets the target of task ``k`` of a TaskPriority (0 is the highest)."""
+        """Sets the target pose (4, 4) and twist (6,) of task ``k`` of a TaskPriority (0 is the highest)."""
     def set_obstacle_pose(self, name: str, pose: ArrayLike) -> None:
         """Moves obstacle ``name`` of a QP's collision limit to ``pose`` (4, 4)."""
     @property

@@ -282,13 +282,17 @@ class MPC(Controller):
 
 
 class TaskPriority(Controller):
-    """Frame tasks in strict priority by the recursive formula, highest first:
-    ``q_dot_k = q_dot_{k-1} + (J_k P_{k-1})# (v_k - J_k q_dot_{k-1})``, ``P_k = P_{k-1} - (J_k P_{k-1})^+ J_k P_{k-1}``.
+    """Frame tasks in strict priority by the recursive formula, highest first, in the scaled coordinates
+    ``x = W^(1/2) q_dot`` (``W`` the joint weights of ``inverse="weighted"``, else ``I``), ``Jt_k = J_k W^(-1/2)``:
+    ``x_k = x_{k-1} + P_{k-1} (Jt_k P_{k-1})# (v_k - Jt_k x_{k-1})``, ``P_k = P_{k-1} - (Jt_k P_{k-1})^+ Jt_k P_{k-1}``.
 
     Each ``FrameTask(frame, position_cost, orientation_cost, gain)`` controls the components whose cost is
     not zero (the costs are not weights here). ``step(q, target, ...)`` sets the first task's target;
     ``set_task_target(k, pose, twist=None)`` the others'. A lower task acts only in the null space of the
-    higher ones and never changes their velocities.
+    higher ones and never changes their velocities, with any ``inverse`` (tested to 1e-9): a level's
+    singular values below ``rcond`` times the largest of its own, un-projected Jacobian count as zero, so a task
+    that repeats or depends on a higher one adds nothing, and damping acts only within the level's range.
+    Speed limits scale every level by one factor (``scale``). See docs/control.md.
     """
 
     def __new__(
