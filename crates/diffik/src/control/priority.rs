@@ -39,7 +39,7 @@ use crate::{Data, Model, Reference};
 /// The smallest relative cutoff of a level's singular values, whatever the
 /// inverse's `rcond`: below it the singular values of a projected Jacobian
 /// `J_k P_{k-1}` are rounding errors of the product (about `n eps |J_k|`).
-pub const PRIORITY_RCOND_FLOOR: f64 = 1e-13;
+const PRIORITY_RCOND_FLOOR: f64 = 1e-13;
 
 #[derive(Debug, Clone)]
 struct Level {
