@@ -12,8 +12,8 @@ use std::sync::Arc;
 
 use common::{cases, Rng, SEED};
 use diffik::control::{
-    track, ControlStatus, Controller, MpcController, MpcOptions, Path, QpController, QpLimit, QpOptions, QpTask,
-    TimeScaling, Timed, TrackLog, Trajectory, Waypoints,
+    track, ConstraintKind, ControlStatus, Controller, MpcController, MpcOptions, Path, QpController, QpLimit,
+    QpOptions, QpTask, TimeScaling, Timed, TrackLog, Trajectory, Waypoints,
 };
 use diffik::{robots, Model};
 use nalgebra::Vector3;
@@ -228,7 +228,8 @@ fn real_time_iteration_converges_to_the_sqp_solution() {
 
 /// Moving far too fast toward a joint limit to brake within the
 /// acceleration limit: the step is infeasible, answered with finite rates
-/// that keep the acceleration limit (the box) and a status that says so.
+/// that keep the position limit (the acceleration limit gives way, listed
+/// as active) and a status that says so.
 #[test]
 fn an_impossible_stop_is_reported_with_finite_rates() {
     let model = panda();
@@ -244,12 +245,18 @@ fn an_impossible_stop_is_reported_with_finite_rates() {
     let r = m.solve(&q, DT).unwrap().clone();
     assert_eq!(r.status, ControlStatus::Infeasible);
     assert!(r.q_dot.iter().all(|v| v.is_finite()));
-    assert!((r.q_dot[3] - 2.0).abs() <= 5.0 * DT * (1.0 + 1e-12));
-    for (qi, v) in q.iter_mut().zip(r.q_dot.iter()) {
-        *qi += DT * v;
+    assert!(r.active.iter().any(|a| a.kind == ConstraintKind::Acceleration && a.index == 3), "{:?}", r.active);
+    let (lower, upper) = (model.lower(), model.upper());
+    for step in 0..50 {
+        let r = m.solve(&q, DT).unwrap();
+        assert!(r.q_dot.iter().all(|v| v.is_finite()));
+        for (qi, v) in q.iter_mut().zip(r.q_dot.iter()) {
+            *qi += DT * v;
+        }
+        for i in 0..n {
+            assert!(q[i] >= lower[i] && q[i] <= upper[i], "step {step} joint {}: {} outside its limits", i + 1, q[i]);
+        }
     }
-    let r = m.solve(&q, DT).unwrap();
-    assert!(r.q_dot.iter().all(|v| v.is_finite()));
 }
 /// The smallest distance (m) from the robot at `q` to an obstacle of `cm`,
 /// by an independent query of every pair.

@@ -113,6 +113,11 @@ pub(crate) struct CollisionRows {
     probe_data: Data,
     probe: CollisionData,
     q_next: Vec<f64>,
+    /// Per pair, the distance at the start of an MPC step (empty: none).
+    start: Vec<f64>,
+    /// The fraction of the damper's speed a pair inside the safety distance
+    /// at the start is asked to leave at (1 unless the MPC falls back).
+    pub escape: f64,
 }
 
 impl CollisionRows {
@@ -139,6 +144,8 @@ impl CollisionRows {
             probe_data: model.data(),
             probe: limit.collision.data(model),
             q_next: vec![0.0; model.nv()],
+            start: Vec::with_capacity(pairs),
+            escape: 1.0,
             limit,
         })
     }
@@ -163,15 +170,47 @@ impl CollisionRows {
     pub fn fill(&mut self, model: &Model, data: &Data, dt: f64) -> Result<()> {
         self.limit.check_dt(dt)?;
         let (influence, safety, gain) = (self.limit.influence, self.limit.safety, self.limit.gain);
-        self.fill_with(model, data, |d| gain * (d - safety) / (influence - safety))
+        self.fill_with(model, data, |_, d| gain * (d - safety) / (influence - safety))
     }
 
     /// Fills position-level rows at the joint poses in `data`: `-J_d dq <=
     /// d - d_s`, the linearised `d + J_d dq >= d_s` of a step `dq` from
-    /// there (the MPC's form).
-    pub fn fill_distance(&mut self, model: &Model, data: &Data) -> Result<()> {
-        let safety = self.limit.safety;
-        self.fill_with(model, data, |d| d - safety)
+    /// there (the MPC's form), for the configuration `time` (s) ahead. A
+    /// pair that was inside `d_s` at the start ([`set_start`](Self::set_start))
+    /// is asked for `min(d_s, d_start + xi time)` instead: out at the
+    /// damper's largest speed, so that a start in collision can be left.
+    pub fn fill_distance(&mut self, model: &Model, data: &Data, time: f64) -> Result<()> {
+        let (safety, gain) = (self.limit.safety, self.escape * self.limit.gain);
+        let start = std::mem::take(&mut self.start);
+        let out = self.fill_with(model, data, |p, d| {
+            let from = start.get(p).copied().unwrap_or(f64::INFINITY);
+            d - safety.min(from + gain * time)
+        });
+        self.start = start;
+        out
+    }
+
+    /// The distance of every pair at `q` (m; beyond the influence distance,
+    /// a lower bound), where [`fill_distance`](Self::fill_distance) measures
+    /// the way out of a collision from.
+    pub fn set_start(&mut self, model: &Model, q: &[f64]) -> Result<()> {
+        model.forward_kinematics(&mut self.probe_data, q)?;
+        self.limit.collision.compute(model, &self.probe_data, &mut self.probe, self.limit.influence)?;
+        self.start.clear();
+        self.start.extend(self.probe.results().iter().map(|r| r.distance));
+        Ok(())
+    }
+
+    /// Whether a pair was inside the safety distance at the last
+    /// [`set_start`](Self::set_start).
+    pub fn starts_inside(&self) -> bool {
+        self.start.iter().any(|d| *d < self.limit.safety)
+    }
+
+    /// The distance at the linearisation point of packed row `row` of the
+    /// last fill (m).
+    pub fn row_distance(&self, row: usize) -> f64 {
+        self.distance.get(row).copied().unwrap_or(f64::INFINITY)
     }
 
     /// Rows of the last fill that belong to a pair (the rest is padding).
@@ -179,7 +218,7 @@ impl CollisionRows {
         self.pair_of_row.len()
     }
 
-    fn fill_with(&mut self, model: &Model, data: &Data, rhs: impl Fn(f64) -> f64) -> Result<()> {
+    fn fill_with(&mut self, model: &Model, data: &Data, rhs: impl Fn(usize, f64) -> f64) -> Result<()> {
         let CollisionLimit { collision, influence, .. } = &self.limit;
         collision.compute(model, data, &mut self.cdata, *influence)?;
         collision.compute_jacobians(model, data, &mut self.cdata, *influence)?;
@@ -190,7 +229,7 @@ impl CollisionRows {
             if r.computed && r.distance < *influence {
                 self.pair_of_row.push(p);
                 self.distance.push(r.distance);
-                self.rhs.push(rhs(r.distance));
+                self.rhs.push(rhs(p, r.distance));
             }
         }
         let rows = self.pair_of_row.len();
@@ -198,11 +237,11 @@ impl CollisionRows {
         let (c, d) = &mut self.buffers[self.current];
         for i in 0..c.nrows() {
             match self.pair_of_row.get(i).and_then(|&p| Some((p, self.cdata.jacobian_row(p)?))) {
-                Some((p, j)) => {
+                Some((_, j)) => {
                     for (k, v) in j.iter().enumerate() {
                         c[(i, k)] = -v;
                     }
-                    d[i] = rhs(self.cdata.results()[p].distance);
+                    d[i] = self.rhs[i];
                 }
                 None => {
                     c.row_mut(i).fill(0.0);

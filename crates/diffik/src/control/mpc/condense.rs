@@ -112,7 +112,7 @@ impl Inputs<'_> {
                 rows.limit.collision.place_obstacle_unchecked(i, now + v * (k as f64 * dt));
             }
         }
-        rows.fill_distance(self.model, self.data)?;
+        rows.fill_distance(self.model, self.data, k as f64 * dt)?;
         *self.min_distance = self.min_distance.min(rows.min_distance());
         Ok(Some(rows))
     }
@@ -131,8 +131,7 @@ impl Inputs<'_> {
 /// row `slot` (filled by `fill_distance`): `influence - d` (m, > 0: the
 /// rows are the pairs within the influence distance).
 pub(super) fn shortfall(rows: &CollisionRows, slot: usize) -> f64 {
-    let (_, d) = rows.rows();
-    rows.limit.influence - (d[slot] + rows.limit.safety)
+    rows.limit.influence - rows.row_distance(slot)
 }
 
 /// The predicted configurations `qbar_0 = q0`, `qbar_{k+1} = qbar_k + dt ubar_k`, row-major.

@@ -71,6 +71,10 @@ const ELASTIC_RHO: f64 = 1e8;
 /// band solver cannot solve does not go to the dense solver.
 const MAX_ELASTIC_SIZE: usize = 600;
 
+/// The fractions of the collision damper's speed a start in collision
+/// tries to leave at, after the full speed fails.
+const ESCAPE_RATES: [f64; 2] = [0.1, 0.0];
+
 /// Where the reference comes from.
 #[derive(Clone)]
 enum Source {
@@ -108,6 +112,7 @@ pub struct MpcController {
     /// The plan (N n) and the one the problem is linearised around.
     plan: DVector<f64>,
     ubar: DVector<f64>,
+    ubar_saved: DVector<f64>,
     x: DVector<f64>,
     have_plan: bool,
     /// The rates applied last (`u_{-1}`).
@@ -150,6 +155,12 @@ impl MpcController {
             }
         };
         let checked::Checked { tasks, frame, vmax, amax, has_position, box_limits } = checked::check(&model, &options)?;
+        // the first step's box also keeps the position limits with the braking bound (limits.rs): the rates
+        // applied are safe whatever the rest of the plan does, also when the elastic mode breaks its rows
+        let mut box_limits = box_limits;
+        if has_position {
+            box_limits.push(QpLimit::Position { gain: 1.0 });
+        }
         let collision = options.collision.map(|c| CollisionRows::new(&model, c)).transpose()?;
         if let Some(c) = &collision {
             c.limit.check_dt(options.dt)?;
@@ -219,6 +230,7 @@ impl MpcController {
             solver,
             plan: DVector::zeros(nn),
             ubar: DVector::zeros(nn),
+            ubar_saved: DVector::zeros(nn),
             x: DVector::zeros(nn),
             have_plan: false,
             prev: vec![0.0; n],
@@ -395,7 +407,30 @@ impl MpcController {
     fn run(&mut self, iterations: usize, analyse: bool, shifted: bool) -> Result<()> {
         let n = self.model.nv();
         let q0 = std::mem::take(&mut self.last_q);
-        let out = self.run_at(&q0, iterations, analyse, shifted);
+        self.ubar_saved.copy_from(&self.ubar);
+        let mut out = self.run_at(&q0, iterations, analyse, shifted);
+        let mut escaped_slower = false;
+        // a start inside the safety distance whose way out at the damper's speed cannot be planned: slower,
+        // then no deeper, so that the tasks and the other limits still act
+        for rate in ESCAPE_RATES {
+            let inside = self.fill.collision.as_ref().is_some_and(|c| c.starts_inside());
+            if !(out.is_ok() && self.result.status == ControlStatus::Infeasible && inside) {
+                break;
+            }
+            if let Some(c) = self.fill.collision.as_mut() {
+                c.escape = rate;
+            }
+            self.ubar.copy_from(&self.ubar_saved);
+            out = self.run_at(&q0, iterations, analyse, shifted);
+            escaped_slower = true;
+        }
+        if escaped_slower {
+            // the way out at the damper's speed gave way: said so, whatever the slower plan's solve reported
+            self.result.status = ControlStatus::Infeasible;
+        }
+        if let Some(c) = self.fill.collision.as_mut() {
+            c.escape = 1.0;
+        }
         self.last_q = q0;
         out?;
         self.prev.copy_from_slice(&self.plan.as_slice()[..n]);
@@ -408,6 +443,9 @@ impl MpcController {
         self.bounds0.compute(&self.model, &self.box_limits, q0, &self.last_prev, self.dt);
         self.problem.set_box(&self.bounds0, &self.vmax);
         self.problem.set_position_rhs(&self.model, q0, &self.vmax);
+        if let Some(rows) = self.fill.collision.as_mut() {
+            rows.set_start(&self.model, q0)?;
+        }
         let mut status = if self.bounds0.conflicts.is_empty() { ControlStatus::Ok } else { ControlStatus::Infeasible };
         let (mut solves, mut its) = (0, 0);
         let mut solved = false;
