@@ -254,6 +254,23 @@ class ChildProcess:
         )
 
 
+def wait_until_ready(child: ChildProcess, timeout: float) -> list[str]:
+    """The child's lines up to and including its "READY" line; fails the test when it never comes."""
+    lines = []
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            line = child.next_line(deadline - time.monotonic())
+        except queue.Empty:
+            child.kill()
+            pytest.fail("the child never got ready")
+        if line is None:
+            pytest.fail(f"the child ended before it was interrupted\n{child.wait(5).describe()}")
+        lines.append(line)
+        if line == "READY":
+            return lines
+
+
 def python_argv(code: str, prelude: bool = True) -> list[str]:
     source = (PRELUDE if prelude else "") + "\n" + textwrap.dedent(code)
     return [sys.executable, "-c", source]

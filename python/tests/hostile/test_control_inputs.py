@@ -5,14 +5,21 @@ stops on Ctrl-C. Everything that could crash or hang runs in a child process."""
 from __future__ import annotations
 
 import importlib.util
-import queue
 import signal
 import sys
 import time
 
 import pytest
 
-from .conftest import ChildProcess, assert_diffik_error, assert_raised, python_argv, run_child, run_command
+from .conftest import (
+    ChildProcess,
+    assert_diffik_error,
+    assert_raised,
+    python_argv,
+    run_child,
+    run_command,
+    wait_until_ready,
+)
 
 PANDA = """
 robot = dk.robots.panda(); C = dk.control
@@ -220,17 +227,7 @@ except KeyboardInterrupt:
 @pytest.mark.parametrize("code", [SLOW_TRACK, BIG_BATCH], ids=["track-slow-mpc", "mpc-batch-1e6"])
 def test_sigint_stops_a_slow_track_and_a_big_batched_step(code):
     child = ChildProcess(python_argv(code), memory=4 << 30)
-    deadline = time.monotonic() + 60
-    while True:
-        try:
-            line = child.next_line(deadline - time.monotonic())
-        except queue.Empty:
-            child.kill()
-            pytest.fail("the child never got ready")
-        if line is None:
-            pytest.fail(f"the child ended before it was interrupted\n{child.wait(5).describe()}")
-        if line == "READY":
-            break
+    wait_until_ready(child, 60)
     time.sleep(1.5)
     child.proc.send_signal(signal.SIGINT)
     out = child.wait(GRACE)

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import queue
 import signal
 import time
 
 import pytest
 
-from .conftest import ChildProcess, python_argv
+from .conftest import ChildProcess, python_argv, wait_until_ready
 
 # 200k unreachable targets: every solve runs to its time budget, so the batch takes minutes
 IK_BATCH = """
@@ -42,20 +41,7 @@ GRACE = 3.0  # seconds from SIGINT to exit: the ~2 s asked for, plus slack for a
 
 def _interrupt(code: str) -> tuple[list[str], float, object]:
     child = ChildProcess(python_argv(code), memory=4 << 30)
-    lines = []
-    deadline = time.monotonic() + 30
-    while True:
-        try:
-            line = child.next_line(deadline - time.monotonic())
-        except queue.Empty:
-            child.kill()
-            pytest.fail("the child never got ready")
-        if line is None:
-            out = child.wait(5)
-            pytest.fail(f"the child ended before it was interrupted\n{out.describe()}")
-        lines.append(line)
-        if line == "READY":
-            break
+    wait_until_ready(child, 30)
     time.sleep(1.0)
     child.proc.send_signal(signal.SIGINT)
     sent = time.monotonic()

@@ -23,7 +23,7 @@
 //!   rates that broke the braking bound): the joint then brakes as hard as
 //!   the position and speed limits require, and the step is reported.
 
-use super::controller::check_velocity_limits;
+use super::controller::{check_rate_limits, check_velocity_limits};
 use super::result::{ActiveConstraint, ConstraintKind};
 use crate::error::{readable, Error, Result};
 use crate::Model;
@@ -76,7 +76,10 @@ impl QpLimit {
                     ))
                 }
             }
-            Self::Velocity { limits } | Self::Acceleration { limits } => check_velocity_limits(limits, model.nv()),
+            Self::Velocity { limits } => check_velocity_limits(limits, model.nv()),
+            Self::Acceleration { limits } => {
+                check_rate_limits("acceleration_limits", "rad/s^2 or m/s^2", limits, model.nv())
+            }
         }
     }
 }

@@ -128,6 +128,7 @@ impl QpController {
     /// A controller for `model` with `options` (checked here).
     pub fn new(model: Arc<Model>, options: QpOptions) -> Result<Self> {
         let n = model.nv();
+        super::controller::check_has_joints(&model)?;
         if options.levels.is_empty() || options.levels.iter().any(|l| l.is_empty()) {
             return Err(Error::invalid("tasks", "give at least one task, and no empty priority level"));
         }
@@ -405,12 +406,8 @@ impl QpController {
             Some(rows) => {
                 let (c, d) = rows.rows();
                 (0..c.nrows()).all(|i| {
-                    let (mut lhs, mut scale) = (0.0, d[i].abs());
-                    for (cij, xj) in c.row(i).iter().zip(x.iter()) {
-                        lhs += cij * xj;
-                        scale += (cij * xj).abs();
-                    }
-                    lhs - d[i] <= crate::qp::FEASIBILITY_TOLERANCE * scale
+                    let (excess, scale) = row_excess(c, d, x, i);
+                    excess <= crate::qp::FEASIBILITY_TOLERANCE * scale
                 })
             }
             None => true,
@@ -438,19 +435,25 @@ impl QpController {
         }
         if let Some(rows) = &self.collision {
             let (c, d) = rows.rows();
-            for (i, di) in d.iter().enumerate().take(rows.count()) {
-                let (mut lhs, mut scale) = (0.0, di.abs());
-                for (cij, xj) in c.row(i).iter().zip(self.x.iter()) {
-                    lhs += cij * xj;
-                    scale += (cij * xj).abs();
-                }
-                if lhs - di >= -1e-9 * scale.max(1e-300) {
+            for i in 0..rows.count() {
+                let (excess, scale) = row_excess(c, d, &self.x, i);
+                if excess >= -1e-9 * scale.max(1e-300) {
                     self.accepted_active
                         .push(ActiveConstraint { kind: ConstraintKind::Collision, index: rows.pair(i) });
                 }
             }
         }
     }
+}
+
+/// `c_i^T x - d_i` and its rounding scale `|c_i|^T |x| + |d_i|`.
+fn row_excess(c: &DMatrix<f64>, d: &[f64], x: &DVector<f64>, i: usize) -> (f64, f64) {
+    let (mut lhs, mut scale) = (0.0, d[i].abs());
+    for (cij, xj) in c.row(i).iter().zip(x.iter()) {
+        lhs += cij * xj;
+        scale += (cij * xj).abs();
+    }
+    (lhs - d[i], scale)
 }
 
 /// The rates nearest zero within `b`.
