@@ -119,3 +119,23 @@ def test_qp_collision_limit_keeps_the_clearance_and_does_not_chatter(robot):
         if a @ b < -0.5 * np.linalg.norm(a) * np.linalg.norm(b) and np.linalg.norm(a) > 0.3
     )
     assert flips <= 5, f"the rates reversed {flips} times in the last 2 s"
+
+
+def test_mpc_started_in_collision_leads_out(robot):
+    # the elbow inside a ball: three pairs inside it, pulling apart under the linearisation
+    q = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8])
+    cm = dk.collision.CollisionModel.builtin(robot)
+    P = np.eye(4)
+    P[:3, 3] = robot.fk(q, "panda_link4")[:3, 3]
+    cm.add_obstacle("ball", dk.collision.Sphere(0.06), P)
+    limits = [C.PositionLimit(), C.VelocityLimit(), C.CollisionLimit(cm, 0.1, 0.02, 0.5)]
+    mpc = C.MPC(robot, limits=limits, horizon=10, dt=0.01)
+    target = robot.fk(q)
+    ball = [i for i, pair in enumerate(cm.pairs) if pair[1] == "ball"]
+    x = q.copy()
+    for _ in range(300):
+        r = mpc.solve(x, target, dt=0.01)
+        x = x + 0.01 * np.asarray(r.q_dot)
+        assert robot.within_limits(x)
+    clearance = min(cm.distances(x).distance[i] for i in ball)
+    assert clearance >= 0.02 - 1e-6, f"still {clearance:.3f} m from the ball after 3 s"

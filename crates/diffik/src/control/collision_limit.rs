@@ -115,9 +115,6 @@ pub(crate) struct CollisionRows {
     q_next: Vec<f64>,
     /// Per pair, the distance at the start of an MPC step (empty: none).
     start: Vec<f64>,
-    /// The fraction of the damper's speed a pair inside the safety distance
-    /// at the start is asked to leave at (1 unless the MPC falls back).
-    pub escape: f64,
 }
 
 impl CollisionRows {
@@ -145,7 +142,6 @@ impl CollisionRows {
             probe: limit.collision.data(model),
             q_next: vec![0.0; model.nv()],
             start: Vec::with_capacity(pairs),
-            escape: 1.0,
             limit,
         })
     }
@@ -180,7 +176,7 @@ impl CollisionRows {
     /// is asked for `min(d_s, d_start + xi time)` instead: out at the
     /// damper's largest speed, so that a start in collision can be left.
     pub fn fill_distance(&mut self, model: &Model, data: &Data, time: f64) -> Result<()> {
-        let (safety, gain) = (self.limit.safety, self.escape * self.limit.gain);
+        let (safety, gain) = (self.limit.safety, self.limit.gain);
         let start = std::mem::take(&mut self.start);
         let out = self.fill_with(model, data, |p, d| {
             let from = start.get(p).copied().unwrap_or(f64::INFINITY);

@@ -47,6 +47,7 @@ use std::sync::Arc;
 use nalgebra::{DVector, Matrix6xX, Vector3, Vector6};
 
 use super::collision_limit::CollisionRows;
+use super::qp::{QpController, QpOptions, DEFAULT_QP_DAMPING};
 use super::limits::{Bounds, QpLimit};
 use super::qp_tasks::{QpTask, TaskScratch};
 use super::result::{check_dt, ActiveConstraint, ConstraintKind, ControlResult, ControlStatus, Controller};
@@ -70,10 +71,6 @@ const ELASTIC_RHO: f64 = 1e8;
 /// infeasible step takes the clamped shifted plan at once, and a step the
 /// band solver cannot solve does not go to the dense solver.
 const MAX_ELASTIC_SIZE: usize = 600;
-
-/// The fractions of the collision damper's speed a start in collision
-/// tries to leave at, after the full speed fails.
-const ESCAPE_RATES: [f64; 2] = [0.1, 0.0];
 
 /// Where the reference comes from.
 #[derive(Clone)]
@@ -112,7 +109,9 @@ pub struct MpcController {
     /// The plan (N n) and the one the problem is linearised around.
     plan: DVector<f64>,
     ubar: DVector<f64>,
-    ubar_saved: DVector<f64>,
+    /// The one-step QP with the same tasks and limits that leads out of a
+    /// collision the plan cannot; made when first needed.
+    escape: Option<Box<QpController>>,
     x: DVector<f64>,
     have_plan: bool,
     /// The rates applied last (`u_{-1}`).
@@ -230,7 +229,7 @@ impl MpcController {
             solver,
             plan: DVector::zeros(nn),
             ubar: DVector::zeros(nn),
-            ubar_saved: DVector::zeros(nn),
+            escape: None,
             x: DVector::zeros(nn),
             have_plan: false,
             prev: vec![0.0; n],
@@ -407,33 +406,47 @@ impl MpcController {
     fn run(&mut self, iterations: usize, analyse: bool, shifted: bool) -> Result<()> {
         let n = self.model.nv();
         let q0 = std::mem::take(&mut self.last_q);
-        self.ubar_saved.copy_from(&self.ubar);
         let mut out = self.run_at(&q0, iterations, analyse, shifted);
-        let mut escaped_slower = false;
-        // a start inside the safety distance whose way out at the damper's speed cannot be planned: slower,
-        // then no deeper, so that the tasks and the other limits still act
-        for rate in ESCAPE_RATES {
-            let inside = self.fill.collision.as_ref().is_some_and(|c| c.starts_inside());
-            if !(out.is_ok() && self.result.status == ControlStatus::Infeasible && inside) {
-                break;
-            }
-            if let Some(c) = self.fill.collision.as_mut() {
-                c.escape = rate;
-            }
-            self.ubar.copy_from(&self.ubar_saved);
-            out = self.run_at(&q0, iterations, analyse, shifted);
-            escaped_slower = true;
-        }
-        if escaped_slower {
-            // the way out at the damper's speed gave way: said so, whatever the slower plan's solve reported
-            self.result.status = ControlStatus::Infeasible;
-        }
-        if let Some(c) = self.fill.collision.as_mut() {
-            c.escape = 1.0;
+        let inside = self.fill.collision.as_ref().is_some_and(|c| c.starts_inside());
+        if out.is_ok() && self.result.status == ControlStatus::Infeasible && inside {
+            // a start inside the safety distance whose way out cannot be planned (pairs pulling apart under the
+            // linearisation, most often): the one-step QP's velocity dampers lead out instead
+            out = self.escape_step(&q0);
         }
         self.last_q = q0;
         out?;
         self.prev.copy_from_slice(&self.plan.as_slice()[..n]);
+        Ok(())
+    }
+
+    /// The first rates from the one-step QP on this step's tasks, limits
+    /// (the first step's box) and collision limit, the obstacles where they
+    /// are now; the status says infeasible (the plan gave way).
+    fn escape_step(&mut self, q0: &[f64]) -> Result<()> {
+        if self.escape.is_none() {
+            let options = QpOptions {
+                levels: vec![self.fill.tasks.clone()],
+                limits: self.box_limits.clone(),
+                damping: DEFAULT_QP_DAMPING,
+                collision: self.fill.collision.as_ref().map(|c| c.limit.clone()),
+            };
+            self.escape = Some(Box::new(QpController::new(self.model.clone(), options)?));
+        }
+        let Some(qp) = self.escape.as_mut() else { return Ok(()) };
+        if let (Some(rows), Some(to)) = (self.fill.collision.as_ref(), qp.collision_mut()) {
+            for (i, o) in rows.limit.collision.obstacles().iter().enumerate() {
+                to.set_obstacle_pose_at(i, o.pose)?;
+            }
+        }
+        qp.set_target(self.fill.refs[0], Vector6::zeros());
+        qp.set_previous_rates(&self.last_prev)?;
+        let r = qp.solve(q0, self.dt)?;
+        let n = self.model.nv();
+        self.plan.rows_mut(0, n).copy_from(&r.q_dot);
+        self.result.q_dot.copy_from(&r.q_dot);
+        self.result.active.clear();
+        self.result.active.extend_from_slice(&r.active);
+        self.result.status = ControlStatus::Infeasible;
         Ok(())
     }
 
