@@ -47,8 +47,8 @@ use std::sync::Arc;
 use nalgebra::{DVector, Matrix6xX, Vector3, Vector6};
 
 use super::collision_limit::CollisionRows;
-use super::qp::{QpController, QpOptions, DEFAULT_QP_DAMPING};
 use super::limits::{Bounds, QpLimit};
+use super::qp::{QpController, QpOptions, DEFAULT_QP_DAMPING};
 use super::qp_tasks::{QpTask, TaskScratch};
 use super::result::{check_dt, ActiveConstraint, ConstraintKind, ControlResult, ControlStatus, Controller};
 use super::waypoints::Timed;
@@ -105,7 +105,11 @@ pub struct MpcController {
     banded: bool,
     bounds0: Bounds,
     min_distance: f64,
-    solver: QpWorkspace,
+    /// The dense solver's workspace, made when the dense form is first
+    /// solved (with the band solver, only when it falls back): with many
+    /// collision pairs it is the largest part of the controller.
+    solver: Option<Box<QpWorkspace>>,
+    solver_rows: usize,
     /// The plan (N n) and the one the problem is linearised around.
     plan: DVector<f64>,
     ubar: DVector<f64>,
@@ -183,7 +187,7 @@ impl MpcController {
         }
         let problem =
             condense::Condensed::new(&model, options.horizon, options.dt, has_position, amax.as_deref(), pairs, rows);
-        let solver = QpWorkspace::new(nn, problem.c.nrows(), 0);
+        let solver_rows = problem.c.nrows();
         let banded = match options.solver {
             MpcSolver::Auto => options.horizon >= BANDED_FROM,
             MpcSolver::Banded => true,
@@ -226,7 +230,8 @@ impl MpcController {
             banded: false,
             bounds0: Bounds::new(n),
             min_distance: f64::INFINITY,
-            solver,
+            solver: None,
+            solver_rows,
             plan: DVector::zeros(nn),
             ubar: DVector::zeros(nn),
             escape: None,
@@ -515,12 +520,14 @@ impl MpcController {
             let p = &self.problem;
             let qp =
                 QpProblem { h: &p.h, g: &p.g, lower: &p.lower, upper: &p.upper, c: &p.c, d: p.d.as_slice(), e: None };
-            let mut sol = self.solver.solve(&qp, &mut self.x)?;
+            let (nn, rows) = (p.g.len(), self.solver_rows);
+            let solver = self.solver.get_or_insert_with(|| Box::new(QpWorkspace::new(nn, rows, 0)));
+            let mut sol = solver.solve(&qp, &mut self.x)?;
             solves += 1;
             its += sol.iterations;
             if sol.status == QpStatus::Infeasible && p.g.len() + p.c.nrows() <= MAX_ELASTIC_SIZE {
                 // the rows conflict (braking too late for a limit, a collision): keep the box, break them least
-                sol = self.solver.solve_elastic(&qp, ELASTIC_RHO, &mut self.x)?;
+                sol = solver.solve_elastic(&qp, ELASTIC_RHO, &mut self.x)?;
                 solves += 1;
                 its += sol.iterations;
                 if sol.status == QpStatus::Solved {
@@ -574,8 +581,8 @@ impl MpcController {
             for a in st.active(&self.bounds0) {
                 push(r, a);
             }
-        } else if solved {
-            for (var, side, _) in self.solver.active_bounds() {
+        } else if let (true, Some(solver)) = (solved, self.solver.as_ref()) {
+            for (var, side, _) in solver.active_bounds() {
                 let (k, joint) = (var / n, var % n);
                 let a = if k == 0 {
                     self.bounds0.active(joint, side == Side::Upper)
@@ -586,7 +593,7 @@ impl MpcController {
                     push(r, a);
                 }
             }
-            for (row, _) in self.solver.active_rows() {
+            for (row, _) in solver.active_rows() {
                 if let Some(a) = self.problem.row_constraint(row) {
                     push(r, a);
                 }
