@@ -247,3 +247,25 @@ fn the_collision_limit_keeps_every_capsule_outside_the_safety_distance() {
     assert!(worst >= safety, "a capsule came within {worst} m of the obstacle (safety {safety} m)");
     assert!(free_hits * 2 >= scenes, "without the limit most scenes should come within d_s: {free_hits}/{scenes}");
 }
+
+/// `sigma_min`, `manipulability` and `damping` of a QP step mean what they
+/// mean for the other controllers: of the rows the frame task controls (a
+/// planar arm's x and y), and lambda (the square root of the QP's weight).
+#[test]
+fn result_fields_are_of_the_controlled_rows_and_lambda() {
+    let model = Arc::new(robots::planar3(1.0, 1.0, 1.0).unwrap());
+    let task = frame_task(&model, [1.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
+    let options = QpOptions { levels: vec![vec![task]], ..QpOptions::defaults(&model).unwrap() };
+    let mut qp = QpController::new(model.clone(), options).unwrap();
+    let q = vec![0.3, 0.6, -0.4];
+    let r = qp.solve(&q, 0.01).unwrap().clone();
+    let mut data = model.data();
+    let rows = model.jacobian(&mut data, &q, Reference::World).unwrap().rows(0, 2).clone_owned();
+    let sigma = rows.clone().svd(false, false).singular_values;
+    let want_min = sigma.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(want_min > 0.1, "the scenario should be well conditioned: {want_min}");
+    assert!((r.sigma_min - want_min).abs() <= 1e-12 * (1.0 + want_min), "{} vs {want_min}", r.sigma_min);
+    let want_w = (&rows * rows.transpose()).determinant().sqrt();
+    assert!((r.manipulability - want_w).abs() <= 1e-12 * (1.0 + want_w), "{} vs {want_w}", r.manipulability);
+    assert!((r.damping - diffik::control::DEFAULT_QP_DAMPING.sqrt()).abs() <= 1e-15, "{}", r.damping);
+}

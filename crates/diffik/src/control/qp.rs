@@ -17,11 +17,10 @@ use nalgebra::{DMatrix, DVector, Vector6};
 
 use super::collision_limit::{CollisionLimit, CollisionRows};
 use super::limits::{Bounds, QpLimit};
-use super::qp_tasks::{fill, QpTask, TaskScratch};
+use super::qp_tasks::{fill, ControlledRows, QpTask, TaskScratch};
 use super::result::{check_dt, ActiveConstraint, ConstraintKind, ControlResult, ControlStatus, Controller};
 use super::task::FrameTask;
 use crate::error::{readable, Error, Result};
-use crate::linalg::LinalgWorkspace;
 use crate::qp::{QpProblem, QpStatus, QpWorkspace};
 use crate::spatial::SE3;
 use crate::{Data, Model};
@@ -120,7 +119,7 @@ pub struct QpController {
     /// (the caller follows the rates).
     expected_q: Vec<f64>,
     following: bool,
-    ws: LinalgWorkspace,
+    controlled: ControlledRows,
     result: ControlResult,
 }
 
@@ -167,6 +166,7 @@ impl QpController {
         let limits_without_acceleration: Vec<QpLimit> =
             options.limits.iter().filter(|l| !matches!(l, QpLimit::Acceleration { .. })).cloned().collect();
         let has_acceleration = limits_without_acceleration.len() < options.limits.len();
+        let controlled = ControlledRows::new(levels.iter().flat_map(|l| l.tasks.iter()), n);
         Ok(Self {
             levels,
             limits: options.limits,
@@ -195,7 +195,7 @@ impl QpController {
             damping_now: options.damping,
             expected_q: vec![f64::NAN; n],
             following: false,
-            ws: LinalgWorkspace::new(6, n),
+            controlled,
             result: ControlResult::new(n),
             model,
         })
@@ -526,7 +526,8 @@ impl Controller for QpController {
         }
         r.status = status;
         r.scale = 1.0;
-        r.damping = self.damping_now;
+        // lambda, as the inverses report it: the weight of |q_dot|^2 is lambda^2
+        r.damping = self.damping_now.sqrt();
         r.active.clear();
         r.active.extend_from_slice(&self.accepted_active);
         for &joint in &self.bounds.conflicts {
@@ -538,8 +539,7 @@ impl Controller for QpController {
         if let Some(s) = state {
             r.error = s.error;
             if analyse {
-                self.ws.svd(&self.first_j)?;
-                r.set_singular_values(self.ws.singular_values(), 6);
+                self.controlled.analyse(&self.first_j, r)?;
             }
         }
         Ok(&self.result)

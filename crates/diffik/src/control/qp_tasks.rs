@@ -5,8 +5,10 @@
 use nalgebra::{DMatrix, DVector, Matrix6xX};
 
 use super::nullspace::manipulability_gradient_into;
+use super::result::ControlResult;
 use super::task::{check_gain, FrameTask, TaskState};
 use crate::error::{readable, Error, Result};
+use crate::linalg::LinalgWorkspace;
 use crate::model::FrameId;
 use crate::{Data, Model, Reference};
 
@@ -169,5 +171,44 @@ pub(crate) fn fill(
             manipulability_gradient_into(&s.j6, &[true; 6], &mut s.gram, &mut s.pinv_t, &mut s.dj, lin, *gain)?;
             Ok(None)
         }
+    }
+}
+
+/// The singular values of the rows a frame task controls (those of
+/// non-zero cost), for a result's `sigma_min` and `manipulability`: a
+/// position-only task of a 3-joint arm has a full-rank `3 x 3`, where the
+/// `6 x 3` of every component has none.
+#[derive(Debug, Clone)]
+pub(crate) struct ControlledRows {
+    rows: Vec<usize>,
+    j: DMatrix<f64>,
+    ws: LinalgWorkspace,
+}
+
+impl ControlledRows {
+    /// For the first frame task of `tasks` (every row without one).
+    pub fn new<'a>(tasks: impl IntoIterator<Item = &'a QpTask>, nv: usize) -> Self {
+        let cost = tasks.into_iter().find_map(|t| match t {
+            QpTask::Frame { cost, .. } => Some(*cost),
+            _ => None,
+        });
+        let rows: Vec<usize> = (0..6).filter(|&i| cost.is_none_or(|c| c[i] > 0.0)).collect();
+        Self { j: DMatrix::zeros(rows.len(), nv), ws: LinalgWorkspace::new(rows.len().max(1), nv), rows }
+    }
+
+    /// Fills `result`'s `sigma_min` and `manipulability` from those rows of
+    /// the world Jacobian `j6`.
+    pub fn analyse(&mut self, j6: &Matrix6xX<f64>, result: &mut ControlResult) -> Result<()> {
+        if self.rows.is_empty() {
+            result.sigma_min = 0.0;
+            result.manipulability = 0.0;
+            return Ok(());
+        }
+        for (r, &i) in self.rows.iter().enumerate() {
+            self.j.row_mut(r).copy_from(&j6.row(i));
+        }
+        self.ws.svd(&self.j)?;
+        result.set_singular_values(self.ws.singular_values(), self.rows.len());
+        Ok(())
     }
 }

@@ -84,13 +84,21 @@ pub struct ControlResult {
     pub pose: SE3,
     /// `e = [p_d - p; e_o]` at `q` (m; rad for axis-angle), base axes.
     pub error: Vector6<f64>,
-    /// Smallest singular value of the task Jacobian rows (0 when rank-deficient).
+    /// Smallest singular value of the rows the task controls (its mask; for
+    /// the QP and the MPC the first frame task's components of non-zero
+    /// cost), 0 when they are rank-deficient.
     pub sigma_min: f64,
     /// `sqrt(det(J J^T))` of the task rows (Yoshikawa).
     pub manipulability: f64,
-    /// The uniform factor (0, 1] applied to meet the velocity limits.
+    /// The uniform factor (0, 1] the resolved-rate, CLIK, transpose and
+    /// priority controllers applied to meet the velocity limits; always 1
+    /// for the QP and the MPC, whose speed limits are bounds per joint (see
+    /// `active` for the joints at theirs).
     pub scale: f64,
-    /// Damping `lambda` used by the inverse (0 when undamped).
+    /// Damping `lambda` (0 when undamped): the inverse's; for the QP the
+    /// square root of the weight of `|q_dot|^2` it used this step (its
+    /// `damping`, raised where a step would undo the last), for the MPC
+    /// `sqrt(input_cost)`.
     pub damping: f64,
     /// How the step ended.
     pub status: ControlStatus,

@@ -49,12 +49,11 @@ use nalgebra::{DVector, Matrix6xX, Vector3, Vector6};
 use super::collision_limit::CollisionRows;
 use super::limits::{Bounds, QpLimit};
 use super::qp::{QpController, QpOptions, DEFAULT_QP_DAMPING};
-use super::qp_tasks::{QpTask, TaskScratch};
+use super::qp_tasks::{ControlledRows, QpTask, TaskScratch};
 use super::result::{check_dt, ActiveConstraint, ConstraintKind, ControlResult, ControlStatus, Controller};
 use super::waypoints::Timed;
 use crate::dense::ipm::IpmStatus;
 use crate::error::{Error, Result};
-use crate::linalg::LinalgWorkspace;
 use crate::qp::{QpProblem, QpStatus, QpWorkspace, Side};
 use crate::spatial::{exp_so3, SE3};
 use crate::{FrameId, Model, Reference};
@@ -125,7 +124,7 @@ pub struct MpcController {
     last_prev: Vec<f64>,
     last_t: f64,
     j0: Matrix6xX<f64>,
-    ws: LinalgWorkspace,
+    controlled: ControlledRows,
     result: ControlResult,
     /// QP solves of the last step, and their total active-set iterations.
     solves: usize,
@@ -198,6 +197,7 @@ impl MpcController {
             stages::Stages::new(&model, options.horizon, options.dt, limits, pairs, rows)
         });
         let result = ControlResult::new(n);
+        let controlled = ControlledRows::new(&tasks, n);
         Ok(Self {
             horizon: options.horizon,
             dt: options.dt,
@@ -242,7 +242,7 @@ impl MpcController {
             last_prev: vec![0.0; n],
             last_t: 0.0,
             j0: Matrix6xX::zeros(n),
-            ws: LinalgWorkspace::new(6, n),
+            controlled,
             result,
             solves: 0,
             qp_iterations: 0,
@@ -570,7 +570,8 @@ impl MpcController {
         r.q_dot.copy_from_slice(&self.plan.as_slice()[..n]);
         r.status = status;
         r.scale = 1.0;
-        r.damping = self.costs.input;
+        // lambda: the input cost weighs |u|^2 as lambda^2 weighs |q_dot|^2 in DLS
+        r.damping = self.costs.input.sqrt();
         r.active.clear();
         let push = |r: &mut ControlResult, a: ActiveConstraint| {
             if !r.active.contains(&a) {
@@ -622,8 +623,7 @@ impl MpcController {
         if analyse {
             self.model.jacobian_from_poses(&mut self.fill.data, self.frame, Reference::World);
             self.j0.copy_from(self.fill.data.jacobian());
-            self.ws.svd(&self.j0)?;
-            self.result.set_singular_values(self.ws.singular_values(), 6);
+            self.controlled.analyse(&self.j0, &mut self.result)?;
         }
         Ok(())
     }
