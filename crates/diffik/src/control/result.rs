@@ -17,12 +17,19 @@ pub enum ControlStatus {
     /// The rates were scaled down uniformly to meet the velocity limits
     /// ([`ControlResult::scale`] < 1): the tip keeps its direction, slower.
     Scaled,
-    /// The hard constraints could not all be met; the rates are the
-    /// least-violating safe ones (position and collision limits kept,
-    /// tracking sacrificed). See [`ControlResult::active`].
+    /// The hard constraints could not all be met. Position and speed limits
+    /// are kept; what gave way is listed in [`ControlResult::active`]: an
+    /// acceleration limit (a joint already moving faster than it can stop,
+    /// or collision rows that cannot be met within it), or, in the QP, the
+    /// collision rows themselves (broken least by the elastic solve, where
+    /// they conflict with the position and speed limits); in the MPC, the
+    /// plan's rows or a start in collision it leaves through the one-step QP.
     Infeasible,
-    /// The solver stopped at its iteration limit; the rates are its last
-    /// feasible iterate.
+    /// The solver stopped at its iteration limit. The rates still keep the
+    /// position, speed and acceleration limits (the QP: its last iterate
+    /// when that meets every bound and collision row, else the elastic
+    /// solve's, else the rates nearest zero within the bounds; the MPC: its
+    /// first step is boxed by those limits in every status).
     IterationLimit,
 }
 
