@@ -140,6 +140,7 @@ class Stats:
     smallest_clearance: float = math.inf  # smallest true distance at a next configuration (m)
     clearance_below_safety: int = 0  # pair-steps from >= d_s to below d_s - 1e-7 on steps it must hold
     clearance_below_promise: int = 0  # pair-steps below the damper's promise on steps it must hold
+    worst_promise_shortfall: float = 0.0  # m below the damper's promise, on steps it must hold
     clearance_infeasible_below: int = 0  # pair-steps below d_s on infeasible steps (allowed)
     nans: int = 0
     statuses: dict = dataclasses.field(default_factory=dict)
@@ -353,6 +354,9 @@ class Soak:
                 else:
                     st.clearance_below_safety += int(np.count_nonzero(below_safety))
                     st.clearance_below_promise += int(np.count_nonzero(below_promise))
+                    if below_promise.any():
+                        short = float(np.max((promise - d_next)[below_promise]))
+                        st.worst_promise_shortfall = max(st.worst_promise_shortfall, short)
                     for kind, broken, bound in (
                         ("clearance_safety", below_safety, np.full_like(d, SAFETY)),
                         ("clearance_promise", below_promise, promise),
@@ -409,7 +413,8 @@ def table(stats: list[Stats]) -> str:
     for s in stats:
         clearance = f"{s.smallest_clearance:.4f}" if math.isfinite(s.smallest_clearance) else "-"
         promise = (
-            f"{s.clearance_below_safety} ({s.clearance_infeasible_below}) / {s.clearance_below_promise}"
+            f"{s.clearance_below_safety} ({s.clearance_infeasible_below}) / {s.clearance_below_promise} "
+            f"(worst {s.worst_promise_shortfall:.2g} m)"
             if SCENARIOS[s.name].collision == "qp"
             else "-"
         )
