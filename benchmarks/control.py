@@ -217,7 +217,7 @@ def main() -> None:
     Qb, Tb, _ = samples(robot, args.batch, args.seed + 1)
     batch = {}
     for name, ctrl in (("CLIK (dls)", dk.control.CLIK(robot)), ("QP", qp)):
-        seconds = once(lambda c=ctrl: c.step(Qb, Tb, None, cp.DT), max(3, args.repeat // 3))
+        seconds = once(lambda c=ctrl: c.step(Qb, Tb, None, dt=cp.DT), max(3, args.repeat // 3))
         batch[name] = {"n": args.batch, "seconds": seconds, "per_s": args.batch / seconds}
 
     peers = (

@@ -4,7 +4,7 @@
 
 Each controller follows a target 5 cm and 0.1 rad away from q0 with the model's position and speed
 limits and an acceleration limit of 20 rad/s^2, stepped 50 times from rest (then reset), as in a control
-loop; the time is the median per `mpc.step(q, target)` call, building the returned rates included (the
+loop; the time is the median per `mpc.step(q, target, dt=DT)` call, building the returned rates included (the
 mean and the 95th percentile beside it for the band rows: the first steps, while the tool moves and
 the active set changes, cost the most). Rows:
 

@@ -643,12 +643,19 @@ class Controller:
     ) -> Self: ...
     @property
     def robot(self) -> Model: ...
-    def step(
-        self, q: ArrayLike, target: ArrayLike, target_twist: ArrayLike | None = None, dt: float = 0.01
-    ) -> _F64: ...
+    def step(self, q: ArrayLike, target: ArrayLike, target_twist: ArrayLike | None = None, *, dt: float) -> _F64:
+        """Joint rates (n,) for ``q`` (n,) over the control period ``dt`` (s); for ``q`` (N, n), the
+        rates (N, n) of N robots, each stepped by its own copy of the controller, kept from call to
+        call (made by the first batched call; ``reset_batch`` starts over)."""
     def solve(
-        self, q: ArrayLike, target: ArrayLike, target_twist: ArrayLike | None = None, dt: float = 0.01
+        self, q: ArrayLike, target: ArrayLike, target_twist: ArrayLike | None = None, *, dt: float
     ) -> ControlResult: ...
+    @property
+    def batch_size(self) -> int:
+        """How many robots a batched ``step`` keeps the state of (0 before the first batched step)."""
+    def reset_batch(self, rows: Sequence[int] | None = None) -> None:
+        """Forgets the batch's per-robot states (the next batched ``step`` starts a batch of any size
+        from this controller's state), or starts the robots ``rows`` over from it."""
     def set_task_target(self, k: int, pose: ArrayLike, twist: ArrayLike | None = None) -> None:
         """Sets the target pose (4, 4) and twist (6,) of task ``k`` of a TaskPriority (0 is the highest)."""
     def set_obstacle_pose(self, name: str, pose: ArrayLike) -> None:

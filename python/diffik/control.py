@@ -6,9 +6,19 @@ Every controller is built once and stepped many times (nothing is allocated per 
 - ``CLIK(robot)``: ``q_dot = J# (x_dot_d + K e)``, ``e = [p_d - p; e_o]``: the error decays as ``exp(-K t)``.
 - ``JacobianTranspose(robot)``: ``q_dot = alpha J^T (x_dot_d + K e)``, no inverse at all.
 
-``step(q, target, target_twist=None, dt=0.01)`` returns the rates (n,) (or (N, n) for N robots at
-once); ``solve(...)`` the full ``ControlResult``. ``track(robot, trajectory, controller, dt, q0)`` runs a
-whole path. Units are SI; twists are ``[v; w]`` in base axes; poses (4, 4) in the base frame.
+``step(q, target, target_twist=None, *, dt)`` returns the rates (n,) over the control period ``dt``
+(s, required); ``solve(...)`` the full ``ControlResult``. ``track(robot, trajectory, controller, dt, q0)``
+runs a whole path. Units are SI; twists are ``[v; w]`` in base axes; poses (4, 4) in the base frame.
+
+With ``q`` of shape (N, n), ``step`` steps N robots at once (parallel environments) and returns (N, n):
+the first such call makes N copies of the controller in its current state, one per robot, and every
+later call steps row ``r`` with copy ``r``, so each robot keeps its own previous rates, plan and solver
+state, exactly as N controllers stepped one by one. A call with another N raises
+``InvalidParameterError``: ``reset_batch()`` forgets the copies (the next batched call starts a batch
+of any size), ``reset_batch(rows)`` starts those robots over from the controller's state;
+``batch_size`` is N (0 before the first batched call). Settings (``set_obstacle_pose``,
+``set_task_target``, ``set_reference``, ...) apply to the controller and to every copy. Single steps
+(``q`` of shape (n,)), ``solve`` and ``track`` use the controller itself, not the copies.
 
 Options (keywords; each class takes those its law uses and refuses the others by name):
 
@@ -241,9 +251,11 @@ class MPC(Controller):
     same problem, and a step the band solver cannot solve goes to the dense one's elastic mode;
     ``last_qp()`` returns the band solver's last QP as arrays.
 
-    ``step(q, target, target_twist=None, dt=0.01)`` moves the reference on with the target's twist;
+    ``step(q, target, target_twist=None, *, dt)`` moves the reference on with the target's twist;
     ``set_reference(trajectory, t0=0.0)`` previews a ``Trajectory`` instead (the horizon sees corners
-    and stops coming). Step it at the horizon's ``dt``. ``plan`` is the last ``MPCPlan``.
+    and stops coming). Build it with the control period as ``dt``: a step with another ``dt``
+    (relative 1e-9) raises ``InvalidParameterError``, since the plan's speed and acceleration limits
+    hold at steps of its own ``dt`` only. ``plan`` is the last ``MPCPlan``.
     """
 
     def __new__(

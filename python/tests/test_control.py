@@ -50,9 +50,9 @@ def test_dls_matches_dk_linalg(panda):
 def test_resolved_rate_ignores_the_error_and_position_tasks_use_three_rows(panda):
     rr = dk.control.ResolvedRate(panda, velocity_limits=np.full(7, np.inf))
     T = target_near(panda, Q)
-    assert np.all(rr.step(Q, T) == 0.0)
+    assert np.all(rr.step(Q, T, dt=0.01) == 0.0)
     pos = dk.control.CLIK(panda, task="position", inverse="pinv", gain=1.0, velocity_limits=np.full(7, np.inf))
-    q_dot = pos.step(Q, T)
+    q_dot = pos.step(Q, T, dt=0.01)
     np.testing.assert_allclose(panda.jacobian(Q)[:3] @ q_dot, T[:3, 3] - panda.fk(Q)[:3, 3], atol=1e-10)
 
 
@@ -69,14 +69,14 @@ def test_batched_steps_equal_single_steps(panda):
         many = ctrl.step(qs, targets, twists, dt=0.01)
         single = np.stack([ctrl.step(q, T, w, dt=0.01) for q, T, w in zip(qs, targets, twists, strict=True)])
         np.testing.assert_array_equal(many, single)
-    shared = dk.control.CLIK(panda).step(qs[:5], targets[0])
-    np.testing.assert_array_equal(shared[2], dk.control.CLIK(panda).step(qs[2], targets[0]))
+    shared = dk.control.CLIK(panda).step(qs[:5], targets[0], dt=0.01)
+    np.testing.assert_array_equal(shared[2], dk.control.CLIK(panda).step(qs[2], targets[0], dt=0.01))
 
 
 def test_velocity_limits_scale_uniformly(panda):
     T = target_near(panda, Q, 0.3)
-    free = dk.control.CLIK(panda, velocity_limits=np.full(7, np.inf)).solve(Q, T)
-    limited = dk.control.CLIK(panda, velocity_limits=np.full(7, 0.2)).solve(Q, T)
+    free = dk.control.CLIK(panda, velocity_limits=np.full(7, np.inf)).solve(Q, T, dt=0.01)
+    limited = dk.control.CLIK(panda, velocity_limits=np.full(7, 0.2)).solve(Q, T, dt=0.01)
     assert limited.status == "scaled" and 0 < limited.scale < 1
     np.testing.assert_allclose(limited.q_dot, free.q_dot * limited.scale, atol=1e-12)
     assert np.abs(limited.q_dot).max() <= 0.2
@@ -92,7 +92,7 @@ def test_nullspace_posture_does_not_move_the_tip(panda):
         nullspace=[dk.control.NullspaceTask.posture(rest, 2.0)],
     )
     T = target_near(panda, Q)
-    a, b = plain.step(Q, T), with_posture.step(Q, T)
+    a, b = plain.step(Q, T, dt=0.01), with_posture.step(Q, T, dt=0.01)
     assert np.abs(a - b).max() > 1e-3
     np.testing.assert_allclose(panda.jacobian(Q) @ (b - a), 0, atol=1e-10)
 
@@ -122,7 +122,7 @@ def test_errors_name_the_valid_options(panda):
         dk.control.Controller("clik", panda, None, {"bogus": 1})
     ctrl = dk.control.CLIK(panda)
     with pytest.raises(dk.ShapeError, match=r"\(7,\) or \(N, 7\)"):
-        ctrl.step(np.zeros(6), np.eye(4))
+        ctrl.step(np.zeros(6), np.eye(4), dt=0.01)
     with pytest.raises(dk.InvalidParameterError, match="dt"):
         ctrl.step(Q, np.eye(4), dt=0.0)
     with pytest.raises(dk.InvalidParameterError, match="gain"):
@@ -144,7 +144,7 @@ def test_task_priority_keeps_the_first_task_and_serves_the_second(panda):
     knee = panda.fk(Q, frame="panda_link4")
     knee[2, 3] += 0.05
     two.set_task_target(1, knee)
-    a, b = one.step(Q, T), two.step(Q, T)
+    a, b = one.step(Q, T, dt=0.01), two.step(Q, T, dt=0.01)
     Jp = panda.jacobian(Q)[:3]
     np.testing.assert_allclose(Jp @ b, Jp @ a, atol=1e-10)
     Je = panda.jacobian(Q, frame="panda_link4")[:3]

@@ -158,15 +158,15 @@ def test_refine_converges_and_batches_equal_single_steps(panda: dk.Model) -> Non
     target = panda.fk(Q0)
     target[:3, 3] += [0.08, -0.05, 0.03]
     sqp = dk.control.MPC(panda, horizon=8, iterations=30)
-    sqp.step(Q0, target)
+    sqp.step(Q0, target, dt=0.01)
     rti = dk.control.MPC(panda, horizon=8)
-    rti.step(Q0, target)
+    rti.step(Q0, target, dt=0.01)
     for _ in range(30):
         rti.refine()
     np.testing.assert_allclose(rti.plan.u, sqp.plan.u, atol=1e-9)
     qs = np.vstack([Q0, Q0 + 0.01])
-    batch = dk.control.MPC(panda, horizon=8).step(qs, target)
-    one = dk.control.MPC(panda, horizon=8).step(qs[1], target)
+    batch = dk.control.MPC(panda, horizon=8).step(qs, target, dt=0.01)
+    one = dk.control.MPC(panda, horizon=8).step(qs[1], target, dt=0.01)
     np.testing.assert_allclose(batch[1], one, atol=1e-12)
 
 

@@ -238,11 +238,33 @@ impl Inner {
     }
 }
 
+/// So that a batch steps a slice of them (`step_batch`).
+impl Controller for Inner {
+    fn model(&self) -> &Model {
+        match self {
+            Inner::Cartesian(c) => c.model(),
+            Inner::Qp(c) => c.model(),
+            Inner::Priority(c) => c.model(),
+            Inner::Mpc(c) => c.model(),
+        }
+    }
+    fn set_target(&mut self, pose: diffik::SE3, twist: Vector6<f64>) {
+        self.get().set_target(pose, twist);
+    }
+    fn compute(&mut self, q: &[f64], dt: f64, analyse: bool) -> diffik::Result<&ControlResult> {
+        self.get().compute(q, dt, analyse)
+    }
+}
+
 /// Base class of the controllers: `step` and `solve` for any of them.
 #[pyclass(name = "Controller", module = "diffik.control", subclass)]
 pub struct PyController {
+    /// The controller of single steps (and of `track`).
     pub(crate) inner: Inner,
     pub(crate) robot: Py<PyModel>,
+    /// One copy per robot of the batch, made from `inner` by the first
+    /// batched step (empty until then, or after `reset_batch()`).
+    batch: Vec<Inner>,
 }
 
 /// The result of one `solve`.
@@ -397,7 +419,7 @@ impl PyController {
                 ))
             }
         };
-        Ok(Self { inner, robot })
+        Ok(Self { inner, robot, batch: Vec::new() })
     }
 
     /// The robot this controller drives.
@@ -406,10 +428,11 @@ impl PyController {
         Ok(crate::exclusive::shared(slf)?.robot.clone_ref(slf.py()))
     }
 
-    /// Joint rates for `q` (n,) toward `target` (4, 4) moving with `target_twist` (6,):
-    /// shape (n,). With `q` of shape (N, n) and `target` (4, 4) or (N, 4, 4), and
-    /// `target_twist` (N, 6), steps N robots at once on all cores: shape (N, n).
-    #[pyo3(signature = (q, target, target_twist=None, dt=0.01))]
+    /// Joint rates for `q` (n,) toward `target` (4, 4) moving with `target_twist` (6,), over
+    /// the control period `dt` (s): shape (n,). With `q` of shape (N, n) and `target` (4, 4) or
+    /// (N, 4, 4), and `target_twist` (N, 6), steps N robots at once on all cores: shape (N, n),
+    /// each row by its own copy of the controller, kept from call to call.
+    #[pyo3(signature = (q, target, target_twist=None, *, dt))]
     fn step<'py>(
         slf: &Bound<'py, Self>,
         py: Python<'py>,
@@ -441,10 +464,11 @@ impl PyController {
         }
     }
 
-    /// Moves obstacle `name` of the QP's collision limit to `pose` (4, 4) for the next steps.
+    /// Moves obstacle `name` of the QP's collision limit to `pose` (4, 4) for the next steps
+    /// (of every robot of a batch).
     fn set_obstacle_pose(&mut self, py: Python<'_>, name: &str, pose: &Bound<'_, PyAny>) -> PyResult<()> {
         let pose = pose_from_numpy(pose, "pose")?;
-        match &mut self.inner {
+        self.each(|inner| match inner {
             Inner::Qp(c) => match c.collision_mut() {
                 Some(cm) => cm.set_obstacle_pose(name, pose).py(py),
                 None => Err(raise(py, "InvalidParameterError", "this QP has no CollisionLimit".into())),
@@ -458,7 +482,38 @@ impl PyController {
                 "InvalidParameterError",
                 "only a QP or an MPC with a CollisionLimit has obstacles".into(),
             )),
+        })
+    }
+
+    /// How many robots a batched `step` keeps the state of (0 before the first batched step).
+    #[getter]
+    fn batch_size(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        Ok(crate::exclusive::shared(slf)?.batch.len())
+    }
+
+    /// Forgets the batch's per-robot states (`rows=None`: the next batched step starts a new batch
+    /// of any size from this controller's state), or starts `rows` (row indices) over from it.
+    #[pyo3(signature = (rows=None))]
+    fn reset_batch(slf: &Bound<'_, Self>, py: Python<'_>, rows: Option<Vec<usize>>) -> PyResult<()> {
+        let mut this = crate::exclusive::exclusive(slf)?;
+        let this = &mut *this;
+        match rows {
+            None => this.batch = Vec::new(),
+            Some(rows) => {
+                let size = this.batch.len();
+                if let Some(bad) = rows.iter().find(|&&r| r >= size) {
+                    return Err(raise(
+                        py,
+                        "InvalidParameterError",
+                        format!("reset_batch: row {bad} is not in the batch of {size} robots (rows 0..{size})"),
+                    ));
+                }
+                for r in rows {
+                    this.batch[r] = this.inner.clone();
+                }
+            }
         }
+        Ok(())
     }
 
     /// Sets the target of task `k` of a TaskPriority (0 is the highest; `step` sets task 0's).
@@ -472,10 +527,10 @@ impl PyController {
     ) -> PyResult<()> {
         let pose = pose_from_numpy(pose, "pose")?;
         let tw = self::twist(py, twist)?;
-        match &mut self.inner {
+        self.each(|inner| match inner {
             Inner::Priority(c) => c.set_task_target(k, pose, tw).py(py),
             _ => Err(raise(py, "InvalidParameterError", "only TaskPriority has several task targets".into())),
-        }
+        })
     }
 
     /// Smallest distance of the last step's collision query (m; inf without a collision limit).
@@ -491,10 +546,10 @@ impl PyController {
     /// MPC: predict obstacle `name` moving at `velocity` (3,) m/s (base frame) over the horizon.
     fn set_obstacle_velocity(&mut self, py: Python<'_>, name: &str, velocity: &Bound<'_, PyAny>) -> PyResult<()> {
         let v = three(velocity, "velocity")?;
-        match &mut self.inner {
+        self.each(|inner| match inner {
             Inner::Mpc(c) => c.set_obstacle_velocity(name, v).py(py),
             _ => Err(raise(py, "InvalidParameterError", "only an MPC predicts moving obstacles".into())),
-        }
+        })
     }
 
     /// MPC: follow `trajectory` from time `t0` (s), previewing it over the horizon.
@@ -505,21 +560,22 @@ impl PyController {
         trajectory: &Bound<'_, crate::trajectory::PyTrajectory>,
         t0: f64,
     ) -> PyResult<()> {
-        match &mut self.inner {
-            Inner::Mpc(c) => c.set_reference(trajectory.get().shared(), t0).py(py),
+        let shared = trajectory.get().shared();
+        self.each(|inner| match inner {
+            Inner::Mpc(c) => c.set_reference(shared.clone(), t0).py(py),
             _ => Err(raise(py, "InvalidParameterError", "only an MPC previews a trajectory".into())),
-        }
+        })
     }
 
     /// MPC: back to the target given to `step`.
     fn clear_reference(&mut self, py: Python<'_>) -> PyResult<()> {
-        match &mut self.inner {
+        self.each(|inner| match inner {
             Inner::Mpc(c) => {
                 c.clear_reference();
                 Ok(())
             }
             _ => Err(raise(py, "InvalidParameterError", "only an MPC has a reference trajectory".into())),
-        }
+        })
     }
 
     /// MPC: one more QP on the last step's problem, linearised at the current plan.
@@ -569,7 +625,7 @@ impl PyController {
     }
 
     /// The full result of one step: rates, error, sigma_min, scale, status, active constraints.
-    #[pyo3(signature = (q, target, target_twist=None, dt=0.01))]
+    #[pyo3(signature = (q, target, target_twist=None, *, dt))]
     fn solve(
         slf: &Bound<'_, Self>,
         py: Python<'_>,
@@ -594,6 +650,13 @@ impl PyController {
 }
 
 impl PyController {
+    /// Applies a setting to the controller and to every robot's copy of a batch (the original
+    /// first: an error leaves the copies as they were).
+    fn each(&mut self, mut set: impl FnMut(&mut Inner) -> PyResult<()>) -> PyResult<()> {
+        set(&mut self.inner)?;
+        self.batch.iter_mut().try_for_each(set)
+    }
+
     fn step_many<'py>(
         &mut self,
         py: Python<'py>,
@@ -633,7 +696,24 @@ impl PyController {
         };
         crate::exclusive::finite_twists(py, twists)?;
         let n = self.inner.get().model().nv();
-        let inner = &self.inner;
+        if rows == 0 {
+            return to_numpy(py, &[0, n], Vec::new());
+        }
+        if self.batch.is_empty() {
+            self.batch = crate::clones::clones(py, &self.inner, rows)?;
+        } else if self.batch.len() != rows {
+            return Err(raise(
+                py,
+                "InvalidParameterError",
+                format!(
+                    "this controller keeps the state of a batch of {} robots (made by its first batched step) and \
+                     was given {rows}: call reset_batch() first to start a batch of another size, or use one \
+                     controller per batch",
+                    self.batch.len()
+                ),
+            ));
+        }
+        let mut batch = self.batch.as_mut_slice();
         let shared = tshape.len() == 2;
         // each target is checked (rigid, orthonormalised) on the worker that steps it
         let target = |r: usize| {
@@ -641,16 +721,14 @@ impl PyController {
             diffik::spatial::pose_from_row_major(&raw[at..at + 16], "target")
         };
         // in blocks of rows, Ctrl-C checked between them
+        // the blocks come in order: each takes the next rows' controllers
         crate::exclusive::filled_rows(py, rows, n, |r: std::ops::Range<usize>, out: &mut [f64]| {
             let (qs, start) = (&qs[r.start * n..r.end * n], r.start);
             let twists = if twists.is_empty() { twists } else { &twists[r.start * 6..r.end * 6] };
             let target = |k: usize| target(start + k);
-            match inner {
-                Inner::Cartesian(c) => step_batch(c, qs, &target, twists, dt, out),
-                Inner::Qp(c) => step_batch(c, qs, &target, twists, dt, out),
-                Inner::Priority(c) => step_batch(c, qs, &target, twists, dt, out),
-                Inner::Mpc(c) => step_batch(c, qs, &target, twists, dt, out),
-            }
+            let (block, rest) = std::mem::take(&mut batch).split_at_mut(r.len());
+            batch = rest;
+            step_batch(block, qs, &target, twists, dt, out)
         })?
         .py(py)
     }

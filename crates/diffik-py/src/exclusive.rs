@@ -43,18 +43,19 @@ const BLOCK_TIME: Duration = Duration::from_millis(50);
 
 /// A new `(rows, width)` numpy array filled by `fill(range, out)` over
 /// blocks of rows (`out` holds the block's rows), each with the GIL
-/// released; between blocks, Ctrl-C (`KeyboardInterrupt`) is checked. The
-/// blocks start at 64 rows and grow or shrink toward 50 ms each, so a batch
-/// of a million slow rows stops within a fraction of a second.
+/// released, in order; between blocks, Ctrl-C (`KeyboardInterrupt`) is
+/// checked. The blocks start at one row and grow or shrink toward 50 ms
+/// each, so a batch of a million rows, or of rows of a second each, stops
+/// within a fraction of a second (or a row).
 pub(crate) fn filled_rows<'py, E, F>(
     py: Python<'py>,
     rows: usize,
     width: usize,
-    fill: F,
+    mut fill: F,
 ) -> PyResult<Result<Bound<'py, PyAny>, E>>
 where
     E: Send,
-    F: Fn(Range<usize>, &mut [f64]) -> Result<(), E> + Sync,
+    F: FnMut(Range<usize>, &mut [f64]) -> Result<(), E> + Send,
 {
     let array = numpy_zeros(py, &[rows, width])?;
     {
@@ -66,7 +67,7 @@ where
             }
         } else {
             let mut start = 0;
-            let mut block: usize = 64;
+            let mut block: usize = 1;
             while start < rows {
                 let end = rows.min(start.saturating_add(block));
                 let chunk = &mut out[start * width..end * width];

@@ -2,6 +2,7 @@
 //! only; all kinematics lives in the `diffik` crate.
 
 mod analysis;
+mod clones;
 mod collision;
 mod constructors;
 mod control;

@@ -90,10 +90,10 @@ def test_a_nan_twist_is_refused_naming_the_twist():
         + """
 nan = np.full(6, np.nan)
 report(lambda: C.JacobianTranspose(robot).solve(q, T, nan, dt=0.01), "transpose solve")
-report(lambda: C.JacobianTranspose(robot).step(np.tile(q, (2, 1)), T, np.full((2, 6), np.nan)), "transpose batch")
-report(lambda: C.CLIK(robot).step(q, T, nan), "clik")
-report(lambda: C.QP(robot).step(q, T, nan), "qp")
-report(lambda: C.MPC(robot, horizon=5).step(np.tile(q, (3, 1)), T, np.full((3, 6), np.inf)), "mpc batch")
+report(lambda: C.JacobianTranspose(robot).step(np.tile(q, (2, 1)), T, np.full((2, 6), np.nan), dt=0.01), "transpose batch")
+report(lambda: C.CLIK(robot).step(q, T, nan, dt=0.01), "clik")
+report(lambda: C.QP(robot).step(q, T, nan, dt=0.01), "qp")
+report(lambda: C.MPC(robot, horizon=5).step(np.tile(q, (3, 1)), T, np.full((3, 6), np.inf), dt=0.01), "mpc batch")
 """
     ).ok()
     for out in outs:
@@ -176,8 +176,8 @@ def run():
 a = threading.Thread(target=run); b = threading.Thread(target=run)
 a.start(); _time.sleep(0.05); b.start()
 _time.sleep(0.05)
-report(lambda: qp.step(q, T), "step")
-report(lambda: qp.solve(q, T), "solve")
+report(lambda: qp.step(q, T, dt=0.01), "step")
+report(lambda: qp.solve(q, T, dt=0.01), "solve")
 a.join(); b.join()
 """,
         timeout=120,
@@ -208,15 +208,17 @@ except KeyboardInterrupt:
 """
 )
 
+# a batch keeps one MPC per robot (a few MB each): 300 robots of 100 QPs a step, many seconds of work
 BIG_BATCH = (
     PANDA
     + """
-m = C.MPC(robot, horizon=20)
-qs = np.tile(q, (1_000_000, 1))
+m = C.MPC(robot, horizon=20, iterations=100)
+qs = np.tile(q, (300, 1))
+far = T.copy(); far[:3, 3] += [0.1, 0.05, 0.0]
 print("READY", flush=True)
 start = _time.perf_counter()
 try:
-    m.step(qs, T)
+    m.step(qs, far, dt=0.01)
     print("FINISHED", flush=True)
 except KeyboardInterrupt:
     print("INTERRUPTED", _time.perf_counter() - start, flush=True)
@@ -224,7 +226,7 @@ except KeyboardInterrupt:
 )
 
 
-@pytest.mark.parametrize("code", [SLOW_TRACK, BIG_BATCH], ids=["track-slow-mpc", "mpc-batch-1e6"])
+@pytest.mark.parametrize("code", [SLOW_TRACK, BIG_BATCH], ids=["track-slow-mpc", "mpc-batch-slow"])
 def test_sigint_stops_a_slow_track_and_a_big_batched_step(code):
     child = ChildProcess(python_argv(code), memory=4 << 30)
     wait_until_ready(child, 60)

@@ -1,6 +1,9 @@
 //! Many robots stepped at once (parallel environments): `N` configurations
-//! and `N` targets, each stepped by its own copy of one controller, on all
-//! cores. Results equal `N` single steps.
+//! and `N` targets, row `r` stepped by controller `r` of a slice of `N`, on
+//! all cores. Each controller keeps its own robot's state from call to call
+//! (the previous rates of an acceleration limit, an MPC's plan, a solver's
+//! warm start, the QP's damping against chattering), so a batch equals `N`
+//! controllers stepped one by one, bit for bit.
 
 use nalgebra::Vector6;
 use rayon::prelude::*;
@@ -9,23 +12,28 @@ use super::result::Controller;
 use crate::error::{Error, Result};
 use crate::spatial::SE3;
 
-/// Steps `controller` once per row: `qs` is `N x n` row-major, `target(r)`
-/// the target pose of row `r` (called on the worker threads, so a check or
-/// conversion of the targets runs in parallel too), `twists` `N x 6` (or
-/// empty: zero), `out` `N x n`. Rows are split over rayon's threads in
-/// chunks; each chunk works on its own clone, reset to `controller`'s state
-/// before each row, so `controller` itself is not changed and the rates
-/// equal `N` single steps.
-pub fn step_batch<C: Controller + Clone + Sync>(
-    controller: &C,
+/// Rows stepped by one rayon task.
+const CHUNK: usize = 16;
+
+/// Steps `controllers[r]` once at row `r` of `qs` (`N x n` row-major) toward
+/// `target(r)` moving with row `r` of `twists` (`N x 6`, or empty: zero),
+/// writing its rates to row `r` of `out` (`N x n`). `target` is called on
+/// the worker threads, so a check or conversion of the targets runs in
+/// parallel too. `N` is `controllers.len()`; the controllers are usually
+/// `N` clones of one, made once and stepped by every call
+/// (`vec![controller; N]`).
+///
+/// On an error some rows may have been stepped and others not.
+pub fn step_batch<C: Controller>(
+    controllers: &mut [C],
     qs: &[f64],
     target: &(dyn Fn(usize) -> Result<SE3> + Sync),
     twists: &[f64],
     dt: f64,
     out: &mut [f64],
 ) -> Result<()> {
-    let n = controller.model().nv();
-    let rows = qs.len().checked_div(n).unwrap_or(0);
+    let rows = controllers.len();
+    let n = controllers.first().map_or(0, |c| c.model().nv());
     let size = |what: &str, expected: usize, got: usize| {
         if expected == got {
             Ok(())
@@ -33,25 +41,27 @@ pub fn step_batch<C: Controller + Clone + Sync>(
             Err(Error::SizeMismatch { what: what.into(), expected, got })
         }
     };
-    size("joint values (N x n)", rows * n, qs.len())?;
+    if let Some(other) = controllers.iter().find(|c| c.model().nv() != n) {
+        return size("joints of every controller of the batch", n, other.model().nv());
+    }
+    size("joint values (N x n, one row per controller)", rows * n, qs.len())?;
     size("output values (N x n)", rows * n, out.len())?;
     if !twists.is_empty() {
         size("twist values (N x 6)", rows * 6, twists.len())?;
     }
-    const CHUNK: usize = 64;
-    out.par_chunks_mut(CHUNK * n.max(1)).enumerate().try_for_each_init(
-        || controller.clone(),
-        |c, (chunk, o)| -> Result<()> {
-            for (i, row) in o.chunks_mut(n.max(1)).enumerate() {
+    if n == 0 {
+        return Ok(());
+    }
+    out.par_chunks_mut(CHUNK * n).zip(controllers.par_chunks_mut(CHUNK)).enumerate().try_for_each(
+        |(chunk, (o, cs))| -> Result<()> {
+            for (i, (row, c)) in o.chunks_mut(n).zip(cs.iter_mut()).enumerate() {
                 let r = chunk * CHUNK + i;
-                let target = target(r)?;
                 let twist = if twists.is_empty() {
                     Vector6::zeros()
                 } else {
                     Vector6::from_column_slice(&twists[6 * r..6 * r + 6])
                 };
-                c.reset_from(controller);
-                c.set_target(target, twist);
+                c.set_target(target(r)?, twist);
                 row.copy_from_slice(c.step(&qs[r * n..r * n + n], dt)?.as_slice());
             }
             Ok(())

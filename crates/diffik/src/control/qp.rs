@@ -478,11 +478,6 @@ impl Controller for QpController {
         }
     }
 
-    fn reset_from(&mut self, original: &Self) {
-        self.prev.copy_from_slice(&original.prev);
-        self.expected_q.copy_from_slice(&original.expected_q);
-    }
-
     fn compute(&mut self, q: &[f64], dt: f64, analyse: bool) -> Result<&ControlResult> {
         check_dt(dt)?;
         self.model.forward_kinematics(&mut self.data, q)?;

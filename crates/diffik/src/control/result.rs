@@ -171,17 +171,6 @@ pub trait Controller: Send {
     fn step(&mut self, q: &[f64], dt: f64) -> Result<&DVector<f64>> {
         Ok(&self.compute(q, dt, false)?.q_dot)
     }
-
-    /// Takes back `original`'s state between steps (previous rates, a
-    /// plan) without reallocating, so that a copy stepping many robots in
-    /// turn answers each as `original` would. Nothing to do for a
-    /// controller without state.
-    fn reset_from(&mut self, original: &Self)
-    where
-        Self: Sized,
-    {
-        let _ = original;
-    }
 }
 
 /// Checks the control period.

@@ -629,6 +629,23 @@ impl MpcController {
     }
 }
 
+impl MpcController {
+    /// Takes `original`'s plan, previous rates and clock (not its solver's
+    /// warm start nor its chatter state), so that the next step is
+    /// linearised where `original`'s is: two controllers of the same
+    /// problem with different solvers then solve the same QP. A batch
+    /// ([`step_batch`](super::step_batch)) needs no such reset: each row
+    /// keeps its own controller.
+    pub fn reset_from(&mut self, original: &Self) {
+        self.plan.copy_from(&original.plan);
+        self.have_plan = original.have_plan;
+        self.prev.copy_from_slice(&original.prev);
+        if let (Source::Timed { clock, .. }, Source::Timed { clock: from, .. }) = (&mut self.source, &original.source) {
+            *clock = *from;
+        }
+    }
+}
+
 impl Controller for MpcController {
     fn model(&self) -> &Model {
         &self.model
@@ -642,17 +659,23 @@ impl Controller for MpcController {
         }
     }
 
-    fn reset_from(&mut self, original: &Self) {
-        self.plan.copy_from(&original.plan);
-        self.have_plan = original.have_plan;
-        self.prev.copy_from_slice(&original.prev);
-        if let (Source::Timed { clock, .. }, Source::Timed { clock: from, .. }) = (&mut self.source, &original.source) {
-            *clock = *from;
-        }
-    }
-
     fn compute(&mut self, q: &[f64], dt: f64, analyse: bool) -> Result<&ControlResult> {
         check_dt(dt)?;
+        // the plan's limits hold at its own steps: stepped at another period, the applied rates would
+        // change (accelerate) up to `self.dt / dt` times faster than the acceleration limit allows
+        if (dt - self.dt).abs() > 1e-9 * self.dt {
+            return Err(Error::invalid(
+                "dt",
+                format!(
+                    "this MPC was built with dt={} s (the step of its horizon) and is stepped with dt={} s; build \
+                     it with the control period (MPC(..., dt={}) in Python, MpcOptions::dt in Rust) and step it \
+                     at that period",
+                    crate::error::readable(self.dt),
+                    crate::error::readable(dt),
+                    crate::error::readable(dt)
+                ),
+            ));
+        }
         self.model.check_configuration(q)?;
         let n = self.model.nv();
         // linearise along the previous plan shifted by one step (at rest, or the last rates, at first)
