@@ -67,7 +67,7 @@ def test_urdf_inertias_and_mesh_hulls():
 
 
 def test_panda_circle_tracks_in_physics_within_limits(panda):
-    res = dk.sim.run(panda, dk.control.QP(panda), circle(panda), rate=1000, q0=Q_READY)
+    res = dk.sim.run(panda, circle(panda), dk.control.QP(panda), rate=1000, q0=Q_READY)
     s = res.summary()
     assert len(res) == 4001 and res.q.shape == (4001, 7) and res.pose.shape == (4001, 4, 4)
     assert s["rms_position_error"] < CIRCLE_RMS, s
@@ -80,7 +80,7 @@ def test_panda_circle_tracks_in_physics_within_limits(panda):
 
 
 def test_position_actuators_track_too(panda):
-    res = dk.sim.run(panda, dk.control.CLIK(panda), circle(panda, 2.0), rate=500, q0=Q_READY, actuator="position")
+    res = dk.sim.run(panda, circle(panda, 2.0), dk.control.CLIK(panda), rate=500, q0=Q_READY, actuator="position")
     assert res.summary()["rms_position_error"] < 2 * CIRCLE_RMS
     assert res.sim is not None and res.sim.model.nu == 14
 
@@ -90,7 +90,7 @@ def test_mpc_at_its_horizon_step_previews_the_circle(panda):
     measured 0.20 mm RMS, below the 1 kHz QP's, since it sees the path coming."""
     mpc = dk.control.MPC(panda, horizon=20, dt=0.01)
     mpc.set_reference(circle(panda))
-    res = dk.sim.run(panda, mpc, circle(panda), rate=100, q0=Q_READY)
+    res = dk.sim.run(panda, circle(panda), mpc, rate=100, q0=Q_READY)
     assert len(res) == 401 and res.summary()["failed_steps"] == 0
     assert res.summary()["rms_position_error"] < 0.5e-3
 
@@ -110,8 +110,8 @@ def test_qp_position_limit_holds_the_simulated_joint(panda):
     past until MuJoCo's limit constraint stops it."""
     line = twist_to_the_limit(panda)
     limits = [dk.control.PositionLimit(gain=0.05), dk.control.VelocityLimit()]
-    qp = dk.sim.run(panda, dk.control.QP(panda, limits=limits), line, duration=2.5, q0=Q_READY)
-    clik = dk.sim.run(panda, dk.control.CLIK(panda), line, duration=2.5, q0=Q_READY)
+    qp = dk.sim.run(panda, line, dk.control.QP(panda, limits=limits), duration=2.5, q0=Q_READY)
+    clik = dk.sim.run(panda, line, dk.control.CLIK(panda), duration=2.5, q0=Q_READY)
     upper = panda.upper[6]
     assert qp.q[:, 6].max() > upper - 1e-3  # it did reach the limit
     assert qp.q[:, 6].max() < upper + 1e-4
@@ -134,8 +134,8 @@ def test_collision_limit_keeps_the_arm_off_a_ball_in_physics(panda):
     cm = dk.collision.CollisionModel.builtin(panda)
     cm.add_obstacle(*ball)
     limits = [dk.control.PositionLimit(), dk.control.VelocityLimit(), dk.control.CollisionLimit(cm, 0.1, 0.02, 0.5)]
-    safe = dk.sim.run(panda, dk.control.QP(panda, limits=limits), circle(panda), q0=Q_READY, obstacles=[ball])
-    blind = dk.sim.run(panda, dk.control.QP(panda), circle(panda), q0=Q_READY, obstacles=[ball])
+    safe = dk.sim.run(panda, circle(panda), dk.control.QP(panda, limits=limits), q0=Q_READY, obstacles=[ball])
+    blind = dk.sim.run(panda, circle(panda), dk.control.QP(panda), q0=Q_READY, obstacles=[ball])
     assert safe.summary()["contact_steps"] == 0 and safe.contact_force.max() == 0.0
     assert blind.summary()["contact_steps"] > 100
     assert blind.contact_force.max() > 1.0 and blind.penetration.max() > 0.0
@@ -151,19 +151,21 @@ def test_bad_input_says_how_to_fix_it(panda):
     with pytest.raises(dk.InvalidParameterError, match="velocity, position"):
         dk.sim.mujoco_model(panda, actuator="torque")
     with pytest.raises(dk.InvalidParameterError, match="at most"):
-        dk.sim.run(panda, ctl, circle(panda), duration=1e9, q0=Q_READY)
+        dk.sim.run(panda, circle(panda), ctl, duration=1e9, q0=Q_READY)
+    with pytest.raises(dk.InvalidParameterError, match="order of dk.control.track"):
+        dk.sim.run(panda, ctl, circle(panda), q0=Q_READY)  # the controller before the trajectory
     with pytest.raises(dk.InvalidParameterError, match="whole number"):
-        dk.sim.run(panda, ctl, circle(panda), rate=300, q0=Q_READY)
+        dk.sim.run(panda, circle(panda), ctl, rate=300, q0=Q_READY)
     with pytest.raises(dk.InvalidParameterError, match="another robot"):
-        dk.sim.run(dk.robots.ur5(), ctl, circle(panda), q0=np.zeros(6))
+        dk.sim.run(dk.robots.ur5(), circle(panda), ctl, q0=np.zeros(6))
     with pytest.raises(dk.InvalidParameterError, match="7 finite joint values"):
-        dk.sim.run(panda, ctl, circle(panda), q0=[0.0, np.nan])
+        dk.sim.run(panda, circle(panda), ctl, q0=[0.0, np.nan])
     with pytest.raises(dk.InvalidParameterError, match="outside the joint limits at panda_joint4"):
-        dk.sim.run(panda, ctl, circle(panda), q0=np.zeros(7))
+        dk.sim.run(panda, circle(panda), ctl, q0=np.zeros(7))
     with pytest.raises(dk.InvalidParameterError, match="tuple"):
-        dk.sim.run(panda, ctl, circle(panda), q0=Q_READY, obstacles=["ball"])
+        dk.sim.run(panda, circle(panda), ctl, q0=Q_READY, obstacles=["ball"])
     with pytest.raises(dk.InvalidParameterError, match="shape must be"):
-        dk.sim.run(panda, ctl, circle(panda), q0=Q_READY, obstacles=[("ball", 0.1, np.eye(4))])
+        dk.sim.run(panda, circle(panda), ctl, q0=Q_READY, obstacles=[("ball", 0.1, np.eye(4))])
     with pytest.raises(dk.InvalidParameterError, match="another robot"):
         dk.sim.mujoco_model(panda, dk.collision.CollisionModel.builtin(dk.robots.ur5()))
     with pytest.raises(dk.InvalidParameterError, match="CollisionModel"):

@@ -117,13 +117,13 @@ def _configuration(robot: Model, q: ArrayLike, what: str) -> np.ndarray:
 
 def run(
     robot: Model,
-    controller: Controller,
     trajectory: Trajectory,
+    controller: Controller,
+    *,
     rate: float = 1000.0,
     duration: float | None = None,
     obstacles: list[tuple[str, Any, ArrayLike]] | None = None,
     actuator: str = "velocity",
-    *,
     q0: ArrayLike | None = None,
     collision: Any = "builtin",
     timestep: float = 0.001,
@@ -131,7 +131,8 @@ def run(
     sim: MujocoModel | None = None,
     progress: bool = False,
 ) -> SimResult:
-    """Runs ``controller`` along ``trajectory`` against MuJoCo's physics of ``robot``.
+    """Runs ``controller`` along ``trajectory`` against MuJoCo's physics of ``robot`` (the argument order of
+    :func:`diffik.control.track`; the options are keywords).
 
     MuJoCo steps at ``timestep`` (s); every ``1 / rate`` s (a whole number of time steps) the controller
     is called with the simulated joint values and the trajectory's pose and twist at that time
@@ -147,10 +148,15 @@ def run(
     >>> q0 = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8])
     >>> start = robot.fk(q0)
     >>> circle = dk.Trajectory.circle(start, start[:3, 3] + [0.0, 0.1, 0.0], [1.0, 0.0, 0.0], duration=2.0)
-    >>> res = dk.sim.run(robot, dk.control.QP(robot), circle, rate=500, duration=0.2, q0=q0)
+    >>> res = dk.sim.run(robot, circle, dk.control.QP(robot), rate=500, duration=0.2, q0=q0)
     >>> res.q.shape, bool(res.position_error.max() < 0.01)
     ((101, 7), True)
     """
+    if isinstance(controller, Trajectory) and not isinstance(trajectory, Trajectory):
+        raise InvalidParameterError(
+            "the arguments are run(robot, trajectory, controller, ...), in the order of dk.control.track: "
+            "the trajectory comes before the controller"
+        )
     check_controller(robot, controller)
     if not isinstance(trajectory, Trajectory):
         raise InvalidParameterError(f"trajectory must be a dk.Trajectory, got {type(trajectory).__name__}")

@@ -88,7 +88,7 @@ def command(
     started = time.perf_counter()
     position_only = robot.nq < 6
     res = run(
-        robot, CONTROLLERS[controller](robot, position_only), path, rate=rate, q0=q0, actuator=actuator, progress=True
+        robot, path, CONTROLLERS[controller](robot, position_only), rate=rate, q0=q0, actuator=actuator, progress=True
     )
     seconds = time.perf_counter() - started
     s = res.summary()

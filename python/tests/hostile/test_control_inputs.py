@@ -317,8 +317,8 @@ def test_sim_refuses_a_rate_that_would_never_return():
         PANDA
         + """
 circle = dk.Trajectory.circle(T, T[:3, 3] + [0, 0.1, 0], [1, 0, 0], duration=0.2)
-report(lambda: dk.sim.run(robot, C.QP(robot), circle, rate=1e-300, q0=q), "1e-300")
-report(lambda: dk.sim.run(robot, C.QP(robot), circle, rate=1e-3, q0=q), "1e-3")
+report(lambda: dk.sim.run(robot, circle, C.QP(robot), rate=1e-300, q0=q), "1e-300")
+report(lambda: dk.sim.run(robot, circle, C.QP(robot), rate=1e-3, q0=q), "1e-3")
 """,
         timeout=60,
     ).ok()
