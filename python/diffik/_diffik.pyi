@@ -657,7 +657,9 @@ class Controller:
         """Forgets the batch's per-robot states (the next batched ``step`` starts a batch of any size
         from this controller's state), or starts the robots ``rows`` over from it."""
     def set_task_target(self, k: int, pose: ArrayLike, twist: ArrayLike | None = None) -> None:
-        """Sets the target pose (4, 4) and twist (6,) of task ``k`` of a TaskPriority (0 is the highest)."""
+        """Sets the target pose (4, 4) and twist (6,) of frame task ``k``: of a TaskPriority (0 is the highest), a
+        QP (its frame tasks over every level, in order) or an MPC (task 0 follows the reference; the others hold
+        their target, with no twist). ``step`` and ``solve`` set task 0's."""
     def set_obstacle_pose(self, name: str, pose: ArrayLike) -> None:
         """Moves obstacle ``name`` of a QP's collision limit to ``pose`` (4, 4)."""
     @property

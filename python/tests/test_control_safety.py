@@ -139,3 +139,23 @@ def test_mpc_started_in_collision_leads_out(robot):
         assert robot.within_limits(x)
     clearance = min(cm.distances(x).distance[i] for i in ball)
     assert clearance >= 0.02 - 1e-6, f"still {clearance:.3f} m from the ball after 3 s"
+
+
+def test_a_second_frame_task_of_a_qp_and_an_mpc_can_be_retargeted(robot):
+    # the hand and the elbow (link 4) each with a target: moving the elbow's target moves the elbow
+    q = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8])
+    hand = C.FrameTask(position_cost=1.0, orientation_cost=0.0)
+    elbow = C.FrameTask("panda_link4", position_cost=1.0, orientation_cost=0.0)
+    goal = robot.fk(q, "panda_link4").copy()
+    goal[:3, 3] += [0.0, 0.1, 0.0]
+    for make in (lambda: C.QP(robot, tasks=[hand, elbow]), lambda: C.MPC(robot, tasks=[hand, elbow], dt=0.01)):
+        ctl = make()
+        ctl.set_task_target(1, goal)
+        x = q.copy()
+        for _ in range(200):
+            x = x + 0.01 * ctl.step(x, robot.fk(q), dt=0.01)
+        before = np.linalg.norm(robot.fk(q, "panda_link4")[:3, 3] - goal[:3, 3])
+        after = np.linalg.norm(robot.fk(x, "panda_link4")[:3, 3] - goal[:3, 3])
+        assert after < 0.5 * before, f"{type(ctl).__name__}: the elbow stayed ({before:.3f} -> {after:.3f} m)"
+        with pytest.raises(dk.InvalidParameterError, match="frame task 2 does not exist"):
+            ctl.set_task_target(2, goal)

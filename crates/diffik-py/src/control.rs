@@ -516,7 +516,9 @@ impl PyController {
         Ok(())
     }
 
-    /// Sets the target of task `k` of a TaskPriority (0 is the highest; `step` sets task 0's).
+    /// Sets the target of frame task `k`: of a TaskPriority (0 is the highest), of a QP (its frame tasks
+    /// over every level, in order) or of an MPC (task 0 follows the reference; the others hold theirs).
+    /// `step` and `solve` set task 0's.
     #[pyo3(signature = (k, pose, twist=None))]
     fn set_task_target(
         &mut self,
@@ -529,7 +531,13 @@ impl PyController {
         let tw = self::twist(py, twist)?;
         self.each(|inner| match inner {
             Inner::Priority(c) => c.set_task_target(k, pose, tw).py(py),
-            _ => Err(raise(py, "InvalidParameterError", "only TaskPriority has several task targets".into())),
+            Inner::Qp(c) => c.set_task_target(k, pose, tw).py(py),
+            Inner::Mpc(c) => c.set_task_target(k, pose, tw).py(py),
+            _ => Err(raise(
+                py,
+                "InvalidParameterError",
+                "this controller has one frame task: set its target with step/solve".into(),
+            )),
         })
     }
 

@@ -226,6 +226,18 @@ impl QpController {
         self.collision.as_ref().map_or(f64::INFINITY, |c| c.min_distance())
     }
 
+    /// Sets the target pose and twist of frame task `k`, counting the frame
+    /// tasks of every level in order (0 is the first, the one
+    /// [`Controller::set_target`] sets).
+    pub fn set_task_target(&mut self, k: usize, pose: SE3, twist: Vector6<f64>) -> Result<()> {
+        crate::error::check_finite("task twist", twist.as_slice())?;
+        let frames = self.levels.iter_mut().flat_map(|l| l.tasks.iter_mut()).filter_map(|t| match t {
+            QpTask::Frame { task, .. } => Some(task),
+            _ => None,
+        });
+        set_frame_target(frames, k, pose, twist)
+    }
+
     /// The tasks of each level.
     pub fn levels(&self) -> impl Iterator<Item = &[QpTask]> {
         self.levels.iter().map(|l| l.tasks.as_slice())
@@ -444,6 +456,29 @@ impl QpController {
             }
         }
     }
+}
+
+/// Points the `k`-th of `frames` at `pose` moving with `twist`; an error
+/// naming how many there are when there is no `k`-th.
+pub(crate) fn set_frame_target<'a>(
+    frames: impl Iterator<Item = &'a mut FrameTask>,
+    k: usize,
+    pose: SE3,
+    twist: Vector6<f64>,
+) -> Result<()> {
+    let mut count = 0;
+    for (i, task) in frames.enumerate() {
+        if i == k {
+            task.target = pose;
+            task.target_twist = twist;
+            return Ok(());
+        }
+        count += 1;
+    }
+    Err(Error::invalid(
+        "task",
+        format!("frame task {k} does not exist; this controller has {count} (0 is the first, in the order given)"),
+    ))
 }
 
 /// `c_i^T x - d_i` and its rounding scale `|c_i|^T |x| + |d_i|`.

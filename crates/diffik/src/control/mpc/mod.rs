@@ -284,6 +284,36 @@ impl MpcController {
         }
     }
 
+    /// Sets the target pose of frame task `k` (in the order given). Task 0
+    /// follows the reference ([`Controller::set_target`] or the trajectory
+    /// of [`MpcController::set_reference`]): its target is set as
+    /// `set_target` would. The others hold their target over the horizon
+    /// (a twist for them is refused).
+    pub fn set_task_target(&mut self, k: usize, pose: SE3, twist: Vector6<f64>) -> Result<()> {
+        crate::error::check_finite("task twist", twist.as_slice())?;
+        if k == 0 {
+            let count = self.fill.tasks.iter().filter(|t| matches!(t, QpTask::Frame { .. })).count();
+            if count == 0 {
+                return Err(Error::invalid("task", "this MPC has no frame task"));
+            }
+            self.set_target(pose, twist);
+            return Ok(());
+        }
+        if twist.iter().any(|v| *v != 0.0) {
+            return Err(Error::invalid(
+                "twist",
+                format!(
+                    "frame task {k} of an MPC holds its target over the horizon; give no twist (only task 0 moves)"
+                ),
+            ));
+        }
+        let frames = self.fill.tasks.iter_mut().filter_map(|t| match t {
+            QpTask::Frame { task, .. } => Some(task),
+            _ => None,
+        });
+        super::qp::set_frame_target(frames, k, pose, twist)
+    }
+
     /// Sets the rates the acceleration limits start from (zero at first).
     pub fn set_previous_rates(&mut self, q_dot: &[f64]) -> Result<()> {
         crate::error::check_vector("previous rates", q_dot, self.model.nv())?;
