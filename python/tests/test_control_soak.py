@@ -13,8 +13,8 @@ collision — stepped for ``DIFFIK_TEST_CASES`` times a few dozen steps per cont
   lists as ``("acceleration", j)`` nor reports ``"infeasible"``; and apart, that a joint over it is both
   listed and on an ``"infeasible"`` step, the one case the docs let it give way;
 - QP with a ``CollisionLimit``: on every step not ``"infeasible"``, each pair clear of ``d_s`` ends
-  ``>= d_s - 1e-7`` at the true distance of the next configuration; and (expected to fail, see below)
-  each pair within the influence distance keeps the damper's promise ``d - dt xi (d - d_s) / (d_i - d_s)
+  ``>= d_s - 1e-7`` at the true distance of the next configuration, and each pair within the influence
+  distance keeps the damper's promise ``d - dt xi (d - d_s) / (d_i - d_s)
   - 1e-7``, which for a pair inside ``d_s`` means moving out.
   The MPC's collision rows are linearised and not corrected to the true distance: its docs promise no
   clearance, so none is checked (its smallest clearance is printed by the soak script);
@@ -45,22 +45,6 @@ KINDS = [
     "clearance_promise",
 ]
 
-#: What this soak found against the docs, checked apart and expected to fail (not strictly: a seed or a
-#: case count may not meet them) until the library changes.
-KNOWN = {
-    ("mpc", "speed"): "the MPC's applied rates exceed the speed limit by rounding (up to about 7e-13 relative)",
-    ("mpc_collision", "speed"): "the MPC's applied rates exceed the speed limit by rounding",
-    ("qp_collision", "clearance_promise"): (
-        "on a few 'ok' steps the QP's collision limit leaves a pair below the damper's promise on the true "
-        "distance: 1.8e-6 m for a pair 66 mm away (still clear of d_s); 1.2e-5 m deeper for a pair already "
-        "0.25 mm inside d_s (the promise: it moves out, or the step is 'infeasible'); seeds 2 and 3 at 200 cases"
-    ),
-    ("mpc_collision", "acceleration_status"): (
-        "the MPC gives way on an acceleration limit, listing the joint in active, on steps reported "
-        "'iteration_limit' (docs: listed and 'infeasible'); seed 3 at 200 cases"
-    ),
-}
-
 
 @pytest.fixture(scope="module")
 def soaked():
@@ -84,20 +68,8 @@ def _assert_none(stats, kind: str) -> None:
 def test_every_step_keeps_the_stated_guarantees(soaked, name):
     stats = soaked(name)
     for kind in KINDS:
-        if (name, kind) not in KNOWN:
-            _assert_none(stats, kind)
+        _assert_none(stats, kind)
     assert stats.nans == 0
-
-
-@pytest.mark.parametrize(
-    ("name", "kind"),
-    [
-        pytest.param(name, kind, marks=pytest.mark.xfail(reason=why, strict=False))
-        for (name, kind), why in KNOWN.items()
-    ],
-)
-def test_known_violations(soaked, name, kind):
-    _assert_none(soaked(name), kind)
 
 
 @pytest.mark.parametrize("name", sorted(STEPS_PER_CASE))

@@ -259,12 +259,7 @@ impl CollisionRows {
         if self.pair_of_row.is_empty() {
             return Ok(false);
         }
-        for ((next, q), x) in self.q_next.iter_mut().zip(q).zip(x) {
-            *next = q + dt * x;
-        }
-        model.forward_kinematics(&mut self.probe_data, &self.q_next)?;
-        let CollisionLimit { collision, influence, .. } = &self.limit;
-        collision.compute(model, &self.probe_data, &mut self.probe, *influence)?;
+        self.probe_at(model, q, x, dt)?;
         let (_, d) = &mut self.buffers[self.current];
         let mut tightened = false;
         for (i, &p) in self.pair_of_row.iter().enumerate() {
@@ -276,6 +271,32 @@ impl CollisionRows {
             }
         }
         Ok(tightened)
+    }
+
+    /// How far (m) the true distance at `q + dt x` falls short of the
+    /// damper's promise, at worst over the rows of the last fill (`<= 0`:
+    /// kept). For a step whose rows the corrections could not settle.
+    pub fn shortfall(&mut self, model: &Model, q: &[f64], x: &[f64], dt: f64) -> Result<f64> {
+        if self.pair_of_row.is_empty() {
+            return Ok(f64::NEG_INFINITY);
+        }
+        self.probe_at(model, q, x, dt)?;
+        let mut worst = f64::NEG_INFINITY;
+        for (i, &p) in self.pair_of_row.iter().enumerate() {
+            let promise = self.distance[i] - dt * self.rhs[i];
+            worst = worst.max(promise - self.probe.results()[p].distance);
+        }
+        Ok(worst)
+    }
+
+    /// The distances at `q + dt x` into the probe.
+    fn probe_at(&mut self, model: &Model, q: &[f64], x: &[f64], dt: f64) -> Result<()> {
+        for ((next, q), x) in self.q_next.iter_mut().zip(q).zip(x) {
+            *next = q + dt * x;
+        }
+        model.forward_kinematics(&mut self.probe_data, &self.q_next)?;
+        let CollisionLimit { collision, influence, .. } = &self.limit;
+        collision.compute(model, &self.probe_data, &mut self.probe, *influence)
     }
 
     /// Distances of the last [`fill`](Self::fill) (pairs out of range report a lower bound).

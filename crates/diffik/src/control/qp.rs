@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVector, Vector6};
 
-use super::collision_limit::{CollisionLimit, CollisionRows};
+use super::collision_limit::{CollisionLimit, CollisionRows, PROMISE_TOLERANCE};
 use super::limits::{Bounds, QpLimit};
 use super::qp_tasks::{fill, ControlledRows, QpTask, TaskScratch};
 use super::result::{check_dt, ActiveConstraint, ConstraintKind, ControlResult, ControlStatus, Controller};
@@ -44,6 +44,10 @@ pub struct QpOptions {
 /// Penalty of the elastic fallback's slacks: rows are broken by at most
 /// about `|multiplier| / rho` where they conflict with the bounds.
 const ELASTIC_RHO: f64 = 1e8;
+
+/// Most points tried between an unsettled answer and the rates nearest
+/// zero ([`QpController::shorten`]).
+const SHORTENINGS: usize = 5;
 
 /// Most re-solves per step with the damping raised by [`DAMPING_RAISE`].
 const MAX_DAMPING_RAISES: usize = 4;
@@ -115,6 +119,10 @@ pub struct QpController {
     accepted_active: Vec<ActiveConstraint>,
     /// The damping of this step (raised where a step would undo the last).
     damping_now: f64,
+    /// Rates tried by [`QpController::shorten`].
+    q_next_rates: Vec<f64>,
+    /// Whether this step's level 0 was answered by the elastic solve.
+    rows_broken: bool,
     /// `q + dt q_dot` of the last step, and whether this step starts there
     /// (the caller follows the rates).
     expected_q: Vec<f64>,
@@ -193,6 +201,8 @@ impl QpController {
             last_dt: 1.0,
             accepted_active: Vec::with_capacity(4 * n),
             damping_now: options.damping,
+            q_next_rates: vec![0.0; n],
+            rows_broken: false,
             expected_q: vec![f64::NAN; n],
             following: false,
             controlled,
@@ -288,6 +298,44 @@ impl QpController {
 }
 
 impl QpController {
+    /// For a step whose collision rows the corrections did not settle (a
+    /// distance whose linearisation misleads, at an edge or a vertex of a
+    /// box or a mesh): tries `x` and points toward the rates nearest zero
+    /// within the bounds (a half, three quarters, ... of the way; all of it
+    /// last), stops at the first whose true distances keep the damper's
+    /// promise and else takes the one that falls least short. Returns
+    /// whether the promise holds; the bounds hold all along the way (the
+    /// box is convex).
+    fn shorten(&mut self, q: &[f64], dt: f64) -> Result<bool> {
+        let b = if self.relaxed_in_use { &self.relaxed } else { &self.bounds };
+        brake(&mut self.x_try, b);
+        let Some(c) = self.collision.as_mut() else { return Ok(true) };
+        // the answer itself, then points toward the rates nearest zero; the one that falls least short wins
+        let mut best = (c.shortfall(&self.model, q, self.x.as_slice(), dt)?, 0.0);
+        let mut s = 0.5;
+        for k in 0..=SHORTENINGS {
+            if best.0 <= PROMISE_TOLERANCE {
+                break;
+            }
+            if k == SHORTENINGS {
+                s = 1.0;
+            }
+            for j in 0..self.x.len() {
+                self.q_next_rates[j] = self.x[j] + s * (self.x_try[j] - self.x[j]);
+            }
+            let short = c.shortfall(&self.model, q, &self.q_next_rates, dt)?;
+            if short < best.0 {
+                best = (short, s);
+            }
+            s = 0.5 * (1.0 + s);
+        }
+        let s = best.1;
+        for j in 0..self.x.len() {
+            self.x[j] += s * (self.x_try[j] - self.x[j]);
+        }
+        Ok(best.0 <= PROMISE_TOLERANCE)
+    }
+
     /// Whether `x` undoes the last step: it points against the previous
     /// rates (cosine below -1/2) and differs from them by more than 0.5 rad/s
     /// (or m/s). A near-singular self-motion of the linearised problem does
@@ -327,6 +375,7 @@ impl QpController {
     fn solve_levels(&mut self) -> Result<ControlStatus> {
         let mut status = ControlStatus::Ok;
         self.relaxed_in_use = false;
+        self.rows_broken = false;
         for k in 0..self.levels.len() {
             self.objective(k);
             let e = (k > 0).then(|| (&self.e[k], self.f[k].as_slice()));
@@ -363,6 +412,7 @@ impl QpController {
                     let b = if self.relaxed_in_use { &self.relaxed } else { &self.bounds };
                     let problem = QpProblem { h: &self.h, g: &self.g, lower: &b.lower, upper: &b.upper, c, d, e };
                     solution = self.solver.solve_elastic(&problem, ELASTIC_RHO, &mut self.x_try)?;
+                    self.rows_broken = true;
                 }
                 if solution.status != QpStatus::Solved {
                     let b = if self.relaxed_in_use { &self.relaxed } else { &self.bounds };
@@ -374,6 +424,7 @@ impl QpController {
                     let b = &self.bounds;
                     let problem = QpProblem { h: &self.h, g: &self.g, lower: &b.lower, upper: &b.upper, c, d, e };
                     let elastic = self.solver.solve_elastic(&problem, ELASTIC_RHO, &mut self.x_try)?;
+                    self.rows_broken = true;
                     if elastic.status != QpStatus::Solved || !self.feasible(&self.x_try) {
                         brake(&mut self.x_try, &self.bounds);
                     }
@@ -538,14 +589,32 @@ impl Controller for QpController {
         }
         // the dampers are first order: where the true distance at q + dt q_dot falls short of their promise,
         // tighten those rows and solve again
-        for _ in 0..MAX_CORRECTIONS {
+        let mut settled = true;
+        for k in 0..=MAX_CORRECTIONS {
             let Some(c) = &mut self.collision else { break };
+            if self.rows_broken {
+                // the rows conflict with the bounds and were broken least (reported): there is no promise
+                // to settle, and the elastic answer is the way out
+                break;
+            }
             if !c.correct(&self.model, q, self.x.as_slice(), dt)? {
+                break;
+            }
+            if k == MAX_CORRECTIONS {
+                settled = false;
                 break;
             }
             status = self.solve_levels()?;
         }
-        if !self.bounds.conflicts.is_empty() && status == ControlStatus::Ok {
+        if !settled {
+            if !self.shorten(q, dt)? {
+                // the promise holds nowhere between the answer and the rates nearest zero: said so
+                status = ControlStatus::Infeasible;
+            }
+            self.record_active();
+        }
+        if !self.bounds.conflicts.is_empty() {
+            // an acceleration limit gave way: that is what the status reports, also at an iteration limit
             status = ControlStatus::Infeasible;
         }
         let r = &mut self.result;

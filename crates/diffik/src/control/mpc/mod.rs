@@ -596,6 +596,13 @@ impl MpcController {
 
     fn finish(&mut self, q0: &[f64], status: ControlStatus, solved: bool, analyse: bool) -> Result<()> {
         let n = self.model.nv();
+        // the applied rates within the first step's box to the last bit (the band solver's rates are
+        // differences of its positions, rounded)
+        for i in 0..n {
+            self.plan[i] = self.plan[i].max(self.bounds0.lower[i]).min(self.bounds0.upper[i]);
+        }
+        // an acceleration limit that gave way is what the status reports, also at an iteration limit
+        let status = if self.bounds0.conflicts.is_empty() { status } else { ControlStatus::Infeasible };
         let r = &mut self.result;
         r.q_dot.copy_from_slice(&self.plan.as_slice()[..n]);
         r.status = status;
