@@ -152,8 +152,11 @@ def test_bad_input_says_how_to_fix_it(panda):
         dk.sim.mujoco_model(panda, actuator="torque")
     with pytest.raises(dk.InvalidParameterError, match="at most"):
         dk.sim.run(panda, circle(panda), ctl, duration=1e9, q0=Q_READY)
-    with pytest.raises(dk.InvalidParameterError, match="order of dk.control.track"):
-        dk.sim.run(panda, ctl, circle(panda), q0=Q_READY)  # the controller before the trajectory
+    with (
+        pytest.warns(DeprecationWarning, match="order of dk.control.track"),
+        pytest.raises(dk.InvalidParameterError, match="at most"),
+    ):
+        dk.sim.run(panda, ctl, circle(panda), duration=1e9, q0=Q_READY)  # the old order: taken, with a warning
     with pytest.raises(dk.InvalidParameterError, match="whole number"):
         dk.sim.run(panda, circle(panda), ctl, rate=300, q0=Q_READY)
     with pytest.raises(dk.InvalidParameterError, match="another robot"):

@@ -16,6 +16,7 @@ Importing ``diffik`` does not import MuJoCo; ``diffik.sim`` imports it when firs
 
 from __future__ import annotations
 
+import warnings
 from os import PathLike
 from typing import Any
 
@@ -153,10 +154,14 @@ def run(
     ((101, 7), True)
     """
     if isinstance(controller, Trajectory) and not isinstance(trajectory, Trajectory):
-        raise InvalidParameterError(
-            "the arguments are run(robot, trajectory, controller, ...), in the order of dk.control.track: "
-            "the trajectory comes before the controller"
+        # the order before this one: still taken, with a warning naming the new one
+        warnings.warn(
+            "dk.sim.run(robot, controller, trajectory) is the old order; pass run(robot, trajectory, controller, "
+            "...), the order of dk.control.track",
+            DeprecationWarning,
+            stacklevel=2,
         )
+        trajectory, controller = controller, trajectory
     check_controller(robot, controller)
     if not isinstance(trajectory, Trajectory):
         raise InvalidParameterError(f"trajectory must be a dk.Trajectory, got {type(trajectory).__name__}")
