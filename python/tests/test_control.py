@@ -152,5 +152,5 @@ def test_task_priority_keeps_the_first_task_and_serves_the_second(panda):
     assert np.linalg.norm(Je @ b - want) < np.linalg.norm(Je @ a - want)
     with pytest.raises(dk.InvalidParameterError, match="task 2 does not exist"):
         two.set_task_target(2, knee)
-    with pytest.raises(dk.InvalidParameterError, match="only TaskPriority"):
+    with pytest.raises(dk.InvalidParameterError, match="has one frame task"):
         dk.control.CLIK(panda).set_task_target(1, knee)
