@@ -169,7 +169,8 @@ def test_a_controller_shared_by_two_threads_says_it_is_single_threaded():
         PANDA
         + """
 import threading
-c = dk.Trajectory.circle(T, T[:3, 3] + [0, 0.1, 0], [1, 0, 0], duration=20.0)
+# 400,000 steps: the first track is still running, whatever the machine, when the others start
+c = dk.Trajectory.circle(T, T[:3, 3] + [0, 0.1, 0], [1, 0, 0], duration=400.0)
 qp = C.QP(robot)
 def run():
     report(lambda: C.track(robot, c, qp, 0.001, q), "track")
