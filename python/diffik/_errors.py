@@ -37,6 +37,19 @@ class SingularError(DiffikError, ArithmeticError):
     """A quantity undefined at this configuration, e.g. an analytical Jacobian at gimbal lock."""
 
 
+# Shown as diffik.ShapeError (the public name) in tracebacks and reprs, not as this private module.
+for _cls in (
+    DiffikError,
+    UrdfError,
+    UnknownNameError,
+    ShapeError,
+    NonFiniteError,
+    InvalidParameterError,
+    SingularError,
+):
+    _cls.__module__ = "diffik"
+del _cls
+
 __all__ = [
     "DiffikError",
     "InvalidParameterError",

@@ -33,7 +33,7 @@ import numpy as np
 from . import _demo_figures, robots
 from . import _demo_scenarios as sc
 
-__all__ = ["Demo", "run", "table", "notes", "command", "ROBOTS", "INSTALL_HINT"]
+__all__ = ["Demo", "run", "table", "notes", "report", "command", "ROBOTS", "INSTALL_HINT"]
 
 ROBOTS = sorted(sc.SETUPS)
 INSTALL_HINT = 'figures need matplotlib: pip install "diffik[demo]"'
@@ -222,7 +222,8 @@ METHODS = (
     "CLIK: q_dot = J# (x_dot_d + K e), K = 10/s, J# = pinv, DLS (lambda 0.05) or adaptive DLS; RMRC: q_dot = J^+ x_dot_d "
     "(open loop); transpose: q_dot = alpha J^T (x_dot_d + K e); these have no speed limits. QP: dk.control.QP, the "
     "tip's pose and a light posture task, within the Panda's position and speed limits (and the ball's limit in 3). "
-    "max rate: the fastest joint; |q_dot|: the norm of all rates; errors are from the moving target."
+    "max rate: the fastest joint's rate (the notes below also speak of |q_dot|, the norm of all rates); errors are "
+    "from the moving target."
 )
 
 
@@ -239,6 +240,14 @@ def notes(demo: Demo) -> list[str]:
             f"(sigma_min {pinv.log.sigma_min[k]:.1e}) CLIK pinv's |q_dot| reaches {pinv.rate_norm[k]:.0f} rad/s; "
             f"CLIK DLS's stays within |v|/(2 lambda) at every step (at most {100 * ratio:.0f}% of it), "
             f"and pays in tracking error near the singularity"
+        )
+    if line.runs and "transpose" in line.runs:
+        tr = line.runs["transpose"].log
+        out.append(
+            f"1  transpose: the line runs along the direction the arm loses, where J^T shrinks what it feeds back by "
+            f"sigma_min (J^T u_min = sigma_min v_min): it falls behind by up to {1e3 * tr.position_error.max():.0f} mm "
+            f"and the 2 s run ends {1e3 * tr.position_error[-1]:.0f} mm behind (no time to settle); near the "
+            f"singularity its step alpha grows as 1/sigma_min^2 and the rates jump from step to step"
         )
     circle = demo.scenarios["drift"]
     if circle.runs:
@@ -276,6 +285,13 @@ def notes(demo: Demo) -> list[str]:
     return out
 
 
+def report(demo: Demo) -> str:
+    """The table, its legend and its notes as ``diffik demo`` prints them (and the README shows them)."""
+    lines = [table(demo), "", textwrap.fill(METHODS, width=110), ""]
+    lines += [textwrap.fill(line, width=110, subsequent_indent="   ") for line in notes(demo)]
+    return "\n".join(lines)
+
+
 def command(
     out: str | pathlib.Path = "diffik-demo", robot: str = "panda", quick: bool = False, plots: bool = True
 ) -> int:
@@ -283,12 +299,7 @@ def command(
     demo = run(out, robot=robot, quick=quick, plots=plots, progress=True)
     print(f"diffik demo: {robot} (built in, nothing downloaded){', quick' if quick else ''}")
     print()
-    print(table(demo))
-    print()
-    print(textwrap.fill(METHODS, width=110))
-    print()
-    for line in notes(demo):
-        print(textwrap.fill(line, width=110, subsequent_indent="   "))
+    print(report(demo))
     for message in demo.messages:
         print(f"note: {message}")
     if demo.figures:
