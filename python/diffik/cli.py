@@ -11,17 +11,29 @@ import argparse
 import importlib
 import json
 import os
+import pathlib
 import sys
 from typing import Any
 
 import numpy as np
 
 from . import __version__, robots
+from . import _cli_input as cli_input
 from ._errors import DiffikError, InvalidParameterError
 
 
 def _load(name: str):
     return robots.load(name)
+
+
+def _robot(args: argparse.Namespace):
+    """The robot of a subcommand: a built-in name or a URDF path, with --base/--tip for a URDF."""
+    return cli_input.load(args.robot, getattr(args, "base", None), getattr(args, "tip", None))
+
+
+def _label(source: str) -> str:
+    """How the output names the robot: the built-in's name, or the URDF file's name."""
+    return source if cli_input.is_builtin(source) else pathlib.Path(source).name
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
@@ -57,17 +69,19 @@ def _rpy_from_matrix(R: np.ndarray) -> list[float]:
 
 
 def _cmd_fk(args: argparse.Namespace) -> int:
-    robot = _load(args.robot)
+    robot = _robot(args)
+    cli_input.finite("q", args.q)
     q = np.array(args.q, dtype=float) if args.q else robot.neutral()
     angular = np.array([kind != "prismatic" for kind in robot.joint_kinds])
     if args.degrees and args.q:
         q = np.where(angular, np.deg2rad(q), q) if q.shape == angular.shape else np.deg2rad(q)
     T = robot.fk(q, frame=args.frame) + 0.0  # + 0.0 turns -0.0 into 0.0
+    cli_input.warn_outside_limits(robot, q, degrees=args.degrees)
     frame = args.frame or robot.tip
     q_out = np.where(angular, np.rad2deg(q), q) if args.degrees else q
     if args.json:
         out = {
-            "robot": args.robot,
+            "robot": _label(args.robot),
             "frame": frame,
             "base": robot.base,
             "q": (q_out + 0.0).tolist(),
@@ -78,16 +92,24 @@ def _cmd_fk(args: argparse.Namespace) -> int:
         return 0
     np.set_printoptions(precision=6, suppress=True)
     p = _no_negative_zeros(T[:3, 3])
-    rpy = _no_negative_zeros(np.array(_rpy_from_matrix(T[:3, :3])))
+    rpy = _no_negative_zeros(_angles(_rpy_from_matrix(T[:3, :3]), args.degrees))
     unit = "deg" if args.degrees else "rad or m"
     print(
-        f"{args.robot}: pose of '{frame}' in '{robot.base}' at q ({unit}) = {np.array2string(_no_negative_zeros(q_out), separator=', ')}"
+        f"{_label(args.robot)}: pose of '{frame}' in '{robot.base}' at q ({unit}) = {np.array2string(_no_negative_zeros(q_out), separator=', ')}"
     )
     print(f"position (m):   x={p[0]:.6f}  y={p[1]:.6f}  z={p[2]:.6f}")
-    print(f"rpy (rad):      roll={rpy[0]:.6f}  pitch={rpy[1]:.6f}  yaw={rpy[2]:.6f}")
+    print(f"rpy ({_angle_unit(args.degrees)}):      roll={rpy[0]:.6f}  pitch={rpy[1]:.6f}  yaw={rpy[2]:.6f}")
     print("homogeneous transform:")
     print(_no_negative_zeros(T))
     return 0
+
+
+def _angles(rpy: list[float], degrees: bool) -> np.ndarray:
+    return np.rad2deg(rpy) if degrees else np.array(rpy)
+
+
+def _angle_unit(degrees: bool) -> str:
+    return "deg" if degrees else "rad"
 
 
 def _no_negative_zeros(a: np.ndarray) -> np.ndarray:
@@ -109,7 +131,10 @@ def _self_collision(robot, name: str):
 def _cmd_ik(args: argparse.Namespace) -> int:
     from .ik import ik, target_pose
 
-    robot = _load(args.robot)
+    robot = _robot(args)
+    for flag in ("xyz", "rpy", "quat", "q0"):
+        cli_input.finite(f"--{flag}", getattr(args, flag))
+    cli_input.warn_unit_quaternion(args.quat)
     rpy = args.rpy
     if rpy is not None and args.degrees:
         rpy = np.deg2rad(rpy).tolist()
@@ -120,26 +145,27 @@ def _cmd_ik(args: argparse.Namespace) -> int:
         q0 = np.array(args.q0, dtype=float)
         if args.degrees:
             q0 = np.deg2rad(q0)
-    res = ik(
-        robot,
-        target,
-        q0,
-        method=args.method,
-        frame=args.frame,
-        task=task,
-        tolerance=args.tolerance,
-        max_time=args.max_time or None,
-        seed=args.seed,
-        objective=args.objective,
-        collision=_self_collision(robot, args.robot) if args.avoid_self_collision else None,
-        min_distance=args.min_distance,
-    )
+    options = {
+        "method": args.method,
+        "frame": args.frame,
+        "task": task,
+        "tolerance": args.tolerance,
+        "max_time": args.max_time or None,
+        "seed": args.seed,
+        "objective": args.objective,
+        "collision": _self_collision(robot, args.robot) if args.avoid_self_collision else None,
+        "min_distance": args.min_distance,
+    }
+    # First use builds the model's pose library for this frame (where searches without q0 start): timed
+    # apart, by a one-iteration search, so that the time printed is the solve's own.
+    setup = ik(robot, target, None, **{**options, "objective": "first", "max_iterations": 1, "max_restarts": 0})
+    res = ik(robot, target, q0, **options)
     frame = args.frame or robot.tip
     reached = robot.fk(res.q, frame=args.frame)
     q_out = np.rad2deg(res.q) if args.degrees else res.q
     if args.json:
         out = {
-            "robot": args.robot,
+            "robot": _label(args.robot),
             "frame": frame,
             "base": robot.base,
             "task": task,
@@ -153,6 +179,7 @@ def _cmd_ik(args: argparse.Namespace) -> int:
             "iterations": res.iterations,
             "restarts": res.restarts,
             "elapsed": res.elapsed,
+            "setup": setup.elapsed,
             "reached": _pose_fields(reached),
         }
         if not res.success:
@@ -162,13 +189,16 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     np.set_printoptions(precision=6, suppress=True)
     unit = "deg" if args.degrees else "rad or m"
     p = _no_negative_zeros(reached[:3, 3])
-    rpy_r = _no_negative_zeros(np.array(_rpy_from_matrix(reached[:3, :3])))
-    print(f"{args.robot}: IK of '{frame}' in '{robot.base}', task {task}: {res.status}")
+    rpy_r = _no_negative_zeros(_angles(_rpy_from_matrix(reached[:3, :3]), args.degrees))
+    print(f"{_label(args.robot)}: IK of '{frame}' in '{robot.base}', task {task}: {res.status}")
     print(f"q ({unit}): {np.array2string(_no_negative_zeros(q_out), separator=', ')}")
     print(f"position error: {res.position_error:.3e} m   rotation error: {res.rotation_error:.3e} rad")
-    print(f"iterations: {res.iterations}   restarts: {res.restarts}   time: {res.elapsed * 1e6:.1f} us")
+    print(
+        f"iterations: {res.iterations}   restarts: {res.restarts}   time: {res.elapsed * 1e6:.1f} us "
+        f"(first-use set-up apart: {setup.elapsed * 1e6:.1f} us)"
+    )
     print(f"reached (m):    x={p[0]:.6f}  y={p[1]:.6f}  z={p[2]:.6f}")
-    print(f"reached (rad):  roll={rpy_r[0]:.6f}  pitch={rpy_r[1]:.6f}  yaw={rpy_r[2]:.6f}")
+    print(f"reached ({_angle_unit(args.degrees)}):  roll={rpy_r[0]:.6f}  pitch={rpy_r[1]:.6f}  yaw={rpy_r[2]:.6f}")
     if not res.success:
         print(f"diffik: not converged ({res.status}); {_miss_hint(robot, args.frame, target, res)}", file=sys.stderr)
         return 1
@@ -201,7 +231,7 @@ def _cmd_reach(args: argparse.Namespace) -> int:
         return _reach_plot(args)
     if not args.robot:
         raise InvalidParameterError("give a ROBOT or --plot MAP (see 'diffik reach --help')")
-    robot = _load(args.robot)
+    robot = _robot(args)
     region = None if args.region is None else (args.region[:3], args.region[3:])
     options: dict[str, Any] = {"task": "position"} if args.position else {}
     if args.max_restarts is not None:
@@ -221,13 +251,13 @@ def _cmd_reach(args: argparse.Namespace) -> int:
         approach=args.approach,
         **options,
     )
-    out = args.out or f"reach-{args.robot}.npz"
+    out = args.out or f"reach-{pathlib.Path(_label(args.robot)).stem}.npz"
     m.save(out)
     meta = m.meta
     nx, ny, nz = m.grid.shape
     rate = meta["queries"] / meta["elapsed"] if meta["elapsed"] > 0 else float("inf")
     print(
-        f"{args.robot}: {nx} x {ny} x {nz} voxels of {m.resolution:g} m, {len(m.rotations)} orientations ({meta['orientation_set']})"
+        f"{_label(args.robot)}: {nx} x {ny} x {nz} voxels of {m.resolution:g} m, {len(m.rotations)} orientations ({meta['orientation_set']})"
     )
     print(
         f"queries: {meta['queries']}  proved out of reach: {meta['filtered']}  solved: {meta['solved']}  "
@@ -239,8 +269,6 @@ def _cmd_reach(args: argparse.Namespace) -> int:
 
 
 def _reach_plot(args: argparse.Namespace) -> int:
-    import pathlib
-
     from . import plots, reach
 
     m = reach.load(args.plot)
@@ -267,6 +295,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return demo.command(args.out, robot=args.robot, quick=args.quick, plots=not args.no_plots)
 
 
+def _demo_robots() -> list[str]:
+    from . import demo
+
+    return list(demo.ROBOTS)
+
+
 def _extra_command(layer: str):
     """The ``_command`` module of an optional layer (sim, viewer), or None after saying what is missing."""
     try:
@@ -284,6 +318,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     return _command.command(
         args.robot,
+        base=args.base,
+        tip=args.tip,
         controller=args.controller,
         duration=args.duration,
         out=args.out,
@@ -309,6 +345,19 @@ def _cmd_view(args: argparse.Namespace) -> int:
     )
 
 
+ROBOT_HELP = "a built-in robot (see 'diffik robots') or the path of a URDF file"
+
+
+def _robot_arguments(p: argparse.ArgumentParser, optional: bool = False, note: str = "") -> None:
+    """ROBOT (a built-in name or a URDF path) and the URDF's --base and --tip."""
+    if optional:
+        p.add_argument("robot", nargs="?", help=ROBOT_HELP + note)
+    else:
+        p.add_argument("robot", help=ROBOT_HELP + note)
+    p.add_argument("--base", help="URDF: the chain's base link (default: the root)")
+    p.add_argument("--tip", help="URDF: the chain's tip link (needed when the tree has several leaves)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="diffik",
@@ -322,7 +371,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_robots)
 
     p = sub.add_parser("fk", help="forward kinematics: the pose of a frame at joint values q")
-    p.add_argument("robot", help="a built-in robot (see 'diffik robots')")
+    _robot_arguments(p)
     p.add_argument("q", nargs="*", type=float, default=[], help="joint values, rad or m (default: the neutral pose)")
     p.add_argument("--frame", help="frame to report (default: the tip)")
     p.add_argument("--degrees", action="store_true", help="read and print q in degrees (angular joints)")
@@ -336,7 +385,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--quat only the position is solved. Exit status 0 when converged, 1 when not (the best q is printed), 2 "
         "for bad input.",
     )
-    p.add_argument("robot", help="a built-in robot (see 'diffik robots')")
+    _robot_arguments(p)
     p.add_argument("--xyz", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"), help="target position, m")
     orient = p.add_mutually_exclusive_group()
     orient.add_argument("--rpy", nargs=3, type=float, metavar=("R", "P", "Y"), help="roll, pitch, yaw (R = Rz Ry Rx)")
@@ -346,7 +395,8 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         type=float,
         metavar="Q",
-        help="initial guess (default: the pose library's entry nearest the target)",
+        help="initial guess (default: the neutral pose; with --objective first, the pose library's entry nearest "
+        "the target)",
     )
     p.add_argument("--task", choices=["full", "position", "orientation"], help="components to solve")
     p.add_argument("--method", default="lm", help="lm (default), newton or transpose")
@@ -363,9 +413,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--objective",
-        default="first",
-        help="which solution: first (default), nearest (to --q0), manipulability or limit_margin "
-        "(the others search every restart and keep the best)",
+        default="nearest",
+        help="which solution: nearest (default: the one nearest --q0, or the neutral pose without it), first (the "
+        "first found: the library's default, fastest), manipulability or limit_margin (all but first search every "
+        "restart and keep the best)",
     )
     p.add_argument(
         "--avoid-self-collision",
@@ -384,7 +435,7 @@ def build_parser() -> argparse.ArgumentParser:
         "voxel and writes the map (reachability index, manipulability) to --out. --plot MAP writes PNG slices "
         "of a saved map into the directory --out. See docs/reach.md.",
     )
-    p.add_argument("robot", nargs="?", help="a built-in robot (see 'diffik robots')")
+    _robot_arguments(p, optional=True)
     p.add_argument("--resolution", type=float, default=0.05, help="voxel side, m (default 0.05)")
     p.add_argument("--orientations", type=int, default=32, help="tool orientations per voxel (default 32)")
     p.add_argument("--approach", action="store_true", help="orientations fix the tool's z axis only (roll free)")
@@ -417,7 +468,13 @@ def build_parser() -> argparse.ArgumentParser:
         'pip install "diffik[demo]").',
     )
     p.add_argument("--out", default="diffik-demo", metavar="DIR", help="where the figures go (default ./diffik-demo)")
-    p.add_argument("--robot", default="panda", choices=["panda"], help="the arm of scenarios 1-3 and 5 (default panda)")
+    p.add_argument(
+        "--robot",
+        default="panda",
+        choices=_demo_robots(),
+        help="the arm of scenarios 1-3 and 5 (default panda; the only one so far: the singular pose, the line's start, "
+        "the circle and the ball on the forearm's path are placed for its geometry)",
+    )
     p.add_argument("--quick", action="store_true", help="coarser time steps and smaller figures (a few seconds)")
     p.add_argument("--no-plots", action="store_true", help="print the table only")
     p.set_defaults(run=_cmd_demo)
@@ -429,7 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
         "physics along a circle through a ready pose, prints the tracking figures, and writes sim.png and sim.gif "
         '(MuJoCo\'s offscreen renderer; EGL when there is no display). Needs MuJoCo: pip install "diffik[sim]".',
     )
-    p.add_argument("robot", help="a built-in robot (see 'diffik robots'; panda, ur5 and iiwa14 have capsules)")
+    _robot_arguments(p, note="; panda, ur5 and iiwa14 have capsules, drawn in the video")
     p.add_argument("--controller", default="qp", choices=["qp", "clik", "transpose", "rmrc"], help="default qp")
     p.add_argument("--duration", type=float, default=5.0, help="time to go round the circle, s (default 5)")
     p.add_argument("--radius", type=float, default=0.1, help="circle radius, m (default 0.1)")
@@ -446,7 +503,7 @@ def build_parser() -> argparse.ArgumentParser:
         "draggable target the tip follows through IK or a controller, joint sliders, and live sigma_min, "
         'manipulability, condition number and the singularity analysis. Needs viser: pip install "diffik[viewer]".',
     )
-    p.add_argument("robot", help="a built-in robot (see 'diffik robots') or a URDF file")
+    p.add_argument("robot", help=ROBOT_HELP)
     p.add_argument("--port", type=int, default=8080, help="default 8080")
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
     p.add_argument("--controller", default="ik", choices=["ik", "qp", "clik"], help="how the robot follows (ik)")
@@ -479,7 +536,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.flush()  # report a failed write here, not at exit
         return status
     except DiffikError as e:
-        print(f"diffik: error: {e}", file=sys.stderr)
+        print(f"diffik: error: {cli_input.cli_words(str(e))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except MemoryError as e:
         print(f"diffik: error: {e}", file=sys.stderr)

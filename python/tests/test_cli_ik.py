@@ -93,7 +93,7 @@ def test_ik_unreachable_exits_1_with_best_q(capsys):
     [
         (["ik", "nope", "--xyz", "0", "0", "0"], "unknown robot 'nope'; valid names: planar2"),
         (["ik", "panda", "--xyz", "0.4", "0", "0.5", "--q0", "1", "2"], "expected 7 joint values in q0, got 2"),
-        (["ik", "panda", "--xyz", "nan", "0", "0.5"], "target must be finite"),
+        (["ik", "panda", "--xyz", "nan", "0", "0.5"], "--xyz value 1 is nan: give finite numbers"),
         (["ik", "panda", "--xyz", "0.4", "0", "0.5", "--quat", "0", "0", "0", "0"], "invalid quaternion"),
         (["ik", "panda", "--xyz", "0.4", "0", "0.5", "--method", "bfgs"], "unknown IK method 'bfgs'"),
         (["ik", "panda", "--xyz", "0.4", "0", "0.5", "--frame", "hand"], "unknown frame 'hand'"),

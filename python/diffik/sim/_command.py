@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from .. import control, robots
+from .. import control
 from .._errors import InvalidParameterError
 from ..analysis import analyze
 from ._run import SimResult
@@ -56,6 +56,18 @@ def circle_of(robot, q0: np.ndarray, radius: float, duration: float):
     return Trajectory.circle(start, start[:3, 3] + radius * u[:, 0], u[:, 2], duration=duration)
 
 
+_ROWS = ("vx", "vy", "vz", "wx", "wy", "wz")
+
+
+def controlled_sigma_min(robot, q: np.ndarray, q0: np.ndarray, position_only: bool) -> tuple[str, float]:
+    """The smallest singular value met along ``q`` (K, n) of the Jacobian rows the controller acts on: the
+    tip's position (the rows the arm can move at all: a planar arm's x and y) or its whole pose."""
+    movable = np.abs(robot.jacobian(q0)).max(axis=1) > 1e-12
+    flags = [bool(movable[i]) for i in range(3)] + [not position_only and bool(movable[i]) for i in range(3, 6)]
+    sigma = np.asarray(analyze(robot, q, task=flags).singular_values)
+    return ", ".join(r for r, f in zip(_ROWS, flags, strict=True) if f), float(sigma.min(axis=1).min())
+
+
 def command(
     robot_name: str,
     controller: str = "qp",
@@ -65,8 +77,12 @@ def command(
     actuator: str = "velocity",
     radius: float = 0.1,
     video: bool = True,
+    base: str | None = None,
+    tip: str | None = None,
 ) -> int:
-    """Runs, prints the figures, writes ``sim.png`` and ``sim.gif`` into ``out``; returns the exit status."""
+    """Runs, prints the figures, writes ``sim.png`` and ``sim.gif`` into ``out``; returns the exit status.
+    ``robot_name`` is a built-in robot or the path of a URDF file (its chain from ``base`` to ``tip``)."""
+    from .. import _cli_input
     from . import run
 
     if controller not in CONTROLLERS:
@@ -76,7 +92,9 @@ def command(
             f"radius = {radius:.3g} m; give a positive radius of at most {MAX_RADIUS:g} m (the circle starts at the "
             "tip), e.g. 0.1"
         )
-    robot = robots.load(robot_name)
+    robot = _cli_input.load(robot_name, base, tip)
+    if not _cli_input.is_builtin(robot_name):
+        robot_name = pathlib.Path(robot_name).name
     q0 = np.array(READY.get(robot_name, robot.neutral()), dtype=float)
     report = analyze(robot, q0, task="position")
     if report.near_singular or report.rank < 2:
@@ -99,7 +117,8 @@ def command(
         print(f"orientation: not controlled ({robot.nq} joints: the tip's position only)")
     else:
         print(f"orientation error (rad):  max {s['max_orientation_error']:.3e}")
-    print(f"largest joint rate: {s['max_joint_rate']:.3f} rad/s   smallest sigma: {s['min_sigma']:.4f}")
+    rows, sigma = controlled_sigma_min(robot, res.q, q0, position_only)
+    print(f"largest joint rate: {s['max_joint_rate']:.3f} rad/s   smallest sigma ({rows}): {sigma:.3e}")
     print(f"joint-limit force: max {s['max_limit_force']:.3g}   contact steps: {s['contact_steps']}")
     within = bool(np.all(res.q >= robot.lower) and np.all(res.q <= robot.upper))
     print(f"joint limits {'held' if within else 'EXCEEDED'} in every simulated state")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pathlib
+import sys
 import time
 from typing import Any
 
@@ -64,7 +65,9 @@ def command(
         while True:
             time.sleep(0.5)
     except KeyboardInterrupt:
-        print("diffik view: stopped")
+        if sys.stdout.isatty():
+            print()  # the terminal's ^C is left without a line end
     finally:
-        viewer.close()
+        viewer.close()  # viser says "(viser) Server stopped" here, on a line of its own
+    print("diffik view: stopped", flush=True)
     return 0
