@@ -12,19 +12,19 @@ robot = dk.robots.panda()
 q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 
 T = robot.fk(q)  # (4, 4): flange (panda_link8) in the base frame panda_link0
-print("flange position (m):", np.round(T[:3, 3], 4))
+print("flange position (m):", np.round(T[:3, 3], 4) + 0.0)  # + 0.0: -0.0 prints as 0.
 
 J = robot.jacobian(q)  # (6, 7): rows [v; w] in base axes, velocity of the flange origin
 Jb = robot.jacobian(q, reference="body")  # the same twist in flange axes
 print("J (world), rows vx vy vz wx wy wz:")
-print(np.round(J, 3))
+print(np.round(J, 3) + 0.0)
 
 # J q_dot predicts the flange motion over a small step dt.
 q_dot = np.array([0.1, -0.2, 0.05, 0.3, 0.0, -0.1, 0.2])  # rad/s
 dt = 1e-6
 moved = robot.fk(q + q_dot * dt)[:3, 3] - T[:3, 3]
-print("predicted v (m/s):", np.round(J[:3] @ q_dot, 6))
-print("measured  v (m/s):", np.round(moved / dt, 6))
+print("predicted v (m/s):", np.round(J[:3] @ q_dot, 6) + 0.0)
+print("measured  v (m/s):", np.round(moved / dt, 6) + 0.0)
 assert np.allclose(J[:3] @ q_dot, moved / dt, atol=1e-5)
 
 # Body and world references are the same twist in other axes.

@@ -43,7 +43,7 @@ print(
 
 print("== search: PUMA 560 ==")
 for r in dk.find_singularities(dk.robots.puma560()):
-    print(f"{r.name or '?':9s} {r.kind:9s} q = {np.round(r.q, 4)}  lost sigma = {r.lost_singular_values}")
+    print(f"{r.name or '?':9s} {r.kind:9s} q = {np.round(r.q, 4) + 0.0}  lost sigma = {r.lost_singular_values}")
 
 print("== felt: joint-rate norm for a unit tip velocity along the lost direction ==")
 felt = {

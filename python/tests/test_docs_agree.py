@@ -91,3 +91,17 @@ def test_a_raised_error_prints_its_public_name():
     assert line.startswith("diffik.ShapeError: expected 7 joint values, got 6"), line
     assert "diffik.ShapeError: expected 7 joint values, got 6" in README
     assert "_errors" not in README
+
+
+@pytest.mark.parametrize(
+    "intro, robot, q, task",
+    [
+        ("For the spherical wrist at theta5 = 0:", "spherical_wrist", [0.3, 0.0, -0.8], "full"),
+        ("For the planar 2-link arm at theta2 = 0, position task:", "planar2", [0.3, 0.0], "position"),
+    ],
+)
+def test_analysis_doc_shows_what_explain_prints(intro, robot, q, task):
+    page = (ROOT / "docs" / "analysis.md").read_text()
+    m = re.search(re.escape(intro) + r"\n\n```\n(.*?)```", page, re.S)
+    assert m, f"docs/analysis.md: the block after {intro!r} is missing"
+    assert m.group(1).strip() == dk.analyze(dk.robots.load(robot), q, task=task).explain().strip()

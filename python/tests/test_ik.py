@@ -636,7 +636,7 @@ def test_q0_outside_limits_or_non_finite():
     robot = dk.robots.panda()
     q0 = robot.neutral()
     q0[3] = 1.5  # panda_joint4 lies in [-3.0718, -0.0698]
-    with pytest.raises(dk.InvalidParameterError, match=r"joint 3 'panda_joint4' is 1.5, outside its limits \[-3.0718"):
+    with pytest.raises(dk.InvalidParameterError, match=r"joint 4 'panda_joint4' is 1.5, outside its limits \[-3.0718"):
         dk.ik(robot, _good(robot), q0)
     q0 = robot.neutral()
     q0[2] = np.nan
@@ -649,7 +649,7 @@ def test_q0_outside_limits_or_non_finite():
     assert dk.ik(robot, _good(robot), q0, max_time=None).success
     q0[0] = robot.upper[0] + 2e-4
     with pytest.raises(
-        dk.InvalidParameterError, match=r"outside its limits \[-2.8973, 2.8973\] by 2.00e-04; .*up to 1e-4"
+        dk.InvalidParameterError, match=r"outside its limits \[-2.8973, 2.8973\] by 2.00e-04; .*up to 0.0001 outside"
     ):
         dk.ik(robot, _good(robot), q0)
     Q0 = np.tile(robot.neutral(), (3, 1))
@@ -759,5 +759,5 @@ def test_batch_in_chunks_equals_single_solves_and_names_the_bad_start():
         one = dk.ik(robot, T[i], starts[i], max_time=None, seed=7 + i)
         np.testing.assert_array_equal(batch.q[i], one.q)
     starts[2090, 0] = 10.0
-    with pytest.raises(dk.InvalidParameterError, match=r"invalid q0\[2090\]: joint 0 'panda_joint1' is 10"):
+    with pytest.raises(dk.InvalidParameterError, match=r"invalid q0\[2090\]: joint 1 'panda_joint1' is 10"):
         dk.ik(robot, T, starts)

@@ -201,12 +201,12 @@ impl PyReport {
     fn __repr__(&self) -> String {
         let name = self.inner.name.map(|n| format!(", name='{n}'")).unwrap_or_default();
         format!(
-            "Report(kind='{}'{name}, rank={}/{}, manipulability={:.4e}, condition_number={:.4e})",
+            "Report(kind='{}'{name}, rank={}/{}, manipulability={}, condition_number={})",
             self.inner.kind.as_str(),
             self.inner.rank,
             self.inner.singular_values.len(),
-            self.inner.manipulability,
-            self.inner.condition_number
+            crate::ik::scientific_digits(self.inner.manipulability, 4),
+            crate::ik::scientific_digits(self.inner.condition_number, 4)
         )
     }
 }

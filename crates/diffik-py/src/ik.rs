@@ -39,7 +39,13 @@ fn cached<'py>(
 
 /// `x` as Python prints `f"{x:.3e}"`: `3.469e-11`, `0.000e+00`.
 fn scientific(x: f64) -> String {
-    let s = format!("{x:.3e}");
+    scientific_digits(x, 3)
+}
+
+/// `x` as Python prints `f"{x:.{digits}e}"` (`6.390e-02`, `0.0000e+00`): the one exponent style of every
+/// repr and message of the bindings.
+pub(crate) fn scientific_digits(x: f64, digits: usize) -> String {
+    let s = format!("{x:.digits$e}");
     match s.split_once('e') {
         Some((mantissa, exp)) => match exp.parse::<i32>() {
             Ok(e) => format!("{mantissa}e{}{:02}", if e < 0 { '-' } else { '+' }, e.unsigned_abs()),

@@ -108,8 +108,11 @@ impl PyTrackResult {
     fn __repr__(&self) -> String {
         let s = self.log.summary();
         format!(
-            "TrackResult({} steps, max position error {:.3e} m, max joint rate {:.3} rad/s, min sigma {:.4})",
-            s.steps, s.max_position_error, s.max_joint_rate, s.min_sigma
+            "TrackResult({} steps, max position error {} m, max joint rate {:.3} rad/s, min sigma {:.4})",
+            s.steps,
+            crate::ik::scientific_digits(s.max_position_error, 3),
+            s.max_joint_rate,
+            s.min_sigma
         )
     }
 }

@@ -157,6 +157,27 @@ pub(crate) fn sci(x: f64, digits: usize) -> String {
     }
 }
 
+/// `x` as Python's `repr` writes a float: positional from 1e-4 to below 1e16
+/// (`0.0001`, `2.5`), else scientific with a signed two-digit exponent
+/// (`1e-10`, `1.5e-07`, `1e+20`), so that messages read as numbers do in Python.
+pub(crate) fn py_float(x: f64) -> String {
+    if !x.is_finite() {
+        return readable(x);
+    }
+    let a = x.abs();
+    if a == 0.0 || (1e-4..1e16).contains(&a) {
+        return format!("{x}");
+    }
+    let s = format!("{x:e}");
+    match s.split_once('e') {
+        Some((mantissa, exp)) => {
+            let e: i32 = exp.parse().unwrap_or(0);
+            format!("{mantissa}e{}{:02}", if e < 0 { '-' } else { '+' }, e.abs())
+        }
+        None => s,
+    }
+}
+
 /// A user-given text cut to a length fit for a message.
 pub(crate) fn short(text: &str) -> String {
     const MAX: usize = 80;
@@ -192,5 +213,18 @@ mod tests {
         assert_eq!((readable(f64::INFINITY), readable(f64::NAN)), ("inf".to_string(), "nan".to_string()));
         assert_eq!(sci(0.0, 4), "0.0000e+00");
         assert_eq!(sci(1.234_56e-5, 3), "1.235e-05");
+    }
+
+    #[test]
+    fn constants_print_as_pythons_repr() {
+        // repr(1e-10), repr(1e-6), repr(1e-4), repr(0.01), repr(1.5e-7), repr(1e20), repr(2.5)
+        assert_eq!(py_float(1e-10), "1e-10");
+        assert_eq!(py_float(1e-6), "1e-06");
+        assert_eq!(py_float(1e-4), "0.0001");
+        assert_eq!(py_float(0.01), "0.01");
+        assert_eq!(py_float(-1.5e-7), "-1.5e-07");
+        assert_eq!(py_float(1e20), "1e+20");
+        assert_eq!(py_float(2.5), "2.5");
+        assert_eq!(py_float(f64::NAN), "nan");
     }
 }

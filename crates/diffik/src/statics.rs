@@ -62,8 +62,9 @@ pub fn joint_torques<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
             return Err(Error::invalid(
                 "wrench",
                 format!(
-                    "the torque of joint {c}, J^T w, overflows the double range (J and w too large together); \
-                     scale them down"
+                    "the torque of joint {}, J^T w, overflows the double range (J and w too large together); \
+                     scale them down",
+                    c + 1
                 ),
             ));
         }
@@ -171,7 +172,9 @@ pub fn tip_wrench_into<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
                 return Err(Error::invalid(
                     "rcond",
                     format!(
-                        "expected a relative singular-value cutoff in [0, 1) (default {DEFAULT_RCOND:e}), got {rcond}"
+                        "expected a relative singular-value cutoff in [0, 1) (default {}), got {}",
+                        crate::error::py_float(DEFAULT_RCOND),
+                        crate::error::py_float(rcond)
                     ),
                 ));
             }

@@ -83,7 +83,7 @@ impl Report {
         let smax = self.singular_values.iter().copied().fold(0.0, f64::max);
         let _ = writeln!(
             out,
-            "{} at q = {} ({} task, rows [{}], {} joints): rank {} of {} (singular values above {:e} sigma_max), \
+            "{} at q = {} ({} task, rows [{}], {} joints): rank {} of {} (singular values above {} sigma_max), \
              manipulability {}, condition number {}.",
             self.robot,
             vec3(self.q.as_slice()),
@@ -92,7 +92,7 @@ impl Report {
             self.q.len(),
             self.rank,
             k,
-            self.options.rcond,
+            crate::error::py_float(self.options.rcond),
             sci(self.manipulability, 4),
             sci(self.condition_number, 4)
         );
@@ -110,10 +110,10 @@ impl Report {
         let name = self.name.map(|n| format!(" ({n} singularity)")).unwrap_or_default();
         let _ = writeln!(
             out,
-            "{at}{name}: {} of the task's directions {} lost (sigma <= {:e} sigma_max).",
+            "{at}{name}: {} of the task's directions {} lost (sigma <= {} sigma_max).",
             self.lost_singular_values.len(),
             if self.lost_singular_values.len() == 1 { "is" } else { "are" },
-            self.options.near
+            crate::error::py_float(self.options.near)
         );
         for c in 0..self.lost_singular_values.len() {
             let sigma = self.lost_singular_values[c];

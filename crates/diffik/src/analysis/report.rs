@@ -101,8 +101,9 @@ impl AnalysisOptions {
             return Err(Error::invalid(
                 "rcond",
                 format!(
-                    "expected a relative singular-value cutoff in [0, 1) (default {DEFAULT_RCOND:e}), got {}",
-                    self.rcond
+                    "expected a relative singular-value cutoff in [0, 1) (default {}), got {}",
+                    crate::error::py_float(DEFAULT_RCOND),
+                    crate::error::py_float(self.rcond)
                 ),
             ));
         }

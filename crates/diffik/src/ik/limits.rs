@@ -153,12 +153,14 @@ pub(crate) fn check_q0_into(model: &Model, bounds: &[Bound], q0: &[f64], what: &
             return Err(Error::invalid(
                 what,
                 format!(
-                    "joint {i} '{}' is {v}, outside its limits [{}, {}] by {}; give an initial guess within \
-                     the limits (up to {Q0_LIMIT_SLACK:e} outside is clamped)",
+                    "joint {} '{}' is {v}, outside its limits [{}, {}] by {}; give an initial guess within \
+                     the limits (up to {} outside is clamped)",
+                    i + 1,
                     model.joints()[i].name,
                     b.lower,
                     b.upper,
-                    crate::error::readable(excess)
+                    crate::error::readable(excess),
+                    crate::error::py_float(Q0_LIMIT_SLACK)
                 ),
             ));
         }

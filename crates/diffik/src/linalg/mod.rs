@@ -122,7 +122,11 @@ pub(crate) fn check_rcond(rcond: f64) -> Result<()> {
     } else {
         Err(Error::invalid(
             "rcond",
-            format!("expected a relative singular-value cutoff in [0, 1) (default {DEFAULT_RCOND:e}), got {rcond}"),
+            format!(
+                "expected a relative singular-value cutoff in [0, 1) (default {}), got {}",
+                crate::error::py_float(DEFAULT_RCOND),
+                crate::error::py_float(rcond)
+            ),
         ))
     }
 }

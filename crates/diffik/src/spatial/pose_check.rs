@@ -39,9 +39,10 @@ pub fn check_pose(pose: &SE3, what: &str) -> Result<SE3> {
             what,
             format!(
                 "its rotation is not orthonormal: |R^T R - I| = {}, det R = {:.6}, tolerance \
-                 {POSE_ROTATION_TOLERANCE:e}; a rigid transform needs a rotation matrix (e.g. orthonormalize it)",
+                 {}; a rigid transform needs a rotation matrix (e.g. orthonormalize it)",
                 sci(orth, 3),
-                r.determinant()
+                r.determinant(),
+                crate::error::py_float(POSE_ROTATION_TOLERANCE)
             ),
         ));
     }

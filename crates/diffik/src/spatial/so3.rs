@@ -214,8 +214,9 @@ pub(crate) fn check_rotation(name: &str, r: &Matrix3<f64>) -> Result<()> {
     Err(Error::invalid(
         name,
         format!(
-            "expected a rotation matrix (|R^T R - I| and |det R - 1| <= {ROTATION_TOLERANCE:e}), \
+            "expected a rotation matrix (|R^T R - I| and |det R - 1| <= {}), \
              got |R^T R - I| = {}, det R = {:.6}; use orthonormalize() to repair drift",
+            crate::error::py_float(ROTATION_TOLERANCE),
             sci(orth, 3),
             r.determinant()
         ),
