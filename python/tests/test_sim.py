@@ -196,14 +196,19 @@ def test_the_sim_command_reports_and_writes_a_plot_and_a_video(tmp_path):
     assert 0 < rms < 6e-3  # once round in 1 s (0.63 m/s at the tip): measured 4.0 mm
     assert (tmp_path / "sim.png").stat().st_size > 10_000
     assert "video: " in out.stdout and "not written" not in out.stdout, out.stdout
+    from diffik.sim import _media
+
     gif = Image.open(tmp_path / "sim.gif")
-    assert gif.n_frames == 26
+    every = round(1000 / _media.FPS)  # one frame per 1000 / FPS simulated states of 1 ms
+    assert gif.n_frames == len(range(0, 1001, every))
     frame = np.asarray(gif.convert("RGB"), dtype=float)
     orange = (
         (frame[..., 0] > 120) & (frame[..., 1] > 40) & (frame[..., 1] < 0.75 * frame[..., 0]) & (frame[..., 2] < 80)
     )
     assert 0.01 < orange.mean() < 0.5  # the arm fills part of the picture
     assert frame.std() > 20  # not blank
+    blue = (frame[..., 2] > 180) & (frame[..., 0] < 90) & (frame[..., 1] < 150)
+    assert blue.sum() > 50  # the desired path is drawn
 
 
 @pytest.mark.parametrize("name", [n for n in dk.robots.names() if n != "spherical_wrist"])

@@ -122,23 +122,27 @@ def command(
     print(f"joint-limit force: max {s['max_limit_force']:.3g}   contact steps: {s['contact_steps']}")
     within = bool(np.all(res.q >= robot.lower) and np.all(res.q <= robot.upper))
     print(f"joint limits {'held' if within else 'EXCEEDED'} in every simulated state")
-    _pictures(res, pathlib.Path(out), robot_name, controller, video)
+    title = (
+        f"{robot_name}: {controller} at {rate:g} Hz along a {radius:g} m circle in {duration:g} s, "
+        f"simulated in MuJoCo ({actuator} actuators)"
+    )
+    _pictures(res, pathlib.Path(out), title, video)
     return 0
 
 
-def _pictures(res: SimResult, out: pathlib.Path, robot_name: str, controller: str, video: bool) -> None:
+def _pictures(res: SimResult, out: pathlib.Path, title: str, video: bool) -> None:
     from . import _media
 
     out.mkdir(parents=True, exist_ok=True)
     try:
-        _media.plot(res, out / "sim.png", title=f"{robot_name}: {controller} in MuJoCo")
+        _media.plot(res, out / "sim.png", title=title)
         print(f"plot: {out / 'sim.png'}")
     except ImportError as e:
         print(f"plot: not written ({e})")
     if not video:
         return
     try:
-        frames = _media.video(res, out / "sim.gif")
+        frames = _media.video(res, out / "sim.gif", progress=True)
         print(f"video: {out / 'sim.gif'} ({frames} frames, MuJoCo's offscreen renderer)")
     except Exception as e:  # the renderer needs an OpenGL context (EGL headless)
         print(f"video: not written: MuJoCo's offscreen renderer failed here ({type(e).__name__}: {e})")
