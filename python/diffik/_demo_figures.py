@@ -88,6 +88,29 @@ def draw_all(
     return written
 
 
+def _tidy_3d(ax: Any, nbins: dict[str, int] | None = None) -> None:
+    """A 3-D panel that reads at its default size: at most four ticks per axis (``nbins`` for fewer) in a smaller
+    font (more overlap, as in '-50-25 0'), and labels close to their ticks."""
+    from matplotlib.ticker import MaxNLocator
+
+    for name, axis in (("x", ax.xaxis), ("y", ax.yaxis), ("z", ax.zaxis)):
+        axis.set_major_locator(MaxNLocator(nbins=(nbins or {}).get(name, 4)))
+        axis.labelpad = 1
+    ax.tick_params(labelsize=7, pad=0)
+
+
+def _equal_3d(ax: Any, zoom: float) -> None:
+    """Equal scales on the three axes (a ball stays round), the box shrunk by ``zoom`` so that the z label clears
+    the next panel."""
+    limits = np.array([ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()])
+    ax.set_box_aspect(np.ptp(limits, axis=1), zoom=zoom)
+
+
+def _gap(fig: Any) -> None:
+    """Room between the panels of a figure whose left panel is 3-D (its z label sits outside its box)."""
+    fig.get_layout_engine().set(wspace=0.08)
+
+
 def _legend(ax: Axes, **kw: Any) -> None:
     ax.legend(fontsize=8, framealpha=0.9, **kw)
 
@@ -132,7 +155,9 @@ def _paths(plt: Any, sc: Scenario) -> Figure:
     ax3.set(xlabel="x (mm)", ylabel="y (mm)", zlabel="z (mm)")
     ax3.set_title("3-D", fontsize=10)
     ax3.view_init(elev=20, azim=-30)
-    ax3.set_box_aspect((1.0, 2.0, 1.0), zoom=0.95)
+    ax3.set_box_aspect((1.0, 2.0, 1.0), zoom=0.88)
+    _tidy_3d(ax3)
+    _gap(fig)
     top.set(xlabel="y (mm)", ylabel="x (mm)")
     top.set_title("top view (x against y; the axes are not to the same scale)", fontsize=10)
     top.grid(True, alpha=0.3)
@@ -203,10 +228,11 @@ def _drift(plt: Any, sc: Scenario) -> Figure:
     start = next(iter(sc.runs.values())).log.desired[0, :3, 3] - centre
     plane.plot(*(1e3 * start), "o", color="black", ms=4, label="start (squares: where each ends)")
     plane.set(xlabel="x (mm)", ylabel="y (mm)", zlabel="z (mm)")
-    plane.locator_params(axis="x", nbins=3)
     plane.set_title(f"tip path about the circle's centre; distance from the circle x{magnify:g}", fontsize=10)
-    plane.set_aspect("equal")
     plane.view_init(elev=15, azim=-35)
+    _equal_3d(plane, zoom=0.9)
+    _tidy_3d(plane, nbins={"x": 2})
+    _gap(fig)
     plane.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.06), ncol=2)
     err.set(xlabel="time (s)", ylabel="tip position error (mm)", ylim=(1e-2, None))
     err.set_title("RMRC drifts off the circle and stays off; CLIK lags, then catches up", fontsize=10)
@@ -247,8 +273,10 @@ def _obstacle(plt: Any, sc: Scenario) -> Figure:
     ax3.plot([], [], "o:", color="0.3", ms=5, lw=1.0, label=f"at t = {t[k]:.2f} s, with its segment to the ball")
     ax3.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
     ax3.set_title(f"the arm's surface passing the ball (r = {d['radius']:g} m)", fontsize=10)
-    ax3.set_aspect("equal")
     ax3.view_init(elev=20, azim=-60)
+    _equal_3d(ax3, zoom=0.9)
+    _tidy_3d(ax3)
+    _gap(fig)
     ax3.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.04))
     for name, r in sc.runs.items():
         assert r.clearance is not None
@@ -300,8 +328,17 @@ def _planar(plt: Any, sc: Scenario) -> Figure:
         e = _ellipse(joints[-1], M, scale)
         ax.plot(e[0], e[1], color=c, lw=1.3, label=f"velocity ellipse of J_xy J_xy^T (x{scale:g})" if i == 0 else None)
         if i in (0, n - 1):
-            offset = (-10, 12) if i == 0 else (10, -16)
-            ax.annotate(f"t = {r.log.t[k]:g} s", joints[-1], textcoords="offset points", xytext=offset, fontsize=8)
+            # below and left of the last pose, clear of its ellipse and of the edge of reach, with a leader line
+            offset = (-10, 12) if i == 0 else (-46, -34)
+            ax.annotate(
+                f"t = {r.log.t[k]:g} s",
+                joints[-1],
+                textcoords="offset points",
+                xytext=offset,
+                fontsize=8,
+                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "none", "alpha": 0.85},
+                arrowprops=None if i == 0 else {"arrowstyle": "-", "color": "0.4", "lw": 0.8},
+            )
     ax.plot(0.0, 0.0, "ks", ms=6)
     ax.plot(*r.log.desired[:, :2, 3].T, label="desired tip path", **DESIRED)
     ax.plot(*r.log.pose[:, :2, 3].T, color=c, lw=3.0, alpha=0.35, label="CLIK DLS tip path")

@@ -29,13 +29,13 @@ def plot_felt_singularity(curves: Mapping[str, object], path: str | None = None,
     Saves to ``path`` when given (PNG by extension) and returns the matplotlib figure.
     """
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7.0, 4.6), dpi=110)
+    fig, ax = plt.subplots(figsize=(7.6, 6.0), dpi=110, layout="constrained")
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, (label, f) in enumerate(curves.items()):
         c = colors[i % len(colors)]
         ax.loglog(f.distance, f.pinv_rate, "-", color=c, lw=2, label=f"{label}: pseudo-inverse")
         ax.loglog(f.distance, f.dls_rate, "--", color=c, lw=2, label=f"{label}: DLS, lambda = {f.damping:g}")
-        ax.axhline(f.dls_bound, color=c, ls=":", lw=1)
+        ax.axhline(f.dls_bound, color=c, ls=":", lw=1, label=f"{label}: DLS bound 1 / (2 lambda) = {f.dls_bound:g}")
     d = next(iter(curves.values())).distance if curves else None
     if d is not None and len(d):
         ax.loglog(d, 1.0 / d, color="0.6", lw=1, label="1 / d")
@@ -43,8 +43,7 @@ def plot_felt_singularity(curves: Mapping[str, object], path: str | None = None,
     ax.set_ylabel("|q_dot| for a unit tip velocity along the lost direction")
     ax.set_title(title or "A singularity is felt nearby: pinv blows up like 1/d, DLS stays bounded")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
+    ax.legend(fontsize=8, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.13))  # under the axes: no curve hidden
     if path is not None:
         fig.savefig(path)
     return fig
