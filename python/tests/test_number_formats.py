@@ -32,6 +32,7 @@ def _reprs_and_messages() -> list[str]:
         repr(dk.analyze(panda, q)),
         repr(dk.control.track(panda, line, clik, dt=0.01, q0=q)),
         repr(dk.ik(panda, start, q)),
+        repr(clik.solve(q, start, dt=0.01)),
     ]
     for call in (
         lambda: dk.linalg.pinv(np.eye(3), rcond=2.0),
@@ -49,6 +50,7 @@ def test_every_repr_and_message_writes_exponents_as_python_does():
     for text in texts:
         assert not RUST_EXPONENT.search(text), f"Rust's exponent style in {text!r}"
     joined = "\n".join(texts)
+    assert "position_error=0.000e+00 m, orientation_error=0.000e+00 rad" in joined
     assert "manipulability=0.0000e+00" in joined and "default 1e-10" in joined and "sigma <= 0.01 sigma_max" in joined
 
 

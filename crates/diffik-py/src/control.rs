@@ -332,10 +332,10 @@ impl PyControlResult {
     }
     fn __repr__(&self) -> String {
         format!(
-            "ControlResult(status='{}', position_error={:.3e} m, orientation_error={:.3e}, sigma_min={:.4}, scale={:.4})",
+            "ControlResult(status='{}', position_error={} m, orientation_error={} rad, sigma_min={:.4}, scale={:.4})",
             self.inner.status.name(),
-            self.inner.position_error(),
-            self.inner.orientation_error(),
+            crate::ik::scientific_digits(self.inner.position_error(), 3),
+            crate::ik::scientific_digits(self.inner.orientation_error(), 3),
             self.inner.sigma_min,
             self.inner.scale
         )
