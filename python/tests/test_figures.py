@@ -97,3 +97,22 @@ def test_every_line_of_the_felt_singularity_plot_is_in_its_legend():
         assert any("DLS bound" in label for label in labels)
     finally:
         fig.clf()
+
+
+def test_the_sim_plots_joint_legend_is_readable_and_its_title_says_what_ran():
+    pytest.importorskip("mujoco", reason='MuJoCo is not installed (pip install "diffik[sim]")')
+    from diffik.sim import _command, _media
+
+    robot = dk.robots.panda()
+    q0 = np.array(_command.READY["panda"])
+    res = dk.sim.run(robot, _command.circle_of(robot, q0, 0.1, 0.5), dk.control.CLIK(robot), rate=500, q0=q0)
+    fig = _media.plot(res, title="panda: clik at 500 Hz along a 0.1 m circle in 0.5 s")
+    try:
+        legend = fig.axes[2].get_legend()
+        assert len(legend.get_texts()) == robot.nq
+        assert min(t.get_fontsize() for t in legend.get_texts()) >= 8
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        assert not legend.get_window_extent(renderer).overlaps(fig.axes[2].get_window_extent(renderer))
+    finally:
+        fig.clf()
