@@ -1,6 +1,6 @@
 """The MPC's step time per scenario, as a 1 kHz loop needs it: median, 99th percentile and maximum.
 
-    python benchmarks/mpc_timing.py [--steps 300] [--horizon 20] [--json FILE]
+    python benchmarks/mpc_timing.py [--steps 300] [--horizon 20] [--max-iterations K] [--json FILE]
 
 The Panda with its position and speed limits and an acceleration limit of 10 rad/s^2, horizon 20 at
 dt = 10 ms, the default (band) solver, stepped from Python as a control loop does (`mpc.solve(q, ...)`
@@ -9,7 +9,10 @@ a fast corner, a start 0.05 rad outside a joint limit, a start in collision (the
 a target behind the joint limits (an infeasible corner) and a line among three obstacles (the built-in
 capsules, their self-collision pairs and three balls near the path). Each scenario gets a warm-up of
 its own first steps on a separate controller, so one-time allocations are not timed; the maximum is of
-single calls, so a loaded machine shows in it first.
+single calls, so a loaded machine shows in it first; the thread's CPU time per call (median, p99,
+printed last) shows the work apart from the waits of a loaded machine. Beside the times: the band solver's iterations a
+step (median and maximum), the steps stopped at the iteration cap (``max_iterations``, the MPC's
+default unless given) and the mean tip position error (m), what the capped steps cost in tracking.
 """
 
 from __future__ import annotations
@@ -73,9 +76,9 @@ def scenarios(robot):
     return out
 
 
-def run(robot, q0, trajectory, collision, horizon, steps):
+def run(robot, q0, trajectory, collision, horizon, steps, cap=None):
     def make():
-        mpc = C.MPC(robot, horizon=horizon, dt=DT, limits=limits(robot, collision))
+        mpc = C.MPC(robot, horizon=horizon, dt=DT, limits=limits(robot, collision), max_iterations=cap)
         mpc.set_reference(trajectory)
         return mpc
 
@@ -85,18 +88,31 @@ def run(robot, q0, trajectory, collision, horizon, steps):
         pose, twist, _ = trajectory.sample(k * DT)
         q = q + DT * np.asarray(warm.solve(q, pose, twist, dt=DT).q_dot)
     mpc, q, times, statuses = make(), np.array(q0, dtype=float), [], {}
+    iterations, capped, errors, cpu = [], 0, [], []
     for k in range(steps):
         pose, twist, _ = trajectory.sample(k * DT)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         r = mpc.solve(q, pose, twist, dt=DT)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.thread_time() - c0)
         statuses[r.status] = statuses.get(r.status, 0) + 1
+        _, its, cut = mpc.solver_iterations
+        iterations.append(its)
+        capped += int(cut)
+        errors.append(r.position_error)
         q = q + DT * np.asarray(r.q_dot)
-    t = 1e6 * np.asarray(times)
+    t, c = 1e6 * np.asarray(times), 1e6 * np.asarray(cpu)
     return {
+        "cpu_median_us": float(np.median(c)),
+        "cpu_p99_us": float(np.percentile(c, 99)),
+        "cpu_max_us": float(c.max()),
         "median_us": float(np.median(t)),
         "p99_us": float(np.percentile(t, 99)),
         "max_us": float(t.max()),
+        "iterations_median": float(np.median(iterations)),
+        "iterations_max": int(max(iterations)),
+        "capped": capped,
+        "mean_error_m": float(np.mean(errors)),
         "statuses": statuses,
     }
 
@@ -105,25 +121,38 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--horizon", type=int, default=20)
+    parser.add_argument(
+        "--max-iterations", type=int, help="the MPC's iteration cap (default: none; C.REAL_TIME_MAX_ITERATIONS is 8)"
+    )
     parser.add_argument("--json", help="write the figures here")
     args = parser.parse_args()
     robot = dk.robots.panda()
     rows = {}
-    print(f"MPC step time, Panda, horizon {args.horizon}, dt {DT} s, {args.steps} steps per scenario")
-    print(f"{'scenario':28s} {'median':>9s} {'p99':>9s} {'max':>9s}  statuses")
+    cap = args.max_iterations
+    print(
+        f"MPC step time, Panda, horizon {args.horizon}, dt {DT} s, {args.steps} steps per scenario, max_iterations {cap}"
+    )
+    head = f"{'scenario':28s} {'median':>9s} {'p99':>9s} {'max':>9s} {'its':>7s} {'capped':>6s} {'error':>8s}"
+    print(f"{head}  {'cpu med/p99':>13s}  statuses")
     try:
         for name, (q0, trajectory, collision) in scenarios(robot).items():
-            row = run(robot, q0, trajectory, collision, args.horizon, args.steps)
+            row = run(robot, q0, trajectory, collision, args.horizon, args.steps, cap)
             rows[name] = row
             st = ", ".join(f"{k} {v}" for k, v in sorted(row["statuses"].items()))
+            its = f"{row['iterations_median']:.0f}/{row['iterations_max']}"
             print(
-                f"{name:28s} {row['median_us']:7.0f}us {row['p99_us']:7.0f}us {row['max_us']:7.0f}us  {st}", flush=True
+                f"{name:28s} {row['median_us']:7.0f}us {row['p99_us']:7.0f}us {row['max_us']:7.0f}us {its:>7s} "
+                f"{row['capped']:6d} {1e3 * row['mean_error_m']:6.1f}mm  "
+                f"{row['cpu_median_us']:5.0f}/{row['cpu_p99_us']:5.0f}us  {st}",
+                flush=True,
             )
     except KeyboardInterrupt:
         print("interrupted: the scenarios above are complete")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"horizon": args.horizon, "steps": args.steps, "scenarios": rows}, f, indent=1)
+            json.dump(
+                {"horizon": args.horizon, "steps": args.steps, "max_iterations": cap, "scenarios": rows}, f, indent=1
+            )
 
 
 if __name__ == "__main__":

@@ -76,6 +76,7 @@ from ._diffik import (
 __all__ = [
     "MPC",
     "MPCPlan",
+    "REAL_TIME_MAX_ITERATIONS",
     "QP",
     "AccelerationLimit",
     "CollisionLimit",
@@ -227,6 +228,10 @@ class MPCPlan(NamedTuple):
     dt: float
 
 
+#: ``MPC(max_iterations=...)`` for a step of the Panda at horizon 20 within 1 ms (docs/benchmarks.md).
+REAL_TIME_MAX_ITERATIONS = 8
+
+
 class MPC(Controller):
     """Receding-horizon kinematic MPC: the rates of the next ``horizon`` steps of ``dt`` (s) that best
     follow the target over the whole horizon within every limit at every step; the first rates are
@@ -271,6 +276,7 @@ class MPC(Controller):
         clearance_cost: float | None = None,
         iterations: int = 1,
         solver: str = "auto",
+        max_iterations: int | None = None,
     ) -> MPC:
         options = _given(
             tasks=tasks,
@@ -283,8 +289,27 @@ class MPC(Controller):
             clearance_cost=clearance_cost,
             iterations=int(iterations),
             solver=str(solver),
+            max_iterations=max_iterations,
         )
         return super().__new__(cls, "mpc", robot, None, options)
+
+    @property
+    def max_iterations(self) -> int | None:
+        """The most interior-point iterations of the band solver a step may take over its QPs (``None``:
+        no cap). Settable: ``None`` or 1 to 1000; ``REAL_TIME_MAX_ITERATIONS`` (8) keeps the Panda's step
+        at horizon 20 within 1 ms (docs/benchmarks.md). A step that reaches it applies the solver's last
+        iterate clamped into the first step's box and reports ``"iteration_limit"``."""
+        return self._max_iterations()
+
+    @max_iterations.setter
+    def max_iterations(self, cap: int | None) -> None:
+        self._set_max_iterations(cap)
+
+    @property
+    def solver_iterations(self) -> tuple[int, int, bool]:
+        """The last step's ``(QP solves, solver iterations, capped)``; ``capped`` says it stopped at
+        ``max_iterations``."""
+        return self._solver_iterations()
 
     @property
     def plan(self) -> MPCPlan:

@@ -594,6 +594,51 @@ impl PyController {
         }
     }
 
+    /// MPC: the last step's QP solves, their solver iterations, and whether it stopped at the cap.
+    fn _solver_iterations(&self, py: Python<'_>) -> PyResult<(usize, usize, bool)> {
+        match &self.inner {
+            Inner::Mpc(c) => {
+                let (solves, iterations) = c.solver_iterations();
+                Ok((solves, iterations, c.capped()))
+            }
+            _ => Err(raise(py, "InvalidParameterError", "only an MPC counts its solver's iterations".into())),
+        }
+    }
+
+    /// MPC: the cap on a step's band-solver iterations (None: none).
+    fn _max_iterations(&self, py: Python<'_>) -> PyResult<Option<usize>> {
+        match &self.inner {
+            Inner::Mpc(c) => Ok(c.max_iterations()),
+            _ => Err(raise(py, "InvalidParameterError", "only an MPC has an iteration cap".into())),
+        }
+    }
+
+    /// MPC: sets the cap on a step's band-solver iterations (of every robot of a batch).
+    fn _set_max_iterations(&mut self, py: Python<'_>, cap: &Bound<'_, PyAny>) -> PyResult<()> {
+        let most = diffik::control::mpc::MAX_ITERATIONS_CAP;
+        let cap = match cap.extract::<usize>() {
+            _ if cap.is_none() => None,
+            Ok(c) if (1..=most).contains(&c) && !cap.is_instance_of::<pyo3::types::PyBool>() => Some(c),
+            _ => {
+                let shown = cap.repr().map(|r| r.to_string()).unwrap_or_default();
+                let shown: String = shown.chars().take(40).collect();
+                return Err(raise(
+                    py,
+                    "InvalidParameterError",
+                    format!(
+                        "max_iterations must be None (no cap) or an integer from 1 to {most} (interior-point \
+                         iterations per step; {} keeps the Panda's step at horizon 20 within 1 ms), got {shown}",
+                        diffik::control::mpc::REAL_TIME_MAX_ITERATIONS
+                    ),
+                ));
+            }
+        };
+        self.each(|inner| match inner {
+            Inner::Mpc(c) => c.set_max_iterations(cap).py(py),
+            _ => Err(raise(py, "InvalidParameterError", "only an MPC has an iteration cap".into())),
+        })
+    }
+
     /// MPC: the last plan as (q (N+1, n), u (N, n), tip (N+1, 3), dt).
     #[allow(clippy::type_complexity)]
     fn _plan<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, f64)> {

@@ -305,7 +305,7 @@ pub(crate) fn qp_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDic
 /// The MPC options from `MPC(robot, tasks=..., limits=..., horizon=..., dt=..., ...)`: the tasks
 /// (one level) and limits as for QP; `None` takes the MPC's defaults.
 pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDict>) -> PyResult<MpcOptions> {
-    const KEYS: [&str; 10] = [
+    const KEYS: [&str; 11] = [
         "tasks",
         "limits",
         "horizon",
@@ -315,6 +315,7 @@ pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDi
         "terminal_weight",
         "clearance_cost",
         "iterations",
+        "max_iterations",
         "solver",
     ];
     for key in kwargs.keys() {
@@ -355,7 +356,7 @@ pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDi
     let count = |k: &str, most: usize, what: &str| -> PyResult<Option<usize>> {
         let Some(v) = get(k) else { return Ok(None) };
         match v.extract::<usize>() {
-            Ok(x) if (1..=most).contains(&x) => Ok(Some(x)),
+            Ok(x) if (1..=most).contains(&x) && !v.is_instance_of::<pyo3::types::PyBool>() => Ok(Some(x)),
             _ => {
                 let shown = v.repr().map(|r| r.to_string()).unwrap_or_default();
                 let shown = if shown.chars().count() > 40 {
@@ -383,6 +384,10 @@ pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDi
     float("clearance_cost", &mut o.clearance_cost)?;
     if let Some(i) = count("iterations", 100, "QPs per step")? {
         o.iterations = i;
+    }
+    let most = diffik::control::mpc::MAX_ITERATIONS_CAP;
+    if let Some(i) = count("max_iterations", most, "interior-point iterations per step (the bound on a step's time)")? {
+        o.max_iterations = Some(i);
     }
     if let Some(v) = get("solver") {
         let name: String = v.extract()?;

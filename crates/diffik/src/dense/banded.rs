@@ -42,7 +42,8 @@ pub(crate) struct Band {
     /// Column `j` holds `M_{j, j} .. M_{j+b, j}` at `j (b + 1) .. (j + 1)(b + 1)`
     /// (zeros past the last row).
     data: Vec<f64>,
-    /// The diagonal before factorisation, for the pivot test.
+    /// The diagonal before factorisation, for the pivot test; after it,
+    /// `1 / l_jj` (the solves multiply by it).
     diag: Vec<f64>,
     /// The factorisation's copy of a column's multipliers, zero-padded to `2 b`.
     pad: Vec<f64>,
@@ -60,6 +61,7 @@ impl Band {
 
     pub(crate) fn copy_from(&mut self, other: &Band) {
         self.data.copy_from_slice(&other.data);
+        self.diag.copy_from_slice(&other.diag);
     }
 
     /// Adds `v` to `M_ij` (and so to `M_ji`); `j <= i` and `i - j <= b`,
@@ -147,7 +149,13 @@ fn factor_with<const B: usize>(band: &mut Band) -> bool {
     }
     band.pad.clear();
     band.pad.resize(2 * band.b, 0.0);
-    factor_columns::<B>(band.n, band.b, &mut band.data, &band.diag, &mut band.pad)
+    let ok = factor_columns::<B>(band.n, band.b, &mut band.data, &band.diag, &mut band.pad);
+    if ok {
+        for (d, col) in band.diag.iter_mut().zip(band.data.chunks_exact(w)) {
+            *d = 1.0 / col[0];
+        }
+    }
+    ok
 }
 
 /// The columns of [`factor_with`], over separate slices and out of line:
@@ -186,18 +194,18 @@ fn factor_columns<const B: usize>(n: usize, b: usize, data: &mut [f64], diag: &[
 #[inline(never)]
 fn solve_with<const B: usize>(band: &Band, r: &mut [f64]) {
     let (n, w) = (band.n.min(r.len()), band.b + 1);
-    // L y = r, by columns: y_j, then r_i -= l_ij y_j below
-    for (j, col) in band.data.chunks_exact(w).enumerate().take(n) {
+    // L y = r, by columns: y_j, then r_i -= l_ij y_j below (times 1 / l_jj: no division on the chain)
+    for ((j, col), inv) in band.data.chunks_exact(w).enumerate().take(n).zip(&band.diag) {
         let len = w.min(n - j);
-        let yj = r[j] / col[0];
+        let yj = r[j] * inv;
         r[j] = yj;
         axpy::<B>(&mut r[j + 1..j + len], &col[1..len], -yj);
     }
-    // L^T x = y, by columns from the last: x_j = (y_j - sum_i l_ij x_i) / l_jj
-    for (j, col) in band.data.chunks_exact(w).enumerate().take(n).rev() {
+    // L^T x = y, by columns from the last: x_j = (y_j - sum_i l_ij x_i) / l_jj, the sum in four parts
+    for ((j, col), inv) in band.data.chunks_exact(w).enumerate().take(n).zip(&band.diag).rev() {
         let len = w.min(n - j);
-        let d = dot::<B>(&col[1..len], &r[j + 1..j + len]);
-        r[j] = (r[j] - d) / col[0];
+        let d = dot4::<B>(&col[1..len], &r[j + 1..j + len]);
+        r[j] = (r[j] - d) * inv;
     }
 }
 
@@ -215,6 +223,29 @@ fn axpy<const B: usize>(y: &mut [f64], x: &[f64], a: f64) {
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += xi * a;
     }
+}
+
+/// `x^T y` in four interleaved partial sums (a quarter of the chain of
+/// additions of [`dot`]), unrolled at the length `B` when `B > 0`.
+#[inline(always)]
+fn dot4<const B: usize>(x: &[f64], y: &[f64]) -> f64 {
+    fn parts(x: &[f64], y: &[f64]) -> f64 {
+        let mut s = [0.0; 4];
+        let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+        let tail: f64 = xc.remainder().iter().zip(yc.remainder()).map(|(a, b)| a * b).sum();
+        for (a, b) in xc.zip(yc) {
+            for k in 0..4 {
+                s[k] += a[k] * b[k];
+            }
+        }
+        (s[0] + s[1]) + (s[2] + s[3]) + tail
+    }
+    if B > 0 {
+        if let (Ok(x), Ok(y)) = (<&[f64; B]>::try_from(x), <&[f64; B]>::try_from(y)) {
+            return parts(x, y);
+        }
+    }
+    parts(x, y)
 }
 
 /// `x^T y` summed in order, unrolled at the length `B` when `B > 0`.

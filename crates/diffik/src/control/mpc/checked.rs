@@ -41,6 +41,21 @@ pub(super) const MAX_MPC_DT: f64 = 10.0;
 /// the horizon). The solver squares such entries; 1e100 keeps them finite.
 const MAX_WEIGHT: f64 = 1e100;
 
+/// Checks a cap on a step's band-solver iterations ([`MpcOptions::max_iterations`]).
+pub(super) fn check_cap(cap: usize) -> Result<()> {
+    let most = super::options::MAX_ITERATIONS_CAP;
+    if cap == 0 || cap > most {
+        return Err(Error::invalid(
+            "max_iterations",
+            format!(
+                "give 1 to {most} interior-point iterations per step (the bound on a step's time; a step that reaches \
+                 it applies the clamped shifted plan), got {cap}"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Checks `options` (the horizon is checked by the caller) against `model`.
 pub(super) fn check(model: &Model, options: &MpcOptions) -> Result<Checked> {
     let n = model.nv();
@@ -77,6 +92,9 @@ pub(super) fn check(model: &Model, options: &MpcOptions) -> Result<Checked> {
             "iterations",
             format!("give 1 (real-time iteration) to 100 QPs per step, got {}", options.iterations),
         ));
+    }
+    if let Some(cap) = options.max_iterations {
+        check_cap(cap)?;
     }
     let span = options.horizon as f64 * options.dt;
     let largest_cost = options

@@ -40,7 +40,10 @@ mod condense;
 mod options;
 mod stages;
 
-pub use options::{MpcOptions, MpcPlan, MpcQp, MpcSolver, BANDED_FROM, DEFAULT_HORIZON, DEFAULT_MPC_DT, MAX_HORIZON};
+pub use options::{
+    MpcOptions, MpcPlan, MpcQp, MpcSolver, BANDED_FROM, DEFAULT_HORIZON, DEFAULT_MPC_DT, MAX_HORIZON,
+    MAX_ITERATIONS_CAP, REAL_TIME_MAX_ITERATIONS,
+};
 
 use std::sync::Arc;
 
@@ -89,6 +92,11 @@ pub struct MpcController {
     frame: FrameId,
     costs: condense::Costs,
     iterations: usize,
+    /// Most band-solver iterations a step may take ([`MpcOptions::max_iterations`]; `usize::MAX` for none).
+    max_iterations: usize,
+    /// Whether the last step stopped at `max_iterations`, and whether a QP of it was solved.
+    capped: bool,
+    solved: bool,
     /// The velocity and acceleration limits, for the first step's box.
     box_limits: Vec<QpLimit>,
     /// Speed limit per joint (inf for none).
@@ -209,6 +217,9 @@ impl MpcController {
                 clearance: options.clearance_cost,
             },
             iterations: options.iterations,
+            max_iterations: options.max_iterations.unwrap_or(usize::MAX),
+            capped: false,
+            solved: false,
             box_limits,
             vmax,
             has_position,
@@ -377,6 +388,28 @@ impl MpcController {
         (self.solves, self.qp_iterations)
     }
 
+    /// Whether the last step stopped at [`MpcOptions::max_iterations`]
+    /// (its status is then [`ControlStatus::IterationLimit`], or
+    /// [`ControlStatus::Infeasible`] where an acceleration limit also gave way).
+    pub fn capped(&self) -> bool {
+        self.capped
+    }
+
+    /// The cap on a step's band-solver iterations (`None`: none).
+    pub fn max_iterations(&self) -> Option<usize> {
+        (self.max_iterations != usize::MAX).then_some(self.max_iterations)
+    }
+
+    /// Sets the cap on a step's band-solver iterations (1 to
+    /// [`MAX_ITERATIONS_CAP`], or `None`), as [`MpcOptions::max_iterations`].
+    pub fn set_max_iterations(&mut self, cap: Option<usize>) -> Result<()> {
+        if let Some(cap) = cap {
+            checked::check_cap(cap)?;
+        }
+        self.max_iterations = cap.unwrap_or(usize::MAX);
+        Ok(())
+    }
+
     /// The plan of the last step (forward kinematics at each `q_k`).
     pub fn plan(&self) -> Result<MpcPlan> {
         let (n, big_n) = (self.model.nv(), self.horizon);
@@ -443,7 +476,8 @@ impl MpcController {
         let q0 = std::mem::take(&mut self.last_q);
         let mut out = self.run_at(&q0, iterations, analyse, shifted);
         let inside = self.fill.collision.as_ref().is_some_and(|c| c.starts_inside());
-        if out.is_ok() && self.result.status == ControlStatus::Infeasible && inside {
+        let unsolved = self.result.status == ControlStatus::Infeasible || (self.capped && !self.solved);
+        if out.is_ok() && unsolved && inside {
             // a start inside the safety distance whose way out cannot be planned (pairs pulling apart under the
             // linearisation, most often): the one-step QP's velocity dampers lead out instead
             out = self.escape_step(&q0);
@@ -481,7 +515,8 @@ impl MpcController {
         self.result.q_dot.copy_from(&r.q_dot);
         self.result.active.clear();
         self.result.active.extend_from_slice(&r.active);
-        self.result.status = ControlStatus::Infeasible;
+        // the plan gave way: to its rows' conflict, or to the iteration cap
+        self.result.status = if self.capped { ControlStatus::IterationLimit } else { ControlStatus::Infeasible };
         Ok(())
     }
 
@@ -501,7 +536,15 @@ impl MpcController {
         // the first QP starts from the shifted plan (warm) when there is one; later ones from a solution
         let mut warm = self.have_plan;
         let mut shifted = shifted && self.have_plan;
+        self.capped = false;
         for _ in 0..iterations {
+            let budget = self.max_iterations.saturating_sub(its);
+            if self.stages.is_some() && budget == 0 {
+                // the cap reached by earlier QPs of the step (SQP): their plan stands
+                self.capped = true;
+                status = ControlStatus::IterationLimit;
+                break;
+            }
             let mut min_d = f64::INFINITY;
             if let Some(st) = self.stages.as_mut() {
                 let filled = st.fill(
@@ -514,7 +557,7 @@ impl MpcController {
                 );
                 filled?;
                 self.min_distance = min_d;
-                let ipm = st.solve(q0, &mut self.x, warm, shifted);
+                let ipm = st.solve(q0, &mut self.x, warm, shifted, budget);
                 shifted = false;
                 solves += 1;
                 its += st.iterations();
@@ -526,8 +569,17 @@ impl MpcController {
                     continue;
                 }
                 // not solved (conflicting rows, most often): the dense solver and its elastic mode, when
-                // small enough to answer in time; else the clamped shifted plan below
+                // small enough to answer in time and within the cap; else the clamped shifted plan below
                 self.banded = false;
+                if its >= self.max_iterations {
+                    // the cap: the last iterate (clamped below) is the plan, unless a QP of the step was solved
+                    if !solved && self.x.iter().all(|v| v.is_finite()) {
+                        self.ubar.copy_from(&self.x);
+                    }
+                    self.capped = true;
+                    status = ControlStatus::IterationLimit;
+                    break;
+                }
                 if self.problem.g.len() + self.problem.c.nrows() > MAX_ELASTIC_SIZE {
                     status = if ipm == IpmStatus::Infeasible {
                         ControlStatus::Infeasible
@@ -589,6 +641,7 @@ impl MpcController {
             self.problem.clamp(&mut self.plan, &self.model, q0, self.has_position);
         }
         self.have_plan = true;
+        self.solved = solved;
         self.solves = solves;
         self.qp_iterations = its;
         self.finish(q0, status, solved, analyse)

@@ -16,6 +16,12 @@ pub const DEFAULT_HORIZON: usize = 20;
 pub const DEFAULT_MPC_DT: f64 = 0.01;
 /// Most steps a horizon may have.
 pub const MAX_HORIZON: usize = 200;
+/// A cap of [`MpcOptions::max_iterations`] that keeps a step of the Panda
+/// at horizon 20 within 1 ms (docs/benchmarks.md, "MPC step time per
+/// scenario"): the real-time setting.
+pub const REAL_TIME_MAX_ITERATIONS: usize = 8;
+/// Largest [`MpcOptions::max_iterations`].
+pub const MAX_ITERATIONS_CAP: usize = 1000;
 
 /// How the MPC solves its QP each step (both solve the same problem).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -66,6 +72,19 @@ pub struct MpcOptions {
     pub clearance_cost: f64,
     /// QPs per control step: 1 is real-time iteration, more re-linearise (SQP).
     pub iterations: usize,
+    /// Most interior-point iterations of the band solver a control step
+    /// may take over all its QPs (1 to [`MAX_ITERATIONS_CAP`]; `None`, the
+    /// default: each QP up to the solver's own limit, then the dense
+    /// fallback): the bound on a step's time. A step that reaches it applies
+    /// the solver's last iterate (the first step of a plan that moves
+    /// toward the solution, and the next step's start) clamped into the
+    /// first step's box — position limits with the braking bound, speed
+    /// and acceleration limits — and reports
+    /// [`ControlStatus::IterationLimit`](super::super::ControlStatus); no
+    /// dense fallback is tried after it. The dense solver (horizons below
+    /// [`BANDED_FROM`], or [`MpcSolver::Dense`]) is not counted.
+    /// [`REAL_TIME_MAX_ITERATIONS`] is the real-time setting.
+    pub max_iterations: Option<usize>,
     /// Collision avoidance (hard rows at every predicted configuration).
     pub collision: Option<CollisionLimit>,
     /// The QP formulation and solver.
@@ -95,6 +114,7 @@ impl MpcOptions {
             terminal_weight: 10.0,
             clearance_cost: 0.0,
             iterations: 1,
+            max_iterations: None,
             collision: None,
             solver: MpcSolver::Auto,
         })

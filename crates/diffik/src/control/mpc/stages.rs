@@ -292,9 +292,16 @@ impl Stages {
     /// from well inside when that fails; with `shifted` (the last step's
     /// plan) each row takes the multipliers of the row it continues a step
     /// later ([`carried`]).
-    pub fn solve(&mut self, q0: &[f64], x: &mut DVector<f64>, warm: bool, shifted: bool) -> IpmStatus {
+    ///
+    /// At most `budget` (>= 1) interior-point iterations in all (both
+    /// starts): a solve stopped there is not solved, and its last iterate's
+    /// rates are in `x` (the linearisation point's if it overflowed): the
+    /// answer at an iteration cap, nearer the solution than the point, and
+    /// where the next step starts.
+    pub fn solve(&mut self, q0: &[f64], x: &mut DVector<f64>, warm: bool, shifted: bool, budget: usize) -> IpmStatus {
         // a warm start that needed many iterations last step is not trusted this step
         let warm = warm && self.spent <= WARM_UNTIL;
+        self.ipm.set_cap(budget);
         if warm && shifted {
             self.table.fill(0);
             for (row, &key) in self.last_keys.iter().enumerate() {
@@ -308,18 +315,21 @@ impl Stages {
         }
         let mut status = self.ipm.solve(&self.qp, &mut self.z, if warm { Start::Warm } else { Start::Cold });
         self.spent = self.ipm.iterations();
-        if warm && status != IpmStatus::Solved {
+        if warm && status != IpmStatus::Solved && self.spent < budget {
+            self.ipm.set_cap(budget - self.spent);
             self.z.copy_from_slice(&self.qbar[self.n..]);
             status = self.ipm.solve(&self.qp, &mut self.z, Start::Cold);
             self.spent += self.ipm.iterations();
         }
-        if status == IpmStatus::Solved {
-            let (n, dt) = (self.n, self.dt);
-            for k in 0..self.steps {
-                for i in 0..n {
-                    let before = if k == 0 { q0[i] } else { self.z[(k - 1) * n + i] };
-                    x[k * n + i] = (self.z[k * n + i] - before) / dt;
-                }
+        if !self.z.iter().all(|v| v.is_finite()) {
+            // an iterate that overflowed: the linearisation point instead
+            self.z.copy_from_slice(&self.qbar[self.n..]);
+        }
+        let (n, dt) = (self.n, self.dt);
+        for k in 0..self.steps {
+            for i in 0..n {
+                let before = if k == 0 { q0[i] } else { self.z[(k - 1) * n + i] };
+                x[k * n + i] = (self.z[k * n + i] - before) / dt;
             }
         }
         status

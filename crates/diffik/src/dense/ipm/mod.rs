@@ -238,6 +238,8 @@ pub(crate) struct IpmWorkspace {
     lo: Side,
     up: Side,
     iterations: usize,
+    /// Most iterations of one solve ([`MAX_ITERATIONS`] unless set).
+    cap: usize,
 }
 
 impl IpmWorkspace {
@@ -260,6 +262,7 @@ impl IpmWorkspace {
             lo: side(),
             up: side(),
             iterations: 0,
+            cap: MAX_ITERATIONS,
         };
         ws.lo.reset(rows, false);
         ws.up.reset(rows, false);
@@ -281,6 +284,14 @@ impl IpmWorkspace {
             }));
             std::mem::swap(&mut side.lam, &mut side.dlam);
         }
+    }
+
+    /// Most iterations of the next solves (at least 1, at most
+    /// [`MAX_ITERATIONS`]): a solve stopped there ends as
+    /// [`IpmStatus::IterationLimit`] or [`IpmStatus::Infeasible`] with its
+    /// last iterate in `z`.
+    pub(crate) fn set_cap(&mut self, cap: usize) {
+        self.cap = cap.clamp(1, MAX_ITERATIONS);
     }
 
     /// Iterations of the last solve.
@@ -391,7 +402,7 @@ impl IpmWorkspace {
         let mut worst_rp = f64::INFINITY;
         let mut accepted = false;
         let mut tried = false;
-        while self.iterations < MAX_ITERATIONS {
+        while self.iterations < self.cap {
             self.scaled_products(qp, z);
             // residuals: dual r_d = H z + g - sum a_r (lam_lo - lam_up) / tau, primal per side
             self.rd.copy_from_slice(&qp.g);
