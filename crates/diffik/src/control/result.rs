@@ -29,7 +29,9 @@ pub enum ControlStatus {
     /// position, speed and acceleration limits (the QP: its last iterate
     /// when that meets every bound and collision row, else the elastic
     /// solve's, else the rates nearest zero within the bounds; the MPC: its
-    /// first step is boxed by those limits in every status).
+    /// first step is boxed by those limits in every status, and at its
+    /// `max_iterations` cap the rates are the first step of the solver's
+    /// last iterate, boxed so).
     IterationLimit,
 }
 
