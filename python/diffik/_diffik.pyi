@@ -604,17 +604,17 @@ class NullspaceTask:
 
 @final
 class ControlResult:
-    """The answer of one control step."""
+    """The answer of one control step; its arrays are read-only (each read returns the same array)."""
 
     @property
     def q_dot(self) -> _F64:
-        """Joint rates (n,), rad/s or m/s."""
+        """Joint rates (n,), rad/s or m/s; read-only."""
     @property
     def error(self) -> _F64:
-        """``[p_d - p; e_o]`` (6,), base axes."""
+        """``[p_d - p; e_o]`` (6,), base axes; read-only."""
     @property
     def pose(self) -> _F64:
-        """The controlled frame's pose at q (4, 4)."""
+        """The controlled frame's pose at q (4, 4); read-only."""
     @property
     def position_error(self) -> float: ...
     @property

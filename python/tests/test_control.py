@@ -154,3 +154,20 @@ def test_task_priority_keeps_the_first_task_and_serves_the_second(panda):
         two.set_task_target(2, knee)
     with pytest.raises(dk.InvalidParameterError, match="has one frame task"):
         dk.control.CLIK(panda).set_task_target(1, knee)
+
+
+def test_control_result_arrays_are_read_only(panda: dk.Model) -> None:
+    q = panda.neutral()
+    target = panda.fk(q)
+    target[0, 3] += 0.01
+    C = dk.control
+    controllers = [C.CLIK(panda), C.QP(panda), C.MPC(panda, dt=0.01)]
+    for ctl in controllers:
+        r = ctl.solve(q, target, dt=0.01)
+        for name in ("q_dot", "error", "pose"):
+            a = getattr(r, name)
+            assert a.flags.writeable is False, f"{type(ctl).__name__}.{name}"
+            assert getattr(r, name) is a, "each read returns the same array"
+            with pytest.raises(ValueError, match="read-only"):
+                a[0] = 1.0
+        assert np.all(np.isfinite(r.q_dot)) and np.linalg.norm(r.q_dot) > 0

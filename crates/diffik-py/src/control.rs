@@ -11,6 +11,7 @@ use diffik::spatial::OrientationErrorKind;
 use diffik::Model;
 use nalgebra::{Vector3, Vector6};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 use pyo3::types::PyDict;
 
 use crate::convert::{f64_array, shape_of, shape_str, slice, to_numpy};
@@ -267,28 +268,53 @@ pub struct PyController {
     batch: Vec<Inner>,
 }
 
-/// The result of one `solve`.
+/// The result of one `solve`; its arrays are read-only (each read returns the same array).
 #[pyclass(name = "ControlResult", module = "diffik.control", frozen)]
 pub struct PyControlResult {
     inner: ControlResult,
+    q_dot: PyOnceLock<Py<PyAny>>,
+    error: PyOnceLock<Py<PyAny>>,
+    pose: PyOnceLock<Py<PyAny>>,
+}
+
+impl PyControlResult {
+    fn new(inner: ControlResult) -> Self {
+        Self { inner, q_dot: PyOnceLock::new(), error: PyOnceLock::new(), pose: PyOnceLock::new() }
+    }
+}
+
+/// The array `make` builds, made read-only and kept in `cell`: every read returns that one array.
+fn read_only<'py>(
+    py: Python<'py>,
+    cell: &PyOnceLock<Py<PyAny>>,
+    make: impl FnOnce() -> PyResult<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let init = || -> PyResult<Py<PyAny>> {
+        let a = make()?;
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("write", false)?;
+        a.call_method("setflags", (), Some(&kwargs))?;
+        Ok(a.unbind())
+    };
+    Ok(cell.get_or_try_init(py, init)?.bind(py).clone())
 }
 
 #[pymethods]
 impl PyControlResult {
-    /// Joint rates (n,), rad/s or m/s.
+    /// Joint rates (n,), rad/s or m/s; read-only.
     #[getter]
     fn q_dot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_numpy(py, &[self.inner.q_dot.len()], self.inner.q_dot.as_slice().to_vec())
+        read_only(py, &self.q_dot, || to_numpy(py, &[self.inner.q_dot.len()], self.inner.q_dot.as_slice().to_vec()))
     }
-    /// `[p_d - p; e_o]` (6,) in base axes: m, and rad for axis-angle.
+    /// `[p_d - p; e_o]` (6,) in base axes: m, and rad for axis-angle; read-only.
     #[getter]
     fn error<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_numpy(py, &[6], self.inner.error.as_slice().to_vec())
+        read_only(py, &self.error, || to_numpy(py, &[6], self.inner.error.as_slice().to_vec()))
     }
-    /// The frame's pose at q (4, 4).
+    /// The frame's pose at q (4, 4); read-only.
     #[getter]
     fn pose<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        pose_to_numpy(py, &self.inner.pose)
+        read_only(py, &self.pose, || pose_to_numpy(py, &self.inner.pose))
     }
     /// `|p_d - p|`, m.
     #[getter]
@@ -589,7 +615,7 @@ impl PyController {
     /// MPC: one more QP on the last step's problem, linearised at the current plan.
     fn refine(&mut self, py: Python<'_>) -> PyResult<PyControlResult> {
         match &mut self.inner {
-            Inner::Mpc(c) => Ok(PyControlResult { inner: c.refine().py(py)?.clone() }),
+            Inner::Mpc(c) => Ok(PyControlResult::new(c.refine().py(py)?.clone())),
             _ => Err(raise(py, "InvalidParameterError", "only an MPC refines its plan".into())),
         }
     }
@@ -698,7 +724,7 @@ impl PyController {
         let c = this.inner.get();
         c.set_target(pose, tw);
         let r = c.solve(slice(&qa)?, dt).py(py)?;
-        Ok(PyControlResult { inner: r.clone() })
+        Ok(PyControlResult::new(r.clone()))
     }
 }
 
