@@ -592,7 +592,11 @@ class NullspaceTask:
     is projected through ``I - J^+ J``)."""
 
     @staticmethod
-    def posture(q_rest: ArrayLike, gain: float = 1.0) -> NullspaceTask: ...
+    def posture(
+        q_ref: ArrayLike | None = None, gain: float = 1.0, *, q_rest: ArrayLike | None = None
+    ) -> NullspaceTask:
+        """``z = -gain (q - q_ref)``: back to the rest posture ``q_ref`` (n,); ``q_rest=`` is its
+        deprecated old name."""
     @staticmethod
     def joint_limits(gain: float = 1.0) -> NullspaceTask: ...
     @staticmethod

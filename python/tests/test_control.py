@@ -171,3 +171,24 @@ def test_control_result_arrays_are_read_only(panda: dk.Model) -> None:
             with pytest.raises(ValueError, match="read-only"):
                 a[0] = 1.0
         assert np.all(np.isfinite(r.q_dot)) and np.linalg.norm(r.q_dot) > 0
+
+
+def test_the_posture_reference_is_q_ref_everywhere(panda: dk.Model) -> None:
+    # NullspaceTask.posture takes q_ref, as PostureTask does; its old name q_rest still works, with a warning
+    rest = panda.neutral() + 0.1
+    q, target = Q, panda.fk(Q)
+
+    def rates(task: dk.control.NullspaceTask) -> np.ndarray:
+        return dk.control.CLIK(panda, nullspace=[task]).step(q, target, dt=0.01)
+
+    new = rates(dk.control.NullspaceTask.posture(q_ref=rest, gain=2.0))
+    assert np.linalg.norm(new) > 0
+    with pytest.warns(DeprecationWarning, match="q_ref"):
+        old = dk.control.NullspaceTask.posture(q_rest=rest, gain=2.0)
+    np.testing.assert_array_equal(rates(old), new)
+    np.testing.assert_array_equal(rates(dk.control.NullspaceTask.posture(rest, 2.0)), new)
+    with pytest.raises(dk.InvalidParameterError, match="once"):
+        dk.control.NullspaceTask.posture(q_ref=rest, q_rest=rest)
+    with pytest.raises(dk.InvalidParameterError, match="needs q_ref"):
+        dk.control.NullspaceTask.posture()
+    assert dk.control.PostureTask(q_ref=rest) is not None

@@ -43,11 +43,45 @@ fn three(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vector3<f64>> {
 
 #[pymethods]
 impl PyNullspaceTask {
-    /// `z = -gain (q - q_rest)`: return to a rest posture `q_rest` (n,).
+    /// `z = -gain (q - q_ref)`: return to a rest posture `q_ref` (n,), the name `PostureTask` uses;
+    /// `q_rest=` (its old name) is taken with a DeprecationWarning.
     #[staticmethod]
-    #[pyo3(signature = (q_rest, gain=1.0))]
-    fn posture(q_rest: &Bound<'_, PyAny>, gain: f64) -> PyResult<Self> {
-        Ok(Self { kind: NullKind::Posture(slice(&f64_array(q_rest, "q_rest")?)?.to_vec(), gain) })
+    #[pyo3(signature = (q_ref=None, gain=1.0, *, q_rest=None))]
+    fn posture(
+        py: Python<'_>,
+        q_ref: Option<&Bound<'_, PyAny>>,
+        gain: f64,
+        q_rest: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let q = match (q_ref, q_rest) {
+            (Some(q), None) => q,
+            (None, Some(q)) => {
+                let category = py.get_type::<pyo3::exceptions::PyDeprecationWarning>();
+                PyErr::warn(
+                    py,
+                    &category,
+                    c"NullspaceTask.posture(q_rest=...) is now NullspaceTask.posture(q_ref=...), the name PostureTask \
+                      uses; q_rest will be removed",
+                    1,
+                )?;
+                q
+            }
+            (Some(_), Some(_)) => {
+                return Err(raise(
+                    py,
+                    "InvalidParameterError",
+                    "give the rest posture once, as q_ref (q_rest is its old name)".into(),
+                ))
+            }
+            (None, None) => {
+                return Err(raise(
+                    py,
+                    "InvalidParameterError",
+                    "NullspaceTask.posture needs q_ref, the rest posture (n,)".into(),
+                ))
+            }
+        };
+        Ok(Self { kind: NullKind::Posture(slice(&f64_array(q, "q_ref")?)?.to_vec(), gain) })
     }
 
     /// Away from the joint limits (Liegeois' cost); joints without limits are left alone.
