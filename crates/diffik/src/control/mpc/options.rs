@@ -36,7 +36,8 @@ pub enum MpcSolver {
     /// dense solver (and its elastic mode).
     Banded,
     /// The condensed problem (rates as variables) on the dense active-set
-    /// solver: warm-started along the shifted plan, exact active sets, a step
+    /// solver: linearised along the shifted plan but solved from a cold
+    /// start (no warm start of the active set), exact active sets, a step
     /// costs `O(N^3)`.
     Dense,
 }
