@@ -112,6 +112,16 @@ class Model:
     @property
     def joint_names(self) -> list[str]: ...
     @property
+    def parents(self) -> list[int | None]:
+        """Per joint, the joint it hangs from (None: the base); parents come first."""
+    @property
+    def is_chain(self) -> bool: ...
+    def support(self, frame: str | None = None) -> list[int]:
+        """Indices of the joints that move `frame`, ascending."""
+    def chain_joints(self, base: str, tip: str) -> list[int]: ...
+    def chain(self, base: str, tip: str) -> Model:
+        """The chain from frame `base` to frame `tip` as a model of its own."""
+    @property
     def joint_kinds(self) -> list[str]:
         """ "revolute", "continuous", "prismatic" or "helical" per joint."""
     @property

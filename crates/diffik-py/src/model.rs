@@ -111,7 +111,8 @@ fn reference(py: Python<'_>, name: &str) -> PyResult<Reference> {
 
 #[pymethods]
 impl PyModel {
-    /// Loads the chain from `base` to `tip` of a URDF file.
+    /// Loads a URDF file: the whole tree below `base` (the root link when None), or the chain
+    /// from `base` to `tip` when a tip is given.
     #[staticmethod]
     #[pyo3(signature = (path, base=None, tip=None))]
     fn from_urdf(
@@ -124,7 +125,7 @@ impl PyModel {
         Model::from_urdf_file(&path, &options).py(py).map(Self::new)
     }
 
-    /// Loads the chain from `base` to `tip` of URDF text.
+    /// Loads URDF text: the whole tree below `base`, or the chain from `base` to `tip`.
     #[staticmethod]
     #[pyo3(signature = (text, base=None, tip=None))]
     fn from_urdf_string(py: Python<'_>, text: &str, base: Option<String>, tip: Option<String>) -> PyResult<Self> {
@@ -150,10 +151,43 @@ impl PyModel {
         self.inner.nv()
     }
 
-    /// Joint names, base to tip.
+    /// Joint names, in joint order (Pinocchio's for the same URDF).
     #[getter]
     fn joint_names(&self) -> Vec<String> {
         self.inner.joint_names()
+    }
+
+    /// For each joint (joint order), the index of the joint it hangs from, or None for the
+    /// joints on the base; a parent always comes before its children.
+    #[getter]
+    fn parents(&self) -> Vec<Option<usize>> {
+        self.inner.parents().to_vec()
+    }
+
+    /// True when the joints form one serial chain, False for a tree with branches.
+    #[getter]
+    fn is_chain(&self) -> bool {
+        self.inner.is_chain()
+    }
+
+    /// The indices of the joints that move `frame` (the model's tip when None), ascending: its
+    /// path from the base. q[model.support(frame)] are the values its pose depends on.
+    #[pyo3(signature = (frame=None))]
+    fn support(&self, py: Python<'_>, frame: Option<&str>) -> PyResult<Vec<usize>> {
+        let id = self.frame(py, frame)?;
+        Ok(self.inner.frame_support(id).to_vec())
+    }
+
+    /// The joints of the chain from frame `base` to frame `tip`, in joint order (indices into
+    /// this model's q): q[model.chain_joints(base, tip)] is the chain's configuration.
+    fn chain_joints(&self, py: Python<'_>, base: &str, tip: &str) -> PyResult<Vec<usize>> {
+        self.inner.chain_joints(base, tip).py(py)
+    }
+
+    /// The serial chain from frame `base` to frame `tip` as a model of its own: its joints are
+    /// chain_joints(base, tip), its base frame `base` (poses in that frame), its tip `tip`.
+    fn chain(&self, py: Python<'_>, base: &str, tip: &str) -> PyResult<Self> {
+        self.inner.chain(base, tip).py(py).map(Self::new)
     }
 
     /// Joint kinds: "revolute", "continuous", "prismatic" or "helical".
@@ -168,9 +202,9 @@ impl PyModel {
         self.inner.frame_names()
     }
 
-    /// (nq, 4, 4): placement of each joint's internal frame (z along its axis) in the previous
-    /// joint's (the base frame's for the first); joint i's pose is
-    /// placement_0 M(q_0) ... placement_i M(q_i), M a rotation about or translation along z.
+    /// (nq, 4, 4): placement of each joint's internal frame (z along its axis) in its parent
+    /// joint's (the base frame's for a joint on the base); joint i's pose is the product of
+    /// placement_k M(q_k) over its support k, M a rotation about or translation along z.
     #[getter]
     fn joint_placements<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let placements = self.inner.joint_placements();

@@ -55,7 +55,7 @@ impl Model {
         self.check_frame(frame)?;
         Self::check_out("pose output values", poses, n * 16)?;
         let run = |data: &mut Data, q: &[f64], out: &mut [f64]| {
-            self.fk_joints(data, q, self.joints_moving(frame));
+            self.fk_frame_joints(data, q, frame);
             self.frame_pose_unchecked(data, frame).write_row_major(out);
         };
         self.for_each(qs, poses, 16, n, run);
@@ -75,7 +75,7 @@ impl Model {
         let size = 6 * self.nv();
         Self::check_out("Jacobian output values", jacobians, n * size)?;
         let run = |data: &mut Data, q: &[f64], out: &mut [f64]| {
-            self.fk_joints(data, q, self.joints_moving(frame));
+            self.fk_frame_joints(data, q, frame);
             self.jacobian_from_poses(data, frame, reference);
             write_jacobian(data, out);
         };
@@ -99,7 +99,7 @@ impl Model {
         Self::check_out("Jacobian output values", jacobians, n * size)?;
         let nq = self.nq();
         let run = |data: &mut Data, q: &[f64], pose: &mut [f64], jac: &mut [f64]| {
-            self.fk_joints(data, q, self.joints_moving(frame));
+            self.fk_frame_joints(data, q, frame);
             self.frame_pose_unchecked(data, frame).write_row_major(pose);
             self.jacobian_from_poses(data, frame, reference);
             write_jacobian(data, jac);

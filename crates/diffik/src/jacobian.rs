@@ -74,7 +74,7 @@ impl Model {
         self.check_configuration(q)?;
         self.check_data(data)?;
         self.check_frame(frame)?;
-        self.fk_joints(data, q, self.joints_moving(frame));
+        self.fk_frame_joints(data, q, frame);
         self.jacobian_from_poses(data, frame, reference);
         Ok(&data.jacobian)
     }
@@ -142,19 +142,19 @@ impl Model {
         point: &Vector3<f64>,
         out: &mut Matrix3xX<f64>,
     ) {
-        let moving = self.joints_moving(frame);
-        for i in 0..moving {
-            let t = &data.joint_poses[i];
-            let z = Vector3::new(t.rotation[(0, 2)], t.rotation[(1, 2)], t.rotation[(2, 2)]);
-            let v = match self.joints[i].kind {
-                JointKind::Revolute | JointKind::Continuous => z.cross(&(point - t.translation)),
-                JointKind::Prismatic => z,
-                JointKind::Helical { pitch } => z.cross(&(point - t.translation)) + z * pitch,
-            };
-            out.set_column(i, &v);
+        if self.topology.is_chain() {
+            let moving = self.joints_moving(frame);
+            for i in 0..moving {
+                out.set_column(i, &point_column(&self.joints[i].kind, &data.joint_poses[i], point));
+            }
+            for i in moving..self.nv() {
+                out.column_mut(i).fill(0.0);
+            }
+            return;
         }
-        for i in moving..self.nv() {
-            out.column_mut(i).fill(0.0);
+        out.fill(0.0);
+        for &i in self.frame_support(frame) {
+            out.set_column(i, &point_column(&self.joints[i].kind, &data.joint_poses[i], point));
         }
     }
 
@@ -178,25 +178,22 @@ impl Model {
             Some(j) => poses[j].mul(&self.frames[frame.0].offset),
             None => self.frames[frame.0].offset,
         };
-        let tip = p.translation;
-        // Cut to one length, so that the loop indexes without bounds checks.
-        let moving = self.joints_moving(frame).min(poses.len()).min(self.joints.len()).min(out.ncols());
-        let (columns, rest) = out.as_mut_slice().split_at_mut(6 * moving);
-        for ((col, t), joint) in columns.chunks_exact_mut(6).zip(&poses[..moving]).zip(&self.joints[..moving]) {
-            let z = Vector3::new(t.rotation[(0, 2)], t.rotation[(1, 2)], t.rotation[(2, 2)]);
-            let (v, w) = match joint.kind {
-                JointKind::Revolute | JointKind::Continuous => (z.cross(&(tip - t.translation)), z),
-                JointKind::Prismatic => (z, Vector3::zeros()),
-                JointKind::Helical { pitch } => (z.cross(&(tip - t.translation)) + z * pitch, z),
-            };
-            let (v, w) = match reference {
-                Reference::World => (v, w),
-                Reference::Body => (p.rotation.tr_mul(&v), p.rotation.tr_mul(&w)),
-                Reference::Space => (v + tip.cross(&w), w),
-            };
-            col.copy_from_slice(&[v.x, v.y, v.z, w.x, w.y, w.z]);
+        if self.topology.is_chain() {
+            // Cut to one length, so that the loop indexes without bounds checks.
+            let moving = self.joints_moving(frame).min(poses.len()).min(self.joints.len()).min(out.ncols());
+            let (columns, rest) = out.as_mut_slice().split_at_mut(6 * moving);
+            for ((col, t), joint) in columns.chunks_exact_mut(6).zip(&poses[..moving]).zip(&self.joints[..moving]) {
+                col.copy_from_slice(&twist_column(&joint.kind, t, &p, reference));
+            }
+            rest.fill(0.0);
+            return;
         }
-        rest.fill(0.0);
+        out.fill(0.0);
+        let n = poses.len().min(self.joints.len()).min(out.ncols());
+        for &i in self.frame_support(frame).iter().filter(|&&i| i < n) {
+            let column = twist_column(&self.joints[i].kind, &poses[i], &p, reference);
+            out.as_mut_slice()[6 * i..6 * i + 6].copy_from_slice(&column);
+        }
     }
 }
 
@@ -233,4 +230,35 @@ pub fn world_jacobian_derivative(j: &Matrix6xX<f64>, k: usize, out: &mut Matrix6
         col[5] = dw.z;
     }
     Ok(())
+}
+
+/// Velocity of the point `point` (base coordinates) per unit rate of a joint
+/// of kind `kind` whose internal frame is at `t` (its axis the z column).
+#[inline(always)]
+fn point_column(kind: &JointKind, t: &SE3, point: &Vector3<f64>) -> Vector3<f64> {
+    let z = Vector3::new(t.rotation[(0, 2)], t.rotation[(1, 2)], t.rotation[(2, 2)]);
+    match kind {
+        JointKind::Revolute | JointKind::Continuous => z.cross(&(point - t.translation)),
+        JointKind::Prismatic => z,
+        JointKind::Helical { pitch } => z.cross(&(point - t.translation)) + z * *pitch,
+    }
+}
+
+/// The Jacobian column `[v; w]` of a joint of kind `kind` at `t` for the
+/// frame at `p`, in `reference`.
+#[inline(always)]
+fn twist_column(kind: &JointKind, t: &SE3, p: &SE3, reference: Reference) -> [f64; 6] {
+    let tip = p.translation;
+    let z = Vector3::new(t.rotation[(0, 2)], t.rotation[(1, 2)], t.rotation[(2, 2)]);
+    let (v, w) = match kind {
+        JointKind::Revolute | JointKind::Continuous => (z.cross(&(tip - t.translation)), z),
+        JointKind::Prismatic => (z, Vector3::zeros()),
+        JointKind::Helical { pitch } => (z.cross(&(tip - t.translation)) + z * *pitch, z),
+    };
+    let (v, w) = match reference {
+        Reference::World => (v, w),
+        Reference::Body => (p.rotation.tr_mul(&v), p.rotation.tr_mul(&w)),
+        Reference::Space => (v + tip.cross(&w), w),
+    };
+    [v.x, v.y, v.z, w.x, w.y, w.z]
 }

@@ -50,7 +50,27 @@ impl Model {
         chain_poses(self, joint_poses, q, trig, count);
     }
 
-    /// Number of joints that move `frame`.
+    /// Poses of the joints that move `frame` into `data`; no checks. Along
+    /// a chain, the joints up to its parent; on a tree, its support only.
+    #[inline]
+    pub(crate) fn fk_frame_joints(&self, data: &mut Data, q: &[f64], frame: FrameId) {
+        if self.topology.is_chain() {
+            return self.fk_joints(data, q, self.joints_moving(frame));
+        }
+        let support = self.frame_support(frame);
+        let Data { joint_poses, trig, .. } = data;
+        for &i in support {
+            if let (Some(sc), Some(joint), Some(&qi)) = (trig.get_mut(i), self.joints.get(i), q.get(i)) {
+                if joint.kind.is_angular() {
+                    *sc = qi.sin_cos();
+                }
+            }
+        }
+        support_poses(self, joint_poses, q, trig, support);
+    }
+
+    /// Number of joints, from the first, whose poses `frame` needs: every
+    /// joint up to its parent joint (a superset of its support on a tree).
     #[inline]
     pub(crate) fn joints_moving(&self, frame: FrameId) -> usize {
         self.frames[frame.0].parent_joint.map_or(0, |j| j + 1)
@@ -92,7 +112,7 @@ impl Model {
         self.check_configuration(q)?;
         self.check_data(data)?;
         self.check_frame(frame)?;
-        self.fk_joints(data, q, self.joints_moving(frame));
+        self.fk_frame_joints(data, q, frame);
         Ok(self.frame_pose_unchecked(data, frame))
     }
 
@@ -105,10 +125,12 @@ impl Model {
     }
 }
 
-/// The base-frame poses of the first `count` joint frames at `q` into
-/// `poses`, given each angular joint's `(sin q_i, cos q_i)` in `trig`: the
-/// one joint loop of forward kinematics, shared by [`Model::fk`] and the IK
-/// search (which carries its sines and cosines from iterate to iterate).
+/// The base-frame poses of the first `count` joints at `q` into `poses`,
+/// given each angular joint's `(sin q_i, cos q_i)` in `trig`: the one joint
+/// loop of forward kinematics, shared by [`Model::fk`] and the IK search
+/// (which carries its sines and cosines from iterate to iterate). Joints
+/// are in topological order, so each parent's pose is there before its
+/// children's; along a chain the running product is the parent's pose.
 #[inline(always)]
 pub(crate) fn chain_poses(model: &Model, poses: &mut [SE3], q: &[f64], trig: &[(f64, f64)], count: usize) {
     // Every slice cut to the same length first, so that the loop indexes
@@ -116,11 +138,39 @@ pub(crate) fn chain_poses(model: &Model, poses: &mut [SE3], q: &[f64], trig: &[(
     let n = count.min(poses.len()).min(q.len()).min(trig.len()).min(model.joints.len()).min(model.placements.len());
     let (poses, q, trig) = (&mut poses[..n], &q[..n], &trig[..n]);
     let (joints, placements) = (&model.joints[..n], &model.placements[..n]);
+    let topology = &model.topology;
     let mut t = SE3::identity();
     for i in 0..n {
-        t = if i == 0 { placements[0] } else { t.mul(&placements[i]) };
+        t = match topology.parent(i) {
+            None => placements[i],
+            Some(p) if p + 1 == i => t.mul(&placements[i]),
+            Some(p) => poses[p].mul(&placements[i]),
+        };
         let (s, c) = trig[i];
         match joints[i].kind {
+            JointKind::Revolute | JointKind::Continuous => rotate_z(&mut t, s, c),
+            JointKind::Prismatic => translate_z(&mut t, q[i]),
+            JointKind::Helical { pitch } => {
+                translate_z(&mut t, pitch * q[i]);
+                rotate_z(&mut t, s, c);
+            }
+        }
+        poses[i] = t;
+    }
+}
+
+/// The base-frame poses of the joints `support` (a support path,
+/// ascending) at `q` into `poses`; the other poses are left as they are.
+fn support_poses(model: &Model, poses: &mut [SE3], q: &[f64], trig: &[(f64, f64)], support: &[usize]) {
+    let n = poses.len().min(q.len()).min(trig.len()).min(model.joints.len()).min(model.placements.len());
+    for &i in support.iter().filter(|&&i| i < n) {
+        let placement = &model.placements[i];
+        let mut t = match model.topology.parent(i) {
+            None => *placement,
+            Some(p) => poses[p].mul(placement),
+        };
+        let (s, c) = trig[i];
+        match model.joints[i].kind {
             JointKind::Revolute | JointKind::Continuous => rotate_z(&mut t, s, c),
             JointKind::Prismatic => translate_z(&mut t, q[i]),
             JointKind::Helical { pitch } => {

@@ -1,6 +1,6 @@
 use nalgebra::{Matrix3, Vector3};
 
-use super::{Frame, FrameId, Joint, JointKind, Model};
+use super::{Frame, FrameId, Joint, JointKind, Model, Topology};
 use crate::error::{check_finite, Error, Result};
 use crate::spatial::{check_pose, SE3};
 
@@ -31,7 +31,9 @@ impl Limits {
 
 /// Builds a [`Model`] joint by joint with URDF semantics: a joint's
 /// `origin` places it in its parent link's frame, its `axis` is expressed in
-/// its own frame, and its child link's frame is `origin * motion(q)`.
+/// its own frame, and its child link's frame is `origin * motion(q)`. A
+/// joint may hang from any link added before it, so trees are built in
+/// topological order; the joints keep the order they were added in.
 ///
 /// ```
 /// use diffik::{ModelBuilder, JointKind, Limits, SE3};
@@ -47,6 +49,7 @@ pub struct ModelBuilder {
     name: String,
     joints: Vec<Joint>,
     placements: Vec<SE3>,
+    parents: Vec<Option<usize>>,
     frames: Vec<Frame>,
 }
 
@@ -54,7 +57,13 @@ impl ModelBuilder {
     /// A chain named `name` whose base frame is `base_link`.
     pub fn new(name: &str, base_link: &str) -> Self {
         let base = Frame { name: base_link.to_string(), parent_joint: None, offset: SE3::identity() };
-        Self { name: name.to_string(), joints: Vec::new(), placements: Vec::new(), frames: vec![base] }
+        Self {
+            name: name.to_string(),
+            joints: Vec::new(),
+            placements: Vec::new(),
+            parents: Vec::new(),
+            frames: vec![base],
+        }
     }
 
     fn find(&self, name: &str) -> Result<&Frame> {
@@ -72,8 +81,9 @@ impl ModelBuilder {
         Ok(())
     }
 
-    /// Adds a moving joint after `parent_link`, which must be the last
-    /// link of the chain so far (or a frame fixed to it).
+    /// Adds a moving joint hanging from `parent_link` (any link or frame
+    /// added so far: the last one continues a chain, an earlier one starts
+    /// a branch).
     #[allow(clippy::too_many_arguments)]
     pub fn joint(
         &mut self,
@@ -90,18 +100,6 @@ impl ModelBuilder {
         }
         self.check_new_name(child_link)?;
         let parent = self.find(parent_link)?.clone();
-        let last = self.joints.len().checked_sub(1);
-        if parent.parent_joint != last {
-            let tail = self.frames.iter().filter(|f| f.parent_joint == last).map(|f| f.name.clone());
-            return Err(Error::invalid(
-                "parent link",
-                format!(
-                    "joint '{name}' hangs from '{parent_link}', which is not at the end of the chain; \
-                     a serial chain continues from one of: {}",
-                    tail.collect::<Vec<_>>().join(", ")
-                ),
-            ));
-        }
         check_finite(&format!("axis of joint '{name}'"), &axis)?;
         let origin = check_pose(&origin, &format!("origin of joint '{name}'"))?;
         let axis = unit_axis(name, axis)?;
@@ -117,6 +115,7 @@ impl ModelBuilder {
         }
         let align = z_to(&axis);
         self.placements.push(parent.offset.mul(&origin).mul(&SE3::new(align, Vector3::zeros())));
+        self.parents.push(parent.parent_joint);
         self.joints.push(Joint {
             name: name.to_string(),
             child_link: child_link.to_string(),
@@ -159,6 +158,7 @@ impl ModelBuilder {
             name: self.name.clone(),
             joints: self.joints.clone(),
             placements: self.placements.clone(),
+            topology: Topology::new(self.parents.clone())?,
             frames: self.frames.clone(),
             tip: FrameId(index),
             analysis_cache: Default::default(),

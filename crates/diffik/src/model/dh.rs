@@ -114,6 +114,7 @@ impl Model {
             name: name.to_string(),
             joints,
             placements,
+            topology: super::Topology::chain(rows.len()),
             frames,
             tip: FrameId(rows.len()),
             analysis_cache: Default::default(),

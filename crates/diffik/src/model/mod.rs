@@ -1,7 +1,9 @@
-//! The robot description: an immutable serial chain of joints with named
-//! frames, built from URDF, DH tables, screw axes, code, or the built-ins.
+//! The robot description: an immutable kinematic tree of joints (a serial
+//! chain being the tree without branches) with named frames, built from
+//! URDF, DH tables, screw axes, code, or the built-ins.
 
 mod builder;
+mod cut;
 mod dh;
 mod frame;
 mod joint;
@@ -10,6 +12,7 @@ mod rng;
 pub mod robots;
 mod screws;
 mod serial;
+mod tree;
 mod urdf;
 mod xml_guard;
 
@@ -20,6 +23,7 @@ pub use joint::{Joint, JointKind};
 pub(crate) use pose_library::{take_best, PoseLibrary, PosesOf};
 pub(crate) use rng::Rng;
 pub use screws::ScrewAxis;
+pub(crate) use tree::Topology;
 pub use urdf::UrdfOptions;
 pub(crate) use xml_guard::check as check_urdf_text;
 pub use xml_guard::MAX_URDF_DEPTH;
@@ -34,8 +38,13 @@ use crate::Data;
 /// axes), its centre's offset along it (m), its radius (m) and the reach of the point on it (m).
 pub type ElbowCircle = (Vector3<f64>, f64, f64, f64);
 
-/// A robot: a serial chain of `nq` one-degree-of-freedom joints from a base
-/// frame to a tip frame, with every link frame along it.
+/// A robot: a tree of `nq` one-degree-of-freedom joints hanging from a base
+/// frame, with a frame for every link (and every tool or sensor fixed to
+/// one). A serial arm is the tree without branches. Joints are in
+/// topological order, each after the joint it hangs from
+/// ([`Model::parents`]); a URDF's are in Pinocchio's order for the same
+/// file. The tip frame is what `fk` and `jacobian` use when no frame is
+/// named.
 ///
 /// Immutable once built and `Send + Sync`: share one `Model` between threads
 /// and give each query its own [`Data`] from [`Model::data`].
@@ -47,8 +56,10 @@ pub type ElbowCircle = (Vector3<f64>, f64, f64, f64);
 pub struct Model {
     pub(crate) name: String,
     pub(crate) joints: Vec<Joint>,
-    /// Placement of joint i's internal frame in joint i-1's (or the base's).
+    /// Placement of joint i's internal frame in its parent joint's (or the base's).
     pub(crate) placements: Vec<SE3>,
+    /// Each joint's parent and support path.
+    pub(crate) topology: Topology,
     pub(crate) frames: Vec<Frame>,
     pub(crate) tip: FrameId,
     /// What the singularity analysis samples once per task (rows, generic rank).
@@ -78,15 +89,44 @@ impl Model {
         &self.joints
     }
 
-    /// Joint names, base to tip.
+    /// The joint each joint hangs from, in joint order (`None`: the base).
+    /// A parent always comes before its children.
+    pub fn parents(&self) -> &[Option<usize>] {
+        self.topology.parents()
+    }
+
+    /// True when the joints form one serial chain (joint `i` hangs from
+    /// joint `i - 1`), false for a tree with branches.
+    pub fn is_chain(&self) -> bool {
+        self.topology.is_chain()
+    }
+
+    /// The joints that move joint `joint`: its path from the base,
+    /// ascending, `joint` last (Pinocchio's `supports`). Empty for an index
+    /// out of range.
+    pub fn support(&self, joint: usize) -> &[usize] {
+        self.topology.support(joint)
+    }
+
+    /// The joints that move `frame`: its parent joint's support (empty for
+    /// a frame fixed to the base).
+    pub fn frame_support(&self, frame: FrameId) -> &[usize] {
+        match self.frames.get(frame.0).and_then(|f| f.parent_joint) {
+            Some(j) => self.topology.support(j),
+            None => &[],
+        }
+    }
+
+    /// Joint names, in joint order.
     pub fn joint_names(&self) -> Vec<String> {
         self.joints.iter().map(|j| j.name.clone()).collect()
     }
 
-    /// Placement of each joint's internal frame in the previous joint's
-    /// internal frame (the base frame for the first joint), base to tip.
-    /// Each internal frame has its z axis along the joint axis, so the pose
-    /// of joint i is `placement_0 M(q_0) ... placement_i M(q_i)`, with
+    /// Placement of each joint's internal frame in its parent joint's
+    /// internal frame (the base frame for a joint on the base), in joint
+    /// order. Each internal frame has its z axis along the joint axis, so
+    /// the pose of joint i is the product of `placement_k M(q_k)` over its
+    /// support `k` (for a chain, `placement_0 M(q_0) ... placement_i M(q_i)`), with
     /// `M(q)` a rotation about z by `q` (revolute, continuous), a
     /// translation along z by `q` (prismatic), or both (helical, `pitch q`).
     pub fn joint_placements(&self) -> &[SE3] {
@@ -149,20 +189,21 @@ impl Model {
             return Ok((f.offset.translation, 0.0));
         };
         let radius = self.joint_reach(last)? + f.offset.translation.norm();
-        Ok((self.placements[0].translation, radius))
+        Ok((self.placements[self.root_of(last)].translation, radius))
     }
 
-    /// How far the origin of joint `last` can be from the first joint's:
-    /// the links between them plus the largest travels of the prismatic
-    /// and helical joints up to it.
+    /// How far the origin of joint `last` can be from the first joint of
+    /// its support: the links between them plus the largest travels of the
+    /// prismatic and helical joints on the way.
     fn joint_reach(&self, last: usize) -> Result<f64> {
         let travel = |j: &Joint| match j.kind {
             JointKind::Prismatic => j.lower.abs().max(j.upper.abs()),
             JointKind::Helical { pitch } => pitch.abs() * j.lower.abs().max(j.upper.abs()),
             _ => 0.0,
         };
-        let links: f64 = self.placements[1..=last].iter().map(|p| p.translation.norm()).sum();
-        let travels: f64 = self.joints[..=last].iter().map(travel).sum();
+        let support = self.topology.support(last);
+        let links: f64 = support.iter().skip(1).map(|&k| self.placements[k].translation.norm()).sum();
+        let travels: f64 = support.iter().map(|&k| travel(&self.joints[k])).sum();
         let radius = links + travels;
         if !radius.is_finite() {
             return Err(Error::invalid(
@@ -187,7 +228,12 @@ impl Model {
             return Ok((Vector3::zeros(), f.offset.translation, 0.0));
         };
         let offset = -(f.offset.rotation.transpose() * f.offset.translation);
-        Ok((offset, self.placements[0].translation, self.joint_reach(last)?))
+        Ok((offset, self.placements[self.root_of(last)].translation, self.joint_reach(last)?))
+    }
+
+    /// The first joint of `joint`'s support (the one on the base).
+    fn root_of(&self, joint: usize) -> usize {
+        self.topology.support(joint).first().copied().unwrap_or(joint)
     }
 
     /// The bound after [`Model::wrist_reach`], for full poses: when the last
@@ -202,14 +248,15 @@ impl Model {
     pub fn elbow_reach(&self, frame: FrameId) -> Result<Option<ElbowCircle>> {
         let f = self.frame(frame)?;
         let Some(last) = f.parent_joint else { return Ok(None) };
-        if last == 0 || !matches!(self.joints[last].kind, JointKind::Revolute | JointKind::Continuous) {
+        let Some(previous) = self.topology.parent(last) else { return Ok(None) };
+        if !matches!(self.joints[last].kind, JointKind::Revolute | JointKind::Continuous) {
             return Ok(None);
         }
         let p = &self.placements[last];
         // the previous joint's origin in the last joint's frame, before the rotation about z
         let v = -(p.rotation.transpose() * p.translation);
         let axis = f.offset.rotation.transpose() * Vector3::z();
-        Ok(Some((axis, v.z, v.x.hypot(v.y), self.joint_reach(last - 1)?)))
+        Ok(Some((axis, v.z, v.x.hypot(v.y), self.joint_reach(previous)?)))
     }
 
     /// The tip frame.

@@ -3,25 +3,28 @@
 //! every number stored as its IEEE bits, so forward kinematics of the copy
 //! equals the original's bit for bit.
 //!
-//! Layout (little-endian): the magic `DIFFIKM1`; the name; the joint count
-//! and per joint its name, child link, kind (0 revolute, 1 continuous,
-//! 2 prismatic, 3 helical), pitch, axis (3), lower, upper, velocity, effort
-//! limits and placement; the frame count and per frame its name, parent
+//! Layout (little-endian): the magic `DIFFIKM2`; the name; the joint count
+//! and per joint its name, child link, parent joint (`u32::MAX` for the
+//! base), kind (0 revolute, 1 continuous, 2 prismatic, 3 helical), pitch,
+//! axis (3), lower, upper, velocity, effort limits and placement; the frame count and per frame its name, parent
 //! joint (`u32::MAX` for none) and offset; the tip index. Strings are a
 //! `u32` byte length and UTF-8; a pose is 9 rotation values (column-major)
 //! and 3 translation values. Reading checks everything a builder would
 //! (counts against the bytes left, unit axes, ordered limits, rigid poses,
 //! unique names, parents in range), so bytes from a file or a network are
-//! safe to load.
+//! safe to load. Bytes of the first form, `DIFFIKM1` (a chain: no parent
+//! field), still load.
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::builder::check_limits;
-use super::{Frame, FrameId, Joint, JointKind, Model};
+use super::{Frame, FrameId, Joint, JointKind, Model, Topology};
 use crate::error::{Error, Result};
 use crate::spatial::{is_rotation, SE3};
 
-const MAGIC: &[u8; 8] = b"DIFFIKM1";
+const MAGIC: &[u8; 8] = b"DIFFIKM2";
+/// The form before trees: joint `i` hangs from joint `i - 1`.
+const MAGIC_CHAIN: &[u8; 8] = b"DIFFIKM1";
 /// How far a stored rotation may be from orthonormal (it was exact when written).
 const ROTATION_TOLERANCE: f64 = 1e-9;
 /// How far a stored axis may be from unit length.
@@ -34,9 +37,10 @@ impl Model {
         w.0.extend_from_slice(MAGIC);
         w.string(&self.name);
         w.count(self.joints.len());
-        for (joint, placement) in self.joints.iter().zip(&self.placements) {
+        for (i, (joint, placement)) in self.joints.iter().zip(&self.placements).enumerate() {
             w.string(&joint.name);
             w.string(&joint.child_link);
+            w.count(self.topology.parent(i).unwrap_or(u32::MAX as usize));
             let (kind, pitch) = match joint.kind {
                 JointKind::Revolute => (0u8, 0.0),
                 JointKind::Continuous => (1, 0.0),
@@ -63,18 +67,23 @@ impl Model {
     /// [`Error::InvalidParameter`] naming what is wrong.
     pub fn from_bytes(bytes: &[u8]) -> Result<Model> {
         let mut r = Reader { bytes, at: 0 };
-        if r.take(MAGIC.len())? != MAGIC {
-            return Err(bad("they do not start with DIFFIKM1; pass what Model.to_bytes returned"));
-        }
+        let tree = match r.take(MAGIC.len())? {
+            m if m == MAGIC => true,
+            m if m == MAGIC_CHAIN => false,
+            _ => return Err(bad("they do not start with DIFFIKM2; pass what Model.to_bytes returned")),
+        };
         let name = r.string()?;
         let n = r.count(1 + 8 * 8)?;
         let mut joints = Vec::with_capacity(n);
         let mut placements = Vec::with_capacity(n);
-        for _ in 0..n {
-            let (joint, placement) = r.joint()?;
+        let mut parents = Vec::with_capacity(n);
+        for i in 0..n {
+            let (joint, parent, placement) = r.joint(tree, i)?;
             joints.push(joint);
+            parents.push(parent);
             placements.push(placement);
         }
+        let topology = Topology::new(parents).map_err(|e| bad(e.to_string()))?;
         let nf = r.count(4 + 12 * 8)?;
         let mut frames: Vec<Frame> = Vec::with_capacity(nf);
         for i in 0..nf {
@@ -103,6 +112,7 @@ impl Model {
             name,
             joints,
             placements,
+            topology,
             frames,
             tip: FrameId(tip),
             analysis_cache: Default::default(),
@@ -201,9 +211,15 @@ impl<'a> Reader<'a> {
         Ok(SE3::new(rotation, Vector3::new(v[9], v[10], v[11])))
     }
 
-    fn joint(&mut self) -> Result<(Joint, SE3)> {
+    /// One joint, the `i`-th; `tree`: the bytes carry its parent.
+    fn joint(&mut self, tree: bool, i: usize) -> Result<(Joint, Option<usize>, SE3)> {
         let name = self.string()?;
         let child_link = self.string()?;
+        let parent = if tree { self.u32()? } else { i.checked_sub(1).map_or(u32::MAX, |p| p as u32) };
+        let parent = if parent == u32::MAX { None } else { Some(parent as usize) };
+        if parent.is_some_and(|p| p >= i) {
+            return Err(bad(format!("joint '{name}' hangs from a joint after it; joints come after their parent")));
+        }
         let kind = self.take(1)?[0];
         let pitch = self.f64()?;
         let kind = match kind {
@@ -220,7 +236,7 @@ impl<'a> Reader<'a> {
         let (lower, upper, velocity, effort) = (self.f64()?, self.f64()?, self.f64()?, self.f64()?);
         check_limits(&name, kind, &super::Limits { lower, upper, velocity, effort })?;
         let placement = self.pose(&format!("placement of joint '{name}'"))?;
-        Ok((Joint { name, child_link, kind, axis, lower, upper, velocity, effort }, placement))
+        Ok((Joint { name, child_link, kind, axis, lower, upper, velocity, effort }, parent, placement))
     }
 }
 

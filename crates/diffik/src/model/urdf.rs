@@ -1,8 +1,12 @@
-//! Loading a chain from URDF text with urdf-rs.
+//! Loading a URDF's kinematic tree, or one chain of it, with urdf-rs.
 //!
-//! Revolute, continuous, prismatic and fixed joints are supported. Floating,
-//! planar and spherical joints, and mimic joints, are refused when they lie
-//! on the chosen chain; elsewhere in a tree they are ignored.
+//! Revolute, continuous, prismatic and fixed joints are supported. The whole
+//! tree is loaded in Pinocchio's joint order (depth first from the root, a
+//! link's child joints in the byte order of their names, as Pinocchio's URDF
+//! reader visits them), so a configuration means the same joint values in
+//! both. A mimic joint is loaded as a joint of its own, as Pinocchio does
+//! with `mimic=False`. Floating and planar joints are refused where they
+//! are loaded; off a chosen chain they are ignored.
 
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::path::Path;
@@ -11,17 +15,20 @@ use super::{JointKind, Limits, Model, ModelBuilder};
 use crate::error::{name_list, short, Error, Result};
 use crate::spatial::SE3;
 
-/// Which chain of a URDF tree to load.
+/// What of a URDF tree to load.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct UrdfOptions {
     /// Base link; the tree's root when `None`.
     pub base: Option<String>,
-    /// Tip link; the single leaf below `base` when `None`.
+    /// Tip link: the chain from `base` to it is loaded. `None` loads the
+    /// whole tree below `base`; its tip is then its one leaf link, or, when
+    /// it branches, the last leaf in joint order (name the frame you mean).
     pub tip: Option<String>,
 }
 
 impl Model {
-    /// Loads the chain from `base` to `tip` of a URDF file.
+    /// Loads the tree below `base` of a URDF file, or the chain from `base`
+    /// to `tip` when a tip is given.
     pub fn from_urdf_file(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<Model> {
         let path = path.as_ref();
         let text =
@@ -29,11 +36,16 @@ impl Model {
         Self::from_urdf_str(&text, options)
     }
 
-    /// Loads the chain from `base` to `tip` of URDF text.
+    /// Loads the tree below `base` of URDF text, or the chain from `base`
+    /// to `tip` when a tip is given.
     pub fn from_urdf_str(text: &str, options: &UrdfOptions) -> Result<Model> {
         super::xml_guard::check(text)?;
         let robot = urdf_rs::read_from_string(text).map_err(|e| parse_error(text, &e.to_string()))?;
-        Tree::new(&robot)?.chain(options)
+        let tree = Tree::new(&robot)?;
+        match options.tip {
+            Some(_) => tree.chain(options),
+            None => tree.whole(options.base.as_deref()),
+        }
     }
 }
 
@@ -250,6 +262,39 @@ impl<'a> Tree<'a> {
         b.build(tip)
     }
 
+    /// The whole tree below `base` (the root when `None`), joints in
+    /// Pinocchio's order: depth first, a link's child joints by name.
+    fn whole(&self, base: Option<&str>) -> Result<Model> {
+        let base = match base {
+            Some(b) => *self.links.iter().find(|l| **l == b).ok_or_else(|| self.unknown("base link", b))?,
+            None => self.root()?,
+        };
+        let mut b = ModelBuilder::new(&self.robot.name, base);
+        let mut leaves: Vec<&str> = Vec::new();
+        // An explicit stack (depth first, children in name order): a deep
+        // tree cannot overflow the call stack.
+        let mut stack: Vec<&str> = vec![base];
+        while let Some(link) = stack.pop() {
+            let mut children: Vec<usize> = self.children.get(link).cloned().unwrap_or_default();
+            if children.is_empty() {
+                leaves.push(link);
+            }
+            children.sort_by(|&x, &y| self.robot.joints[x].name.as_bytes().cmp(self.robot.joints[y].name.as_bytes()));
+            for &j in children.iter().rev() {
+                stack.push(self.robot.joints[j].child.link.as_str());
+            }
+            // Each child is added when it is popped, after its parent link
+            // and its elder siblings' subtrees.
+            if link != base {
+                if let Some(&j) = self.parent_of.get(link) {
+                    self.add_joint(&mut b, &self.robot.joints[j])?;
+                }
+            }
+        }
+        let tip = leaves.last().copied().unwrap_or(base);
+        b.build(tip)
+    }
+
     fn below(&self, base: &'a str) -> Vec<&'a str> {
         let mut out = Vec::new();
         let mut queue = VecDeque::from([base]);
@@ -266,13 +311,6 @@ impl<'a> Tree<'a> {
         use urdf_rs::JointType as T;
         let origin = pose(&j.origin);
         let (parent, child) = (j.parent.link.as_str(), j.child.link.as_str());
-        if let Some(m) = &j.mimic {
-            return Err(Error::Urdf(format!(
-                "joint '{}' on the chain mimics '{}'; mimic joints are not supported on a chain \
-                 (choose base/tip so that the chain avoids it)",
-                j.name, m.joint
-            )));
-        }
         let kind = match &j.joint_type {
             T::Fixed => {
                 b.frame(child, parent, origin)?;
@@ -283,8 +321,9 @@ impl<'a> Tree<'a> {
             T::Prismatic => JointKind::Prismatic,
             other => {
                 return Err(Error::Urdf(format!(
-                    "joint '{}' is of type {other:?}, which is not supported on a chain; \
-                     supported: revolute, continuous, prismatic, fixed",
+                    "joint '{}' is of type {other:?}, which is not supported in a URDF; \
+                     supported: revolute, continuous, prismatic, fixed (give a floating or mobile base \
+                     when loading instead)",
                     j.name
                 )))
             }
