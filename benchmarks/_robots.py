@@ -48,6 +48,19 @@ REFERENCE = {
     "iiwa": (("pybullet_data", "kuka_iiwa", "model.urdf"), None, "lbr_iiwa_link_7", "iiwa14"),
 }
 
+# Whole robots (trees): name -> location under site-packages. Humanoids, a quadruped, a dual arm, a hand,
+# mobile manipulators, and the Panda's own URDF with its fingers.
+WHOLE = {
+    "talos": ERD + ("talos_data", "robots", "talos_reduced.urdf"),
+    "solo12": ERD + ("solo_description", "robots", "solo12.urdf"),
+    "baxter": ERD + ("baxter_description", "urdf", "baxter.urdf"),
+    "allegro": ERD + ("allegro_hand_description", "urdf", "allegro_right_hand.urdf"),
+    "romeo": ERD + ("romeo_description", "urdf", "romeo.urdf"),
+    "tiago": ERD + ("tiago_description", "robots", "tiago.urdf"),
+    "pr2": ERD + ("pr2_description", "urdf", "pr2.urdf"),
+    "panda_tree": ERD + ("panda_description", "urdf", "panda.urdf"),
+}
+
 # Robots the IK solver's defaults were never tuned on (all of example-robot-data).
 HELD_OUT = {
     "xarm7": (ERD + ("xarm_description", "urdf", "xarm7.urdf"), "link_base", "link_eef", None),

@@ -7,7 +7,7 @@ J), "body" = the same twist in tip axes, "space" = the twist at the base origin 
 
 from collections.abc import Callable, Iterable, Sequence
 from os import PathLike
-from typing import Any, NoReturn, TypeAlias, TypedDict, final
+from typing import Any, Literal, NoReturn, TypeAlias, TypedDict, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -84,13 +84,43 @@ _F64: TypeAlias = NDArray[np.float64]
 
 @final
 class Model:
-    """A robot: an immutable serial chain of n joints with named frames. Safe to share between threads."""
+    """A robot: an immutable kinematic tree of joints (a serial chain being one without branches) with named
+    frames. Safe to share between threads."""
 
     @staticmethod
-    def from_urdf(path: str, base: str | None = None, tip: str | None = None) -> Model:
-        """The chain base -> tip of a URDF file; base defaults to the root, tip to the single leaf."""
+    def from_urdf(
+        path: str,
+        base: str | None = None,
+        tip: str | None = None,
+        *,
+        floating_base: Literal["free", "planar"] | None = None,
+        mimic: bool = True,
+    ) -> Model:
+        """The whole tree below base (default: the root) of a URDF file, or the chain base -> tip when a tip is
+        given; joints in Pinocchio's order."""
     @staticmethod
-    def from_urdf_string(text: str, base: str | None = None, tip: str | None = None) -> Model: ...
+    def from_urdf_string(
+        text: str,
+        base: str | None = None,
+        tip: str | None = None,
+        *,
+        floating_base: Literal["free", "planar"] | None = None,
+        mimic: bool = True,
+    ) -> Model: ...
+    def joint_id(self, name: str) -> int: ...
+    def idx_q(self, name: str) -> int:
+        """Where joint `name`'s values start in q (Pinocchio's idx_q)."""
+    def idx_v(self, name: str) -> int:
+        """Where joint `name`'s velocities start in v and in a Jacobian's columns."""
+    @property
+    def has_one_value_joints(self) -> bool: ...
+    def integrate(self, q: ArrayLike, v: ArrayLike) -> _F64:
+        """(nq,): q moved by the velocity v (nv,) for one unit of time (pass v * dt)."""
+    def difference(self, q0: ArrayLike, q1: ArrayLike) -> _F64:
+        """(nv,): the v with integrate(q0, v) == q1."""
+    def interpolate(self, q0: ArrayLike, q1: ArrayLike, t: float) -> _F64: ...
+    def normalize(self, q: ArrayLike) -> _F64:
+        """(nq,): q with every quaternion of unit length."""
     @staticmethod
     def from_dh(
         table: ArrayLike,
@@ -143,13 +173,13 @@ class Model:
     def base(self) -> str: ...
     @property
     def lower(self) -> _F64:
-        """(n,) lower limits, rad or m; -inf for continuous joints."""
+        """(nq,) lower limits, rad or m; -inf for continuous joints, angles that wrap and quaternions."""
     @property
     def upper(self) -> _F64:
         """(n,) upper limits, rad or m; +inf for continuous joints."""
     @property
     def velocity_limit(self) -> _F64:
-        """(n,) rad/s or m/s; +inf where none is given."""
+        """(nv,) rad/s or m/s; +inf where none is given."""
     @property
     def effort_limit(self) -> _F64:
         """(n,) N·m or N; +inf where none is given."""

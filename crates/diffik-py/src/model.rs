@@ -3,7 +3,7 @@
 use std::sync::{Arc, Mutex};
 
 use diffik::spatial::EulerConvention;
-use diffik::{Data, FrameId, Model, Reference, UrdfOptions, SE3};
+use diffik::{Data, FloatingBase, FrameId, Model, Reference, UrdfOptions, SE3};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -14,7 +14,7 @@ use crate::convert::{
 };
 use crate::errors::{raise, IntoPyResult};
 
-/// A robot: an immutable serial chain with named frames.
+/// A robot: an immutable kinematic tree (a serial chain being one without branches) with named frames.
 #[pyclass(name = "Model", module = "diffik", frozen)]
 pub struct PyModel {
     pub(crate) inner: Arc<Model>,
@@ -105,6 +105,29 @@ pub(crate) fn pose_to_numpy<'py>(py: Python<'py>, pose: &SE3) -> PyResult<Bound<
     to_numpy(py, &[4, 4], out)
 }
 
+/// The URDF loader's options from the Python arguments.
+fn urdf_options(
+    py: Python<'_>,
+    base: Option<String>,
+    tip: Option<String>,
+    floating_base: Option<&str>,
+    mimic: bool,
+) -> PyResult<UrdfOptions> {
+    let floating_base = match floating_base {
+        None => None,
+        Some("free") => Some(FloatingBase::Free),
+        Some("planar") => Some(FloatingBase::Planar),
+        Some(other) => {
+            return Err(raise(
+                py,
+                "InvalidParameterError",
+                format!("floating_base={other:?} is not a base; pass None (fixed), \"free\" or \"planar\""),
+            ))
+        }
+    };
+    Ok(UrdfOptions { base, tip, floating_base, mimic })
+}
+
 fn reference(py: Python<'_>, name: &str) -> PyResult<Reference> {
     Reference::parse(name).py(py)
 }
@@ -112,25 +135,110 @@ fn reference(py: Python<'_>, name: &str) -> PyResult<Reference> {
 #[pymethods]
 impl PyModel {
     /// Loads a URDF file: the whole tree below `base` (the root link when None), or the chain
-    /// from `base` to `tip` when a tip is given.
+    /// from `base` to `tip` when a tip is given. `floating_base`: None (fixed), "free" (a
+    /// free-flyer, nq 7 / nv 6) or "planar" (x, y, yaw); `mimic`: mimic joints follow their
+    /// master (no entry in q), or are joints of their own when False.
     #[staticmethod]
-    #[pyo3(signature = (path, base=None, tip=None))]
+    #[pyo3(signature = (path, base=None, tip=None, *, floating_base=None, mimic=true))]
     fn from_urdf(
         py: Python<'_>,
         path: std::path::PathBuf,
         base: Option<String>,
         tip: Option<String>,
+        floating_base: Option<&str>,
+        mimic: bool,
     ) -> PyResult<Self> {
-        let options = UrdfOptions { base, tip };
+        let options = urdf_options(py, base, tip, floating_base, mimic)?;
         Model::from_urdf_file(&path, &options).py(py).map(Self::new)
     }
 
-    /// Loads URDF text: the whole tree below `base`, or the chain from `base` to `tip`.
+    /// Loads URDF text: the whole tree below `base`, or the chain from `base` to `tip` (see
+    /// from_urdf).
     #[staticmethod]
-    #[pyo3(signature = (text, base=None, tip=None))]
-    fn from_urdf_string(py: Python<'_>, text: &str, base: Option<String>, tip: Option<String>) -> PyResult<Self> {
-        let options = UrdfOptions { base, tip };
+    #[pyo3(signature = (text, base=None, tip=None, *, floating_base=None, mimic=true))]
+    fn from_urdf_string(
+        py: Python<'_>,
+        text: &str,
+        base: Option<String>,
+        tip: Option<String>,
+        floating_base: Option<&str>,
+        mimic: bool,
+    ) -> PyResult<Self> {
+        let options = urdf_options(py, base, tip, floating_base, mimic)?;
         Model::from_urdf_str(text, &options).py(py).map(Self::new)
+    }
+
+    /// The index of the joint named `name` (joint order; joint_names[index] is it).
+    fn joint_id(&self, py: Python<'_>, name: &str) -> PyResult<usize> {
+        self.inner.joint_id(name).py(py)
+    }
+
+    /// Where joint `name`'s values start in q (Pinocchio's idx_q); a mimic joint's master's.
+    fn idx_q(&self, py: Python<'_>, name: &str) -> PyResult<usize> {
+        let j = self.inner.joint_id(name).py(py)?;
+        Ok(self.inner.idx_q(j).unwrap_or(0))
+    }
+
+    /// Where joint `name`'s velocities start in v and in a Jacobian's columns (Pinocchio's idx_v).
+    fn idx_v(&self, py: Python<'_>, name: &str) -> PyResult<usize> {
+        let j = self.inner.joint_id(name).py(py)?;
+        Ok(self.inner.idx_v(j).unwrap_or(0))
+    }
+
+    /// True when every joint has one value of its own (q[i], v[i] are joint i's): no mimic,
+    /// free-flyer, planar or spherical joint.
+    #[getter]
+    fn has_one_value_joints(&self) -> bool {
+        self.inner.has_one_value_joints()
+    }
+
+    /// The configuration reached from q (nq,) after the velocity v (nv,) for one unit of time
+    /// (pass v * dt): q + v for one-value joints, the exponential for a free-flyer, planar or
+    /// spherical joint (quaternions stay unit). (nq,).
+    fn integrate<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let a = self.one_configuration(q)?;
+        let b = f64_array(v, "v")?;
+        let out = self.inner.integrate(slice(&a)?, slice(&b)?).py(py)?;
+        to_numpy(py, &[self.inner.nq()], out)
+    }
+
+    /// The velocity v (nv,) with integrate(q0, v) == q1.
+    fn difference<'py>(
+        &self,
+        py: Python<'py>,
+        q0: &Bound<'py, PyAny>,
+        q1: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let a = self.one_configuration(q0)?;
+        let b = self.one_configuration(q1)?;
+        let out = self.inner.difference(slice(&a)?, slice(&b)?).py(py)?;
+        to_numpy(py, &[self.inner.nv()], out)
+    }
+
+    /// The configuration a fraction t in [0, 1] of the way from q0 to q1 (nq,).
+    fn interpolate<'py>(
+        &self,
+        py: Python<'py>,
+        q0: &Bound<'py, PyAny>,
+        q1: &Bound<'py, PyAny>,
+        t: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let a = self.one_configuration(q0)?;
+        let b = self.one_configuration(q1)?;
+        let out = self.inner.interpolate(slice(&a)?, slice(&b)?, t).py(py)?;
+        to_numpy(py, &[self.inner.nq()], out)
+    }
+
+    /// q (nq,) with every quaternion scaled to unit length.
+    fn normalize<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let a = f64_array(q, "q")?;
+        let out = self.inner.normalize(slice(&a)?).py(py)?;
+        to_numpy(py, &[self.inner.nq()], out)
     }
 
     /// Robot name.
@@ -190,7 +298,8 @@ impl PyModel {
         self.inner.chain(base, tip).py(py).map(Self::new)
     }
 
-    /// Joint kinds: "revolute", "continuous", "prismatic" or "helical".
+    /// Joint kinds: "revolute", "continuous", "prismatic", "helical", "free-flyer", "planar"
+    /// or "spherical"; a mimic joint's is its own kind.
     #[getter]
     fn joint_kinds(&self) -> Vec<&'static str> {
         self.inner.joints().iter().map(|j| j.kind.name()).collect()
@@ -261,13 +370,13 @@ impl PyModel {
     /// Velocity limits, (nq,), rad/s or m/s; +inf where none is given.
     #[getter]
     fn velocity_limit<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_numpy(py, &[self.inner.nq()], self.inner.velocity_limit())
+        to_numpy(py, &[self.inner.nv()], self.inner.velocity_limit())
     }
 
     /// Effort limits, (nq,), N·m or N; +inf where none is given.
     #[getter]
     fn effort_limit<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_numpy(py, &[self.inner.nq()], self.inner.effort_limit())
+        to_numpy(py, &[self.inner.nv()], self.inner.effort_limit())
     }
 
     /// A sphere holding every position `frame` (default: the tip) can reach:

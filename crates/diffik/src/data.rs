@@ -22,9 +22,9 @@ pub struct Data {
 impl Data {
     pub(crate) fn new(model: &Model) -> Self {
         Self {
-            joint_poses: vec![SE3::identity(); model.nq()],
+            joint_poses: vec![SE3::identity(); model.joints().len()],
             jacobian: Matrix6xX::zeros(model.nv()),
-            trig: vec![(0.0, 1.0); model.nq()],
+            trig: vec![(0.0, 1.0); model.joints().len()],
         }
     }
 

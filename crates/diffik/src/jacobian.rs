@@ -142,7 +142,7 @@ impl Model {
         point: &Vector3<f64>,
         out: &mut Matrix3xX<f64>,
     ) {
-        if self.topology.is_chain() {
+        if self.is_plain_chain() {
             let moving = self.joints_moving(frame);
             for i in 0..moving {
                 out.set_column(i, &point_column(&self.joints[i].kind, &data.joint_poses[i], point));
@@ -154,8 +154,58 @@ impl Model {
         }
         out.fill(0.0);
         for &i in self.frame_support(frame) {
-            out.set_column(i, &point_column(&self.joints[i].kind, &data.joint_poses[i], point));
+            let (axes, count) = self.joint_axes(i, &data.joint_poses[i]);
+            for (column, axis, scale) in axes.iter().take(count) {
+                let (v, _) = axis.velocity_at(point);
+                let mut col = out.column_mut(*column);
+                col += v * *scale;
+            }
         }
+    }
+
+    /// The motion axes of joint `i` whose moving frame is at `t`: for each
+    /// velocity entry it drives, `(column of v, axis, factor)` (the factor
+    /// is a mimic joint's multiplier, 1 otherwise).
+    #[inline]
+    pub(crate) fn joint_axes(&self, i: usize, t: &SE3) -> ([(usize, Axis, f64); 6], usize) {
+        let joint = &self.joints[i];
+        let b = self.layout.idx_v[i];
+        let r = &t.rotation;
+        let o = t.translation;
+        let e = |k: usize| Vector3::new(r[(0, k)], r[(1, k)], r[(2, k)]);
+        let mut out = [(0, Axis::Translation(Vector3::zeros()), 0.0); 6];
+        let count = match joint.kind {
+            JointKind::FreeFlyer => {
+                for k in 0..3 {
+                    out[k] = (b + k, Axis::Translation(e(k)), 1.0);
+                    out[3 + k] = (b + 3 + k, Axis::Rotation(e(k), o), 1.0);
+                }
+                6
+            }
+            JointKind::Planar => {
+                out[0] = (b, Axis::Translation(e(0)), 1.0);
+                out[1] = (b + 1, Axis::Translation(e(1)), 1.0);
+                out[2] = (b + 2, Axis::Rotation(e(2), o), 1.0);
+                3
+            }
+            JointKind::Spherical => {
+                for k in 0..3 {
+                    out[k] = (b + k, Axis::Rotation(e(k), o), 1.0);
+                }
+                3
+            }
+            kind => {
+                let scale = joint.mimic.map_or(1.0, |m| m.multiplier);
+                let axis = match kind {
+                    JointKind::Prismatic => Axis::Translation(e(2)),
+                    JointKind::Helical { pitch } => Axis::Screw(e(2), o, pitch),
+                    _ => Axis::Rotation(e(2), o),
+                };
+                out[0] = (b, axis, scale);
+                1
+            }
+        };
+        (out, count)
     }
 
     /// Fills `data.jacobian` from the joint poses already in `data`.
@@ -178,7 +228,7 @@ impl Model {
             Some(j) => poses[j].mul(&self.frames[frame.0].offset),
             None => self.frames[frame.0].offset,
         };
-        if self.topology.is_chain() {
+        if self.is_plain_chain() {
             // Cut to one length, so that the loop indexes without bounds checks.
             let moving = self.joints_moving(frame).min(poses.len()).min(self.joints.len()).min(out.ncols());
             let (columns, rest) = out.as_mut_slice().split_at_mut(6 * moving);
@@ -189,10 +239,18 @@ impl Model {
             return;
         }
         out.fill(0.0);
-        let n = poses.len().min(self.joints.len()).min(out.ncols());
+        let n = poses.len().min(self.joints.len());
+        let nv = out.ncols();
+        let columns = out.as_mut_slice();
         for &i in self.frame_support(frame).iter().filter(|&&i| i < n) {
-            let column = twist_column(&self.joints[i].kind, &poses[i], &p, reference);
-            out.as_mut_slice()[6 * i..6 * i + 6].copy_from_slice(&column);
+            let (axes, count) = self.joint_axes(i, &poses[i]);
+            for (column, axis, scale) in axes.iter().take(count).filter(|a| a.0 < nv) {
+                let (v, w) = axis.velocity_at(&p.translation);
+                let twist = express(v, w, &p, reference);
+                for (x, t) in columns[6 * column..6 * column + 6].iter_mut().zip(twist) {
+                    *x += scale * t;
+                }
+            }
         }
     }
 }
@@ -238,23 +296,53 @@ pub fn world_jacobian_derivative(j: &Matrix6xX<f64>, k: usize, out: &mut Matrix6
 fn point_column(kind: &JointKind, t: &SE3, point: &Vector3<f64>) -> Vector3<f64> {
     let z = Vector3::new(t.rotation[(0, 2)], t.rotation[(1, 2)], t.rotation[(2, 2)]);
     match kind {
-        JointKind::Revolute | JointKind::Continuous => z.cross(&(point - t.translation)),
         JointKind::Prismatic => z,
         JointKind::Helical { pitch } => z.cross(&(point - t.translation)) + z * *pitch,
+        _ => z.cross(&(point - t.translation)),
     }
 }
 
-/// The Jacobian column `[v; w]` of a joint of kind `kind` at `t` for the
-/// frame at `p`, in `reference`.
+/// The Jacobian column `[v; w]` of a one-value joint of kind `kind` at `t`
+/// for the frame at `p`, in `reference`.
 #[inline(always)]
 fn twist_column(kind: &JointKind, t: &SE3, p: &SE3, reference: Reference) -> [f64; 6] {
     let tip = p.translation;
     let z = Vector3::new(t.rotation[(0, 2)], t.rotation[(1, 2)], t.rotation[(2, 2)]);
     let (v, w) = match kind {
-        JointKind::Revolute | JointKind::Continuous => (z.cross(&(tip - t.translation)), z),
         JointKind::Prismatic => (z, Vector3::zeros()),
         JointKind::Helical { pitch } => (z.cross(&(tip - t.translation)) + z * *pitch, z),
+        _ => (z.cross(&(tip - t.translation)), z),
     };
+    express(v, w, p, reference)
+}
+
+/// A motion a joint's velocity entry drives, in base coordinates.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Axis {
+    /// A rotation about the unit axis through the point.
+    Rotation(Vector3<f64>, Vector3<f64>),
+    /// A translation along the unit axis.
+    Translation(Vector3<f64>),
+    /// A rotation about the axis through the point with `pitch` m/rad along it.
+    Screw(Vector3<f64>, Vector3<f64>, f64),
+}
+
+impl Axis {
+    /// The velocity `(v, w)` of the point `at` per unit rate.
+    #[inline(always)]
+    pub(crate) fn velocity_at(&self, at: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        match *self {
+            Axis::Rotation(a, o) => (a.cross(&(at - o)), a),
+            Axis::Translation(a) => (a, Vector3::zeros()),
+            Axis::Screw(a, o, pitch) => (a.cross(&(at - o)) + a * pitch, a),
+        }
+    }
+}
+
+/// The twist `(v, w)` of the frame at `p` (origin velocity, base axes) in `reference`.
+#[inline(always)]
+fn express(v: Vector3<f64>, w: Vector3<f64>, p: &SE3, reference: Reference) -> [f64; 6] {
+    let tip = p.translation;
     let (v, w) = match reference {
         Reference::World => (v, w),
         Reference::Body => (p.rotation.tr_mul(&v), p.rotation.tr_mul(&w)),

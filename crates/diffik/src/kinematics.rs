@@ -1,46 +1,72 @@
 //! Forward kinematics: the pose of any frame in the base frame.
 
 use crate::error::{check_vector, Error, Result};
-use crate::model::{FrameId, JointKind};
+use crate::model::{free_flyer_pose, planar_pose, unit_quaternion, FrameId, JointKind};
 use crate::spatial::SE3;
 use crate::{Data, Model};
 
 impl Model {
-    /// Checks that `q` has `nq` finite values.
+    /// Checks that `q` has `nq` finite values and unit quaternions.
     pub fn check_configuration(&self, q: &[f64]) -> Result<()> {
         check_vector("joint values", q, self.nq()).map_err(|e| match e {
             Error::NonFinite { index, value, .. } => {
-                Error::NonFinite { what: format!("q (joint '{}')", self.joints[index].name), index, value }
+                Error::NonFinite { what: format!("q (joint '{}')", self.joint_of_q(index)), index, value }
             }
             other => other,
-        })
+        })?;
+        self.check_quaternions(q)
+    }
+
+    /// The name of the joint that entry `index` of `q` belongs to.
+    fn joint_of_q(&self, index: usize) -> &str {
+        let owner = self
+            .joints
+            .iter()
+            .zip(&self.layout.idx_q)
+            .filter(|(j, &a)| j.mimic.is_none() && a <= index && index < a + j.kind.nq())
+            .map(|(j, _)| j.name.as_str())
+            .next();
+        owner.unwrap_or("?")
     }
 
     /// Checks that `data` was made by a model of this size.
     pub(crate) fn check_data(&self, data: &Data) -> Result<()> {
-        if data.joint_poses.len() != self.nq() || data.jacobian.ncols() != self.nv() {
+        if data.joint_poses.len() != self.joints.len() || data.jacobian.ncols() != self.nv() {
             return Err(Error::invalid(
                 "data",
                 format!(
                     "this Data was made for a model with {} joints, not this one with {}; use model.data()",
                     data.joint_poses.len(),
-                    self.nq()
+                    self.joints.len()
                 ),
             ));
         }
         Ok(())
     }
 
+    /// True when the serial-arm fast paths apply: a chain of one-value joints.
+    #[inline(always)]
+    pub(crate) fn is_plain_chain(&self) -> bool {
+        self.topology.is_chain() && self.layout.simple
+    }
+
     pub(crate) fn check_frame(&self, frame: FrameId) -> Result<()> {
         self.frame(frame).map(|_| ())
     }
 
-    /// Poses of the first `count` joint frames into `data`; no checks.
+    /// Poses of the first `count` joints into `data`; no checks.
     ///
-    /// The sines and cosines are taken first, in one pass, so that the
-    /// chain of pose products runs without calls in between.
+    /// Along a chain of one-value joints the sines and cosines are taken
+    /// first, in one pass, so that the chain of pose products runs without
+    /// calls in between.
     #[inline]
     pub(crate) fn fk_joints(&self, data: &mut Data, q: &[f64], count: usize) {
+        if !self.is_plain_chain() {
+            for i in 0..count.min(self.joints.len()) {
+                data.joint_poses[i] = self.joint_pose(&data.joint_poses, q, i);
+            }
+            return;
+        }
         let Data { joint_poses, trig, .. } = data;
         for ((sc, joint), &qi) in trig.iter_mut().zip(&self.joints).zip(q).take(count) {
             if joint.kind.is_angular() {
@@ -57,16 +83,47 @@ impl Model {
         if self.topology.is_chain() {
             return self.fk_joints(data, q, self.joints_moving(frame));
         }
-        let support = self.frame_support(frame);
-        let Data { joint_poses, trig, .. } = data;
-        for &i in support {
-            if let (Some(sc), Some(joint), Some(&qi)) = (trig.get_mut(i), self.joints.get(i), q.get(i)) {
-                if joint.kind.is_angular() {
-                    *sc = qi.sin_cos();
-                }
+        for &i in self.frame_support(frame) {
+            data.joint_poses[i] = self.joint_pose(&data.joint_poses, q, i);
+        }
+    }
+
+    /// The base-frame pose of joint `i`'s moving frame at `q`, given its
+    /// parent's in `poses`: any joint kind, any tree.
+    #[inline]
+    pub(crate) fn joint_pose(&self, poses: &[SE3], q: &[f64], i: usize) -> SE3 {
+        let joint = &self.joints[i];
+        let placement = &self.placements[i];
+        let mut t = match self.topology.parent(i) {
+            None => *placement,
+            Some(p) => poses[p].mul(placement),
+        };
+        let a = self.layout.idx_q[i];
+        match joint.kind {
+            JointKind::FreeFlyer => return t.mul(&free_flyer_pose(&q[a..a + 7])),
+            JointKind::Planar => return t.mul(&planar_pose(&q[a..a + 3])),
+            JointKind::Spherical => {
+                return t.mul(&SE3::new(unit_quaternion(&q[a..a + 4]).to_matrix(), nalgebra::Vector3::zeros()))
+            }
+            _ => {}
+        }
+        let value = match joint.mimic {
+            Some(m) => m.multiplier * q[a] + m.offset,
+            None => q[a],
+        };
+        match joint.kind {
+            JointKind::Prismatic => translate_z(&mut t, value),
+            JointKind::Helical { pitch } => {
+                translate_z(&mut t, pitch * value);
+                let (s, c) = value.sin_cos();
+                rotate_z(&mut t, s, c);
+            }
+            _ => {
+                let (s, c) = value.sin_cos();
+                rotate_z(&mut t, s, c);
             }
         }
-        support_poses(self, joint_poses, q, trig, support);
+        t
     }
 
     /// Number of joints, from the first, whose poses `frame` needs: every
@@ -91,7 +148,7 @@ impl Model {
     pub fn forward_kinematics(&self, data: &mut Data, q: &[f64]) -> Result<()> {
         self.check_configuration(q)?;
         self.check_data(data)?;
-        self.fk_joints(data, q, self.nq());
+        self.fk_joints(data, q, self.joints.len());
         Ok(())
     }
 
@@ -154,29 +211,8 @@ pub(crate) fn chain_poses(model: &Model, poses: &mut [SE3], q: &[f64], trig: &[(
                 translate_z(&mut t, pitch * q[i]);
                 rotate_z(&mut t, s, c);
             }
-        }
-        poses[i] = t;
-    }
-}
-
-/// The base-frame poses of the joints `support` (a support path,
-/// ascending) at `q` into `poses`; the other poses are left as they are.
-fn support_poses(model: &Model, poses: &mut [SE3], q: &[f64], trig: &[(f64, f64)], support: &[usize]) {
-    let n = poses.len().min(q.len()).min(trig.len()).min(model.joints.len()).min(model.placements.len());
-    for &i in support.iter().filter(|&&i| i < n) {
-        let placement = &model.placements[i];
-        let mut t = match model.topology.parent(i) {
-            None => *placement,
-            Some(p) => poses[p].mul(placement),
-        };
-        let (s, c) = trig[i];
-        match model.joints[i].kind {
-            JointKind::Revolute | JointKind::Continuous => rotate_z(&mut t, s, c),
-            JointKind::Prismatic => translate_z(&mut t, q[i]),
-            JointKind::Helical { pitch } => {
-                translate_z(&mut t, pitch * q[i]);
-                rotate_z(&mut t, s, c);
-            }
+            // Only one-value joints come here (a plain chain or tree).
+            JointKind::FreeFlyer | JointKind::Planar | JointKind::Spherical => {}
         }
         poses[i] = t;
     }

@@ -43,7 +43,7 @@ pub use jacobian::Reference;
 /// The [`linalg`] operations on row-major batches; see [`linalg::batch`].
 pub use linalg::batch as linalg_batch;
 pub use model::{
-    robots, DhConvention, DhRow, Frame, FrameId, Joint, JointKind, Limits, Model, ModelBuilder, ScrewAxis, UrdfOptions,
-    MAX_URDF_DEPTH,
+    robots, DhConvention, DhRow, FloatingBase, Frame, FrameId, Joint, JointKind, Limits, Mimic, Model, ModelBuilder,
+    ScrewAxis, UrdfOptions, MAX_URDF_DEPTH,
 };
 pub use spatial::SE3;

@@ -148,12 +148,10 @@ fn builder_errors() {
     assert_eq!(text, "invalid frame name: 'l1_tool' is used twice; names must be unique");
     let text = msg(b.clone().joint("j2", JointKind::Revolute, "elbow", "l2", o, z, lim).map(|_| ()));
     assert_eq!(text, "unknown link 'elbow'; valid names: base, l1, l1_tool");
-    let text = msg(b.clone().joint("j2", JointKind::Revolute, "base", "l2", o, z, lim).map(|_| ()));
-    assert!(
-        text.contains("joint 'j2' hangs from 'base', which is not at the end of the chain")
-            && text.ends_with("continues from one of: l1, l1_tool"),
-        "{text}"
-    );
+    // A joint on an earlier link starts a branch: the model is a tree.
+    let tree = b.clone().joint("j2", JointKind::Revolute, "base", "l2", o, z, lim).unwrap().build("l2").unwrap();
+    assert_eq!(tree.parents(), &[None, None]);
+    assert!(!tree.is_chain());
     let text = msg(b.clone().joint("j2", JointKind::Prismatic, "l1", "l2", o, [0.0; 3], lim).map(|_| ()));
     assert!(text.contains("joint 'j2' has a zero axis"), "{text}");
     let text = msg(b.clone().joint("j2", JointKind::Prismatic, "l1", "l2", o, [0.0, f64::NAN, 1.0], lim).map(|_| ()));

@@ -76,7 +76,7 @@ enum Case {
 fn run_case(case: &Case) -> bool {
     let model = match case {
         Case::Urdf { text, base, tip } => {
-            Model::from_urdf_str(text, &UrdfOptions { base: base.clone(), tip: tip.clone() })
+            Model::from_urdf_str(text, &UrdfOptions { base: base.clone(), tip: tip.clone(), ..Default::default() })
         }
         Case::Dh { rows, convention, tool } => {
             Model::from_dh("fuzz", rows, *convention, tool.map(|t| SE3::from_matrix(&Matrix4::from_row_slice(&t))))

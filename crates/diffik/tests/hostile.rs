@@ -12,7 +12,7 @@ use diffik::{robots, Error, JointKind, Limits, Model, ModelBuilder, Reference, U
 use nalgebra::{Matrix3, Vector3};
 
 fn load(text: &str, base: Option<&str>, tip: Option<&str>) -> diffik::Result<Model> {
-    let options = UrdfOptions { base: base.map(str::to_string), tip: tip.map(str::to_string) };
+    let options = UrdfOptions { base: base.map(str::to_string), tip: tip.map(str::to_string), ..Default::default() };
     Model::from_urdf_str(text, &options)
 }
 

@@ -18,6 +18,7 @@ fn motion(kind: JointKind, q: f64) -> SE3 {
         JointKind::Revolute | JointKind::Continuous => SE3::new(rz, Vector3::zeros()),
         JointKind::Prismatic => SE3::new(Matrix3::identity(), Vector3::new(0.0, 0.0, q)),
         JointKind::Helical { pitch } => SE3::new(rz, Vector3::new(0.0, 0.0, pitch * q)),
+        other => panic!("the built-ins have one-value joints only, not {}", other.name()),
     }
 }
 

@@ -168,7 +168,10 @@ fn hand_pose(joints: &[J], base: &str, link: &str, model: &Model, q: &[f64]) -> 
 }
 
 fn load(text: &str, base: Option<&str>, tip: Option<&str>) -> diffik::Result<Model> {
-    Model::from_urdf_str(text, &UrdfOptions { base: base.map(String::from), tip: tip.map(String::from) })
+    Model::from_urdf_str(
+        text,
+        &UrdfOptions { base: base.map(String::from), tip: tip.map(String::from), ..Default::default() },
+    )
 }
 
 #[test]
@@ -237,19 +240,54 @@ fn fixed_joints_fold_into_frames() {
 }
 
 #[test]
-fn several_leaves_and_no_tip_is_an_error_listing_them() {
+fn no_tip_loads_the_whole_tree_in_pinocchios_joint_order() {
     let text = urdf("twin", &twin_arms());
-    let err = load(&text, None, None).unwrap_err();
-    let msg = err.to_string();
-    assert!(matches!(err, Error::InvalidParameter { .. }), "{msg}");
-    for leaf in ["head", "l_finger1", "l_finger2", "r_tool"] {
-        assert!(msg.contains(leaf), "'{leaf}' not listed in: {msg}");
+    let tree = load(&text, None, None).unwrap();
+    // Depth first from the root, a link's child joints by name (l_ before r_), the
+    // mimic finger following its master (no entry of its own in q).
+    assert_eq!(
+        tree.joint_names(),
+        ["torso_yaw", "l_shoulder", "l_elbow", "l_finger_a", "l_finger_b", "r_shoulder", "r_elbow", "r_slide"]
+    );
+    assert_eq!(tree.parents(), &[None, Some(0), Some(1), Some(2), Some(2), Some(0), Some(5), Some(6)]);
+    assert_eq!((tree.nq(), tree.nv()), (7, 7));
+    assert!(!tree.is_chain() && !tree.has_one_value_joints());
+    assert_eq!(tree.idx_q(4), tree.idx_q(3));
+    // The tip is the last leaf in joint order; every link is a frame.
+    assert_eq!(tree.tip_frame().name, "r_tool");
+    for link in ["head", "l1_flange", "l_tool", "l_finger1", "l_finger2", "r2"] {
+        assert!(tree.frame_id(link).is_ok(), "{link}");
     }
-    assert!(msg.contains("4 leaves") && msg.contains("tip"), "{msg}");
     // Below r1 there is a single leaf, which becomes the tip.
     let right = load(&text, Some("r1"), None).unwrap();
     assert_eq!(right.tip_frame().name, "r_tool");
     assert_eq!(right.joint_names(), ["r_elbow", "r_slide"]);
+    assert!(right.is_chain());
+}
+
+#[test]
+fn a_chain_cut_from_the_tree_equals_the_chain_loaded_with_base_and_tip() {
+    let text = urdf("twin", &twin_arms());
+    let tree = load(&text, None, None).unwrap();
+    for (base, tip) in [("base", "r_tool"), ("torso", "l_tool"), ("l1_flange", "l_tool"), ("base", "head")] {
+        let loaded = load(&text, Some(base), Some(tip)).unwrap();
+        let cut = tree.chain(base, tip).unwrap();
+        assert_eq!(cut.joint_names(), loaded.joint_names(), "{base} -> {tip}");
+        let joints = tree.chain_joints(base, tip).unwrap();
+        let (mut dc, mut dl, mut dt) = (cut.data(), loaded.data(), tree.data());
+        for q in tree.random_configurations(20, 5).unwrap().chunks(tree.nq()) {
+            let qc: Vec<f64> = joints.iter().map(|&j| q[tree.idx_q(j).unwrap()]).collect();
+            let a = cut.fk(&mut dc, &qc).unwrap();
+            let b = loaded.fk(&mut dl, &qc).unwrap();
+            assert!((a.to_matrix() - b.to_matrix()).amax() < 1e-14, "{base} -> {tip}");
+            // and the cut chain's pose is the tree's, seen from the chain's base
+            let from = tree.fk_frame(&mut dt, q, tree.frame_id(base).unwrap()).unwrap();
+            let to = tree.fk_frame(&mut dt, q, tree.frame_id(tip).unwrap()).unwrap();
+            assert!((from.inverse().mul(&to).to_matrix() - a.to_matrix()).amax() < 1e-14);
+        }
+    }
+    let err = tree.chain_joints("l1", "r_tool").unwrap_err().to_string();
+    assert!(err.contains("not on the path"), "{err}");
 }
 
 #[test]
@@ -284,17 +322,37 @@ fn tip_must_be_below_base() {
 }
 
 #[test]
-fn mimic_joint_on_the_chain_is_refused_and_off_it_ignored() {
+fn mimic_joints_follow_their_master_or_stand_alone() {
     let text = urdf("twin", &twin_arms());
+    // On a chain without its master, a mimic joint is refused, saying what to do.
     let err = load(&text, None, Some("l_finger2")).unwrap_err();
     let msg = err.to_string();
     assert!(matches!(err, Error::Urdf(_)), "{msg}");
-    assert!(msg.contains("l_finger_b") && msg.contains("mimics 'l_finger_a'"), "{msg}");
-    // The un-mimicked finger is an ordinary prismatic joint.
+    assert!(msg.contains("l_finger_b") && msg.contains("mimics 'l_finger_a'") && msg.contains("mimic=False"), "{msg}");
+    // Loaded as joints of their own, it is an ordinary prismatic joint.
+    let own =
+        Model::from_urdf_str(&text, &UrdfOptions { tip: Some("l_finger2".into()), mimic: false, ..Default::default() })
+            .unwrap();
+    assert_eq!(own.nq(), 4);
     let finger = load(&text, None, Some("l_finger1")).unwrap();
     assert_eq!(finger.nq(), 4);
     assert_eq!(finger.joints()[3].kind, JointKind::Prismatic);
     assert_eq!((finger.joints()[3].lower, finger.joints()[3].upper), (0.0, 0.04));
+    // In the tree, the mimic finger moves with its master: its column of the
+    // Jacobian is the master's, and moving the master moves it.
+    let tree = load(&text, None, None).unwrap();
+    let f2 = tree.frame_id("l_finger2").unwrap();
+    let a = tree.joint_id("l_finger_a").unwrap();
+    let col = tree.idx_v(a).unwrap();
+    let mut data = tree.data();
+    let mut q = tree.neutral();
+    let p0 = tree.fk_frame(&mut data, &q, f2).unwrap().translation;
+    q[tree.idx_q(a).unwrap()] += 0.01;
+    let p1 = tree.fk_frame(&mut data, &q, f2).unwrap().translation;
+    let j = tree.frame_jacobian(&mut data, &q, f2, Reference::World).unwrap();
+    let predicted = Vector3::new(j[(0, col)], j[(1, col)], j[(2, col)]) * 0.01;
+    assert!(((p1 - p0) - predicted).amax() < 1e-12, "{} vs {predicted}", p1 - p0);
+    assert!((p1 - p0).norm() > 9e-3);
     // The right arm does not touch the mimic finger.
     assert!(load(&text, None, Some("r_tool")).is_ok());
 }
@@ -497,7 +555,7 @@ fn panda_builtin_matches_its_urdf() {
     else {
         return;
     };
-    let options = UrdfOptions { base: None, tip: Some("panda_link8".into()) };
+    let options = UrdfOptions { base: None, tip: Some("panda_link8".into()), ..Default::default() };
     let loaded = Model::from_urdf_file(&path, &options).unwrap();
     let builtin = robots::panda().unwrap();
     assert_same_kinematics(&builtin, &loaded, 1e-12, "panda");
@@ -512,7 +570,7 @@ fn ur5_builtin_matches_its_urdf() {
     else {
         return;
     };
-    let options = UrdfOptions { base: Some("base_link".into()), tip: Some("tool0".into()) };
+    let options = UrdfOptions { base: Some("base_link".into()), tip: Some("tool0".into()), ..Default::default() };
     let text = std::fs::read_to_string(&path).unwrap();
     let builtin = robots::ur5().unwrap();
     // The file writes pi with 12 digits (1.57079632679 is 4.9e-12 short of pi/2).
@@ -530,7 +588,7 @@ fn iiwa14_builtin_matches_its_urdf() {
     let Some(path) = find_robot_file("pybullet_data/kuka_iiwa/model.urdf") else {
         return;
     };
-    let options = UrdfOptions { base: None, tip: Some("lbr_iiwa_link_7".into()) };
+    let options = UrdfOptions { base: None, tip: Some("lbr_iiwa_link_7".into()), ..Default::default() };
     let text = std::fs::read_to_string(&path).unwrap();
     let builtin = robots::iiwa14().unwrap();
     let as_written = Model::from_urdf_str(&text, &options).unwrap();

@@ -238,6 +238,7 @@ impl Analyzer {
     /// makes the workspaces. The error says when the robot can move none of
     /// the task's rows.
     pub fn new(model: &Model, task: Task, options: AnalysisOptions) -> Result<Self> {
+        model.require_one_value_joints("the singularity analysis")?;
         options.check()?;
         let task_rows = task.rows();
         if task_rows.is_empty() {

@@ -114,6 +114,7 @@ impl CollisionModel {
     /// the self-collision pairs by geometry name; `None` takes every pair of
     /// geometries on non-adjacent bodies that is apart at the neutral pose.
     pub fn new(model: &Model, geometries: Vec<Geometry>, pairs: Option<&[(String, String)]>) -> Result<Self> {
+        model.require_one_value_joints("a collision model")?;
         let mut checked = Vec::with_capacity(geometries.len());
         for g in geometries {
             checked.push(check_geometry(model, g)?);

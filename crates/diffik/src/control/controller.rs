@@ -118,7 +118,7 @@ pub fn check_has_joints(model: &Model) -> Result<()> {
             ),
         ));
     }
-    Ok(())
+    model.require_one_value_joints("a controller")
 }
 
 /// A resolved-rate, CLIK or transpose controller for one frame.

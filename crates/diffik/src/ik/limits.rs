@@ -181,6 +181,7 @@ mod tests {
             child_link: "l".into(),
             kind,
             axis: nalgebra::Vector3::z(),
+            mimic: None,
             lower,
             upper,
             velocity: f64::INFINITY,

@@ -131,6 +131,7 @@ pub(crate) struct Chain {
 impl Chain {
     /// Validates `options` against `model`.
     pub fn new(model: &Model, options: &IkOptions) -> Result<Self> {
+        model.require_one_value_joints("the IK solver")?;
         options.validate(model)?;
         let frame = options.target_frame(model);
         let moving = model.joints_moving(frame);

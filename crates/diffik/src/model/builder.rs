@@ -1,6 +1,6 @@
 use nalgebra::{Matrix3, Vector3};
 
-use super::{Frame, FrameId, Joint, JointKind, Model, Topology};
+use super::{Frame, FrameId, Joint, JointKind, Layout, Model, Topology};
 use crate::error::{check_finite, Error, Result};
 use crate::spatial::{check_pose, SE3};
 
@@ -51,6 +51,8 @@ pub struct ModelBuilder {
     placements: Vec<SE3>,
     parents: Vec<Option<usize>>,
     frames: Vec<Frame>,
+    /// `(joint, master, multiplier, offset)` by name, resolved by `build`.
+    mimics: Vec<(String, String, f64, f64)>,
 }
 
 impl ModelBuilder {
@@ -63,6 +65,7 @@ impl ModelBuilder {
             placements: Vec::new(),
             parents: Vec::new(),
             frames: vec![base],
+            mimics: Vec::new(),
         }
     }
 
@@ -125,6 +128,7 @@ impl ModelBuilder {
             upper: limits.upper,
             velocity: limits.velocity,
             effort: limits.effort,
+            mimic: None,
         });
         self.frames.push(Frame {
             name: child_link.to_string(),
@@ -132,6 +136,74 @@ impl ModelBuilder {
             offset: SE3::new(align.transpose(), Vector3::zeros()),
         });
         Ok(self)
+    }
+
+    /// Adds a joint of several values hanging from `parent_link`: a
+    /// [`JointKind::FreeFlyer`] (a floating base), [`JointKind::Planar`] (a
+    /// mobile base moving in `origin`'s x-y plane) or
+    /// [`JointKind::Spherical`] (a ball joint). `translation` bounds the
+    /// free-flyer's and planar joint's x, y (and z) in m; pass
+    /// [`Limits::none`] for an unbounded base.
+    pub fn base_joint(
+        &mut self,
+        name: &str,
+        kind: JointKind,
+        parent_link: &str,
+        child_link: &str,
+        origin: SE3,
+        translation: Limits,
+    ) -> Result<&mut Self> {
+        if kind.is_one_value() {
+            return Err(Error::invalid(
+                "joint kind",
+                format!("joint '{name}' is {}; add one-value joints with ModelBuilder::joint", kind.name()),
+            ));
+        }
+        if self.joints.iter().any(|j| j.name == name) {
+            return Err(Error::invalid("joint name", format!("'{name}' is used twice; names must be unique")));
+        }
+        self.check_new_name(child_link)?;
+        let parent = self.find(parent_link)?.clone();
+        let origin = check_pose(&origin, &format!("origin of joint '{name}'"))?;
+        let ordered = translation.lower <= translation.upper && !translation.lower.is_nan();
+        if !ordered || translation.velocity.is_nan() || translation.velocity <= 0.0 {
+            return Err(Error::invalid(
+                "joint limits",
+                format!(
+                    "joint '{name}' has translation limits [{}, {}] and velocity limit {}; pass lower <= upper \
+                     and a positive velocity limit (Limits::none() for none)",
+                    translation.lower, translation.upper, translation.velocity
+                ),
+            ));
+        }
+        self.placements.push(parent.offset.mul(&origin));
+        self.parents.push(parent.parent_joint);
+        self.joints.push(Joint {
+            name: name.to_string(),
+            child_link: child_link.to_string(),
+            kind,
+            axis: Vector3::z(),
+            lower: translation.lower,
+            upper: translation.upper,
+            velocity: translation.velocity,
+            effort: translation.effort,
+            mimic: None,
+        });
+        self.frames.push(Frame {
+            name: child_link.to_string(),
+            parent_joint: Some(self.joints.len() - 1),
+            offset: SE3::identity(),
+        });
+        Ok(self)
+    }
+
+    /// Makes joint `joint` follow joint `master`: `q_joint = multiplier
+    /// q_master + offset` (URDF `<mimic>`); `joint` then has no entry of its
+    /// own in `q`. Both are one-value joints, added before or after this
+    /// call; names are resolved by [`ModelBuilder::build`].
+    pub fn mimic(&mut self, joint: &str, master: &str, multiplier: f64, offset: f64) -> &mut Self {
+        self.mimics.push((joint.to_string(), master.to_string(), multiplier, offset));
+        self
     }
 
     /// Adds a frame fixed to an existing frame (a URDF fixed joint, or a tool).
@@ -154,9 +226,22 @@ impl ModelBuilder {
             other => other,
         })?;
         let index = self.frames.iter().position(|f| f.name == tip.name).unwrap_or(0);
+        let mut joints = self.joints.clone();
+        let by_name = |name: &str| {
+            self.joints.iter().position(|j| j.name == name).ok_or_else(|| Error::UnknownName {
+                kind: "joint",
+                name: name.to_string(),
+                available: self.joints.iter().map(|j| j.name.clone()).collect(),
+            })
+        };
+        for (joint, master, multiplier, offset) in &self.mimics {
+            let (j, m) = (by_name(joint)?, by_name(master)?);
+            joints[j].mimic = Some(super::Mimic { master: m, multiplier: *multiplier, offset: *offset });
+        }
         Ok(Model {
             name: self.name.clone(),
-            joints: self.joints.clone(),
+            layout: Layout::new(&joints)?,
+            joints,
             placements: self.placements.clone(),
             topology: Topology::new(self.parents.clone())?,
             frames: self.frames.clone(),

@@ -1,6 +1,6 @@
 //! Cutting one serial chain out of a tree.
 
-use super::{Frame, FrameId, Model, Topology};
+use super::{Frame, FrameId, Joint, Layout, Model, Topology};
 use crate::error::{Error, Result};
 
 impl Model {
@@ -60,9 +60,27 @@ impl Model {
             }
         }
         let tip_id = frames.iter().position(|f| f.name == tip).unwrap_or(0);
+        let mut kept: Vec<Joint> = joints.iter().map(|&j| self.joints[j].clone()).collect();
+        for joint in kept.iter_mut() {
+            let Some(m) = joint.mimic.as_mut() else { continue };
+            match index[m.master] {
+                Some(k) => m.master = k,
+                None => {
+                    return Err(Error::invalid(
+                        "tip",
+                        format!(
+                            "the chain from '{base}' to '{tip}' passes mimic joint '{}', whose master '{}' is off it; \
+                             load the model with mimic joints as joints of their own (mimic=False) to cut this chain",
+                            joint.name, self.joints[m.master].name
+                        ),
+                    ))
+                }
+            }
+        }
         Ok(Model {
             name: self.name.clone(),
-            joints: joints.iter().map(|&j| self.joints[j].clone()).collect(),
+            layout: Layout::new(&kept)?,
+            joints: kept,
             placements,
             topology: Topology::chain(joints.len()),
             frames,

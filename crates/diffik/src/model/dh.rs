@@ -107,14 +107,16 @@ impl Model {
                 upper,
                 velocity: f64::INFINITY,
                 effort: f64::INFINITY,
+                mimic: None,
             });
             frames.push(Frame { name: format!("link{}", i + 1), parent_joint: Some(i), offset: tail });
         }
         let mut model = Model {
             name: name.to_string(),
-            joints,
+            joints: joints.clone(),
             placements,
             topology: super::Topology::chain(rows.len()),
+            layout: super::Layout::new(&joints)?,
             frames,
             tip: FrameId(rows.len()),
             analysis_cache: Default::default(),

@@ -3,10 +3,12 @@
 //! URDF, DH tables, screw axes, code, or the built-ins.
 
 mod builder;
+mod configuration;
 mod cut;
 mod dh;
 mod frame;
 mod joint;
+mod layout;
 mod pose_library;
 mod rng;
 pub mod robots;
@@ -17,18 +19,21 @@ mod urdf;
 mod xml_guard;
 
 pub use builder::{Limits, ModelBuilder};
+pub use configuration::QUATERNION_NORM_TOLERANCE;
+pub(crate) use configuration::{free_flyer_pose, planar_pose, unit as unit_quaternion};
 pub use dh::{DhConvention, DhRow};
 pub use frame::{Frame, FrameId};
-pub use joint::{Joint, JointKind};
+pub use joint::{Joint, JointKind, Mimic};
+pub(crate) use layout::Layout;
 pub(crate) use pose_library::{take_best, PoseLibrary, PosesOf};
 pub(crate) use rng::Rng;
 pub use screws::ScrewAxis;
 pub(crate) use tree::Topology;
-pub use urdf::UrdfOptions;
+pub use urdf::{FloatingBase, UrdfOptions, ROOT_JOINT, WORLD_FRAME};
 pub(crate) use xml_guard::check as check_urdf_text;
 pub use xml_guard::MAX_URDF_DEPTH;
 
-use crate::error::{try_vec, Error, Result};
+use crate::error::{Error, Result};
 use nalgebra::Vector3;
 
 use crate::spatial::{check_pose, SE3};
@@ -60,6 +65,8 @@ pub struct Model {
     pub(crate) placements: Vec<SE3>,
     /// Each joint's parent and support path.
     pub(crate) topology: Topology,
+    /// Where each joint's values are in `q` and `v`.
+    pub(crate) layout: Layout,
     pub(crate) frames: Vec<Frame>,
     pub(crate) tip: FrameId,
     /// What the singularity analysis samples once per task (rows, generic rank).
@@ -74,14 +81,66 @@ impl Model {
         &self.name
     }
 
-    /// Number of joint values in a configuration.
+    /// Number of values in a configuration `q`.
     pub fn nq(&self) -> usize {
-        self.joints.len()
+        self.layout.nq
     }
 
-    /// Number of velocity variables (equal to `nq` for these joints).
+    /// Number of velocity variables `v` (the columns of a Jacobian); `nq`
+    /// unless the model has a free-flyer or spherical joint.
     pub fn nv(&self) -> usize {
-        self.joints.len()
+        self.layout.nv
+    }
+
+    /// First entry of joint `joint`'s values in `q` (Pinocchio's `idx_q`);
+    /// a mimic joint's is its master's. `None` for an index out of range.
+    pub fn idx_q(&self, joint: usize) -> Option<usize> {
+        self.layout.idx_q.get(joint).copied()
+    }
+
+    /// First entry of joint `joint`'s values in `v` (Pinocchio's `idx_v`).
+    pub fn idx_v(&self, joint: usize) -> Option<usize> {
+        self.layout.idx_v.get(joint).copied()
+    }
+
+    /// The index of the joint named `name`; the error lists the names.
+    pub fn joint_id(&self, name: &str) -> Result<usize> {
+        self.joints.iter().position(|j| j.name == name).ok_or_else(|| Error::UnknownName {
+            kind: "joint",
+            name: name.to_string(),
+            available: self.joint_names(),
+        })
+    }
+
+    /// True when every joint has one value of its own (no mimic joint, no
+    /// free-flyer, planar or spherical joint): `q[i]` and `v[i]` are joint
+    /// `i`'s, as on a serial arm.
+    pub fn has_one_value_joints(&self) -> bool {
+        self.layout.simple
+    }
+
+    /// Refuses a model whose joints are not all one-value joints, for the
+    /// layers that take only those yet (`what` names the layer).
+    pub(crate) fn require_one_value_joints(&self, what: &str) -> Result<()> {
+        if self.layout.simple {
+            return Ok(());
+        }
+        let odd: Vec<String> = self
+            .joints
+            .iter()
+            .filter(|j| j.mimic.is_some() || !j.kind.is_one_value())
+            .map(|j| format!("'{}' ({})", j.name, if j.mimic.is_some() { "mimic" } else { j.kind.name() }))
+            .take(4)
+            .collect();
+        Err(Error::invalid(
+            "model",
+            format!(
+                "{what} takes models whose joints each have one value of their own, and this one has {}; load it \
+                 without a floating base and with mimic joints as joints of their own (mimic=False), or cut the \
+                 chain you drive with model.chain(base, tip)",
+                odd.join(", ")
+            ),
+        ))
     }
 
     /// The moving joints, base to tip.
@@ -269,65 +328,9 @@ impl Model {
         &self.frames[0]
     }
 
-    /// Lower position limits (`-inf` for continuous joints).
-    pub fn lower(&self) -> Vec<f64> {
-        self.joints.iter().map(|j| j.lower).collect()
-    }
-
-    /// Upper position limits (`+inf` for continuous joints).
-    pub fn upper(&self) -> Vec<f64> {
-        self.joints.iter().map(|j| j.upper).collect()
-    }
-
-    /// Velocity limits (`+inf` where none is given).
-    pub fn velocity_limit(&self) -> Vec<f64> {
-        self.joints.iter().map(|j| j.velocity).collect()
-    }
-
-    /// Effort limits (`+inf` where none is given).
-    pub fn effort_limit(&self) -> Vec<f64> {
-        self.joints.iter().map(|j| j.effort).collect()
-    }
-
     /// A fresh workspace for queries on this model.
     pub fn data(&self) -> Data {
         Data::new(self)
-    }
-
-    /// The neutral configuration: 0 for each joint whose limits contain it,
-    /// otherwise the middle of its limits.
-    pub fn neutral(&self) -> Vec<f64> {
-        self.joints
-            .iter()
-            .map(|j| if j.lower <= 0.0 && 0.0 <= j.upper { 0.0 } else { 0.5 * (j.lower + j.upper) })
-            .collect()
-    }
-
-    /// `count` configurations drawn uniformly within the limits, row-major
-    /// `(count, nq)`. Unlimited angular joints are drawn in `[-pi, pi]`,
-    /// unlimited prismatic ones in `[-1, 1]` m. Deterministic in `seed`.
-    ///
-    /// # Errors
-    /// [`Error::OutOfMemory`] when `count x nq` values do not fit in memory.
-    pub fn random_configurations(&self, count: usize, seed: u64) -> Result<Vec<f64>> {
-        let mut out = try_vec("random configurations", count, self.nq())?;
-        let mut draws = self.random_draws(seed);
-        for _ in 0..count {
-            out.extend_from_slice(draws.next_configuration());
-        }
-        Ok(out)
-    }
-
-    /// The configurations of [`Model::random_configurations`], one at a time.
-    pub(crate) fn random_draws(&self, seed: u64) -> RandomDraws {
-        let bounds = self.joints.iter().map(sampling_bounds).collect();
-        RandomDraws { rng: Rng::new(seed), bounds, q: vec![0.0; self.nq()] }
-    }
-
-    /// True when every value is within its joint's limits (continuous joints
-    /// always are).
-    pub fn within_limits(&self, q: &[f64]) -> bool {
-        q.len() == self.nq() && self.joints.iter().zip(q).all(|(j, &v)| j.lower <= v && v <= j.upper)
     }
 
     /// A copy of this model whose tip is `frame` followed by the fixed
@@ -356,36 +359,4 @@ impl Model {
         m.tip = id;
         Ok(m)
     }
-}
-
-/// A stream of random configurations within the sampling bounds.
-pub(crate) struct RandomDraws {
-    rng: Rng,
-    bounds: Vec<(f64, f64)>,
-    q: Vec<f64>,
-}
-
-impl RandomDraws {
-    /// The next configuration (`nq` values).
-    pub(crate) fn next_configuration(&mut self) -> &[f64] {
-        for (v, &(lo, hi)) in self.q.iter_mut().zip(&self.bounds) {
-            *v = sample_between(lo, hi, self.rng.next_f64());
-        }
-        &self.q
-    }
-}
-
-/// `lo + (hi - lo) u` for `u` in `[0, 1)`, inside `[lo, hi]` even when
-/// `hi - lo` overflows (limits near +-1.8e308).
-fn sample_between(lo: f64, hi: f64, u: f64) -> f64 {
-    let width = hi - lo;
-    let v = if width.is_finite() { lo + width * u } else { lo * (1.0 - u) + hi * u };
-    v.clamp(lo, hi)
-}
-
-fn sampling_bounds(j: &Joint) -> (f64, f64) {
-    let default = if j.kind.is_angular() { std::f64::consts::PI } else { 1.0 };
-    let lo = if j.lower.is_finite() { j.lower } else { -default };
-    let hi = if j.upper.is_finite() { j.upper } else { default };
-    (lo, hi)
 }

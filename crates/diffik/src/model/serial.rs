@@ -6,7 +6,9 @@
 //! Layout (little-endian): the magic `DIFFIKM2`; the name; the joint count
 //! and per joint its name, child link, parent joint (`u32::MAX` for the
 //! base), kind (0 revolute, 1 continuous, 2 prismatic, 3 helical), pitch,
-//! axis (3), lower, upper, velocity, effort limits and placement; the frame count and per frame its name, parent
+//! axis (3), lower, upper, velocity, effort limits, mimic master
+//! (`u32::MAX` for none), multiplier and offset, and placement (kinds 4
+//! free-flyer, 5 planar, 6 spherical); the frame count and per frame its name, parent
 //! joint (`u32::MAX` for none) and offset; the tip index. Strings are a
 //! `u32` byte length and UTF-8; a pose is 9 rotation values (column-major)
 //! and 3 translation values. Reading checks everything a builder would
@@ -18,7 +20,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::builder::check_limits;
-use super::{Frame, FrameId, Joint, JointKind, Model, Topology};
+use super::{Frame, FrameId, Joint, JointKind, Layout, Model, Topology};
 use crate::error::{Error, Result};
 use crate::spatial::{is_rotation, SE3};
 
@@ -46,10 +48,17 @@ impl Model {
                 JointKind::Continuous => (1, 0.0),
                 JointKind::Prismatic => (2, 0.0),
                 JointKind::Helical { pitch } => (3, pitch),
+                JointKind::FreeFlyer => (4, 0.0),
+                JointKind::Planar => (5, 0.0),
+                JointKind::Spherical => (6, 0.0),
             };
             w.0.push(kind);
             w.f64s(&[pitch, joint.axis.x, joint.axis.y, joint.axis.z]);
             w.f64s(&[joint.lower, joint.upper, joint.velocity, joint.effort]);
+            let (master, multiplier, offset) =
+                joint.mimic.map_or((u32::MAX as usize, 1.0, 0.0), |m| (m.master, m.multiplier, m.offset));
+            w.count(master);
+            w.f64s(&[multiplier, offset]);
             w.pose(placement);
         }
         w.count(self.frames.len());
@@ -108,8 +117,10 @@ impl Model {
         if r.at != bytes.len() {
             return Err(bad(format!("{} bytes follow the model", bytes.len() - r.at)));
         }
+        let layout = Layout::new(&joints).map_err(|e| bad(e.to_string()))?;
         Ok(Model {
             name,
+            layout,
             joints,
             placements,
             topology,
@@ -227,6 +238,9 @@ impl<'a> Reader<'a> {
             1 => JointKind::Continuous,
             2 => JointKind::Prismatic,
             3 if pitch.is_finite() => JointKind::Helical { pitch },
+            4 if tree => JointKind::FreeFlyer,
+            5 if tree => JointKind::Planar,
+            6 if tree => JointKind::Spherical,
             _ => return Err(bad(format!("joint '{name}' has an unknown kind or a non-finite pitch"))),
         };
         let axis = Vector3::new(self.f64()?, self.f64()?, self.f64()?);
@@ -234,9 +248,22 @@ impl<'a> Reader<'a> {
             return Err(bad(format!("joint '{name}' has an axis that is not a unit vector")));
         }
         let (lower, upper, velocity, effort) = (self.f64()?, self.f64()?, self.f64()?, self.f64()?);
-        check_limits(&name, kind, &super::Limits { lower, upper, velocity, effort })?;
+        if kind.is_one_value() {
+            check_limits(&name, kind, &super::Limits { lower, upper, velocity, effort })?;
+        } else if lower.is_nan() || upper.is_nan() || lower > upper || velocity.is_nan() || velocity <= 0.0 {
+            return Err(bad(format!(
+                "joint '{name}' has unordered translation limits or a non-positive velocity limit"
+            )));
+        }
+        let mimic = if tree {
+            let master = self.u32()?;
+            let (multiplier, offset) = (self.f64()?, self.f64()?);
+            (master != u32::MAX).then_some(super::Mimic { master: master as usize, multiplier, offset })
+        } else {
+            None
+        };
         let placement = self.pose(&format!("placement of joint '{name}'"))?;
-        Ok((Joint { name, child_link, kind, axis, lower, upper, velocity, effort }, parent, placement))
+        Ok((Joint { name, child_link, kind, axis, mimic, lower, upper, velocity, effort }, parent, placement))
     }
 }
 

@@ -15,8 +15,24 @@ use super::{JointKind, Limits, Model, ModelBuilder};
 use crate::error::{name_list, short, Error, Result};
 use crate::spatial::SE3;
 
-/// What of a URDF tree to load.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+/// A joint that carries a URDF's root link, for robots whose base moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FloatingBase {
+    /// Six degrees of freedom ([`JointKind::FreeFlyer`]): humanoids,
+    /// quadrupeds, drones.
+    Free,
+    /// Motion in the world's x-y plane ([`JointKind::Planar`]): mobile bases.
+    Planar,
+}
+
+/// The name of the world frame when a floating base is added (Pinocchio's).
+pub const WORLD_FRAME: &str = "universe";
+/// The name of the joint that carries the root link (Pinocchio's).
+pub const ROOT_JOINT: &str = "root_joint";
+
+/// What of a URDF tree to load. The default: the whole tree, fixed base,
+/// mimic joints following their master.
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct UrdfOptions {
     /// Base link; the tree's root when `None`.
     pub base: Option<String>,
@@ -24,6 +40,19 @@ pub struct UrdfOptions {
     /// whole tree below `base`; its tip is then its one leaf link, or, when
     /// it branches, the last leaf in joint order (name the frame you mean).
     pub tip: Option<String>,
+    /// A joint between the world and the root link (named [`ROOT_JOINT`];
+    /// the world frame is [`WORLD_FRAME`]); `None`: the root is fixed.
+    /// Only with the whole tree (no `base`/`tip`).
+    pub floating_base: Option<FloatingBase>,
+    /// Mimic joints follow their master (no entry of their own in `q`, as
+    /// Pinocchio's `mimic=True`); `false` loads them as joints of their own.
+    pub mimic: bool,
+}
+
+impl Default for UrdfOptions {
+    fn default() -> Self {
+        Self { base: None, tip: None, floating_base: None, mimic: true }
+    }
 }
 
 impl Model {
@@ -42,9 +71,16 @@ impl Model {
         super::xml_guard::check(text)?;
         let robot = urdf_rs::read_from_string(text).map_err(|e| parse_error(text, &e.to_string()))?;
         let tree = Tree::new(&robot)?;
+        if options.floating_base.is_some() && (options.base.is_some() || options.tip.is_some()) {
+            return Err(Error::invalid(
+                "floating_base",
+                "a floating base carries the whole tree: pass it without base and tip (cut a chain from the \
+                 loaded model with model.chain(base, tip))",
+            ));
+        }
         match options.tip {
             Some(_) => tree.chain(options),
-            None => tree.whole(options.base.as_deref()),
+            None => tree.whole(options),
         }
     }
 }
@@ -244,6 +280,18 @@ impl<'a> Tree<'a> {
         let mut b = ModelBuilder::new(&self.robot.name, base);
         for &j in &path {
             self.add_joint(&mut b, &self.robot.joints[j])?;
+            let moving = self.robot.joints[j].joint_type != urdf_rs::JointType::Fixed;
+            if let (true, true, Some(m)) = (options.mimic, moving, &self.robot.joints[j].mimic) {
+                let master = self.robot.joints.iter().position(|k| k.name == m.joint);
+                if !master.is_some_and(|k| path.contains(&k)) {
+                    return Err(Error::Urdf(format!(
+                        "joint '{}' on the chain mimics '{}', which is off the chain; choose base/tip so that the \
+                         chain holds both, or load mimic joints as joints of their own (mimic=False)",
+                        self.robot.joints[j].name, m.joint
+                    )));
+                }
+                b.mimic(&self.robot.joints[j].name, &m.joint, m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0));
+            }
         }
         // Frames fixed to the chain but off it (a hand, a TCP, sensors).
         let mut queue: VecDeque<&str> = VecDeque::from([base]);
@@ -264,13 +312,31 @@ impl<'a> Tree<'a> {
 
     /// The whole tree below `base` (the root when `None`), joints in
     /// Pinocchio's order: depth first, a link's child joints by name.
-    fn whole(&self, base: Option<&str>) -> Result<Model> {
-        let base = match base {
+    fn whole(&self, options: &UrdfOptions) -> Result<Model> {
+        let base = match options.base.as_deref() {
             Some(b) => *self.links.iter().find(|l| **l == b).ok_or_else(|| self.unknown("base link", b))?,
             None => self.root()?,
         };
-        let mut b = ModelBuilder::new(&self.robot.name, base);
+        let mut b = match options.floating_base {
+            None => ModelBuilder::new(&self.robot.name, base),
+            Some(kind) => {
+                if self.links.contains(&WORLD_FRAME) || self.robot.joints.iter().any(|j| j.name == ROOT_JOINT) {
+                    return Err(Error::Urdf(format!(
+                        "the URDF has a link '{WORLD_FRAME}' or a joint '{ROOT_JOINT}', the names a floating base \
+                         takes; rename them to load it with a floating base"
+                    )));
+                }
+                let kind = match kind {
+                    FloatingBase::Free => JointKind::FreeFlyer,
+                    FloatingBase::Planar => JointKind::Planar,
+                };
+                let mut b = ModelBuilder::new(&self.robot.name, WORLD_FRAME);
+                b.base_joint(ROOT_JOINT, kind, WORLD_FRAME, base, SE3::identity(), Limits::none())?;
+                b
+            }
+        };
         let mut leaves: Vec<&str> = Vec::new();
+        let mut added: Vec<usize> = Vec::new();
         // An explicit stack (depth first, children in name order): a deep
         // tree cannot overflow the call stack.
         let mut stack: Vec<&str> = vec![base];
@@ -288,6 +354,26 @@ impl<'a> Tree<'a> {
             if link != base {
                 if let Some(&j) = self.parent_of.get(link) {
                     self.add_joint(&mut b, &self.robot.joints[j])?;
+                    added.push(j);
+                }
+            }
+        }
+        if options.mimic {
+            // A <mimic> on a fixed joint means nothing (the joint does not move).
+            for j in added.iter().map(|&j| &self.robot.joints[j]) {
+                if let (urdf_rs::JointType::Fixed, _) | (_, None) = (&j.joint_type, &j.mimic) {
+                    continue;
+                }
+                if let Some(m) = &j.mimic {
+                    let known = added.iter().any(|&k| self.robot.joints[k].name == m.joint);
+                    if !known {
+                        return Err(Error::Urdf(format!(
+                            "joint '{}' mimics '{}', which is not a moving joint of the tree below '{base}'; \
+                             load with mimic=False to make mimic joints joints of their own",
+                            j.name, m.joint
+                        )));
+                    }
+                    b.mimic(&j.name, &m.joint, m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0));
                 }
             }
         }

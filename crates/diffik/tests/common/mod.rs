@@ -133,15 +133,18 @@ fn twist_from_poses(minus: &SE3, plus: &SE3, mid: &SE3, dt2: f64, reference: Ref
     Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
 }
 
-/// The Jacobian of `frame` by central differences of forward kinematics.
+/// The Jacobian of `frame` by central differences of forward kinematics,
+/// moving along each velocity entry with `Model::integrate` (`q +- h e_i`
+/// for one-value joints).
 pub fn fd_jacobian(model: &Model, q: &[f64], frame: FrameId, reference: Reference, h: f64) -> Matrix6xX<f64> {
     let mid = pose(model, q, frame);
     let mut jac = Matrix6xX::zeros(model.nv());
     for i in 0..model.nv() {
-        let mut qp = q.to_vec();
-        let mut qm = q.to_vec();
-        qp[i] += h;
-        qm[i] -= h;
+        let mut e = vec![0.0; model.nv()];
+        e[i] = h;
+        let qp = model.integrate(q, &e).expect("integrate");
+        e[i] = -h;
+        let qm = model.integrate(q, &e).expect("integrate");
         let col = twist_from_poses(&pose(model, &qm, frame), &pose(model, &qp, frame), &mid, 2.0 * h, reference);
         jac.set_column(i, &col);
     }

@@ -1,0 +1,198 @@
+//! Kinematic trees with every joint kind: forward kinematics by the
+//! definition (products along each support path), Jacobians against finite
+//! differences through `integrate`, the configuration space's `integrate`/
+//! `difference` pair, and the byte form. Pinocchio's figures for the same
+//! URDFs are checked in python/tests/test_tree_pinocchio.py.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod common;
+
+use common::{assert_close, cases, fd_jacobian, Rng, SEED};
+use diffik::{JointKind, Limits, Model, ModelBuilder, Reference, SE3};
+use nalgebra::Vector3;
+
+/// A tree with one joint of each kind: a free-flyer body with two branches,
+/// one arm (revolute, prismatic, a spherical wrist, a helical tool and a
+/// mimic finger) and one leg on a planar joint then a continuous one.
+fn every_kind() -> Model {
+    let p = |xyz: [f64; 3], rpy: [f64; 3]| SE3::from_xyz_rpy(xyz, rpy);
+    let lim = Limits::position(-2.0, 2.0);
+    let mut b = ModelBuilder::new("every_kind", "world");
+    b.base_joint("root", JointKind::FreeFlyer, "world", "body", p([0.1, -0.2, 0.3], [0.2, 0.1, -0.3]), Limits::none())
+        .unwrap();
+    b.joint(
+        "shoulder",
+        JointKind::Revolute,
+        "body",
+        "upper",
+        p([0.0, 0.2, 0.1], [0.3, 0.0, 0.0]),
+        [0.0, 1.0, 0.0],
+        lim,
+    )
+    .unwrap();
+    b.joint("slide", JointKind::Prismatic, "upper", "fore", p([0.3, 0.0, 0.0], [0.0, 0.2, 0.0]), [1.0, 0.0, 0.2], lim)
+        .unwrap();
+    b.base_joint("wrist", JointKind::Spherical, "fore", "hand", p([0.2, 0.0, 0.05], [0.0, 0.0, 0.4]), Limits::none())
+        .unwrap();
+    let helical = JointKind::Helical { pitch: 0.02 };
+    b.joint("screw", helical, "hand", "tool", p([0.05, 0.01, 0.0], [0.1, 0.0, 0.0]), [0.0, 0.6, 0.8], lim).unwrap();
+    b.joint("finger", JointKind::Prismatic, "hand", "finger_link", p([0.0, 0.03, 0.0], [0.0; 3]), [0.0, 1.0, 0.0], lim)
+        .unwrap();
+    b.mimic("finger", "slide", -0.5, 0.01);
+    b.frame("tcp", "tool", p([0.0, 0.0, 0.1], [0.0, 0.5, 0.0])).unwrap();
+    b.base_joint("hip", JointKind::Planar, "body", "thigh", p([0.0, -0.2, -0.1], [0.5, 0.0, 0.2]), Limits::none())
+        .unwrap();
+    b.joint(
+        "knee",
+        JointKind::Continuous,
+        "thigh",
+        "shin",
+        p([0.0, 0.0, -0.3], [0.0; 3]),
+        [0.0, 1.0, 0.0],
+        Limits::none(),
+    )
+    .unwrap();
+    b.frame("foot", "shin", p([0.0, 0.0, -0.3], [0.0; 3])).unwrap();
+    b.build("tcp").unwrap()
+}
+
+#[test]
+fn layout_follows_pinocchio() {
+    let m = every_kind();
+    // free-flyer 7/6, revolute, prismatic, spherical 4/3, helical, mimic 0/0, planar 3/3, continuous
+    assert_eq!((m.nq(), m.nv()), (7 + 1 + 1 + 4 + 1 + 3 + 1, 6 + 1 + 1 + 3 + 1 + 3 + 1));
+    let names = m.joint_names();
+    let at = |n: &str| names.iter().position(|x| x == n).unwrap();
+    assert_eq!(m.idx_q(at("shoulder")), Some(7));
+    assert_eq!(m.idx_v(at("shoulder")), Some(6));
+    assert_eq!(m.idx_q(at("finger")), m.idx_q(at("slide")));
+    assert_eq!(m.idx_q(at("hip")), Some(14));
+    assert_eq!(m.idx_v(at("hip")), Some(12));
+    assert_eq!(m.parents()[at("hip")], Some(at("root")));
+    assert_eq!(m.neutral()[3..7], [0.0, 0.0, 0.0, 1.0]);
+    assert!(!m.has_one_value_joints() && !m.is_chain());
+}
+
+#[test]
+fn jacobians_of_every_frame_match_finite_differences() {
+    let m = every_kind();
+    let mut data = m.data();
+    let draws = m.random_configurations(cases(), SEED).unwrap();
+    for q in draws.chunks(m.nq()) {
+        for (f, frame) in m.frames().iter().enumerate() {
+            let id = m.frame_id(&frame.name).unwrap();
+            for reference in [Reference::World, Reference::Body, Reference::Space] {
+                let j = m.frame_jacobian(&mut data, q, id, reference).unwrap().clone();
+                let fd = fd_jacobian(&m, q, id, reference, 1e-6);
+                assert_close(&j, &fd, 1e-7, &format!("frame {f} '{}' {reference:?}", frame.name));
+                // columns of joints off the frame's support are exactly zero
+                let support = m.frame_support(id);
+                for (i, joint) in m.joints().iter().enumerate() {
+                    if support.contains(&i) || joint.mimic.is_some() {
+                        continue;
+                    }
+                    let (a, n) = (m.idx_v(i).unwrap(), joint.kind.nv());
+                    assert!(j.columns(a, n).iter().all(|&x| x == 0.0), "'{}' moves '{}'", joint.name, frame.name);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn point_jacobian_is_the_world_jacobian_at_the_point() {
+    let m = every_kind();
+    let mut data = m.data();
+    let mut rng = Rng::new(SEED);
+    let draws = m.random_configurations(cases(), SEED ^ 7).unwrap();
+    for q in draws.chunks(m.nq()) {
+        for frame in m.frames() {
+            let id = m.frame_id(&frame.name).unwrap();
+            let pose = m.fk_frame(&mut data, q, id).unwrap();
+            let offset = rng.vector3(-0.2, 0.2);
+            let point = pose.translation + offset;
+            let mut out = nalgebra::Matrix3xX::zeros(m.nv());
+            m.point_jacobian(&data, id, &point, &mut out).unwrap();
+            let j = m.frame_jacobian(&mut data, q, id, Reference::World).unwrap();
+            for c in 0..m.nv() {
+                let v = Vector3::new(j[(0, c)], j[(1, c)], j[(2, c)]);
+                let w = Vector3::new(j[(3, c)], j[(4, c)], j[(5, c)]);
+                let want = v + w.cross(&offset);
+                assert!((out.column(c) - want).amax() < 1e-13, "'{}' column {c}", frame.name);
+            }
+        }
+    }
+}
+
+#[test]
+fn integrate_and_difference_are_inverse() {
+    let m = every_kind();
+    let mut rng = Rng::new(SEED);
+    let draws = m.random_configurations(2 * cases(), SEED ^ 3).unwrap();
+    for pair in draws.chunks(2 * m.nq()) {
+        let (q0, q1) = pair.split_at(m.nq());
+        // integrate(q0, difference(q0, q1)) == q1, quaternion sign free
+        let v = m.difference(q0, q1).unwrap();
+        let back = m.integrate(q0, &v).unwrap();
+        let d = m.difference(q1, &back).unwrap();
+        assert!(d.iter().all(|x| x.abs() < 1e-9), "{d:?}");
+        // difference(q0, integrate(q0, v)) == v for velocities of moderate size
+        let v: Vec<f64> = (0..m.nv()).map(|_| rng.uniform(-0.8, 0.8)).collect();
+        let q = m.integrate(q0, &v).unwrap();
+        let again = m.difference(q0, &q).unwrap();
+        for (a, b) in v.iter().zip(&again) {
+            assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+        }
+        // quaternions stay unit
+        assert!(m.check_configuration(&q).is_ok());
+        // the midpoint is halfway
+        let mid = m.interpolate(q0, q1, 0.5).unwrap();
+        let (a, b) = (m.difference(q0, &mid).unwrap(), m.difference(&mid, q1).unwrap());
+        assert!(a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-9), "{a:?} {b:?}");
+    }
+}
+
+#[test]
+fn the_free_flyer_places_its_body_at_its_pose() {
+    let m = every_kind();
+    let mut data = m.data();
+    let mut q = m.neutral();
+    q[..3].copy_from_slice(&[1.0, -2.0, 0.5]);
+    let s = 0.5f64.sqrt();
+    q[3..7].copy_from_slice(&[0.0, 0.0, s, s]); // a quarter turn about z
+    let body = m.fk_frame(&mut data, &q, m.frame_id("body").unwrap()).unwrap();
+    let origin = m.joint_placements()[0];
+    let want =
+        origin.mul(&SE3::new(diffik::spatial::Quaternion::new(0.0, 0.0, s, s).to_matrix(), [1.0, -2.0, 0.5].into()));
+    assert!((body.to_matrix() - want.to_matrix()).amax() < 1e-15);
+    // a quaternion of the wrong length is refused, saying how to fix it
+    q[6] = 2.0;
+    let err = m.fk(&mut data, &q).unwrap_err().to_string();
+    assert!(err.contains("unit") && err.contains("normalize"), "{err}");
+    let fixed = m.normalize(&q).unwrap();
+    assert!(m.fk(&mut data, &fixed).is_ok());
+}
+
+#[test]
+fn bytes_rebuild_the_tree_exactly() {
+    let m = every_kind();
+    let copy = Model::from_bytes(&m.to_bytes()).unwrap();
+    assert_eq!(copy.to_bytes(), m.to_bytes());
+    assert_eq!(copy.parents(), m.parents());
+    let (mut a, mut b) = (m.data(), copy.data());
+    for q in m.random_configurations(5, 1).unwrap().chunks(m.nq()) {
+        for f in 0..m.frames().len() {
+            let id = m.frame_id(&m.frames()[f].name).unwrap();
+            assert_eq!(m.fk_frame(&mut a, q, id).unwrap(), copy.fk_frame(&mut b, q, id).unwrap());
+        }
+    }
+}
+
+#[test]
+fn upper_layers_refuse_what_they_do_not_take_yet_clearly() {
+    let m = every_kind();
+    let options = diffik::ik::IkOptions::default();
+    let err = diffik::ik::IkSolver::new(&m, options).map(|_| ()).unwrap_err().to_string();
+    assert!(err.contains("one value") && err.contains("chain"), "{err}");
+}
