@@ -118,13 +118,13 @@ def test_integrate_and_difference_equal_pinocchios(name, base):
 def test_a_chain_cut_from_the_tree_is_the_chain_loaded_with_base_and_tip():
     path = urdf("baxter")
     tree = dk.Model.from_urdf(path)
-    chain = dk.Model.from_urdf(path, base="base", tip="left_hand")
-    cut = tree.chain("base", "left_hand")
+    chain = dk.Model.from_urdf(path, base="base", tip="left_hand_link")
+    cut = tree.chain("base", "left_hand_link")
     assert cut.joint_names == chain.joint_names
-    idx = tree.chain_joints("base", "left_hand")
+    idx = tree.chain_joints("base", "left_hand_link")
     for q in tree.random_configurations(CASES, SEED):
         np.testing.assert_allclose(cut.fk(q[idx]), chain.fk(q[idx]), rtol=0, atol=1e-14)
-        np.testing.assert_allclose(tree.fk(q, frame="left_hand"), chain.fk(q[idx]), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(tree.fk(q, frame="left_hand_link"), chain.fk(q[idx]), rtol=0, atol=1e-14)
 
 
 def test_a_tree_says_where_each_joint_is_and_refuses_what_it_cannot_take():

@@ -37,7 +37,7 @@ impl PyModel {
 
     pub(crate) fn frame(&self, py: Python<'_>, frame: Option<&str>) -> PyResult<FrameId> {
         match frame {
-            None => Ok(self.inner.tip()),
+            None => self.inner.default_frame().py(py),
             Some(name) => self.inner.frame_id(name).py(py),
         }
     }

@@ -195,7 +195,7 @@ impl PyCollisionLimit {
 
 fn frame_id(py: Python<'_>, model: &Model, frame: &Option<String>) -> PyResult<diffik::FrameId> {
     match frame {
-        None => Ok(model.tip()),
+        None => model.default_frame().py(py),
         Some(f) => model.frame_id(f).py(py),
     }
 }

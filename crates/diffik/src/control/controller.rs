@@ -148,7 +148,10 @@ impl CartesianController {
     pub fn new(model: Arc<Model>, law: Law, options: ControlOptions) -> Result<Self> {
         let n = model.nv();
         check_has_joints(&model)?;
-        let frame = options.frame.unwrap_or(model.tip());
+        let frame = match options.frame {
+            Some(f) => f,
+            None => model.default_frame()?,
+        };
         model.frame(frame)?;
         options.inverse.check(n)?;
         let mut gain = options.gain;

@@ -221,8 +221,9 @@ impl IkOptions {
     /// `frame` is one of its frames, and that the collision model (if any)
     /// was made for it.
     pub fn validate(&self, model: &Model) -> Result<()> {
-        if let Some(frame) = self.frame {
-            model.check_frame(frame)?;
+        match self.frame {
+            Some(frame) => model.check_frame(frame)?,
+            None => model.default_frame().map(|_| ())?,
         }
         if let Some(c) = &self.collision {
             c.check(model)?;

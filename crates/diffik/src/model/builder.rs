@@ -246,6 +246,7 @@ impl ModelBuilder {
             topology: Topology::new(self.parents.clone())?,
             frames: self.frames.clone(),
             tip: FrameId(index),
+            implicit_tip: false,
             analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         })

@@ -186,7 +186,8 @@ impl Model {
     }
 
     /// The velocity `v` (`nv`) with `integrate(q0, v) = q1`: `q1 - q0` for
-    /// the one-value joints, the logarithm of `M(q0)^-1 M(q1)` for a
+    /// the one-value joints (a continuous joint's the shorter way round, in
+    /// `[-pi, pi]`, so up to whole turns), the logarithm of `M(q0)^-1 M(q1)` for a
     /// free-flyer (body twist, rotation angle in `[0, pi]`), on SE(2) for a
     /// planar joint, `log(R0^T R1)` for a spherical one.
     pub fn difference(&self, q0: &[f64], q1: &[f64]) -> Result<Vec<f64>> {
@@ -211,6 +212,11 @@ impl Model {
                 JointKind::Spherical => {
                     let rel = unit(&q0[a..a + 4]).conjugate().mul(&unit(&q1[a..a + 4]));
                     out[b..b + 3].copy_from_slice(rel.to_rotation_vector().as_slice());
+                }
+                JointKind::Continuous => {
+                    // the shorter way round, in [-pi, pi], as Pinocchio's
+                    let d = q1[a] - q0[a];
+                    out[b] = d - std::f64::consts::TAU * (d / std::f64::consts::TAU).round();
                 }
                 _ => out[b] = q1[a] - q0[a],
             }

@@ -85,6 +85,7 @@ impl Model {
             topology: Topology::chain(joints.len()),
             frames,
             tip: FrameId(tip_id),
+            implicit_tip: false,
             analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         })

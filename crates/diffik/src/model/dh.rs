@@ -119,6 +119,7 @@ impl Model {
             layout: super::Layout::new(&joints)?,
             frames,
             tip: FrameId(rows.len()),
+            implicit_tip: false,
             analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         };

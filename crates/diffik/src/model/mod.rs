@@ -67,6 +67,9 @@ pub struct Model {
     pub(crate) topology: Topology,
     /// Where each joint's values are in `q` and `v`.
     pub(crate) layout: Layout,
+    /// True when no one named the tip of this branching tree (a URDF loaded
+    /// whole): then the layers that default to the tip ask for a frame.
+    pub(crate) implicit_tip: bool,
     pub(crate) frames: Vec<Frame>,
     pub(crate) tip: FrameId,
     /// What the singularity analysis samples once per task (rows, generic rank).
@@ -318,6 +321,31 @@ impl Model {
         Ok(Some((axis, v.z, v.x.hypot(v.y), self.joint_reach(previous)?)))
     }
 
+    /// The frame to use when none is named: the tip, unless this is a
+    /// branching tree whose tip no one chose (a URDF loaded whole), where
+    /// the error lists its end frames.
+    pub fn default_frame(&self) -> Result<FrameId> {
+        if !self.implicit_tip {
+            return Ok(self.tip);
+        }
+        let leaves: Vec<String> = self
+            .frames
+            .iter()
+            .enumerate()
+            .filter(|(i, f)| f.parent_joint.is_some_and(|j| !self.parents().contains(&Some(j))) && *i > 0)
+            .map(|(_, f)| f.name.clone())
+            .collect();
+        Err(Error::invalid(
+            "frame",
+            format!(
+                "'{}' is a tree with several end frames and no tip: name the frame (frame=...), e.g. one of {}; \
+                 or load the chain you mean with tip=",
+                self.name,
+                crate::error::name_list(&leaves)
+            ),
+        ))
+    }
+
     /// The tip frame.
     pub fn tip_frame(&self) -> &Frame {
         &self.frames[self.tip.0]
@@ -349,6 +377,7 @@ impl Model {
         let mut m = self.clone();
         m.frames.push(frame);
         m.tip = FrameId(m.frames.len() - 1);
+        m.implicit_tip = false;
         Ok(m)
     }
 
@@ -357,6 +386,7 @@ impl Model {
         let id = self.frame_id(frame)?;
         let mut m = self.clone();
         m.tip = id;
+        m.implicit_tip = false;
         Ok(m)
     }
 }

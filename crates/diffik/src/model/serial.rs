@@ -9,7 +9,8 @@
 //! axis (3), lower, upper, velocity, effort limits, mimic master
 //! (`u32::MAX` for none), multiplier and offset, and placement (kinds 4
 //! free-flyer, 5 planar, 6 spherical); the frame count and per frame its name, parent
-//! joint (`u32::MAX` for none) and offset; the tip index. Strings are a
+//! joint (`u32::MAX` for none) and offset; the tip index and a byte: 1 when
+//! no one named the tip of a branching tree. Strings are a
 //! `u32` byte length and UTF-8; a pose is 9 rotation values (column-major)
 //! and 3 translation values. Reading checks everything a builder would
 //! (counts against the bytes left, unit axes, ordered limits, rigid poses,
@@ -68,6 +69,7 @@ impl Model {
             w.pose(&frame.offset);
         }
         w.count(self.tip.0);
+        w.0.push(u8::from(self.implicit_tip));
         w.0
     }
 
@@ -111,6 +113,7 @@ impl Model {
             frames.push(Frame { name, parent_joint, offset });
         }
         let tip = r.u32()? as usize;
+        let implicit_tip = tree && r.take(1)?[0] != 0;
         if tip >= frames.len() {
             return Err(bad(format!("the tip is frame {tip} of {}", frames.len())));
         }
@@ -126,6 +129,7 @@ impl Model {
             topology,
             frames,
             tip: FrameId(tip),
+            implicit_tip,
             analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         })

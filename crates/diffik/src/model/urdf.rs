@@ -378,7 +378,9 @@ impl<'a> Tree<'a> {
             }
         }
         let tip = leaves.last().copied().unwrap_or(base);
-        b.build(tip)
+        let mut model = b.build(tip)?;
+        model.implicit_tip = leaves.len() > 1;
+        Ok(model)
     }
 
     fn below(&self, base: &'a str) -> Vec<&'a str> {
