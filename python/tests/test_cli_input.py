@@ -72,9 +72,11 @@ def test_reach_takes_a_urdf(urdf, tmp_path):
 
 
 def test_library_messages_speak_the_commands_flags(urdf):
+    # a tree with two arms: the command asks for the frame or the chain in its own flags
     r = run("fk", urdf)
     assert r.returncode == 2
-    assert "pass --tip with one of" in r.stderr and "tip=" not in r.stderr
+    assert "--frame" in r.stderr and "--tip" in r.stderr and "l2, r2" in r.stderr, r.stderr
+    assert "tip=" not in r.stderr and "frame=" not in r.stderr
     assert _cli_input.cli_words("several root links (a, b); pass base= to choose one").endswith(
         "pass --base to choose one"
     )

@@ -77,9 +77,12 @@ def test_unknown_reference_and_robot(panda):
         panda.analytical_jacobian(panda.neutral(), euler="xyz")
 
 
-def test_tree_requires_tip_and_lists_leaves():
-    with pytest.raises(dk.InvalidParameterError, match="2 leaves; pass tip= with one of: l2, r2"):
-        dk.Model.from_urdf_string(TWO_ARMS)
+def test_a_tree_asks_for_a_frame_and_lists_its_ends():
+    tree = dk.Model.from_urdf_string(TWO_ARMS)
+    assert tree.joint_names == ["lj1", "lj2", "rj1", "rj2"] and not tree.is_chain
+    with pytest.raises(dk.InvalidParameterError, match="several end frames and no tip.*l2, r2"):
+        tree.fk(np.zeros(4))
+    np.testing.assert_allclose(tree.fk(np.zeros(4), frame="l2")[:3, 3], [0.3, 0.2, 0])
     left = dk.Model.from_urdf_string(TWO_ARMS, tip="l2")
     right = dk.Model.from_urdf_string(TWO_ARMS, tip="r2")
     assert left.joint_names == ["lj1", "lj2"] and right.joint_names == ["rj1", "rj2"]
@@ -112,14 +115,15 @@ def test_urdf_problems():
         dk.Model.from_urdf_string(no_limits, tip="l2")
 
 
-def test_mimic_joint_on_chain_is_refused():
+def test_mimic_joint_follows_its_master_on_the_chain():
     mimic = TWO_ARMS.replace(
         '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>\n  <joint name="rj1"',
         '<limit lower="-1" upper="1" effort="1" velocity="1"/><mimic joint="lj1"/></joint>\n  <joint name="rj1"',
     )
-    with pytest.raises(dk.UrdfError, match="'lj2' on the chain mimics 'lj1'; mimic joints are not supported"):
-        dk.Model.from_urdf_string(mimic, tip="l2")
-    assert dk.Model.from_urdf_string(mimic, tip="r2").nq == 2  # off the chain it is ignored
+    follows = dk.Model.from_urdf_string(mimic, tip="l2")
+    assert follows.nq == 1 and not follows.has_one_value_joints  # lj2 = lj1
+    np.testing.assert_allclose(follows.fk([0.3]), dk.Model.from_urdf_string(mimic, tip="l2", mimic=False).fk([0.3, 0.3]))
+    assert dk.Model.from_urdf_string(mimic, tip="r2").nq == 2  # off the chain it is not there
 
 
 def test_bad_dh_and_builder():
