@@ -271,7 +271,8 @@ class Trajectory:
 
 @final
 class ModelBuilder:
-    """Builds a chain joint by joint with URDF semantics (origin in the parent link frame, axis in the joint frame)."""
+    """Builds a tree joint by joint with URDF semantics (origin in the parent link frame, axis in the joint frame);
+    a joint on an earlier link starts a branch."""
 
     def __new__(cls, name: str = "robot", base: str = "base") -> ModelBuilder: ...
     def joint(
@@ -288,6 +289,7 @@ class ModelBuilder:
         effort: float = ...,
         pitch: float = 0.0,
     ) -> ModelBuilder: ...
+    def mimic(self, joint: str, master: str, multiplier: float = 1.0, offset: float = 0.0) -> ModelBuilder: ...
     def frame(self, name: str, parent: str, offset: ArrayLike | None = None) -> ModelBuilder: ...
     def build(self, tip: str) -> Model: ...
 

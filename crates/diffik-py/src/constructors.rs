@@ -14,10 +14,16 @@ fn kind_from_name(py: Python<'_>, name: &str, pitch: f64) -> PyResult<JointKind>
         "continuous" => Ok(JointKind::Continuous),
         "prismatic" => Ok(JointKind::Prismatic),
         "helical" => Ok(JointKind::Helical { pitch }),
+        "free-flyer" => Ok(JointKind::FreeFlyer),
+        "planar" => Ok(JointKind::Planar),
+        "spherical" => Ok(JointKind::Spherical),
         other => Err(raise(
             py,
             "UnknownNameError",
-            format!("unknown joint kind '{other}'; valid names: revolute, continuous, prismatic, helical"),
+            format!(
+                "unknown joint kind '{other}'; valid names: revolute, continuous, prismatic, helical, free-flyer, \
+                 planar, spherical"
+            ),
         )),
     }
 }
@@ -176,7 +182,9 @@ impl PyBuilder {
         Self { inner: ModelBuilder::new(name, base) }
     }
 
-    /// Adds a moving joint after `parent` (the last link so far).
+    /// Adds a moving joint hanging from `parent` (any link added so far: the last continues a
+    /// chain, an earlier one starts a branch). "free-flyer", "planar" and "spherical" joints take
+    /// no axis; their lower/upper bound the translations (m).
     #[pyo3(signature = (name, kind, parent, child, origin=None, axis=None, lower=f64::NEG_INFINITY,
                         upper=f64::INFINITY, velocity=f64::INFINITY, effort=f64::INFINITY, pitch=0.0))]
     #[allow(clippy::too_many_arguments)]
@@ -202,7 +210,25 @@ impl PyBuilder {
             Some(a) => three(a, "axis")?,
         };
         let limits = Limits { lower, upper, velocity, effort };
-        slf.inner.joint(name, kind, parent, child, origin, axis, limits).py(py)?;
+        if kind.is_one_value() {
+            slf.inner.joint(name, kind, parent, child, origin, axis, limits).py(py)?;
+        } else {
+            slf.inner.base_joint(name, kind, parent, child, origin, limits).py(py)?;
+        }
+        Ok(slf)
+    }
+
+    /// Makes joint `joint` follow joint `master`: q_joint = multiplier q_master + offset (URDF
+    /// <mimic>); it then has no entry of its own in q.
+    #[pyo3(signature = (joint, master, multiplier=1.0, offset=0.0))]
+    fn mimic<'a>(
+        mut slf: PyRefMut<'a, Self>,
+        joint: &str,
+        master: &str,
+        multiplier: f64,
+        offset: f64,
+    ) -> PyResult<PyRefMut<'a, Self>> {
+        slf.inner.mimic(joint, master, multiplier, offset);
         Ok(slf)
     }
 
