@@ -101,7 +101,7 @@ def test_model_bytes_that_are_cut_or_changed_are_refused_cleanly():
     for cut in (0, 7, 8, 20, len(b) // 2, len(b) - 1):
         with pytest.raises(dk.InvalidParameterError, match="model bytes"):
             dk.Model.from_bytes(b[:cut])
-    with pytest.raises(dk.InvalidParameterError, match="DIFFIKM1"):
+    with pytest.raises(dk.InvalidParameterError, match="DIFFIKM2"):
         dk.Model.from_bytes(b"x" * 100)
     rng = np.random.default_rng(1)
     for _ in range(CASES):
