@@ -25,6 +25,7 @@ from ._errors import (
     UnknownNameError,
     UrdfError,
 )
+from ._mjcf_model import from_mjcf, from_mjcf_string
 from .analysis import BatchReport, FeltSingularity, Report, analyze, felt_singularity, find_singularities
 from .ik import IkBatchResult, IkOptions, IkResult, IkSolver, ik, ik_all
 
@@ -64,6 +65,8 @@ def __getattr__(name: str):
 
 Model.from_dh = staticmethod(from_dh)
 Model.from_screws = staticmethod(from_screws)
+Model.from_mjcf = staticmethod(from_mjcf)
+Model.from_mjcf_string = staticmethod(from_mjcf_string)
 
 __all__ = [
     "BatchReport",
@@ -92,6 +95,8 @@ __all__ = [
     "UrdfError",
     "__version__",
     "from_dh",
+    "from_mjcf",
+    "from_mjcf_string",
     "from_screws",
     "linalg",
     "orientation_error",

@@ -7,6 +7,8 @@ and a controller run against its physics.
 - :func:`run` steps MuJoCo's physics at its time step and calls the controller at ``rate`` with the
   measured joint values; it returns a :class:`SimResult` (the arrays of ``dk.control.track`` plus
   contact and constraint forces from MuJoCo).
+- :func:`qpos_to_q`, :func:`q_to_qpos`, :func:`qvel_to_v`, :func:`v_to_qvel` convert MuJoCo's state to
+  diffik's and back for a model loaded by ``dk.Model.from_mjcf`` (docs/guide.md, "Loading MJCF").
 - :func:`plot` draws a result (tip path, position error, joints within their limits); :func:`video`
   renders it with MuJoCo's offscreen renderer into an animated GIF.
 
@@ -25,6 +27,7 @@ from numpy.typing import ArrayLike
 
 from .._diffik import Controller, Model, Trajectory
 from .._errors import InvalidParameterError
+from .._mjcf_model import q_to_qpos, qpos_to_q, qvel_to_v, v_to_qvel
 from ._media import plot, video
 from ._mjcf import (
     ACTUATORS,
@@ -52,8 +55,12 @@ __all__ = [
     "default_collision",
     "mujoco_model",
     "plot",
+    "q_to_qpos",
+    "qpos_to_q",
+    "qvel_to_v",
     "run",
     "urdf_inertials",
+    "v_to_qvel",
     "video",
 ]
 
