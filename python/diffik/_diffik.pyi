@@ -133,6 +133,11 @@ class Model:
     ) -> Model: ...
     @staticmethod
     def from_screws(home: ArrayLike, screws: ArrayLike, body: bool = False, name: str = "screws") -> Model: ...
+    @staticmethod
+    def from_mjcf(path: str | PathLike[str], *, frame_sites: bool = True, tip: str | None = None) -> Model:
+        """The kinematic tree of an MJCF file compiled by MuJoCo (diffik/_mjcf_model.py; needs mujoco)."""
+    @staticmethod
+    def from_mjcf_string(xml: str, *, frame_sites: bool = True, tip: str | None = None) -> Model: ...
     @property
     def name(self) -> str: ...
     @property
@@ -148,6 +153,19 @@ class Model:
     def is_chain(self) -> bool: ...
     def support(self, frame: str | None = None) -> list[int]:
         """Indices of the joints that move `frame`, ascending."""
+    @property
+    def mass(self) -> float:
+        """kg; 0 when the links have no <inertial>."""
+    def com(self, q: ArrayLike) -> _F64:
+        """(3,) centre of mass, m, world frame."""
+    def com_jacobian(self, q: ArrayLike) -> _F64:
+        """(3, nv): c_dot = J v."""
+    def relative_jacobian(self, q: ArrayLike, frame: str, relative_to: str) -> tuple[_F64, _F64]:
+        """(pose (4, 4), J (6, nv)) of `frame` in `relative_to`, rows [p_dot; w] in relative_to's axes."""
+    def jacobians(self, q: ArrayLike, frames: Sequence[str], reference: str = "world") -> _F64:
+        """(len(frames), 6, nv) from one forward pass."""
+    def reduced(self, lock: dict[str, float | ArrayLike]) -> Model:
+        """This model with the joints of `lock` fixed at the given values."""
     def chain_joints(self, base: str, tip: str) -> list[int]: ...
     def chain(self, base: str, tip: str) -> Model:
         """The chain from frame `base` to frame `tip` as a model of its own."""
@@ -634,9 +652,7 @@ class NullspaceTask:
     is projected through ``I - J^+ J``)."""
 
     @staticmethod
-    def posture(
-        q_ref: ArrayLike | None = None, gain: float = 1.0, *, q_rest: ArrayLike | None = None
-    ) -> NullspaceTask:
+    def posture(q_ref: ArrayLike | None = None, gain: float = 1.0, *, q_rest: ArrayLike | None = None) -> NullspaceTask:
         """``z = -gain (q - q_ref)``: back to the rest posture ``q_ref`` (n,); ``q_rest=`` is its
         deprecated old name."""
     @staticmethod

@@ -122,7 +122,9 @@ def test_mimic_joint_follows_its_master_on_the_chain():
     )
     follows = dk.Model.from_urdf_string(mimic, tip="l2")
     assert follows.nq == 1 and not follows.has_one_value_joints  # lj2 = lj1
-    np.testing.assert_allclose(follows.fk([0.3]), dk.Model.from_urdf_string(mimic, tip="l2", mimic=False).fk([0.3, 0.3]))
+    np.testing.assert_allclose(
+        follows.fk([0.3]), dk.Model.from_urdf_string(mimic, tip="l2", mimic=False).fk([0.3, 0.3])
+    )
     assert dk.Model.from_urdf_string(mimic, tip="r2").nq == 2  # off the chain it is not there
 
 

@@ -9,63 +9,29 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import CASES, SEED
 
 import diffik as dk
 
-from conftest import CASES, SEED
-
 pin = pytest.importorskip("pinocchio")
 
-from _robots import WHOLE, find_data_file  # noqa: E402
+import _pin_pairs as pairs  # noqa: E402
+from _pin_pairs import moving, to_pinocchio, urdf  # noqa: E402
+from _robots import WHOLE  # noqa: E402
 
 TOL = 1e-12
 # Pinocchio 4 refuses Romeo with mimic=True ("The parent joint of the mimic joint is not in the kinematic tree").
 CASES_OF = [(name, base, mimic) for name in WHOLE for base in (None, "free") for mimic in (False, True)]
 
 
-def urdf(name: str) -> str:
-    path = find_data_file(*WHOLE[name])
-    if path is None:
-        pytest.skip(f"{'/'.join(WHOLE[name])} is not installed (pip install example-robot-data)")
-    return str(path)
-
-
 def both(name: str, base: str | None, mimic: bool):
-    path = urdf(name)
-    try:
-        pm = (
-            pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer(), mimic=mimic)
-            if base
-            else pin.buildModelFromUrdf(path, mimic=mimic)
-        )
-    except (RuntimeError, ValueError) as e:
-        pytest.skip(f"Pinocchio does not load {name} with mimic={mimic}: {e}")
-    return dk.Model.from_urdf(path, floating_base=base, mimic=mimic), pm
-
-
-def moving(pm) -> list[int]:
-    """Pinocchio's joints that have values of their own (not the universe, not mimic joints)."""
-    return [i for i in range(1, pm.njoints) if pm.joints[i].shortname() != "JointModelMimic"]
-
-
-def to_pinocchio(model: dk.Model, pm, q: np.ndarray) -> np.ndarray:
-    """diffik's q in Pinocchio's layout: each continuous angle as (cos, sin)."""
-    out = []
-    for i in moving(pm):
-        j = pm.joints[i]
-        a = model.idx_q(pm.names[i])
-        if j.nq == 2 and j.nv == 1:
-            out += [np.cos(q[a]), np.sin(q[a])]
-        else:
-            out += list(q[a : a + j.nq])
-    return np.array(out)
+    return pairs.both(pin, name, base, mimic)
 
 
 @pytest.mark.parametrize(("name", "base", "mimic"), CASES_OF)
 def test_layout_is_pinocchios(name, base, mimic):
     model, pm = both(name, base, mimic)
     joints = moving(pm)
-    assert [n for n in model.joint_names if model.idx_q(n) is not None and n in set(pm.names)] is not None
     # the same joints with values, in the same order, at the same velocity offsets
     own = [n for k, n in enumerate(model.joint_names) if n in {pm.names[i] for i in joints}]
     assert own == [pm.names[i] for i in joints]
@@ -102,7 +68,9 @@ def test_every_frame_and_jacobian_equals_pinocchio(name, base, mimic):
 def test_integrate_and_difference_equal_pinocchios(name, base):
     model, pm = both(name, base, True)
     rng = np.random.default_rng(SEED)
-    for q0, q1 in zip(model.random_configurations(CASES, SEED), model.random_configurations(CASES, SEED + 1), strict=True):
+    for q0, q1 in zip(
+        model.random_configurations(CASES, SEED), model.random_configurations(CASES, SEED + 1), strict=True
+    ):
         v = rng.uniform(-1, 1, model.nv)
         got = to_pinocchio(model, pm, model.integrate(q0, v))
         want = pin.integrate(pm, to_pinocchio(model, pm, q0), v)

@@ -19,6 +19,7 @@ mod spatial;
 mod statics;
 mod track;
 mod trajectory;
+mod whole;
 
 use pyo3::prelude::*;
 

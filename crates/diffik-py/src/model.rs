@@ -286,6 +286,54 @@ impl PyModel {
         Ok(self.inner.frame_support(id).to_vec())
     }
 
+    /// Total mass of the links, kg (0 when the URDF gives no <inertial>).
+    #[getter]
+    fn mass(&self) -> f64 {
+        self.inner.mass()
+    }
+
+    /// Centre of mass at q, (3,), m, world frame.
+    fn com<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        crate::whole::com(self, py, q)
+    }
+
+    /// Jacobian of the centre of mass at q, (3, nv): c_dot = J v.
+    fn com_jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        crate::whole::com_jacobian(self, py, q)
+    }
+
+    /// (pose (4, 4), J (6, nv)): the pose of `frame` in `relative_to` and its Jacobian, rows
+    /// [p_dot; w] of frame relative to relative_to, in relative_to's axes.
+    fn relative_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        frame: &str,
+        relative_to: &str,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        crate::whole::relative(self, py, q, frame, relative_to)
+    }
+
+    /// Jacobians of several frames from one forward pass, (len(frames), 6, nv).
+    #[pyo3(signature = (q, frames, reference="world"))]
+    fn jacobians<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        frames: Vec<String>,
+        reference: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let reference = Reference::parse(reference).py(py)?;
+        crate::whole::jacobians(self, py, q, frames, reference)
+    }
+
+    /// This model with the joints of `lock` fixed at the given values ({name: value}; an array
+    /// of the joint's nq values for a free-flyer, planar or spherical joint), as Pinocchio's
+    /// buildReducedModel: every frame keeps its name and pose.
+    fn reduced(&self, py: Python<'_>, lock: &Bound<'_, PyDict>) -> PyResult<Self> {
+        crate::whole::reduced(self, py, lock)
+    }
+
     /// The joints of the chain from frame `base` to frame `tip`, in joint order (indices into
     /// this model's q): q[model.chain_joints(base, tip)] is the chain's configuration.
     fn chain_joints(&self, py: Python<'_>, base: &str, tip: &str) -> PyResult<Vec<usize>> {

@@ -11,7 +11,7 @@ pub enum Error {
     Urdf(String),
 
     /// A link, joint or frame name that the model does not have.
-    #[error("unknown {kind} '{}'; valid names: {}", short(.name), name_list(.available))]
+    #[error("unknown {kind} '{}'; valid names: {}", short(.name), names_near(.name, .available))]
     UnknownName {
         /// "link", "frame", "joint", "robot", ...
         kind: &'static str,
@@ -187,14 +187,33 @@ pub(crate) fn short(text: &str) -> String {
     }
 }
 
+/// How many names a message lists.
+const NAMES_SHOWN: usize = 50;
+
 /// Names joined for a message: each cut by [`short`], at most 50 of them.
 pub(crate) fn name_list(names: &[String]) -> String {
-    const MAX: usize = 50;
-    let mut out: Vec<String> = names.iter().take(MAX).map(|n| short(n)).collect();
-    if names.len() > MAX {
-        out.push(format!("and {} more", names.len() - MAX));
+    let mut out: Vec<String> = names.iter().take(NAMES_SHOWN).map(|n| short(n)).collect();
+    if names.len() > NAMES_SHOWN {
+        out.push(format!("and {} more", names.len() - NAMES_SHOWN));
     }
     out.join(", ")
+}
+
+/// [`name_list`]; when there are more names than it shows, those that
+/// contain `asked` (or that `asked` contains), ignoring case, first: in a
+/// tree of a hundred frames the one meant is then in the message.
+pub(crate) fn names_near(asked: &str, names: &[String]) -> String {
+    if names.len() <= NAMES_SHOWN {
+        return name_list(names);
+    }
+    let asked = asked.to_lowercase();
+    let near = |n: &String| {
+        let n = n.to_lowercase();
+        !asked.is_empty() && (n.contains(&asked) || asked.contains(&n))
+    };
+    let (mut first, rest): (Vec<String>, Vec<String>) = names.iter().cloned().partition(near);
+    first.extend(rest);
+    name_list(&first)
 }
 
 #[cfg(test)]
@@ -226,5 +245,13 @@ mod tests {
         assert_eq!(py_float(1e20), "1e+20");
         assert_eq!(py_float(2.5), "2.5");
         assert_eq!(py_float(f64::NAN), "nan");
+    }
+
+    #[test]
+    fn an_unknown_name_lists_the_names_that_contain_it_first() {
+        let names: Vec<String> = (0..100).map(|i| format!("link_{i}")).chain(["left_sole_link".into()]).collect();
+        let message = Error::UnknownName { kind: "frame", name: "Left_Sole".into(), available: names }.to_string();
+        assert!(message.starts_with("unknown frame 'Left_Sole'; valid names: left_sole_link, link_0,"), "{message}");
+        assert!(message.ends_with("and 51 more"), "{message}");
     }
 }

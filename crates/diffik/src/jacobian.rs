@@ -189,8 +189,8 @@ impl Model {
                 3
             }
             JointKind::Spherical => {
-                for k in 0..3 {
-                    out[k] = (b + k, Axis::Rotation(e(k), o), 1.0);
+                for (k, slot) in out.iter_mut().take(3).enumerate() {
+                    *slot = (b + k, Axis::Rotation(e(k), o), 1.0);
                 }
                 3
             }

@@ -88,29 +88,21 @@ impl Model {
         }
     }
 
-    /// The base-frame pose of joint `i`'s moving frame at `q`, given its
-    /// parent's in `poses`: any joint kind, any tree.
-    #[inline]
-    pub(crate) fn joint_pose(&self, poses: &[SE3], q: &[f64], i: usize) -> SE3 {
+    /// The motion of joint `i` at `q` alone: its moving frame in its frame
+    /// before the motion (its internal frame, z along the axis).
+    pub(crate) fn joint_motion(&self, q: &[f64], i: usize) -> SE3 {
         let joint = &self.joints[i];
-        let placement = &self.placements[i];
-        let mut t = match self.topology.parent(i) {
-            None => *placement,
-            Some(p) => poses[p].mul(placement),
-        };
         let a = self.layout.idx_q[i];
         match joint.kind {
-            JointKind::FreeFlyer => return t.mul(&free_flyer_pose(&q[a..a + 7])),
-            JointKind::Planar => return t.mul(&planar_pose(&q[a..a + 3])),
+            JointKind::FreeFlyer => return free_flyer_pose(&q[a..a + 7]),
+            JointKind::Planar => return planar_pose(&q[a..a + 3]),
             JointKind::Spherical => {
-                return t.mul(&SE3::new(unit_quaternion(&q[a..a + 4]).to_matrix(), nalgebra::Vector3::zeros()))
+                return SE3::new(unit_quaternion(&q[a..a + 4]).to_matrix(), nalgebra::Vector3::zeros())
             }
             _ => {}
         }
-        let value = match joint.mimic {
-            Some(m) => m.multiplier * q[a] + m.offset,
-            None => q[a],
-        };
+        let value = joint.mimic.map_or(q[a], |m| m.multiplier * q[a] + m.offset);
+        let mut t = SE3::identity();
         match joint.kind {
             JointKind::Prismatic => translate_z(&mut t, value),
             JointKind::Helical { pitch } => {
@@ -124,6 +116,18 @@ impl Model {
             }
         }
         t
+    }
+
+    /// The base-frame pose of joint `i`'s moving frame at `q`, given its
+    /// parent's in `poses`: any joint kind, any tree.
+    #[inline]
+    pub(crate) fn joint_pose(&self, poses: &[SE3], q: &[f64], i: usize) -> SE3 {
+        let placement = &self.placements[i];
+        let t = match self.topology.parent(i) {
+            None => *placement,
+            Some(p) => poses[p].mul(placement),
+        };
+        t.mul(&self.joint_motion(q, i))
     }
 
     /// Number of joints, from the first, whose poses `frame` needs: every

@@ -21,6 +21,7 @@
 pub mod analysis;
 pub mod batch;
 pub mod collision;
+mod com;
 pub mod control;
 mod data;
 mod dense;
@@ -30,6 +31,7 @@ pub mod jacobian;
 pub mod kinematics;
 pub mod linalg;
 pub mod model;
+mod relative;
 pub mod spatial;
 pub mod statics;
 

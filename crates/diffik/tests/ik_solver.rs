@@ -62,7 +62,10 @@ fn a_start_slightly_outside_the_limits_is_clamped_beyond_it_refused() {
     let err = solver.solve(&goal, Some(&q0)).unwrap_err();
     assert!(matches!(err, Error::InvalidParameter { .. }), "{err}");
     let msg = err.to_string();
-    assert!(msg.contains("panda_joint4") && msg.contains("by 0.25") && msg.contains("1e-4"), "{msg}");
+    assert!(
+        msg.contains("panda_joint4") && msg.contains("by 0.25") && msg.contains("(up to 0.0001 outside is clamped)"),
+        "{msg}"
+    );
     // The solver is still usable after an error.
     assert!(solver.solve(&goal, None).unwrap().success);
 }

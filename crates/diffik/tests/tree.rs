@@ -10,7 +10,7 @@ mod common;
 
 use common::{assert_close, cases, fd_jacobian, Rng, SEED};
 use diffik::{JointKind, Limits, Model, ModelBuilder, Reference, SE3};
-use nalgebra::Vector3;
+use nalgebra::{Matrix3xX, Matrix6xX, Vector3};
 
 /// A tree with one joint of each kind: a free-flyer body with two branches,
 /// one arm (revolute, prismatic, a spherical wrist, a helical tool and a
@@ -54,6 +54,16 @@ fn every_kind() -> Model {
     )
     .unwrap();
     b.frame("foot", "shin", p([0.0, 0.0, -0.3], [0.0; 3])).unwrap();
+    for (link, mass, com) in [
+        ("body", 8.0, [0.02, 0.0, -0.01]),
+        ("upper", 1.5, [0.1, 0.0, 0.02]),
+        ("hand", 0.6, [0.0, 0.01, 0.03]),
+        ("finger_link", 0.05, [0.0, 0.01, 0.0]),
+        ("tool", 0.2, [0.0, 0.0, 0.05]),
+        ("shin", 1.1, [0.0, 0.0, -0.15]),
+    ] {
+        b.inertial(link, mass, com).unwrap();
+    }
     b.build("tcp").unwrap()
 }
 
@@ -187,6 +197,93 @@ fn bytes_rebuild_the_tree_exactly() {
             assert_eq!(m.fk_frame(&mut a, q, id).unwrap(), copy.fk_frame(&mut b, q, id).unwrap());
         }
     }
+}
+
+#[test]
+fn com_jacobian_matches_finite_differences_and_com_is_the_mass_average() {
+    let m = every_kind();
+    let mut data = m.data();
+    assert!((m.mass() - 11.45).abs() < 1e-12);
+    let mut j = Matrix3xX::zeros(m.nv());
+    let h = 1e-6;
+    for q in m.random_configurations(cases(), SEED ^ 11).unwrap().chunks(m.nq()) {
+        let c = m.com_jacobian(&mut data, q, &mut j).unwrap();
+        // the definition: sum m_b p_b / M, each link's centre placed by FK
+        let mut sum = Vector3::zeros();
+        for b in m.bodies() {
+            let pose = m.fk_frame(&mut data, q, b.frame).unwrap();
+            sum += pose.transform_point(&b.com) * b.mass;
+        }
+        assert!((c - sum / m.mass()).amax() < 1e-14);
+        for k in 0..m.nv() {
+            let mut e = vec![0.0; m.nv()];
+            e[k] = h;
+            let plus = m.com(&mut data, &m.integrate(q, &e).unwrap()).unwrap();
+            e[k] = -h;
+            let minus = m.com(&mut data, &m.integrate(q, &e).unwrap()).unwrap();
+            let fd = (plus - minus) / (2.0 * h);
+            assert!((j.column(k) - fd).amax() < 1e-8, "column {k}: {} vs {fd}", j.column(k));
+        }
+    }
+}
+
+#[test]
+fn relative_jacobian_matches_finite_differences_of_the_relative_pose() {
+    let m = every_kind();
+    let mut data = m.data();
+    let (tcp, foot) = (m.frame_id("tcp").unwrap(), m.frame_id("foot").unwrap());
+    let mut j = Matrix6xX::zeros(m.nv());
+    let mut scratch = Matrix6xX::zeros(m.nv());
+    let h = 1e-6;
+    for q in m.random_configurations(cases(), SEED ^ 13).unwrap().chunks(m.nq()) {
+        let pose = m.relative_jacobian(&mut data, q, tcp, foot, &mut j).unwrap();
+        let (a, b) = (m.fk_frame(&mut data, q, foot).unwrap(), m.fk_frame(&mut data, q, tcp).unwrap());
+        assert!((pose.to_matrix() - a.inverse().mul(&b).to_matrix()).amax() < 1e-13);
+        for k in 0..m.nv() {
+            let mut e = vec![0.0; m.nv()];
+            e[k] = h;
+            let plus = m.relative_jacobian(&mut data, &m.integrate(q, &e).unwrap(), tcp, foot, &mut scratch).unwrap();
+            e[k] = -h;
+            let minus = m.relative_jacobian(&mut data, &m.integrate(q, &e).unwrap(), tcp, foot, &mut scratch).unwrap();
+            let v = (plus.translation - minus.translation) / (2.0 * h);
+            // w in the root's axes: dR/dt = [w]x R
+            let dr = plus.rotation * minus.rotation.transpose();
+            let w = diffik::spatial::log_so3(&dr) / (2.0 * h);
+            let fd = [v.x, v.y, v.z, w.x, w.y, w.z];
+            for (r, want) in fd.iter().enumerate() {
+                assert!((j[(r, k)] - want).abs() < 1e-7, "row {r} column {k}: {} vs {want}", j[(r, k)]);
+            }
+        }
+        // the base moves both frames alike
+        assert!(j.columns(0, 6).amax() < 1e-12);
+    }
+}
+
+#[test]
+fn a_reduced_model_keeps_every_frame_where_the_full_model_puts_it() {
+    let m = every_kind();
+    let (mut full, q_lock) = (m.data(), m.random_configurations(1, SEED ^ 17).unwrap());
+    let small = m.reduced(&["wrist", "knee", "slide"], &q_lock).unwrap();
+    // the mimic finger goes with its master
+    assert_eq!(small.nv(), m.nv() - 3 - 1 - 1);
+    let mut data = small.data();
+    let names = m.joint_names();
+    for q in small.random_configurations(cases(), SEED ^ 19).unwrap().chunks(small.nq()) {
+        let mut q_full = q_lock.clone();
+        for (i, name) in small.joint_names().iter().enumerate() {
+            let (Some(a), n) = (small.idx_q(i), small.joints()[i].kind.nq()) else { continue };
+            let b = m.idx_q(names.iter().position(|x| x == name).unwrap()).unwrap();
+            q_full[b..b + n].copy_from_slice(&q[a..a + n]);
+        }
+        for frame in m.frames() {
+            let (id, small_id) = (m.frame_id(&frame.name).unwrap(), small.frame_id(&frame.name).unwrap());
+            let want = m.fk_frame(&mut full, &q_full, id).unwrap().to_matrix();
+            let got = small.fk_frame(&mut data, q, small_id).unwrap().to_matrix();
+            assert!((want - got).amax() < 1e-13, "'{}'", frame.name);
+        }
+    }
+    let err = m.reduced(&["finger"], &q_lock).unwrap_err().to_string();
+    assert!(err.contains("lock its master"), "{err}");
 }
 
 #[test]

@@ -53,6 +53,8 @@ pub struct ModelBuilder {
     frames: Vec<Frame>,
     /// `(joint, master, multiplier, offset)` by name, resolved by `build`.
     mimics: Vec<(String, String, f64, f64)>,
+    /// `(link, mass, centre of mass)`.
+    inertials: Vec<(String, f64, Vector3<f64>)>,
 }
 
 impl ModelBuilder {
@@ -66,6 +68,7 @@ impl ModelBuilder {
             parents: Vec::new(),
             frames: vec![base],
             mimics: Vec::new(),
+            inertials: Vec::new(),
         }
     }
 
@@ -75,6 +78,11 @@ impl ModelBuilder {
             name: name.to_string(),
             available: self.frames.iter().map(|f| f.name.clone()).collect(),
         })
+    }
+
+    /// The index of the frame named `name`, if the builder has one.
+    pub(crate) fn has_frame(&self, name: &str) -> Option<usize> {
+        self.frames.iter().position(|f| f.name == name)
     }
 
     fn check_new_name(&self, name: &str) -> Result<()> {
@@ -206,6 +214,21 @@ impl ModelBuilder {
         self
     }
 
+    /// Gives link `link` a mass (kg, positive and finite) at `com` (m, in the
+    /// link's frame), as a URDF `<inertial>`; used by `com` and `com_jacobian`.
+    pub fn inertial(&mut self, link: &str, mass: f64, com: [f64; 3]) -> Result<&mut Self> {
+        self.find(link)?;
+        check_finite(&format!("centre of mass of link '{link}'"), &com)?;
+        if !(mass.is_finite() && mass > 0.0) {
+            return Err(Error::invalid(
+                "mass",
+                format!("link '{link}' has mass {mass}; give a positive, finite mass in kg (or none)"),
+            ));
+        }
+        self.inertials.push((link.to_string(), mass, Vector3::from(com)));
+        Ok(self)
+    }
+
     /// Adds a frame fixed to an existing frame (a URDF fixed joint, or a tool).
     pub fn frame(&mut self, name: &str, parent: &str, offset: SE3) -> Result<&mut Self> {
         self.check_new_name(name)?;
@@ -247,6 +270,14 @@ impl ModelBuilder {
             frames: self.frames.clone(),
             tip: FrameId(index),
             implicit_tip: false,
+            bodies: self
+                .inertials
+                .iter()
+                .filter_map(|(link, mass, com)| {
+                    let f = self.frames.iter().position(|f| &f.name == link)?;
+                    Some(super::Body { frame: FrameId(f), mass: *mass, com: *com })
+                })
+                .collect(),
             analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         })

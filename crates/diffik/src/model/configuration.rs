@@ -293,11 +293,11 @@ pub(crate) fn free_flyer_pose(q: &[f64]) -> SE3 {
 /// The unit quaternion of four values `(x, y, z, w)` (checked near unit).
 pub(crate) fn unit(q: &[f64]) -> Quaternion {
     let quat = Quaternion::from_array([q[0], q[1], q[2], q[3]]);
-    quat.normalize().unwrap_or(Quaternion::identity())
+    quat.normalize().unwrap_or_default()
 }
 
 fn write_unit(q: &Quaternion, out: &mut [f64]) {
-    let n = q.normalize().unwrap_or(Quaternion::identity());
+    let n = q.normalize().unwrap_or_default();
     out.copy_from_slice(&n.to_array());
 }
 

@@ -60,6 +60,16 @@ impl Model {
             }
         }
         let tip_id = frames.iter().position(|f| f.name == tip).unwrap_or(0);
+        let bodies = self
+            .bodies
+            .iter()
+            .filter_map(|b| {
+                let name = &self.frames[b.frame.0].name;
+                let at = frames.iter().position(|f| &f.name == name)?;
+                // a body on the base frame `base` keeps its place in it
+                Some(super::Body { frame: FrameId(at), ..*b })
+            })
+            .collect();
         let mut kept: Vec<Joint> = joints.iter().map(|&j| self.joints[j].clone()).collect();
         for joint in kept.iter_mut() {
             let Some(m) = joint.mimic.as_mut() else { continue };
@@ -86,6 +96,7 @@ impl Model {
             frames,
             tip: FrameId(tip_id),
             implicit_tip: false,
+            bodies,
             analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         })
@@ -101,5 +112,95 @@ impl Model {
                 .filter_map(|&j| self.frames.iter().find(|f| f.parent_joint == Some(j)).map(|f| f.name.clone())),
         );
         names.join(" -> ")
+    }
+}
+
+impl Model {
+    /// This model with the joints `locked` (by name) fixed at their values
+    /// in `q` (`nq`), as Pinocchio's `buildReducedModel`: each locked
+    /// joint's motion at `q` folds into the placements of the joints and
+    /// frames below it, so every frame keeps its name and, at the other
+    /// joints' values, its pose. A mimic joint is locked with its master;
+    /// locking a mimic joint alone is an error.
+    pub fn reduced(&self, locked: &[&str], q: &[f64]) -> Result<Model> {
+        self.check_configuration(q)?;
+        let n = self.joints.len();
+        let mut lock = vec![false; n];
+        for name in locked {
+            let j = self.joint_id(name)?;
+            if let Some(m) = self.joints[j].mimic {
+                if !locked.contains(&self.joints[m.master].name.as_str()) {
+                    return Err(Error::invalid(
+                        "lock",
+                        format!(
+                            "'{name}' mimics '{}', which is not locked; lock its master instead",
+                            self.joints[m.master].name
+                        ),
+                    ));
+                }
+            }
+            lock[j] = true;
+        }
+        for j in 0..n {
+            if let Some(m) = self.joints[j].mimic {
+                lock[j] |= lock[m.master];
+            }
+        }
+        // carry[j]: from the nearest kept ancestor's moving frame (or the base)
+        // to locked joint j's moving frame at q.
+        let mut carry = vec![crate::spatial::SE3::identity(); n];
+        let mut index = vec![None; n];
+        let (mut joints, mut placements, mut parents) = (Vec::new(), Vec::new(), Vec::new());
+        // the nearest kept ancestor of joint j (j itself when kept), remapped
+        let mut kept_above: Vec<Option<usize>> = vec![None; n];
+        let identity = crate::spatial::SE3::identity();
+        for j in 0..n {
+            let parent = self.topology.parent(j);
+            let from = match parent {
+                Some(p) if lock[p] => carry[p],
+                _ => identity,
+            };
+            let pre = from.mul(&self.placements[j]);
+            let above = parent.and_then(|p| kept_above[p]);
+            if lock[j] {
+                carry[j] = pre.mul(&self.joint_motion(q, j));
+                kept_above[j] = above;
+            } else {
+                index[j] = Some(joints.len());
+                kept_above[j] = index[j];
+                joints.push(self.joints[j].clone());
+                placements.push(pre);
+                parents.push(above);
+            }
+        }
+        for joint in joints.iter_mut() {
+            if let Some(m) = joint.mimic.as_mut() {
+                m.master = index[m.master].unwrap_or(m.master);
+            }
+        }
+        let frames = self
+            .frames
+            .iter()
+            .map(|f| match f.parent_joint {
+                Some(j) if lock[j] => {
+                    Frame { parent_joint: kept_above[j], offset: carry[j].mul(&f.offset), ..f.clone() }
+                }
+                Some(j) => Frame { parent_joint: index[j], ..f.clone() },
+                None => f.clone(),
+            })
+            .collect();
+        Ok(Model {
+            name: self.name.clone(),
+            layout: Layout::new(&joints)?,
+            joints,
+            placements,
+            topology: Topology::new(parents)?,
+            frames,
+            tip: self.tip,
+            implicit_tip: self.implicit_tip,
+            bodies: self.bodies.clone(),
+            analysis_cache: Default::default(),
+            pose_libraries: Default::default(),
+        })
     }
 }

@@ -120,6 +120,7 @@ impl Model {
             frames,
             tip: FrameId(rows.len()),
             implicit_tip: false,
+            bodies: Vec::new(),
             analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         };

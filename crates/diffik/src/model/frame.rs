@@ -23,6 +23,18 @@ pub struct Frame {
     pub(crate) offset: SE3,
 }
 
+/// The mass of one link: `mass` (kg) at `com` (m, in the frame's axes from
+/// its origin), as a URDF `<inertial>` gives it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Body {
+    /// The link's frame.
+    pub frame: FrameId,
+    /// Mass, kg (positive).
+    pub mass: f64,
+    /// Centre of mass in the frame, m.
+    pub com: nalgebra::Vector3<f64>,
+}
+
 impl Frame {
     /// Placement in the internal frame of [`Frame::parent_joint`] (see
     /// [`crate::Model::joint_placements`]), or in the base frame when it has none.

@@ -22,7 +22,7 @@ pub use builder::{Limits, ModelBuilder};
 pub use configuration::QUATERNION_NORM_TOLERANCE;
 pub(crate) use configuration::{free_flyer_pose, planar_pose, unit as unit_quaternion};
 pub use dh::{DhConvention, DhRow};
-pub use frame::{Frame, FrameId};
+pub use frame::{Body, Frame, FrameId};
 pub use joint::{Joint, JointKind, Mimic};
 pub(crate) use layout::Layout;
 pub(crate) use pose_library::{take_best, PoseLibrary, PosesOf};
@@ -67,6 +67,8 @@ pub struct Model {
     pub(crate) topology: Topology,
     /// Where each joint's values are in `q` and `v`.
     pub(crate) layout: Layout,
+    /// The links' masses (URDF `<inertial>`), for the centre of mass.
+    pub(crate) bodies: Vec<Body>,
     /// True when no one named the tip of this branching tree (a URDF loaded
     /// whole): then the layers that default to the tip ask for a frame.
     pub(crate) implicit_tip: bool,
@@ -333,6 +335,11 @@ impl Model {
             .iter()
             .enumerate()
             .filter(|(i, f)| f.parent_joint.is_some_and(|j| !self.parents().contains(&Some(j))) && *i > 0)
+            // a joint's own frame is its child link's place under another name:
+            // list each place once, by its first name (the link's)
+            .filter(|(i, f)| {
+                !self.frames[..*i].iter().any(|g| g.parent_joint == f.parent_joint && g.offset == f.offset)
+            })
             .map(|(_, f)| f.name.clone())
             .collect();
         Err(Error::invalid(
@@ -344,6 +351,24 @@ impl Model {
                 crate::error::name_list(&leaves)
             ),
         ))
+    }
+
+    /// The links with a mass (URDF `<inertial>`, or [`ModelBuilder::inertial`]).
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+
+    /// Total mass of the links some joint moves, kg (0 for a model without
+    /// inertials). Links fixed to the base frame (a fixed base's own link)
+    /// are not counted, as in Pinocchio: they are part of the world.
+    pub fn mass(&self) -> f64 {
+        self.moving_bodies().map(|b| b.mass).sum()
+    }
+
+    /// The bodies some joint carries (those [`Model::mass`] and the centre of
+    /// mass count).
+    pub(crate) fn moving_bodies(&self) -> impl Iterator<Item = &Body> {
+        self.bodies.iter().filter(|b| self.frames[b.frame.0].parent_joint.is_some())
     }
 
     /// The tip frame.

@@ -10,7 +10,8 @@
 //! (`u32::MAX` for none), multiplier and offset, and placement (kinds 4
 //! free-flyer, 5 planar, 6 spherical); the frame count and per frame its name, parent
 //! joint (`u32::MAX` for none) and offset; the tip index and a byte: 1 when
-//! no one named the tip of a branching tree. Strings are a
+//! no one named the tip of a branching tree; the body count and per body its
+//! frame, mass and centre of mass (3). Strings are a
 //! `u32` byte length and UTF-8; a pose is 9 rotation values (column-major)
 //! and 3 translation values. Reading checks everything a builder would
 //! (counts against the bytes left, unit axes, ordered limits, rigid poses,
@@ -70,6 +71,11 @@ impl Model {
         }
         w.count(self.tip.0);
         w.0.push(u8::from(self.implicit_tip));
+        w.count(self.bodies.len());
+        for b in &self.bodies {
+            w.count(b.frame.0);
+            w.f64s(&[b.mass, b.com.x, b.com.y, b.com.z]);
+        }
         w.0
     }
 
@@ -114,6 +120,21 @@ impl Model {
         }
         let tip = r.u32()? as usize;
         let implicit_tip = tree && r.take(1)?[0] != 0;
+        let mut bodies = Vec::new();
+        if tree {
+            let nb = r.count(4 + 4 * 8)?;
+            for _ in 0..nb {
+                let frame = r.u32()? as usize;
+                let (mass, x, y, z) = (r.f64()?, r.f64()?, r.f64()?, r.f64()?);
+                if frame >= frames.len()
+                    || !(mass.is_finite() && mass > 0.0)
+                    || ![x, y, z].iter().all(|v| v.is_finite())
+                {
+                    return Err(bad(format!("a body has frame {frame}, mass {mass} or a non-finite centre of mass")));
+                }
+                bodies.push(super::Body { frame: FrameId(frame), mass, com: Vector3::new(x, y, z) });
+            }
+        }
         if tip >= frames.len() {
             return Err(bad(format!("the tip is frame {tip} of {}", frames.len())));
         }
@@ -130,6 +151,7 @@ impl Model {
             frames,
             tip: FrameId(tip),
             implicit_tip,
+            bodies,
             analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         })

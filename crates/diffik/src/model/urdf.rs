@@ -307,6 +307,7 @@ impl<'a> Tree<'a> {
                 queue.push_back(joint.child.link.as_str());
             }
         }
+        self.add_inertials(&mut b)?;
         b.build(tip)
     }
 
@@ -332,6 +333,9 @@ impl<'a> Tree<'a> {
                 };
                 let mut b = ModelBuilder::new(&self.robot.name, WORLD_FRAME);
                 b.base_joint(ROOT_JOINT, kind, WORLD_FRAME, base, SE3::identity(), Limits::none())?;
+                if !self.links.contains(&ROOT_JOINT) {
+                    b.frame(ROOT_JOINT, base, SE3::identity())?;
+                }
                 b
             }
         };
@@ -355,6 +359,12 @@ impl<'a> Tree<'a> {
                 if let Some(&j) = self.parent_of.get(link) {
                     self.add_joint(&mut b, &self.robot.joints[j])?;
                     added.push(j);
+                    // every joint is a frame too, at its child link (as Pinocchio's
+                    // JOINT and FIXED_JOINT frames), unless a link has its name
+                    let name = self.robot.joints[j].name.as_str();
+                    if !self.links.contains(&name) && b.has_frame(name).is_none() {
+                        b.frame(name, link, SE3::identity())?;
+                    }
                 }
             }
         }
@@ -377,10 +387,24 @@ impl<'a> Tree<'a> {
                 }
             }
         }
+        self.add_inertials(&mut b)?;
         let tip = leaves.last().copied().unwrap_or(base);
         let mut model = b.build(tip)?;
         model.implicit_tip = leaves.len() > 1;
         Ok(model)
+    }
+
+    /// The `<inertial>` mass and centre of mass of every link the builder
+    /// has (links without one, or with zero mass, add nothing).
+    fn add_inertials(&self, b: &mut ModelBuilder) -> Result<()> {
+        for link in &self.robot.links {
+            let m = link.inertial.mass.value;
+            if m == 0.0 || b.has_frame(&link.name).is_none() {
+                continue;
+            }
+            b.inertial(&link.name, m, link.inertial.origin.xyz.0).map_err(|e| Error::Urdf(format!("{e}")))?;
+        }
+        Ok(())
     }
 
     fn below(&self, base: &'a str) -> Vec<&'a str> {
