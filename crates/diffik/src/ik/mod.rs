@@ -81,6 +81,7 @@ mod solve;
 mod solver;
 mod step;
 mod target;
+pub mod targets;
 mod task;
 
 pub use collision::{IkCollision, BLOCKED_BAND, COLLISION_MARGIN, DEFAULT_INFLUENCE, MIN_QP_DAMPING, TRUST_RADIUS};
