@@ -28,7 +28,9 @@ def _load(name: str):
 
 def _robot(args: argparse.Namespace):
     """The robot of a subcommand: a built-in name or a URDF path, with --base/--tip for a URDF."""
-    return cli_input.load(args.robot, getattr(args, "base", None), getattr(args, "tip", None))
+    return cli_input.load(
+        args.robot, getattr(args, "base", None), getattr(args, "tip", None), getattr(args, "floating_base", None)
+    )
 
 
 def _label(source: str) -> str:
@@ -72,7 +74,9 @@ def _cmd_fk(args: argparse.Namespace) -> int:
     robot = _robot(args)
     cli_input.finite("q", args.q)
     q = np.array(args.q, dtype=float) if args.q else robot.neutral()
-    angular = np.array([kind != "prismatic" for kind in robot.joint_kinds])
+    if q.shape != (robot.nq,):
+        raise InvalidParameterError(f"{cli_input.q_layout(robot)}; got {q.size} (or give none: the neutral pose)")
+    angular = cli_input.angular(robot)
     if args.degrees and args.q:
         q = np.where(angular, np.deg2rad(q), q) if q.shape == angular.shape else np.deg2rad(q)
     T = robot.fk(q, frame=args.frame) + 0.0  # + 0.0 turns -0.0 into 0.0
@@ -372,6 +376,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fk", help="forward kinematics: the pose of a frame at joint values q")
     _robot_arguments(p)
+    p.add_argument(
+        "--floating-base",
+        choices=["free", "planar"],
+        help="URDF: the whole tree on a moving base; q then starts with the base's values (free: x y z, m, and "
+        "the quaternion qx qy qz qw; planar: x y, m, and yaw, rad), then the joints in the model's order",
+    )
     p.add_argument("q", nargs="*", type=float, default=[], help="joint values, rad or m (default: the neutral pose)")
     p.add_argument("--frame", help="frame to report (default: the tip)")
     p.add_argument("--degrees", action="store_true", help="read and print q in degrees (angular joints)")

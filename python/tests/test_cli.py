@@ -51,7 +51,7 @@ def test_fk_degrees_and_frame(capsys):
 @pytest.mark.parametrize(
     "args,message",
     [
-        (["fk", "panda", "1", "2"], "expected 7 joint values, got 2"),
+        (["fk", "panda", "1", "2"], "q takes 7 values, one per joint; got 2"),
         (["fk", "nope"], "unknown robot 'nope'; valid names: planar2"),
         (["fk", "panda", "--frame", "hand"], "unknown frame 'hand'"),
     ],

@@ -55,6 +55,28 @@ def test_fk_and_ik_take_a_urdf_with_its_tip(urdf, capsys):
     assert found["success"] and np.linalg.norm(model.fk(found["q"])[:3, 3] - goal) < 1e-6
 
 
+def test_fk_takes_a_whole_tree_on_a_floating_base(urdf, capsys):
+    # q: the base's x y z and quaternion (x, y, z, w), then the four joints in the model's order
+    q = [0.1, -0.2, 0.3, 0.0, 0.0, np.sin(0.3), np.cos(0.3), 0.3, 0.4, -0.5, 0.6]
+    assert main(["fk", urdf, *map(str, q), "--floating-base", "free", "--frame", "r2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    model = dk.Model.from_urdf(urdf, floating_base="free")
+    np.testing.assert_allclose(out["matrix"], model.fk(q, frame="r2"), atol=1e-15)
+    assert out["base"] == "universe"
+    # a wrong count says what q holds; --tip with the whole tree, or a built-in on a floating base, say why not
+    r = run("fk", urdf, "0.1", "0.2", "--floating-base", "planar", "--frame", "r2")
+    assert r.returncode == 2 and "q takes 7 values: the base's 3 (x y yaw), then 4 for the joints; got 2" in r.stderr
+    r = run("fk", urdf, "--floating-base", "free", "--tip", "r2")
+    assert r.returncode == 2 and "give one of them" in r.stderr
+    r = run("fk", "panda", "--floating-base", "free")
+    assert r.returncode == 2 and "fixed arm" in r.stderr
+    # the base's quaternion entries have no unit; --degrees converts only angles
+    r = run("fk", urdf, *map(str, q[:7]), "100", "0", "0", "0", "--floating-base", "free", "--frame", "r2", "--degrees")
+    assert r.returncode == 0 and "joint 2 'lj1' is 100 deg, outside its limits [-114.592, 114.592]" not in r.stderr
+    r = run("fk", urdf, *map(str, q[:7]), "130", "0", "0", "0", "--floating-base", "free", "--frame", "r2", "--degrees")
+    assert "joint 2 'lj1' is 130 deg, outside its limits [-114.592, 114.592]" in r.stderr
+
+
 def test_every_robot_subcommand_takes_base_and_tip():
     parser = build_parser()
     for command in ("fk", "ik", "reach", "sim", "view"):
