@@ -289,7 +289,7 @@ def planar(dt: float, tick: Tick) -> Scenario:
     joints = []  # (4, 2) joint positions per pick
     ellipses = []  # (2, 2) J_xy J_xy^T per pick
     for k in picks:
-        poses = arm.fk_all(log.q[k])
+        poses = dict(zip(arm.frame_names, arm.fk_all(log.q[k]), strict=True))
         joints.append(np.array([poses[f][:2, 3] for f in frames]))
         J = arm.jacobian(log.q[k])[:2]
         ellipses.append(J @ J.T)

@@ -221,8 +221,9 @@ class Model:
         """q (n,) -> bool; q (N, n) -> (N,) bools. True where every value is within its limits."""
     def fk(self, q: ArrayLike, frame: str | None = None) -> _F64:
         """Pose of `frame` (default: tip) in the base frame: q (n,) -> (4, 4); q (N, n) -> (N, 4, 4)."""
-    def fk_all(self, q: ArrayLike) -> dict[str, _F64]:
-        """Every frame's (4, 4) pose, keyed by frame name."""
+    def fk_all(self, q: ArrayLike) -> _F64:
+        """(n_frames, 4, 4): every frame's pose in `frame_names` order; dict(zip(model.frame_names, poses))
+        for a dict."""
     def jacobian(self, q: ArrayLike, frame: str | None = None, reference: str = "world") -> _F64:
         """Geometric Jacobian: q (n,) -> (6, n); q (N, n) -> (N, 6, n). reference: world | body | space."""
     def fk_jacobian(self, q: ArrayLike, frame: str | None = None, reference: str = "world") -> tuple[_F64, _F64]:

@@ -91,8 +91,7 @@ def plot_reach_slice(
     a = "xyz".index(axis)
     others = [i for i in range(3) if i != a]
     if robot is not None:
-        poses = robot.fk_all(robot.neutral() if q is None else q)
-        points = np.array([poses[f][:3, 3] for f in robot.frame_names])
+        points = robot.fk_all(robot.neutral() if q is None else q)[:, :3, 3]
         ax.plot(
             points[:, others[0]], points[:, others[1]], "-o", color="crimson", lw=2.5, ms=4, label="robot (neutral)"
         )

@@ -173,7 +173,7 @@ def test_joint_and_frame_placements_rebuild_fk():
             for P, kind, qi in zip(placements, robot.joint_kinds, q, strict=True):
                 T = T @ P @ motion(kind, qi)
                 joints.append(T)
-            want = robot.fk_all(q)
+            want = dict(zip(robot.frame_names, robot.fk_all(q), strict=True))
             for frame, parent, X in zip(robot.frame_names, parents, offsets, strict=True):
                 got = (np.eye(4) if parent is None else joints[parent]) @ X
                 np.testing.assert_allclose(got, want[frame], atol=1e-12, err_msg=f"{name}: {frame}")

@@ -97,7 +97,7 @@ def worst_errors(model, mj, sites=None) -> tuple[float, float]:
         d.qpos[:] = dk.sim.q_to_qpos(model, mj, q)
         mujoco.mj_kinematics(mj, d)
         mujoco.mj_comPos(mj, d)
-        poses = model.fk_all(q)
+        poses = dict(zip(model.frame_names, model.fk_all(q), strict=True))
         P = jacobian_map(model, mj, d.qpos)
         points = [(bodies[i], d.xpos[i], d.xmat[i], mujoco.mj_jacBody, i) for i in range(mj.nbody)]
         points += [(sites[s], d.site_xpos[s], d.site_xmat[s], mujoco.mj_jacSite, s) for s in range(mj.nsite)]
@@ -128,7 +128,9 @@ def test_handmade_jacobians_equal_finite_differences_through_integrate():
     for q in model.random_configurations(max(CASES // 5, 3), SEED + 1):
         J = {f: model.jacobian(q, frame=f) for f in model.frame_names}
         for k, e in enumerate(np.eye(model.nv)):
-            plus, minus = model.fk_all(model.integrate(q, h * e)), model.fk_all(model.integrate(q, -h * e))
+            plus, minus = (
+                dict(zip(model.frame_names, model.fk_all(model.integrate(q, s * h * e)), strict=True)) for s in (1, -1)
+            )
             for f in model.frame_names:
                 Tp, Tm = plus[f], minus[f]
                 v = (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
@@ -175,7 +177,7 @@ def test_ref_is_folded_into_the_placement_so_q_is_qpos():
     d = mujoco.MjData(mj)
     d.qpos[:] = mj.qpos0
     mujoco.mj_kinematics(mj, d)
-    poses = model.fk_all(q0)
+    poses = dict(zip(model.frame_names, model.fk_all(q0), strict=True))
     assert q0[model.idx_q("sh_x")] == pytest.approx(np.radians(15), abs=1e-15)
     for i, name in enumerate(mm.body_names(mj)):
         assert np.abs(poses[name][:3, 3] - d.xpos[i]).max() < TOL
@@ -227,7 +229,8 @@ def test_urdf_compiled_by_mujoco_equals_mujoco_and_from_urdf(name, tmp_path):
         qm = np.zeros(model.nq)
         for j in urdf.joint_names:
             qm[model.idx_q(j)] = q[urdf.idx_q(j)]
-        a, b = urdf.fk_all(q), model.fk_all(qm)
+        a = dict(zip(urdf.frame_names, urdf.fk_all(q), strict=True))
+        b = dict(zip(model.frame_names, model.fk_all(qm), strict=True))
         worst = max(worst, max(np.abs(a[f] - b[f]).max() for f in common))
     assert worst < TOL
 

@@ -84,7 +84,7 @@ def test_every_frame_matches_pinocchio(loaded):
     robot, ref, _ = loaded
     q = robot.random_configurations(1, seed=SEED + 2)[0]
     ref.fk(q)
-    for name, pose in robot.fk_all(q).items():
+    for name, pose in zip(robot.frame_names, robot.fk_all(q), strict=True):
         fid = ref.model.getFrameId(name)
         np.testing.assert_allclose(pose, ref.data.oMf[fid].homogeneous, atol=TOL, err_msg=name)
 

@@ -91,7 +91,7 @@ def test_reduced_model_equals_pinocchios_build_reduced_model(name, base, locked)
         qp = to_pinocchio(small, pm_small, q)
         pin.framesForwardKinematics(pm_small, pd, qp)
         pin.computeJointJacobians(pm_small, pd, qp)
-        poses = small.fk_all(q)
+        poses = dict(zip(small.frame_names, small.fk_all(q), strict=True))
         for f in frames:
             fid = pm_small.getFrameId(f)
             np.testing.assert_allclose(poses[f], pd.oMf[fid].homogeneous, rtol=0, atol=1e-12, err_msg=f)
@@ -111,7 +111,7 @@ def test_reduced_model_equals_pinocchios_build_reduced_model(name, base, locked)
                 full[b : b + n] = q[a : a + n]
         for j, v in lock.items():
             full[model.idx_q(j)] = v
-        full_poses = model.fk_all(full)
+        full_poses = dict(zip(model.frame_names, model.fk_all(full), strict=True))
         for f in ("left_sole_link", "left_gripper", "arm_right_tool_link", "gripper_left_base_link"):
             if f in poses:
                 np.testing.assert_allclose(poses[f], full_poses[f], rtol=0, atol=1e-12)

@@ -55,7 +55,9 @@ def test_every_frame_and_jacobian_equals_pinocchio(name, base, mimic):
         qp = to_pinocchio(model, pm, q)
         pin.framesForwardKinematics(pm, pd, qp)
         pin.computeJointJacobians(pm, pd, qp)
-        poses = model.fk_all(q)
+        every = model.fk_all(q)  # (n_frames, 4, 4) in frame_names order
+        assert every.shape == (len(model.frame_names), 4, 4)
+        poses = dict(zip(model.frame_names, every, strict=True))
         for f, fid in zip(frames, ids, strict=True):
             worst = max(worst, np.abs(poses[f] - pd.oMf[fid].homogeneous).max())
             for ref, pref in refs.items():

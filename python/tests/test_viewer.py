@@ -225,7 +225,7 @@ def test_a_urdf_is_drawn_from_its_visual_meshes_else_its_collision_geometry(tmp_
     robot, collision, visuals, what = load(str(path), base, tip)
     assert "visual meshes" in what and len(visuals) == 9
     q = Q_READY
-    poses = robot.fk_all(q)
+    poses = dict(zip(robot.frame_names, robot.fk_all(q), strict=True))
     frame, mesh, placement = next(v for v in visuals if v[0] == "panda_hand")
     T = poses[frame] @ placement
     centre = (T[:3, :3] @ np.asarray(mesh.vertices).mean(axis=0)) + T[:3, 3]

@@ -5,147 +5,19 @@ use std::sync::Arc;
 
 use diffik::control::{
     step_batch, CartesianController, ControlOptions, ControlResult, Controller, Inverse, Law, MpcController,
-    NullspaceTask, PriorityController, QpController, TaskMask,
+    PriorityController, QpController, TaskMask,
 };
 use diffik::spatial::OrientationErrorKind;
 use diffik::Model;
-use nalgebra::{Vector3, Vector6};
+use nalgebra::Vector6;
 use pyo3::prelude::*;
-use pyo3::sync::PyOnceLock;
 use pyo3::types::PyDict;
 
+use crate::control_nullspace::{three, PyNullspaceTask};
+use crate::control_result::PyControlResult;
 use crate::convert::{f64_array, shape_of, shape_str, slice, to_numpy};
 use crate::errors::{raise, IntoPyResult};
-use crate::model::{pose_from_numpy, pose_to_numpy, PyModel};
-
-/// A secondary objective for the null space of a controller's task.
-#[pyclass(name = "NullspaceTask", module = "diffik.control", frozen)]
-#[derive(Clone)]
-pub struct PyNullspaceTask {
-    kind: NullKind,
-}
-
-#[derive(Clone)]
-enum NullKind {
-    Posture(Vec<f64>, f64),
-    JointLimits(f64),
-    Manipulability(f64),
-    AvoidPoint { frame: String, point: Vector3<f64>, obstacle: Vector3<f64>, influence: f64, gain: f64 },
-}
-
-fn three(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vector3<f64>> {
-    let a = f64_array(obj, what)?;
-    match (shape_of(&a).as_slice(), slice(&a)?) {
-        ([3], &[x, y, z]) => Ok(Vector3::new(x, y, z)),
-        _ => Err(raise(obj.py(), "ShapeError", format!("expected {what} of shape (3,)"))),
-    }
-}
-
-#[pymethods]
-impl PyNullspaceTask {
-    /// `z = -gain (q - q_ref)`: return to a rest posture `q_ref` (n,), the name `PostureTask` uses;
-    /// `q_rest=` (its old name) is taken with a DeprecationWarning.
-    #[staticmethod]
-    #[pyo3(signature = (q_ref=None, gain=1.0, *, q_rest=None))]
-    fn posture(
-        py: Python<'_>,
-        q_ref: Option<&Bound<'_, PyAny>>,
-        gain: f64,
-        q_rest: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<Self> {
-        let q = match (q_ref, q_rest) {
-            (Some(q), None) => q,
-            (None, Some(q)) => {
-                let category = py.get_type::<pyo3::exceptions::PyDeprecationWarning>();
-                PyErr::warn(
-                    py,
-                    &category,
-                    c"NullspaceTask.posture(q_rest=...) is now NullspaceTask.posture(q_ref=...), the name PostureTask \
-                      uses; q_rest will be removed",
-                    1,
-                )?;
-                q
-            }
-            (Some(_), Some(_)) => {
-                return Err(raise(
-                    py,
-                    "InvalidParameterError",
-                    "give the rest posture once, as q_ref (q_rest is its old name)".into(),
-                ))
-            }
-            (None, None) => {
-                return Err(raise(
-                    py,
-                    "InvalidParameterError",
-                    "NullspaceTask.posture needs q_ref, the rest posture (n,)".into(),
-                ))
-            }
-        };
-        Ok(Self { kind: NullKind::Posture(slice(&f64_array(q, "q_ref")?)?.to_vec(), gain) })
-    }
-
-    /// Away from the joint limits (Liegeois' cost); joints without limits are left alone.
-    #[staticmethod]
-    #[pyo3(signature = (gain=1.0))]
-    fn joint_limits(gain: f64) -> Self {
-        Self { kind: NullKind::JointLimits(gain) }
-    }
-
-    /// Ascent of the manipulability of the task rows (analytic gradient).
-    #[staticmethod]
-    #[pyo3(signature = (gain=1.0))]
-    fn manipulability(gain: f64) -> Self {
-        Self { kind: NullKind::Manipulability(gain) }
-    }
-
-    /// Pushes `point` (3,), fixed on `frame` (its axes, m), away from `obstacle` (3,, base
-    /// frame, m) while closer than `influence` (m).
-    #[staticmethod]
-    #[pyo3(signature = (frame, obstacle, point=None, influence=0.2, gain=1.0))]
-    fn avoid_point(
-        frame: String,
-        obstacle: &Bound<'_, PyAny>,
-        point: Option<&Bound<'_, PyAny>>,
-        influence: f64,
-        gain: f64,
-    ) -> PyResult<Self> {
-        let point = match point {
-            Some(p) => three(p, "point")?,
-            None => Vector3::zeros(),
-        };
-        Ok(Self {
-            kind: NullKind::AvoidPoint { frame, point, obstacle: three(obstacle, "obstacle")?, influence, gain },
-        })
-    }
-
-    fn __repr__(&self) -> String {
-        match &self.kind {
-            NullKind::Posture(_, g) => format!("NullspaceTask.posture(gain={g})"),
-            NullKind::JointLimits(g) => format!("NullspaceTask.joint_limits(gain={g})"),
-            NullKind::Manipulability(g) => format!("NullspaceTask.manipulability(gain={g})"),
-            NullKind::AvoidPoint { frame, influence, gain, .. } => {
-                format!("NullspaceTask.avoid_point('{frame}', influence={influence}, gain={gain})")
-            }
-        }
-    }
-}
-
-impl PyNullspaceTask {
-    fn resolve(&self, model: &Model) -> diffik::Result<NullspaceTask> {
-        Ok(match &self.kind {
-            NullKind::Posture(q, g) => NullspaceTask::Posture { q_rest: q.clone(), gain: *g },
-            NullKind::JointLimits(g) => NullspaceTask::JointLimits { gain: *g },
-            NullKind::Manipulability(g) => NullspaceTask::Manipulability { gain: *g },
-            NullKind::AvoidPoint { frame, point, obstacle, influence, gain } => NullspaceTask::AvoidPoint {
-                frame: model.frame_id(frame)?,
-                point: *point,
-                obstacle: *obstacle,
-                influence: *influence,
-                gain: *gain,
-            },
-        })
-    }
-}
+use crate::model::{pose_from_numpy, PyModel};
 
 /// The options each law takes (the keyword names of the Python classes).
 const LAW_OPTIONS: [(&str, &[&str]); 4] = [
@@ -300,106 +172,6 @@ pub struct PyController {
     /// One copy per robot of the batch, made from `inner` by the first
     /// batched step (empty until then, or after `reset_batch()`).
     batch: Vec<Inner>,
-}
-
-/// The result of one `solve`; its arrays are read-only (each read returns the same array).
-#[pyclass(name = "ControlResult", module = "diffik.control", frozen)]
-pub struct PyControlResult {
-    inner: ControlResult,
-    q_dot: PyOnceLock<Py<PyAny>>,
-    error: PyOnceLock<Py<PyAny>>,
-    pose: PyOnceLock<Py<PyAny>>,
-}
-
-impl PyControlResult {
-    fn new(inner: ControlResult) -> Self {
-        Self { inner, q_dot: PyOnceLock::new(), error: PyOnceLock::new(), pose: PyOnceLock::new() }
-    }
-}
-
-/// The array `make` builds, made read-only and kept in `cell`: every read returns that one array.
-fn read_only<'py>(
-    py: Python<'py>,
-    cell: &PyOnceLock<Py<PyAny>>,
-    make: impl FnOnce() -> PyResult<Bound<'py, PyAny>>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let init = || -> PyResult<Py<PyAny>> {
-        let a = make()?;
-        let kwargs = PyDict::new(py);
-        kwargs.set_item("write", false)?;
-        a.call_method("setflags", (), Some(&kwargs))?;
-        Ok(a.unbind())
-    };
-    Ok(cell.get_or_try_init(py, init)?.bind(py).clone())
-}
-
-#[pymethods]
-impl PyControlResult {
-    /// Joint rates (n,), rad/s or m/s; read-only.
-    #[getter]
-    fn q_dot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        read_only(py, &self.q_dot, || to_numpy(py, &[self.inner.q_dot.len()], self.inner.q_dot.as_slice().to_vec()))
-    }
-    /// `[p_d - p; e_o]` (6,) in base axes: m, and rad for axis-angle; read-only.
-    #[getter]
-    fn error<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        read_only(py, &self.error, || to_numpy(py, &[6], self.inner.error.as_slice().to_vec()))
-    }
-    /// The frame's pose at q (4, 4); read-only.
-    #[getter]
-    fn pose<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        read_only(py, &self.pose, || pose_to_numpy(py, &self.inner.pose))
-    }
-    /// `|p_d - p|`, m.
-    #[getter]
-    fn position_error(&self) -> f64 {
-        self.inner.position_error()
-    }
-    /// `|e_o|`, rad for axis-angle.
-    #[getter]
-    fn orientation_error(&self) -> f64 {
-        self.inner.orientation_error()
-    }
-    /// Smallest singular value of the task rows (0 when rank-deficient).
-    #[getter]
-    fn sigma_min(&self) -> f64 {
-        self.inner.sigma_min
-    }
-    /// `sqrt(det(J J^T))` of the task rows.
-    #[getter]
-    fn manipulability(&self) -> f64 {
-        self.inner.manipulability
-    }
-    /// Uniform factor in (0, 1] applied to meet the velocity limits.
-    #[getter]
-    fn scale(&self) -> f64 {
-        self.inner.scale
-    }
-    /// Damping used by the inverse (0 when undamped).
-    #[getter]
-    fn damping(&self) -> f64 {
-        self.inner.damping
-    }
-    /// "ok", "scaled", "infeasible" or "iteration_limit".
-    #[getter]
-    fn status(&self) -> &'static str {
-        self.inner.status.name()
-    }
-    /// Active constraints as (kind, joint or pair index) pairs (QP controllers).
-    #[getter]
-    fn active(&self) -> Vec<(&'static str, usize)> {
-        self.inner.active.iter().map(|a| (a.kind.name(), a.index)).collect()
-    }
-    fn __repr__(&self) -> String {
-        format!(
-            "ControlResult(status='{}', position_error={} m, orientation_error={} rad, sigma_min={:.4}, scale={:.4})",
-            self.inner.status.name(),
-            crate::ik::scientific_digits(self.inner.position_error(), 3),
-            crate::ik::scientific_digits(self.inner.orientation_error(), 3),
-            self.inner.sigma_min,
-            self.inner.scale
-        )
-    }
 }
 
 fn twist(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vector6<f64>> {

@@ -6,6 +6,8 @@ mod clones;
 mod collision;
 mod constructors;
 mod control;
+mod control_nullspace;
+mod control_result;
 mod convert;
 mod errors;
 mod exclusive;

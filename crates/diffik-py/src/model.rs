@@ -521,17 +521,18 @@ impl PyModel {
         }
     }
 
-    /// Poses of every frame, as a dict from frame name to a (4, 4) array.
-    fn fk_all<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    /// Poses of every frame at q, (n_frames, 4, 4) in `frame_names` order (base frame, m):
+    /// one forward pass, each frame placed once.
+    fn fk_all<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let a = self.one_configuration(q)?;
         let values = slice(&a)?;
         let mut poses = Vec::new();
         self.with_data(|d| self.inner.fk_all(d, values, &mut poses)).py(py)?;
-        let out = PyDict::new(py);
-        for (f, pose) in self.inner.frames().iter().zip(&poses) {
-            out.set_item(&f.name, pose_to_numpy(py, pose)?)?;
+        let mut out = vec![0.0; poses.len() * 16];
+        for (pose, chunk) in poses.iter().zip(out.chunks_exact_mut(16)) {
+            pose.write_row_major(chunk);
         }
-        Ok(out)
+        to_numpy(py, &[poses.len(), 4, 4], out)
     }
 
     /// Geometric Jacobian of `frame` (default: the tip), (6, nv) or (N, 6, nv).

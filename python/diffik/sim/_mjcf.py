@@ -84,7 +84,7 @@ class MujocoModel:
         for qk in Q:
             data.qpos[:] = qk
             mujoco.mj_kinematics(self.model, data)
-            want = self.robot.fk_all(qk)
+            want = dict(zip(self.robot.frame_names, self.robot.fk_all(qk), strict=True))
             for name, body in self.frame_bodies.items():
                 T = want[name]
                 worst = max(

@@ -354,7 +354,7 @@ class Viewer:
         from ..analysis import analyze
 
         q = self._q
-        poses = self.robot.fk_all(q)
+        poses = dict(zip(self.robot.frame_names, self.robot.fk_all(q), strict=True))
         with self.server.atomic():
             for frame, handle in self._frames.items():
                 T = poses[frame]

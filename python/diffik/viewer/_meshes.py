@@ -37,7 +37,7 @@ def stick_collision(robot: Model, radius: float | None = None) -> Any:
     from ..collision import Capsule, CollisionModel
 
     q = robot.neutral()
-    poses = robot.fk_all(q)
+    poses = dict(zip(robot.frame_names, robot.fk_all(q), strict=True))
     joints = joint_poses(robot, q)
     if radius is None:
         try:

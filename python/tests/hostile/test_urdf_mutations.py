@@ -302,7 +302,7 @@ for i in range(first, end):
             ("jacobian", lambda: m.jacobian(q)),
             ("fk batch", lambda: m.fk(Q)),
             ("jacobian batch", lambda: m.jacobian(Q, reference="body")),
-            ("fk_all", lambda: list(m.fk_all(q).values())),
+            ("fk_all", lambda: list(m.fk_all(q))),
         ]:
             if bad:
                 break
