@@ -27,7 +27,7 @@ from ._errors import (
 )
 from ._mjcf_model import from_mjcf, from_mjcf_string
 from .analysis import BatchReport, FeltSingularity, Report, analyze, felt_singularity, find_singularities
-from .ik import IkBatchResult, IkOptions, IkResult, IkSolver, ik, ik_all
+from .ik import IkBatchResult, IkOptions, IkResult, IkSolver, MultiIkResult, ik, ik_all
 
 
 def from_dh(table, convention="standard", kinds=None, lower=None, upper=None, tool=None, name="dh") -> Model:
@@ -88,6 +88,7 @@ __all__ = [
     "InvalidParameterError",
     "Model",
     "ModelBuilder",
+    "MultiIkResult",
     "NonFiniteError",
     "ShapeError",
     "SingularError",

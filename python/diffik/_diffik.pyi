@@ -7,7 +7,7 @@ J), "body" = the same twist in tip axes, "space" = the twist at the base origin 
 
 from collections.abc import Callable, Iterable, Sequence
 from os import PathLike
-from typing import Any, Literal, NoReturn, TypeAlias, TypedDict, final
+from typing import Any, Literal, NoReturn, TypeAlias, TypedDict, final, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -488,6 +488,41 @@ class IkBatchResult:
     def __len__(self) -> int: ...
     def __getitem__(self, i: int, /) -> IkResult: ...
 
+@final
+class MultiIkResult:
+    """Outcome of dk.ik(robot, targets={frame: pose}, ...). Read-only."""
+
+    @property
+    def q(self) -> _F64:
+        """(nq,) solution (or best configuration found with the fixed frames held), within the limits, quaternions unit."""
+    @property
+    def success(self) -> bool:
+        """status == "converged": every target met, every fixed frame held."""
+    @property
+    def status(self) -> str:
+        """ "converged", "max_iterations", "stalled" or "timeout"."""
+    @property
+    def errors(self) -> dict[str, tuple[float, float]]:
+        """{frame: (position error m, rotation error rad)} of the selected components at q."""
+    @property
+    def met(self) -> dict[str, bool]:
+        """{frame: within the tolerances at q}."""
+    @property
+    def fixed_drift(self) -> dict[str, float]:
+        """{fixed frame: largest selected error from its pose at q0, m or rad}."""
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def restarts(self) -> int: ...
+    @property
+    def elapsed(self) -> float:
+        """Solve time in the core, s."""
+    def __bool__(self) -> NoReturn:
+        """Raises TypeError: use result.success."""
+
+_Mask: TypeAlias = Literal["pose", "position", "orientation"] | Sequence[bool]
+
+@overload
 def ik(
     robot: Model,
     target: ArrayLike,
@@ -500,6 +535,24 @@ def ik(
     pose library's configuration nearest the target (objectives other than "first": the neutral configuration).
     A q0 up to 1e-4 outside a limit is clamped.
     Keyword overrides change fields of options for this call."""
+
+@overload
+def ik(
+    robot: Model,
+    target: None = None,
+    q0: ArrayLike | None = None,
+    options: IkOptions | None = None,
+    *,
+    targets: dict[str, ArrayLike],
+    masks: dict[str, _Mask] | None = None,
+    weights: dict[str, float] | None = None,
+    fixed: Sequence[str] | None = None,
+    **overrides: Any,
+) -> MultiIkResult:
+    """Several frames at once: targets {frame: (4, 4) base-frame pose, m}, masks {frame: "pose" | "position" |
+    "orientation" | 6 bools [x, y, z, rx, ry, rz]}, weights {frame: float > 0}, fixed frames held where they are at
+    q0 (default: the neutral configuration). Overrides: tolerances, max_iterations, max_restarts, damping, seed,
+    max_time, max_step, step_tolerance."""
 
 def ik_all(
     robot: Model,

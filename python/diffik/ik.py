@@ -20,6 +20,13 @@ reusable): ``dk.ik(robot, target, q0, options)``, and keyword overrides for one 
 load. :class:`IkSolver` keeps one robot, one set of options and its workspace between calls, for a
 control loop: ``solver = dk.IkSolver(robot, options); solver.solve(target, q0)``.
 
+Several frames at once, on a whole robot (a tree, a floating base): ``dk.ik(robot, targets={frame: T,
+...}, masks={frame: "position"}, weights={frame: 2.0}, fixed=[frames])`` returns a :class:`MultiIkResult`
+(``q``, ``status``, ``success``, ``errors`` and ``met`` per frame). The stacked, masked, weighted pose
+errors of all targets are driven to zero by damped least squares, each step moved with
+``robot.integrate`` (a base quaternion stays unit); ``fixed`` frames (masks apply to them too) stay where
+they are at ``q0`` to 1e-10 m and rad, as equality constraints of every step; joint limits are kept.
+
 One solve returns an :class:`IkResult` (scalar fields, ``q`` (n,)); a batch of targets (N, 4, 4) an
 :class:`IkBatchResult` (arrays, ``len``, ``batch[i]`` an IkResult).
 
@@ -42,7 +49,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._diffik import IkBatchResult, IkOptions, IkResult, IkSolver, ik, ik_all
+from ._diffik import IkBatchResult, IkOptions, IkResult, IkSolver, MultiIkResult, ik, ik_all
 from ._errors import InvalidParameterError, ShapeError
 
 #: Every status an :class:`IkResult` can report; only "converged" is a success.
@@ -142,6 +149,7 @@ __all__ = [
     "IkOptions",
     "IkResult",
     "IkSolver",
+    "MultiIkResult",
     "ik",
     "ik_all",
     "quaternion_matrix",

@@ -371,16 +371,62 @@ fn solve_targets(
 /// never an exception; q is then the best configuration found, within the
 /// limits. To solve many targets one after another (a control loop), an
 /// IkSolver skips the per-call setup.
+///
+/// Several frames at once, on a whole robot (a tree, a floating base):
+/// `targets={frame: (4, 4) pose, ...}` instead of `target`, with optional
+/// `masks={frame: "pose" | "position" | "orientation" | 6 bools}`,
+/// `weights={frame: float}` and `fixed=[frames]` held where they are at
+/// `q0` (masks apply to them too); returns a MultiIkResult.
 #[pyfunction]
-#[pyo3(signature = (robot, target, q0=None, options=None, **overrides))]
+#[pyo3(signature = (robot, target=None, q0=None, options=None, *, targets=None, masks=None, weights=None, fixed=None, **overrides))]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn ik(
     py: Python<'_>,
     robot: &PyModel,
-    target: &Bound<'_, PyAny>,
+    target: Option<&Bound<'_, PyAny>>,
     q0: Option<&Bound<'_, PyAny>>,
     options: Option<PyRef<'_, PyIkOptions>>,
+    targets: Option<&Bound<'_, PyAny>>,
+    masks: Option<&Bound<'_, PyAny>>,
+    weights: Option<&Bound<'_, PyAny>>,
+    fixed: Option<&Bound<'_, PyAny>>,
     overrides: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Py<PyAny>> {
+    let target = match (target, targets) {
+        (None, Some(ts)) => {
+            return crate::ik_targets::ik_targets(
+                py,
+                robot,
+                ts,
+                q0,
+                options.as_deref(),
+                overrides,
+                masks,
+                weights,
+                fixed,
+            )
+        }
+        (Some(_), Some(_)) => {
+            return Err(PyTypeError::new_err("give either target (one frame) or targets={frame: pose, ...}, not both"))
+        }
+        (None, None) => return Err(PyTypeError::new_err("ik() needs a target (4, 4) or targets={frame: pose, ...}")),
+        (Some(_), None) if masks.is_some() || fixed.is_some() => {
+            return Err(PyTypeError::new_err(
+                "masks= and fixed= go with targets={frame: pose, ...}; for one target use task= and weights=",
+            ));
+        }
+        (Some(t), None) => t,
+    };
+    // One target: `weights` is its IkOptions field, as an override.
+    let merged = match weights {
+        Some(w) => {
+            let d = overrides.map_or_else(|| Ok(PyDict::new(py)), |o| o.copy())?;
+            d.set_item("weights", w)?;
+            Some(d)
+        }
+        None => None,
+    };
+    let overrides = merged.as_ref().or(overrides);
     let options = settings(py, options.as_deref(), overrides)?.for_robot(py, robot)?;
     let model = &*robot.inner;
     solve_targets(py, model, target, q0, &options, |t, q0, interrupted| model.ik_until(t, q0, &options, interrupted))

@@ -13,6 +13,7 @@ mod errors;
 mod exclusive;
 mod ik;
 mod ik_options;
+mod ik_targets;
 mod linalg;
 mod model;
 mod orientation;
@@ -38,6 +39,7 @@ fn _diffik(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ik::PyIkResult>()?;
     m.add_class::<ik::PyIkBatchResult>()?;
     m.add_class::<ik::PyIkSolver>()?;
+    m.add_class::<ik_targets::PyMultiIkResult>()?;
     m.add_function(wrap_pyfunction!(ik::ik, m)?)?;
     m.add_function(wrap_pyfunction!(ik::ik_all, m)?)?;
     linalg::register(m)?;

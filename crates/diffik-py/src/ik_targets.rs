@@ -1,0 +1,324 @@
+//! `diffik.ik(robot, targets={frame: pose, ...}, masks=, weights=, fixed=)`:
+//! several frames to their targets at once on a whole robot (the core's
+//! `Model::ik_targets`), and its result `MultiIkResult`.
+
+use std::time::Duration;
+
+use diffik::ik::target_from_row_major;
+use diffik::ik::targets::{FixedFrame, Mask, MultiIkOptions, MultiIkResult, TargetSpec};
+use diffik::FrameId;
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyString};
+
+use crate::convert::{f64_array, interruptible, shape_of, shape_str, slice, to_numpy};
+use crate::errors::{raise, IntoPyResult};
+use crate::ik::scientific_digits;
+use crate::ik_options::PyIkOptions;
+use crate::model::PyModel;
+
+/// Fields of IkOptions that belong to one frame's task: with `targets=` the
+/// masks and weights are given per frame instead.
+const SINGLE_FRAME_FIELDS: [&str; 9] =
+    ["frame", "task", "weights", "axes", "collision", "min_distance", "objective", "prefer_nearest", "method"];
+
+/// The outcome of :func:`diffik.ik` with ``targets=``: the configuration,
+/// the status, and per target frame its errors and whether it is met.
+/// Read-only.
+#[pyclass(name = "MultiIkResult", module = "diffik", frozen)]
+pub struct PyMultiIkResult {
+    inner: MultiIkResult,
+    names: Vec<String>,
+    fixed_names: Vec<String>,
+    q: PyOnceLock<Py<PyAny>>,
+}
+
+#[pymethods]
+impl PyMultiIkResult {
+    /// The solution (nq,), rad or m (a free-flyer's position and unit
+    /// quaternion x, y, z, w first), within the joint limits; when not
+    /// converged the best configuration found with the fixed frames held.
+    #[getter]
+    fn q<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let init = || -> PyResult<Py<PyAny>> {
+            let a = to_numpy(py, &[self.inner.q.len()], self.inner.q.clone())?;
+            let kwargs = PyDict::new(py);
+            kwargs.set_item("write", false)?;
+            a.call_method("setflags", (), Some(&kwargs))?;
+            Ok(a.unbind())
+        };
+        Ok(self.q.get_or_try_init(py, init)?.bind(py).clone())
+    }
+
+    /// True when every target is met and every fixed frame held (status "converged").
+    #[getter]
+    fn success(&self) -> bool {
+        self.inner.success
+    }
+
+    /// "converged", or why the last attempt ended: "max_iterations", "stalled", "timeout".
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.inner.status.name()
+    }
+
+    /// {frame: (position_error m, rotation_error rad)}: norms of the selected
+    /// components of each target's error at q, in the order given.
+    #[getter]
+    fn errors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (n, t) in self.names.iter().zip(&self.inner.targets) {
+            d.set_item(n, (t.position_error, t.rotation_error))?;
+        }
+        Ok(d)
+    }
+
+    /// {frame: bool}: each target within the tolerances at q.
+    #[getter]
+    fn met<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (n, t) in self.names.iter().zip(&self.inner.targets) {
+            d.set_item(n, t.met)?;
+        }
+        Ok(d)
+    }
+
+    /// {frame: drift}: each fixed frame's largest selected error from its
+    /// pose at q0 (m or rad); at most 1e-10 in a converged solve.
+    #[getter]
+    fn fixed_drift<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (n, v) in self.fixed_names.iter().zip(&self.inner.fixed_drift) {
+            d.set_item(n, *v)?;
+        }
+        Ok(d)
+    }
+
+    /// Trial steps over all attempts.
+    #[getter]
+    fn iterations(&self) -> usize {
+        self.inner.iterations
+    }
+
+    /// Attempts after the first (random restarts).
+    #[getter]
+    fn restarts(&self) -> usize {
+        self.inner.restarts
+    }
+
+    /// Wall time of the solve in the core, s.
+    #[getter]
+    fn elapsed(&self) -> f64 {
+        self.inner.elapsed.as_secs_f64()
+    }
+
+    fn __bool__(&self) -> PyResult<bool> {
+        Err(PyTypeError::new_err("the truth value of a MultiIkResult is ambiguous; use result.success"))
+    }
+
+    fn __repr__(&self) -> String {
+        let r = &self.inner;
+        let targets: Vec<String> = self
+            .names
+            .iter()
+            .zip(&r.targets)
+            .map(|(n, t)| {
+                format!(
+                    "'{n}': ({} m, {} rad{})",
+                    scientific_digits(t.position_error, 3),
+                    scientific_digits(t.rotation_error, 3),
+                    if t.met { "" } else { ", not met" }
+                )
+            })
+            .collect();
+        format!(
+            "MultiIkResult(success={}, status='{}', targets={{{}}}, iterations={}, restarts={}, elapsed={:.1} us)",
+            if r.success { "True" } else { "False" },
+            r.status.name(),
+            targets.join(", "),
+            r.iterations,
+            r.restarts,
+            r.elapsed.as_secs_f64() * 1e6
+        )
+    }
+}
+
+/// The options of a multi-target solve: IkOptions' tolerances, budget,
+/// damping and seed; `max_iterations` and `max_step` keep the multi-target
+/// defaults (200, 0.5) unless given (an infinite `max_step` keeps 0.5).
+fn options(
+    py: Python<'_>,
+    given: Option<&PyIkOptions>,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<MultiIkOptions> {
+    let mut explicit_iterations = given.is_some();
+    if let Some(kw) = overrides {
+        for (k, _) in kw.iter() {
+            let k = k.cast::<PyString>()?.to_cow()?.into_owned();
+            if SINGLE_FRAME_FIELDS.contains(&k.as_str()) {
+                return Err(raise(
+                    py,
+                    "InvalidParameterError",
+                    format!(
+                        "{k} does not apply with targets=: give each frame's mask in masks={{frame: \"position\"}} \
+                         and its weight in weights={{frame: 2.0}}"
+                    ),
+                ));
+            }
+            explicit_iterations |= k == "max_iterations";
+        }
+    }
+    let base = given.map(|o| o.settings.clone()).unwrap_or_default();
+    let core = base.with(py, overrides)?.core;
+    let defaults = MultiIkOptions::default();
+    let o = MultiIkOptions {
+        position_tolerance: core.position_tolerance,
+        rotation_tolerance: core.rotation_tolerance,
+        max_iterations: if explicit_iterations { core.max_iterations } else { defaults.max_iterations },
+        max_restarts: core.max_restarts,
+        damping: core.damping,
+        damping_bias: core.damping_bias,
+        max_step: if core.max_step.is_finite() { core.max_step } else { defaults.max_step },
+        step_tolerance: core.step_tolerance,
+        seed: core.seed,
+        max_time: core.max_time,
+    };
+    o.validate().py(py)?;
+    Ok(o)
+}
+
+fn name_of(key: &Bound<'_, PyAny>, what: &str) -> PyResult<String> {
+    match key.cast::<PyString>() {
+        Ok(s) => Ok(s.to_cow()?.into_owned()),
+        Err(_) => Err(PyTypeError::new_err(format!("{what}: frame names are strings, got {}", key.get_type().name()?))),
+    }
+}
+
+fn mask_of(py: Python<'_>, value: &Bound<'_, PyAny>, frame: &str) -> PyResult<Mask> {
+    if let Ok(s) = value.cast::<PyString>() {
+        return Mask::parse(&s.to_cow()?).py(py);
+    }
+    let items: Vec<Bound<'_, PyAny>> = value.extract().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "masks['{frame}']: pass \"pose\", \"position\", \"orientation\" or 6 bools [x, y, z, rx, ry, rz]"
+        ))
+    })?;
+    let bools = items.iter().map(|b| b.is_truthy()).collect::<PyResult<Vec<bool>>>()?;
+    let array: [bool; 6] = bools.as_slice().try_into().map_err(|_| {
+        raise(
+            py,
+            "ShapeError",
+            format!("masks['{frame}']: expected 6 bools [x, y, z, rx, ry, rz], got {}", bools.len()),
+        )
+    })?;
+    Ok(Mask(array))
+}
+
+/// The pose of `targets[name]`, a (4, 4) array.
+fn pose_of(py: Python<'_>, value: &Bound<'_, PyAny>, name: &str) -> PyResult<diffik::SE3> {
+    let what = format!("targets['{name}']");
+    let a = f64_array(value, &what)?;
+    let shape = shape_of(&a);
+    if shape != [4, 4] {
+        return Err(raise(
+            py,
+            "ShapeError",
+            format!("expected {what} of shape (4, 4), got shape {}", shape_str(&shape)),
+        ));
+    }
+    target_from_row_major(slice(&a)?, &what).py(py)
+}
+
+/// Names in `dict` that are not in `allowed` are an error naming them.
+fn check_keys(py: Python<'_>, dict: &Bound<'_, PyDict>, allowed: &[String], what: &str) -> PyResult<()> {
+    for (k, _) in dict.iter() {
+        let name = name_of(&k, what)?;
+        if !allowed.contains(&name) {
+            return Err(raise(
+                py,
+                "InvalidParameterError",
+                format!("{what}['{name}']: '{name}' is not one of the target (or fixed) frames {allowed:?}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// :func:`diffik.ik` with ``targets=``.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn ik_targets(
+    py: Python<'_>,
+    robot: &PyModel,
+    targets: &Bound<'_, PyAny>,
+    q0: Option<&Bound<'_, PyAny>>,
+    given: Option<&PyIkOptions>,
+    overrides: Option<&Bound<'_, PyDict>>,
+    masks: Option<&Bound<'_, PyAny>>,
+    weights: Option<&Bound<'_, PyAny>>,
+    fixed: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Py<PyAny>> {
+    let o = options(py, given, overrides)?;
+    let targets = targets
+        .cast::<PyDict>()
+        .map_err(|_| PyTypeError::new_err("targets: pass a dict {frame name: (4, 4) pose in the base frame}"))?;
+    fn as_dict<'py>(obj: Option<&Bound<'py, PyAny>>, what: &str) -> PyResult<Option<Bound<'py, PyDict>>> {
+        obj.map(|d| {
+            d.cast::<PyDict>()
+                .cloned()
+                .map_err(|_| PyTypeError::new_err(format!("{what}: pass a dict {{frame name: ...}}")))
+        })
+        .transpose()
+    }
+    let masks = as_dict(masks, "masks")?;
+    let weights = as_dict(weights, "weights")?;
+    let mut names = Vec::new();
+    for (k, _) in targets.iter() {
+        names.push(name_of(&k, "targets")?);
+    }
+    let fixed_names: Vec<String> = match fixed {
+        None => Vec::new(),
+        Some(f) if f.is_instance_of::<PyString>() => vec![name_of(f, "fixed")?],
+        Some(f) => f.extract().map_err(|_| PyTypeError::new_err("fixed: pass a list of frame names"))?,
+    };
+    let all: Vec<String> = names.iter().chain(&fixed_names).cloned().collect();
+    if let Some(m) = &masks {
+        check_keys(py, m, &all, "masks")?;
+    }
+    if let Some(w) = &weights {
+        check_keys(py, w, &names, "weights")?;
+    }
+    let mask = |name: &str| -> PyResult<Mask> {
+        match masks.as_ref().map(|m| m.get_item(name)).transpose()?.flatten() {
+            Some(v) => mask_of(py, &v, name),
+            None => Ok(Mask::POSE),
+        }
+    };
+    let mut specs = Vec::with_capacity(names.len());
+    for (k, v) in targets.iter() {
+        let name = name_of(&k, "targets")?;
+        let frame: FrameId = robot.frame(py, Some(&name))?;
+        let weight = match weights.as_ref().map(|w| w.get_item(&name)).transpose()?.flatten() {
+            Some(w) => {
+                w.extract::<f64>().map_err(|_| PyTypeError::new_err(format!("weights['{name}']: pass a float")))?
+            }
+            None => 1.0,
+        };
+        specs.push(TargetSpec { frame, pose: pose_of(py, &v, &name)?, mask: mask(&name)?, weight });
+    }
+    let mut held = Vec::with_capacity(fixed_names.len());
+    for name in &fixed_names {
+        held.push(FixedFrame { frame: robot.frame(py, Some(name))?, mask: mask(name)? });
+    }
+    let q0 = match q0 {
+        None => None,
+        Some(q) => Some(slice(&robot.one_configuration(q)?)?.to_vec()),
+    };
+    let model = robot.inner.clone();
+    let long = o.max_time.is_none_or(|t| t > Duration::from_millis(100));
+    let solve =
+        |interrupted: &(dyn Fn() -> bool + Sync)| model.ik_targets_until(&specs, &held, q0.as_deref(), &o, interrupted);
+    let r = if long { interruptible(py, solve)? } else { py.detach(|| solve(&|| false)) };
+    let inner = r.py(py)?;
+    Ok(Py::new(py, PyMultiIkResult { inner, names, fixed_names, q: PyOnceLock::new() })?.into_any())
+}
