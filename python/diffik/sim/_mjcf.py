@@ -3,8 +3,11 @@ as geoms, joint limits, inertias, and velocity or position actuators.
 
 Layout (all poses written with 17 significant digits, so MuJoCo's forward kinematics equals diffik's):
 
-- body ``JOINT.axis`` for each joint, nested base to tip, placed by ``Model.joint_placements``; its
-  hinge (revolute, continuous) or slide (prismatic) joint is at the body's origin about its z axis;
+- body ``JOINT.axis`` for each joint, a child of its parent joint's body (``Model.parents``; the world's
+  for a joint on the base), placed by ``Model.joint_placements``; at the body's origin, about or along
+  its z axis: a hinge (revolute, continuous), a slide (prismatic), a ball (spherical), a free joint
+  (free-flyer, on the base only), or for a planar joint the slides ``JOINT.x``, ``JOINT.y`` and the
+  hinge ``JOINT``; a mimic joint is a hinge or slide held to its master by an equality constraint;
 - body ``FRAME`` for each frame of the model, a child of its parent joint's body (or of the world)
   placed by ``Model.frame_placements``; it carries the frame's geoms and inertia;
 - body ``obstacle/NAME`` for each obstacle: a mocap body, so its pose can be set while simulating.
@@ -54,6 +57,29 @@ def _place(el: ET.Element, T: np.ndarray) -> None:
     el.set("quat", _vec(_quat(T[:3, :3])))
 
 
+@dataclass(frozen=True)
+class JointMap:
+    """How one joint of a diffik model is written in MuJoCo: ``mj_joints`` its MuJoCo joints (a planar
+    joint's slides x, y and its hinge; one joint otherwise), ``iq``, ``iv`` where its values and rates
+    start in q and v; a mimic joint's ``master`` (joint index) with ``multiplier`` and ``offset``
+    (its value is ``multiplier * q[iq] + offset``, ``iq`` the master's)."""
+
+    name: str
+    kind: str
+    mj_joints: tuple[str, ...]
+    iq: int
+    iv: int
+    master: int | None = None
+    multiplier: float = 1.0
+    offset: float = 0.0
+    placement: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def own(self) -> bool:
+        """A one-value joint with a value of its own in q (not a mimic): the actuated joints."""
+        return self.master is None and self.kind in ONE_VALUE
+
+
 @dataclass
 class MujocoModel:
     """A diffik robot built for MuJoCo.
@@ -62,7 +88,10 @@ class MujocoModel:
     frame name of the robot to its MuJoCo body id, ``obstacles`` each obstacle name to its mocap index;
     ``robot_geoms`` and ``obstacle_geoms`` are geom ids; ``actuator`` is ``"velocity"`` or
     ``"position"`` (a position actuator with a velocity actuator beside it per joint: PD with the
-    commanded rate as the velocity reference).
+    commanded rate as the velocity reference). ``joints`` says how each joint is written (see
+    :class:`JointMap`); :meth:`q_to_qpos`, :meth:`qpos_to_q` and :meth:`qvel_to_v` convert MuJoCo's
+    state and diffik's (a quaternion is (w, x, y, z) in qpos and (x, y, z, w) in q; a free joint's
+    linear velocity is in world axes in qvel and in the base's axes in v, a planar joint's likewise).
     """
 
     xml: str
@@ -73,6 +102,90 @@ class MujocoModel:
     obstacles: dict[str, int] = field(default_factory=dict)
     robot_geoms: list[int] = field(default_factory=list)
     obstacle_geoms: list[int] = field(default_factory=list)
+    joints: list[JointMap] = field(default_factory=list)
+
+    def _adr(self, name: str) -> tuple[int, int]:
+        j = self.model.joint(name)
+        return int(j.qposadr[0]), int(j.dofadr[0])
+
+    def q_to_qpos(self, q: Any) -> np.ndarray:
+        """MuJoCo's qpos (model.nq,) of diffik's q (robot.nq,)."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.robot.nq,):
+            raise InvalidParameterError(f"q must have {self.robot.nq} values, got shape {q.shape}")
+        out = np.array(self.model.qpos0, dtype=float)
+        for jm in self.joints:
+            a = self._adr(jm.mj_joints[0])[0]
+            if jm.kind == "free-flyer":
+                T = np.eye(4)
+                T[:3, :3] = _quat_matrix(q[jm.iq + 3 : jm.iq + 7])
+                T[:3, 3] = q[jm.iq : jm.iq + 3]
+                if jm.placement is not None and not np.array_equal(jm.placement, np.eye(4)):
+                    T = jm.placement @ T
+                    out[a : a + 3], out[a + 3 : a + 7] = T[:3, 3], _quat(T[:3, :3])
+                else:  # as given: MuJoCo normalises the quaternion as diffik does
+                    out[a : a + 3], out[a + 3 : a + 7] = q[jm.iq : jm.iq + 3], q[jm.iq + 3 : jm.iq + 7][_TO_WXYZ]
+            elif jm.kind == "spherical":
+                out[a : a + 4] = q[jm.iq : jm.iq + 4][_TO_WXYZ]
+            elif jm.kind == "planar":
+                for k, mj in enumerate(jm.mj_joints):
+                    out[self._adr(mj)[0]] = q[jm.iq + k]
+            elif jm.master is not None:
+                out[a] = jm.multiplier * q[jm.iq] + jm.offset
+            else:
+                out[a] = q[jm.iq]
+        return out
+
+    def qpos_to_q(self, qpos: Any) -> np.ndarray:
+        """diffik's q (robot.nq,) of MuJoCo's qpos (model.nq,): the inverse of :meth:`q_to_qpos`."""
+        qpos = np.asarray(qpos, dtype=float)
+        out = np.zeros(self.robot.nq)
+        for jm in self.joints:
+            a = self._adr(jm.mj_joints[0])[0]
+            if jm.kind == "free-flyer":
+                T = np.eye(4)
+                T[:3, :3] = _quat_matrix(qpos[a + 3 : a + 7][_TO_XYZW])
+                T[:3, 3] = qpos[a : a + 3]
+                if jm.placement is not None and not np.array_equal(jm.placement, np.eye(4)):
+                    T = np.linalg.inv(jm.placement) @ T
+                    out[jm.iq : jm.iq + 3], out[jm.iq + 3 : jm.iq + 7] = T[:3, 3], _quat(T[:3, :3])[_TO_XYZW]
+                else:
+                    out[jm.iq : jm.iq + 3], out[jm.iq + 3 : jm.iq + 7] = qpos[a : a + 3], qpos[a + 3 : a + 7][_TO_XYZW]
+            elif jm.kind == "spherical":
+                out[jm.iq : jm.iq + 4] = qpos[a : a + 4][_TO_XYZW]
+            elif jm.kind == "planar":
+                for k, mj in enumerate(jm.mj_joints):
+                    out[jm.iq + k] = qpos[self._adr(mj)[0]]
+            elif jm.master is None:
+                out[jm.iq] = qpos[a]
+        return out
+
+    def qvel_to_v(self, qpos: Any, qvel: Any) -> np.ndarray:
+        """diffik's v (robot.nv,) of MuJoCo's qvel (model.nv,) at qpos."""
+        qpos, qvel = np.asarray(qpos, dtype=float), np.asarray(qvel, dtype=float)
+        out = np.zeros(self.robot.nv)
+        for jm in self.joints:
+            a, d = self._adr(jm.mj_joints[0])
+            if jm.kind == "free-flyer":  # MuJoCo: linear in world axes, angular in the body's
+                R = _quat_matrix(qpos[a + 3 : a + 7][_TO_XYZW])
+                out[jm.iv : jm.iv + 3] = R.T @ qvel[d : d + 3]
+                out[jm.iv + 3 : jm.iv + 6] = qvel[d + 3 : d + 6]
+            elif jm.kind == "spherical":
+                out[jm.iv : jm.iv + 3] = qvel[d : d + 3]
+            elif jm.kind == "planar":  # MuJoCo's slides along the parent's x and y; diffik's in the base's axes
+                dx, dy, dyaw = (self._adr(mj)[1] for mj in jm.mj_joints)
+                yaw = qpos[self._adr(jm.mj_joints[2])[0]]
+                c, s_ = np.cos(yaw), np.sin(yaw)
+                out[jm.iv] = c * qvel[dx] + s_ * qvel[dy]
+                out[jm.iv + 1] = -s_ * qvel[dx] + c * qvel[dy]
+                out[jm.iv + 2] = qvel[dyaw]
+            elif jm.master is None:
+                out[jm.iv] = qvel[d]
+        return out
+
+    def actuated_dofs(self) -> np.ndarray:
+        """MuJoCo's dof address of each actuated joint, in v order (the joints with a value of their own)."""
+        return np.array([self._adr(jm.name)[1] for jm in self.joints if jm.own], dtype=int)
 
     def fk_error(self, q: np.ndarray) -> float:
         """Largest difference (m, and rad as a rotation-matrix entry) between MuJoCo's poses of the
@@ -82,7 +195,7 @@ class MujocoModel:
         data = mujoco.MjData(self.model)
         worst = 0.0
         for qk in Q:
-            data.qpos[:] = qk
+            data.qpos[:] = self.q_to_qpos(qk)
             mujoco.mj_kinematics(self.model, data)
             want = dict(zip(self.robot.frame_names, self.robot.fk_all(qk), strict=True))
             for name, body in self.frame_bodies.items():
@@ -93,6 +206,88 @@ class MujocoModel:
                     float(np.abs(data.xmat[body].reshape(3, 3) - T[:3, :3]).max()),
                 )
         return worst
+
+
+ONE_VALUE = ("revolute", "continuous", "prismatic")
+_TO_WXYZ = [3, 0, 1, 2]
+_TO_XYZW = [1, 2, 3, 0]
+
+
+def _quat_matrix(xyzw: np.ndarray) -> np.ndarray:
+    """The rotation matrix of a quaternion (x, y, z, w), normalised first."""
+    x, y, z, w = np.asarray(xyzw, dtype=float) / np.linalg.norm(xyzw)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _own_values(robot: Model, q: np.ndarray) -> np.ndarray:
+    """Each one-value joint's own value (angle or travel) at q, read from its internal frame's pose relative
+    to its parent's (NaN for the other kinds)."""
+    poses = robot.fk_all(q)
+    names, fparents, fplace = robot.frame_names, robot.frame_parents, robot.frame_placements
+    internal: dict[int, np.ndarray] = {}
+    for k, (name, parent) in enumerate(zip(names, fparents, strict=True)):
+        if parent is not None and (parent not in internal or name == robot.joint_names[parent]):
+            internal[parent] = poses[k] @ np.linalg.inv(fplace[k])
+    out = np.full(len(robot.joint_names), np.nan)
+    placements = robot.joint_placements
+    for i, (kind, parent) in enumerate(zip(robot.joint_kinds, robot.parents, strict=True)):
+        if kind not in ONE_VALUE or i not in internal:
+            continue
+        above = np.eye(4) if parent is None else internal[parent]
+        M = np.linalg.solve(above @ placements[i], internal[i])
+        out[i] = M[2, 3] if kind == "prismatic" else math.atan2(M[1, 0], M[0, 0])
+    return out
+
+
+def joint_map(robot: Model) -> list[JointMap]:
+    """How each joint of ``robot`` is written in MuJoCo (:class:`JointMap`), mimic joints found among the
+    one-value joints sharing an entry of q (the master is the one whose value is that entry)."""
+    names, kinds, parents = robot.joint_names, robot.joint_kinds, robot.parents
+    placements = robot.joint_placements
+    iq = [robot.idx_q(n) for n in names]
+    iv = [robot.idx_v(n) for n in names]
+    groups: dict[int, list[int]] = {}
+    for i, kind in enumerate(kinds):
+        if kind in ONE_VALUE:
+            groups.setdefault(iq[i], []).append(i)
+    shared = {k: g for k, g in groups.items() if len(g) > 1}
+    slope, intercept = {}, {}
+    if shared:  # each member's value at two values of the shared entry: value = slope * q + intercept
+        qa = robot.neutral()
+        qa[list(shared)] = 0.0
+        qb = qa.copy()
+        qb[list(shared)] = 0.5
+        va, vb = _own_values(robot, qa), _own_values(robot, qb)
+        for g in shared.values():
+            for i in g:
+                slope[i], intercept[i] = (vb[i] - va[i]) / 0.5, va[i]
+    out = []
+    for i, (name, kind, parent) in enumerate(zip(names, kinds, parents, strict=True)):
+        if kind == "free-flyer" and parent is not None:
+            raise InvalidParameterError(
+                f"joint '{name}' is a free-flyer below joint '{names[parent]}'; MuJoCo has free joints on the "
+                "world only: make it the model's base (floating_base='free')"
+            )
+        master, mult, off = None, 1.0, 0.0
+        g = shared.get(iq[i]) if kind in ONE_VALUE else None
+        if g is not None:
+            heads = [k for k in g if abs(slope[k] - 1.0) < 1e-9 and abs(intercept[k]) < 1e-9]
+            if not heads or not np.isfinite(slope[i]):
+                raise InvalidParameterError(
+                    f"joint '{name}' shares q[{iq[i]}] with {', '.join(names[k] for k in g if k != i)} and no "
+                    "joint of them takes that value as it is: this model cannot be written for MuJoCo"
+                )
+            if i != heads[0]:
+                master, mult, off = heads[0], float(slope[i]), float(intercept[i])
+        mj = (f"{name}.x", f"{name}.y", name) if kind == "planar" else (name,)
+        out.append(JointMap(name, kind, mj, iq[i], iv[i], master, mult, off, placements[i]))
+    return out
 
 
 def _mujoco():
@@ -184,6 +379,11 @@ def _geom(parent: ET.Element, name: str, shape: Any, placement: np.ndarray, asse
     g.set("group", "1" if robot else "2")
 
 
+def _limits(joint: ET.Element, lo: float, hi: float) -> None:
+    if np.isfinite(lo) and np.isfinite(hi):
+        joint.set("range", f"{_num(lo)} {_num(hi)}")
+
+
 def _frame_with_z(n: np.ndarray, offset: float) -> np.ndarray:
     """A frame whose z axis is ``n`` and whose origin is ``offset * n``."""
     helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
@@ -202,12 +402,12 @@ def build_xml(
     actuator: str = "velocity",
     timestep: float = 0.001,
     urdf: str | PathLike[str] | None = None,
-    gains: np.ndarray | None = None,
+    gains: dict[str, float] | None = None,
     gravity: bool = True,
     obstacles: list[tuple[str, Any, Any]] | None = None,
 ) -> str:
-    """The MJCF text (see :func:`diffik.sim.mujoco_model`); ``gains`` (n,) the joint inertias that scale the
-    actuator gains (1 when None)."""
+    """The MJCF text (see :func:`diffik.sim.mujoco_model`); ``gains`` the joint inertias that scale the
+    actuator gains, by joint name (1 when None)."""
     if actuator not in ACTUATORS:
         raise InvalidParameterError(f"unknown actuator '{actuator}'; choose one of {', '.join(ACTUATORS)}")
     if not (math.isfinite(timestep) and 0 < timestep <= 0.1):
@@ -218,12 +418,13 @@ def build_xml(
             f"joint '{robot.joint_names[kinds.index('helical')]}' is helical; MuJoCo has no screw joint, so this "
             "model cannot be simulated (make it a revolute and a prismatic joint)"
         )
-    n = robot.nq
-    scale = np.ones(n) if gains is None else np.asarray(gains, dtype=float)
-    inertials = urdf_inertials(urdf, robot.base, robot.tip) if urdf is not None else {}
+    joints = joint_map(robot)
+    scale = {} if gains is None else dict(gains)
+    tree = not robot.is_chain or not robot.has_one_value_joints
+    inertials = urdf_inertials(urdf, None if tree else robot.base, None if tree else robot.tip) if urdf else {}
 
     root = ET.Element("mujoco", model=robot.name)
-    ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="auto")
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="auto", balanceinertia="true")
     ET.SubElement(
         root, "option", timestep=_num(timestep), integrator="implicitfast", gravity="0 0 -9.81" if gravity else "0 0 0"
     )
@@ -259,23 +460,51 @@ def build_xml(
         world, "geom", name="floor", type="plane", size="2 2 0.01", material="grid", contype="0", conaffinity="0"
     )
 
-    # Joint bodies, nested base to tip.
-    joint_bodies = []
-    parent = world
+    # Joint bodies: each in its parent joint's body (the world's for a joint on the base).
+    joint_bodies: list[ET.Element] = []
     placements = robot.joint_placements
     lower, upper = robot.lower, robot.upper
-    for i, (name, kind) in enumerate(zip(robot.joint_names, kinds, strict=True)):
-        body = ET.SubElement(parent, "body", name=f"{name}.axis", gravcomp="1")
+    effort = robot.effort_limit
+    equality = None
+    for i, jm in enumerate(joints):
+        parent = robot.parents[i]
+        body = ET.SubElement(world if parent is None else joint_bodies[parent], "body", name=f"{jm.name}.axis")
+        body.set("gravcomp", "1")
         _place(body, placements[i])
-        j = ET.SubElement(body, "joint", name=name, type="slide" if kind == "prismatic" else "hinge", axis="0 0 1")
-        if np.isfinite(lower[i]) and np.isfinite(upper[i]):
-            j.set("range", f"{_num(lower[i])} {_num(upper[i])}")
-        effort = robot.effort_limit[i]
-        if np.isfinite(effort):
-            j.set("actuatorfrcrange", f"{_num(-effort)} {_num(effort)}")
-        j.set("damping", "0")
         joint_bodies.append(body)
-        parent = body
+        if jm.kind == "free-flyer":
+            ET.SubElement(body, "freejoint", name=jm.name)
+            continue
+        if jm.kind == "spherical":
+            ET.SubElement(body, "joint", name=jm.name, type="ball", damping="0")
+            continue
+        if jm.kind == "planar":  # x then y along the parent's axes, then the yaw: Trans(x, y, 0) Rz(yaw)
+            for k, (mj, axis) in enumerate(zip(jm.mj_joints, ("1 0 0", "0 1 0", "0 0 1"), strict=True)):
+                j = ET.SubElement(body, "joint", name=mj, type="hinge" if k == 2 else "slide", axis=axis)
+                _limits(j, lower[jm.iq + k], upper[jm.iq + k])
+                j.set("damping", "0")
+            continue
+        j = ET.SubElement(
+            body, "joint", name=jm.name, type="slide" if jm.kind == "prismatic" else "hinge", axis="0 0 1"
+        )
+        if jm.master is not None:  # a mimic joint: held to its master by an equality constraint
+            lo = jm.multiplier * np.array([lower[jm.iq], upper[jm.iq]]) + jm.offset
+            _limits(j, float(np.min(lo)), float(np.max(lo)))
+            if equality is None:
+                equality = ET.Element("equality")
+            ET.SubElement(
+                equality,
+                "joint",
+                name=f"{jm.name}.mimic",
+                joint1=jm.name,
+                joint2=joints[jm.master].name,
+                polycoef=f"{_num(jm.offset)} {_num(jm.multiplier)} 0 0 0",
+            )
+        else:
+            _limits(j, lower[jm.iq], upper[jm.iq])
+            if np.isfinite(effort[jm.iv]):
+                j.set("actuatorfrcrange", f"{_num(-effort[jm.iv])} {_num(effort[jm.iv])}")
+        j.set("damping", "0")
 
     # Frame bodies with their geoms and inertias.
     geoms: dict[str, list[tuple[str, Any, np.ndarray]]] = {}
@@ -324,14 +553,17 @@ def build_xml(
             if b not in obstacle_names:
                 ET.SubElement(contact, "pair", geom1=a, geom2=b)
 
+    if equality is not None:
+        root.append(equality)
     acts = ET.SubElement(root, "actuator")
     vlim = robot.velocity_limit
-    for i, name in enumerate(robot.joint_names):
-        m = max(float(scale[i]), 1e-6)
+    for jm in sorted((jm for jm in joints if jm.own), key=lambda jm: jm.iv):
+        name, i = jm.name, jm.iq
+        m = max(float(scale.get(name, 1.0)), 1e-6)
         if actuator == "velocity":
             a = ET.SubElement(acts, "velocity", name=name, joint=name, kv=_num(m / VELOCITY_TIME_CONSTANT))
-            if np.isfinite(vlim[i]):
-                a.set("ctrlrange", f"{_num(-vlim[i])} {_num(vlim[i])}")
+            if np.isfinite(vlim[jm.iv]):
+                a.set("ctrlrange", f"{_num(-vlim[jm.iv])} {_num(vlim[jm.iv])}")
         else:
             w = POSITION_FREQUENCY
             a = ET.SubElement(acts, "position", name=f"{name}.position", joint=name, kp=_num(m * w * w))
@@ -393,15 +625,18 @@ def compile_model(
     options = dict(actuator=actuator, timestep=timestep, urdf=urdf, gravity=gravity, obstacles=obstacles)
     xml = build_xml(robot, collision, **options)
     model = _compile(mujoco, xml)
+    joints = joint_map(robot)
     data = mujoco.MjData(model)
-    data.qpos[:] = q0
+    data.qpos[:] = MujocoModel(xml, model, robot, actuator, joints=joints).q_to_qpos(q0)
     mujoco.mj_forward(model, data)
     M = np.zeros((model.nv, model.nv))
     try:
         mujoco.mj_fullM(model, data, M)  # MuJoCo 4
     except TypeError:  # pragma: no cover - MuJoCo 3's signature
         mujoco.mj_fullM(model, M, data.qM)
-    xml = build_xml(robot, collision, gains=np.diag(M), **options)
+    diag = np.diag(M)
+    gains = {jm.name: float(diag[int(model.joint(jm.name).dofadr[0])]) for jm in joints if jm.own}
+    xml = build_xml(robot, collision, gains=gains, **options)
     model = _compile(mujoco, xml)
     body = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b): b for b in range(model.nbody)}
     frames = {f: body[f] for f in robot.frame_names}
@@ -417,7 +652,7 @@ def compile_model(
             robot_geoms.append(g)
     for oname, _, _ in obstacle_list(collision, obstacles):
         mocap[oname] = int(model.body_mocapid[body[f"obstacle/{oname}"]])
-    return MujocoModel(xml, model, robot, actuator, frames, mocap, robot_geoms, obstacle_geoms)
+    return MujocoModel(xml, model, robot, actuator, frames, mocap, robot_geoms, obstacle_geoms, joints)
 
 
 def _compile(mujoco: Any, xml: str) -> Any:

@@ -104,7 +104,7 @@ def simulate(
     """Runs the loop on a built model; see :func:`diffik.sim.run`."""
     mujoco = _mujoco()
     model, robot = sim.model, sim.robot
-    n = robot.nq
+    n, nv = robot.nq, robot.nv
     timestep = float(model.opt.timestep)
     if not (math.isfinite(rate) and rate > 0):
         raise InvalidParameterError(f"rate = {rate} Hz; give a positive control rate, e.g. 1000")
@@ -136,7 +136,7 @@ def simulate(
             f"{steps * substeps:.3g} time steps; at most {MAX_PHYSICS_STEPS:g} are run: shorten the run"
         )
     data = mujoco.MjData(model)
-    data.qpos[:] = q0
+    data.qpos[:] = sim.q_to_qpos(q0)
     data.qvel[:] = 0.0
     mujoco.mj_forward(model, data)
     body = sim.frame_bodies[frame or robot.tip]
@@ -152,7 +152,9 @@ def simulate(
     log = {k: np.zeros(steps) for k in ("pe", "oe", "sig", "man", "scale", "pen", "cf", "lf")}
     contacts = np.zeros(steps, dtype=np.int64)
     self_contacts = np.zeros(steps, dtype=np.int64)
-    Q, QD, V, F = (np.zeros((steps, n)) for _ in range(4))
+    Q = np.zeros((steps, n))
+    QD, V, F = (np.zeros((steps, nv)) for _ in range(3))
+    dofs = sim.actuated_dofs()
     poses = np.zeros((steps, 4, 4))
     status: list[str] = []
     force6 = np.zeros(6)
@@ -160,8 +162,8 @@ def simulate(
     bar = _bar(steps) if progress else None
     try:
         for k in range(steps):
-            q = data.qpos.copy()
-            Q[k], V[k], F[k] = q, data.qvel, data.qfrc_actuator
+            q = sim.qpos_to_q(data.qpos)
+            Q[k], V[k], F[k] = q, sim.qvel_to_v(data.qpos, data.qvel), data.qfrc_actuator[dofs]
             T = np.eye(4)
             T[:3, :3] = data.xmat[body].reshape(3, 3)
             T[:3, 3] = data.xpos[body]
