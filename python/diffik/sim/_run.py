@@ -246,3 +246,87 @@ def check_controller(robot: Model, controller: Controller) -> None:
         )
     if controller.robot.name != robot.name or controller.robot.nq != robot.nq:
         raise InvalidParameterError("the controller was built for another robot; build it with this one")
+
+
+def replay(sim: MujocoModel, qs: Any, *, rate: float = 50.0, frame: str | None = None, target: Any = None) -> SimResult:
+    """A kinematic replay: each configuration ``qs[k]`` (K, nq) set as MuJoCo's qpos (a floating base placed
+    from q) and ``mj_forward`` run; no dynamics, no controller, so it is the way to show a floating-base robot.
+
+    ``rate`` (Hz) is the rate of the rows (``t = k / rate``). ``frame`` (default: the model's tip) is the frame
+    whose MuJoCo pose goes to ``pose``; ``desired`` is ``target`` (K, 4, 4) when given, else diffik's own
+    ``fk`` of that frame (so ``position_error`` is MuJoCo's forward kinematics against diffik's). The result
+    is a :class:`SimResult` with ``q = qs``, the rates by finite differences (``Model.difference``), MuJoCo's
+    contacts at each row, and zero actuator and limit forces.
+    """
+    mujoco = _mujoco()
+    robot, model = sim.robot, sim.model
+    Q = np.asarray(qs, dtype=float)
+    if Q.ndim != 2 or Q.shape[1] != robot.nq or not np.all(np.isfinite(Q)) or len(Q) == 0:
+        raise InvalidParameterError(
+            f"qs must be finite configurations of shape (K, {robot.nq}) with K >= 1, got shape {Q.shape}"
+        )
+    if not (math.isfinite(rate) and rate > 0):
+        raise InvalidParameterError(f"rate = {rate} Hz; give the positive rate of the rows, e.g. 50")
+    frame = frame or robot.tip
+    if frame not in sim.frame_bodies:
+        raise InvalidParameterError(f"frame '{frame}' is not a frame of '{robot.name}'; name one of model.frame_names")
+    body = sim.frame_bodies[frame]
+    steps = len(Q)
+    fk_poses = np.array([robot.fk_all(q)[robot.frame_names.index(frame)] for q in Q])
+    desired = fk_poses if target is None else np.asarray(target, dtype=float)
+    if desired.shape != (steps, 4, 4):
+        raise InvalidParameterError(f"target must be ({steps}, 4, 4) poses, one per row of qs; got {desired.shape}")
+    data = mujoco.MjData(model)
+    poses = np.zeros((steps, 4, 4))
+    pe, oe = np.zeros(steps), np.zeros(steps)
+    contacts = np.zeros(steps, dtype=np.int64)
+    self_contacts = np.zeros(steps, dtype=np.int64)
+    pen = np.zeros(steps)
+    obstacle_geoms, robot_geoms = set(sim.obstacle_geoms), set(sim.robot_geoms)
+    for k, q in enumerate(Q):
+        data.qpos[:] = sim.q_to_qpos(q)
+        data.qvel[:] = 0.0
+        mujoco.mj_forward(model, data)
+        T = np.eye(4)
+        T[:3, :3] = data.xmat[body].reshape(3, 3)
+        T[:3, 3] = data.xpos[body]
+        poses[k] = T
+        pe[k] = np.linalg.norm(desired[k][:3, 3] - T[:3, 3])
+        oe[k] = _rotation_angle(desired[k][:3, :3].T @ T[:3, :3])
+        for i in range(data.ncon):
+            c = data.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if g1 in obstacle_geoms or g2 in obstacle_geoms:
+                contacts[k] += 1
+            elif g1 in robot_geoms and g2 in robot_geoms:
+                self_contacts[k] += 1
+            pen[k] = max(pen[k], -float(c.dist))
+    rates = np.zeros((steps, robot.nv))
+    for k in range(steps - 1):
+        rates[k] = rate * robot.difference(Q[k], Q[k + 1])
+    if steps > 1:
+        rates[-1] = rates[-2]
+    nan = np.full(steps, np.nan)
+    return SimResult(
+        t=np.arange(steps) / rate,
+        q=Q.copy(),
+        q_dot=rates,
+        pose=poses,
+        desired=desired,
+        position_error=pe,
+        orientation_error=oe,
+        sigma_min=nan,
+        manipulability=nan.copy(),
+        scale=np.ones(steps),
+        status=["replay"] * steps,
+        velocity=rates.copy(),
+        actuator_force=np.zeros((steps, robot.nv)),
+        contacts=contacts,
+        self_contacts=self_contacts,
+        penetration=pen,
+        contact_force=np.zeros(steps),
+        limit_force=np.zeros(steps),
+        timestep=float(model.opt.timestep),
+        rate=float(rate),
+        sim=sim,
+    )
