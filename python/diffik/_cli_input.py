@@ -11,6 +11,7 @@ import pathlib
 import re
 import sys
 from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 
@@ -47,7 +48,7 @@ def is_builtin(source: str) -> bool:
     return pathlib.Path(source).suffix.lower() != ".urdf" and source in robots.names()
 
 
-def load(source: str, base: str | None = None, tip: str | None = None, floating_base: str | None = None):
+def load(source: str, base: str | None = None, tip: str | None = None, floating_base: Literal["free", "planar"] | None = None):
     """The robot a user named: a built-in (``diffik robots``) or a URDF file: the whole tree, on a
     ``floating_base`` ("free" or "planar") when given, or the chain from ``base`` (default: the root link)
     to ``tip``."""

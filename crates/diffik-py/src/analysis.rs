@@ -8,7 +8,6 @@ use diffik::analysis::{
     PartReport, SearchOptions, Task,
 };
 use diffik::statics::Ellipsoid;
-use std::sync::{Arc, Mutex};
 
 use diffik::{Error, Model, Report};
 use nalgebra::{DMatrix, DVector};
@@ -234,7 +233,8 @@ pub(crate) fn analyze<'py>(
     match batch {
         None => {
             robot.check_configuration(&qs).py(py)?;
-            let report = model.with_data(|data| py.detach(|| analyze_one(&robot, task, opts, data, &qs)));
+            let this: &PyModel = &model;
+            let report = this.with_data(|data| py.detach(|| analyze_one(this, task, opts, data, &qs)));
             Ok(Py::new(py, PyReport { inner: report.py(py)? })?.into_any())
         }
         Some(count) => {
@@ -247,30 +247,31 @@ pub(crate) fn analyze<'py>(
     }
 }
 
-/// The analyzer of the last single call, reused when the next one has the
-/// same model, task and options (a single call then costs the analysis).
-type LastAnalyzer = (Arc<Model>, Task, AnalysisOptions, Analyzer);
-static LAST: Mutex<Option<LastAnalyzer>> = Mutex::new(None);
+/// The analyzer of a model's last single call, reused when the next one has
+/// the same task and options (a single call then costs the analysis); kept
+/// in the Python Model, with the memo of the sampled structure.
+pub(crate) type LastAnalyzer = (Task, AnalysisOptions, Analyzer);
 
 fn analyze_one(
-    robot: &Arc<Model>,
+    model: &PyModel,
     task: Task,
     opts: AnalysisOptions,
     data: &mut diffik::Data,
     q: &[f64],
 ) -> diffik::Result<Report> {
-    if let Ok(mut last) = LAST.try_lock() {
+    let robot: &Model = &model.inner;
+    if let Ok(mut last) = model.last_analyzer.try_lock() {
         match last.as_mut() {
-            Some((m, t, o, a)) if Arc::ptr_eq(m, robot) && *t == task && *o == opts => a.analyze(robot, data, q),
+            Some((t, o, a)) if *t == task && *o == opts => a.analyze(robot, data, q),
             _ => {
-                let mut a = Analyzer::new(robot, task, opts)?;
+                let mut a = Analyzer::with_memo(robot, task, opts, &model.structures)?;
                 let report = a.analyze(robot, data, q);
-                *last = Some((robot.clone(), task, opts, a));
+                *last = Some((task, opts, a));
                 report
             }
         }
     } else {
-        Analyzer::new(robot, task, opts)?.analyze(robot, data, q)
+        Analyzer::with_memo(robot, task, opts, &model.structures)?.analyze(robot, data, q)
     }
 }
 

@@ -20,12 +20,22 @@ pub struct PyModel {
     pub(crate) inner: Arc<Model>,
     /// Workspace for single queries; a query that finds it busy uses a fresh one.
     data: Mutex<Data>,
+    /// What the singularity analysis samples once per task of this model.
+    pub(crate) structures: diffik::analysis::StructureCache,
+    /// The analyzer of the last single `dk.analyze` call on this model, reused
+    /// when the next one has the same task and options.
+    pub(crate) last_analyzer: Mutex<Option<crate::analysis::LastAnalyzer>>,
 }
 
 impl PyModel {
     pub(crate) fn new(model: Model) -> Self {
         let data = model.data();
-        Self { inner: Arc::new(model), data: Mutex::new(data) }
+        Self {
+            inner: Arc::new(model),
+            data: Mutex::new(data),
+            structures: Default::default(),
+            last_analyzer: Mutex::new(None),
+        }
     }
 
     pub(crate) fn with_data<R>(&self, f: impl FnOnce(&mut Data) -> R) -> R {

@@ -1,7 +1,9 @@
-//! The per-model memo of what [`Analyzer::new`](super::Analyzer::new)
-//! samples: for each task mask, the rows the robot can move and the generic
-//! rank. It lives in the [`Model`](crate::Model) it describes, so no table is
-//! shared between models and nothing is keyed by a hash.
+//! The memo of what [`Analyzer::new`](super::Analyzer::new) samples: for
+//! each task mask, the rows the robot can move and the generic rank. Whoever
+//! makes analyzers of one model again and again keeps one beside the model
+//! ([`Analyzer::with_memo`](super::Analyzer::with_memo); the Python `Model`
+//! does): the model itself stays a plain description, no table is shared
+//! between models and nothing is keyed by a hash.
 
 use std::sync::OnceLock;
 
@@ -9,9 +11,8 @@ use std::sync::OnceLock;
 pub(crate) type Structure = (Vec<usize>, usize);
 
 /// One slot per task mask (six row flags: 64 masks), each filled at most
-/// once. A clone starts empty: a cloned model may get another tip
-/// (`with_tip`, `with_tool`) and recomputes.
-pub(crate) struct StructureCache([OnceLock<Structure>; 64]);
+/// once; for one model. A clone starts empty.
+pub struct StructureCache([OnceLock<Structure>; 64]);
 
 impl StructureCache {
     fn slot(mask: [bool; 6]) -> usize {

@@ -87,7 +87,7 @@ use crate::{Data, Model, Reference};
 use geometry::{aligned_axes, classify, geometry, linear_part, recognise};
 
 pub use crate::dense::complete_orthonormal;
-pub(crate) use cache::StructureCache;
+pub use cache::StructureCache;
 
 pub use felt::{felt_singularity, FeltOptions, FeltSingularity};
 pub use report::{AlignedAxes, AnalysisOptions, PartReport, Posture, Report, SingularityKind, Task};
@@ -233,11 +233,17 @@ fn summarise(s: &DVector<f64>, rcond: f64) -> (usize, f64, f64) {
 impl Analyzer {
     /// An analyzer of `task` on `model`, with `options`. Samples a few
     /// configurations (fixed seed) to find the task rows the robot can move
-    /// and the generic rank — once per model and task: the result is kept in
-    /// the model (a clone of the model starts afresh) — and
-    /// makes the workspaces. The error says when the robot can move none of
-    /// the task's rows.
+    /// and the generic rank, and makes the workspaces. The error says when
+    /// the robot can move none of the task's rows. To make analyzers of one
+    /// model again and again, [`Analyzer::with_memo`] keeps the sampling.
     pub fn new(model: &Model, task: Task, options: AnalysisOptions) -> Result<Self> {
+        Self::with_memo(model, task, options, &StructureCache::default())
+    }
+
+    /// [`Analyzer::new`] with the sampled structure taken from `memo` when it
+    /// has this task's, and kept there when not. A memo serves one model:
+    /// give each model its own (the Python `Model` keeps one).
+    pub fn with_memo(model: &Model, task: Task, options: AnalysisOptions, memo: &StructureCache) -> Result<Self> {
         model.require_one_value_joints("the singularity analysis")?;
         options.check()?;
         let task_rows = task.rows();
@@ -248,8 +254,7 @@ impl Analyzer {
         if n == 0 {
             return Err(Error::invalid("model", "it has no joints, so there is no Jacobian to analyse"));
         }
-        let (rows, generic_rank) =
-            model.analysis_cache.get_or_compute(task.mask(), || Self::structure(model, task, &task_rows))?;
+        let (rows, generic_rank) = memo.get_or_compute(task.mask(), || Self::structure(model, task, &task_rows))?;
         Ok(Self::with_structure(model, task, options, task_rows, rows, generic_rank))
     }
 

@@ -278,7 +278,6 @@ impl ModelBuilder {
                     Some(super::Body { frame: FrameId(f), mass: *mass, com: *com })
                 })
                 .collect(),
-            analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         })
     }

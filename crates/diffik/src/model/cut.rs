@@ -97,7 +97,6 @@ impl Model {
             tip: FrameId(tip_id),
             implicit_tip: false,
             bodies,
-            analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         })
     }
@@ -199,7 +198,6 @@ impl Model {
             tip: self.tip,
             implicit_tip: self.implicit_tip,
             bodies: self.bodies.clone(),
-            analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         })
     }

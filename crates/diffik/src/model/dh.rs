@@ -121,7 +121,6 @@ impl Model {
             tip: FrameId(rows.len()),
             implicit_tip: false,
             bodies: Vec::new(),
-            analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         };
         if let Some(tool) = tool {

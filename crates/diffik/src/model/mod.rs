@@ -74,8 +74,6 @@ pub struct Model {
     pub(crate) implicit_tip: bool,
     pub(crate) frames: Vec<Frame>,
     pub(crate) tip: FrameId,
-    /// What the singularity analysis samples once per task (rows, generic rank).
-    pub(crate) analysis_cache: crate::analysis::StructureCache,
     /// IK's restart seeds, per joint, made on first use ([`Model::pose_library`]).
     pub(crate) pose_libraries: pose_library::PoseLibraries,
 }

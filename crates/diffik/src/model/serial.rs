@@ -152,7 +152,6 @@ impl Model {
             tip: FrameId(tip),
             implicit_tip,
             bodies,
-            analysis_cache: Default::default(),
             pose_libraries: Default::default(),
         })
     }
