@@ -249,3 +249,125 @@ def test_a_urdf_is_drawn_from_its_visual_meshes_else_its_collision_geometry(tmp_
     urdf.write_text(urdf.read_text().replace("<collision>", "<!--").replace("</collision>", "-->"))
     robot, collision, visuals, what = load(str(urdf))
     assert visuals is None and collision is None and "sticks" in what
+
+
+# -- whole robots (kinematic trees) ------------------------------------------------------------------------
+
+
+def whole_urdf(name):
+    from _robots import WHOLE
+    from conftest import find_data_file
+
+    path = find_data_file(*WHOLE[name])
+    if path is None:
+        pytest.skip(f"{name}: example-robot-data is not installed")
+    return str(path)
+
+
+def test_a_floating_base_tree_is_drawn_whole_and_its_sliders_move_it():
+    """Talos on a free-flyer, as sticks: every joint's frame is drawn, every branch; the base's x, y, z, yaw
+    and each joint with a value of its own have a slider; a leg's slider moves that leg's frames only, the
+    base's z slider every frame; the page's poses are diffik's fk_all; no gizmo, and the page says why."""
+    robot = dk.Model.from_urdf(whole_urdf("talos"), floating_base="free")
+    with dk.viewer.Viewer(robot, None, port=free_port()) as v:
+        assert not v.following and "one value" in v.state()["note"] and "one value" in v.state()["readout"]
+        with pytest.raises(dk.InvalidParameterError, match="cannot follow a target"):
+            v.set_target(np.eye(4))
+        labels = [s.label for s in v.sliders]
+        assert labels[:4] == ["root_joint x (m)", "root_joint y (m)", "root_joint z (m)", "root_joint yaw (rad)"]
+        assert labels[4:] == robot.joint_names[1:]
+        drawn = set(v.frame_poses())
+        moved_by = {robot.frame_parents[robot.frame_names.index(f)] for f in drawn}
+        assert moved_by == set(range(len(robot.joint_names)))  # a stick on every joint, every branch
+
+        def check(q):
+            poses = dict(zip(robot.frame_names, robot.fk_all(q), strict=True))
+            for frame, T in v.frame_poses().items():
+                np.testing.assert_allclose(T, poses[frame], atol=1e-6)
+
+        check(v.q)
+        before = v.frame_poses()
+        knee = labels.index("leg_left_4_joint")
+        v.sliders[knee].value = 1.0
+        assert wait_for(lambda: v.q[robot.idx_q("leg_left_4_joint")] == 1.0)
+        after = v.frame_poses()
+        moved = {f for f in drawn if not np.allclose(after[f], before[f], atol=1e-9)}
+        leg = {f for f in drawn if robot.joint_id("leg_left_4_joint") in robot.support(f)}
+        assert moved and moved == leg
+        check(v.q)
+        v.sliders[2].value = 0.5  # the base's height
+        v.sliders[3].value = 0.7  # and yaw
+        assert wait_for(lambda: abs(v.q[2] - 0.5) < 1e-12)
+        raised = v.frame_poses()
+        assert all(not np.allclose(raised[f], after[f]) for f in drawn)
+        check(v.q)
+        assert abs(np.linalg.norm(v.q[3:7]) - 1.0) < 1e-12
+
+
+def wait_for(ok, timeout=5.0):
+    deadline = time.monotonic() + timeout
+    while not ok() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return ok()
+
+
+def test_a_fixed_base_tree_follows_a_target_with_a_named_frame():
+    """The Allegro hand: without a frame it says one is needed; with the index finger's tip it follows by IK."""
+    robot = dk.Model.from_urdf(whole_urdf("allegro"))
+    with dk.viewer.Viewer(robot, None, port=free_port()) as v:
+        assert not v.following and "several end frames" in v.state()["note"]
+    q0 = robot.neutral()
+    q0[1:4] = 0.5
+    with dk.viewer.Viewer(robot, None, port=free_port(), frame="link_3.0_tip", q0=q0) as v:
+        assert v.following and v.state()["note"] is None
+        q1 = q0.copy()
+        q1[1:4] += 0.1  # a pose the finger reaches (four joints: not every pose near it)
+        v.set_target(robot.fk(q1, frame="link_3.0_tip"))
+        assert v.state()["position_error"] < 1e-6
+        np.testing.assert_allclose(robot.fk(v.q, frame="link_3.0_tip"), v.state()["tip"], atol=1e-12)
+
+
+@needs_chromium
+def test_the_page_draws_a_whole_humanoid_and_a_slider_moves_it(tmp_path):
+    """Talos on a free-flyer in headless chromium: its sticks (every branch) are drawn; after the base's yaw
+    and a leg slider move, the robot is drawn elsewhere."""
+    robot = dk.Model.from_urdf(whole_urdf("talos"), floating_base="free")
+    with dk.viewer.Viewer(robot, None, port=free_port()) as v:
+        before = screenshot(v.url, str(tmp_path / "before.png"), v)
+        assert before.sum() > 2000, f"only {before.sum()} robot pixels"
+        rows = np.flatnonzero(before.any(axis=1))
+        assert rows.max() - rows.min() > WINDOW[1] // 4  # the whole height, legs to head, not one part
+        labels = [s.label for s in v.sliders]
+        v.sliders[labels.index("root_joint yaw (rad)")].value = 1.2
+        v.sliders[labels.index("leg_left_1_joint")].value = 0.3
+        assert wait_for(lambda: v.q[robot.idx_q("leg_left_1_joint")] == 0.3)
+        after = screenshot(v.url, str(tmp_path / "after.png"), v)
+        assert after.sum() > 2000
+        changed = (before != after).sum()
+        assert changed > 500, f"only {changed} robot pixels changed"
+
+
+def test_the_view_command_serves_a_whole_tree():
+    port = free_port()
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "diffik", "view", whole_urdf("talos"), "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        lines = []
+        deadline = time.monotonic() + 90
+        while not (lines and "open http" in lines[-1]) and time.monotonic() < deadline:
+            lines.append(proc.stdout.readline())
+        text = "".join(lines)
+        assert f"http://127.0.0.1:{port}" in text and "33 joints" not in text and "several end frames" in text
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}", timeout=10) as page:
+            assert page.status == 200
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()

@@ -13,11 +13,16 @@ from . import Viewer, check_port
 
 
 def load(
-    source: str, base: str | None = None, tip: str | None = None, package_dirs: list[str] | None = None
+    source: str,
+    base: str | None = None,
+    tip: str | None = None,
+    package_dirs: list[str] | None = None,
+    floating_base: str | None = None,
 ) -> tuple[Model, Any, Any, str]:
-    """A built-in robot by name, or a URDF file: ``(robot, collision, visuals, description)``. For a URDF, its
-    visual meshes when every one of the chain's is found and readable, else its collision geometry, else
-    sticks; ``description`` says which."""
+    """A built-in robot by name, or a URDF file: ``(robot, collision, visuals, description)``. A URDF is its
+    whole tree (the chain ``base`` -> ``tip`` when a tip is given; on a ``floating_base`` "free" or "planar"
+    as in ``Model.from_urdf``), drawn from its visual meshes when every one of its links' is found and
+    readable, else its collision geometry, else sticks; ``description`` says which."""
     from .. import robots
     from ..collision import CollisionModel
     from ._meshes import urdf_visuals
@@ -29,7 +34,7 @@ def load(
         raise InvalidParameterError(
             f"'{source}' is neither a built-in robot ({', '.join(robots.names())}) nor a URDF file"
         )
-    robot = Model.from_urdf(str(path), base=base, tip=tip)
+    robot = Model.from_urdf(str(path), base=base, tip=tip, floating_base=floating_base)
     dirs = package_dirs or [str(p) for p in list(path.resolve().parents)[:6]]
     collision, note = None, "no collision elements"
     try:
@@ -54,12 +59,16 @@ def command(
     base: str | None = None,
     tip: str | None = None,
     package_dirs: list[str] | None = None,
+    floating_base: str | None = None,
 ) -> int:
     """``diffik view``: serves until Ctrl-C."""
     check_port(port)
-    robot, collision, visuals, what = load(source, base, tip, package_dirs)
+    robot, collision, visuals, what = load(source, base, tip, package_dirs, floating_base)
     viewer = Viewer(robot, collision, host=host, port=port, follow=controller, visuals=visuals)
-    print(f"diffik view: {what}, following the target by {controller}")
+    if viewer.following:
+        print(f"diffik view: {what}, following the target by {controller}")
+    else:
+        print(f"diffik view: {what}, {len(robot.joint_names)} joints; {viewer.note}")
     print(f"open {viewer.url} in a browser (Ctrl-C stops)", flush=True)
     try:
         while True:

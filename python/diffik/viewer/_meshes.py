@@ -16,43 +16,68 @@ from ..ik import rpy_matrix
 
 
 def joint_poses(robot: Model, q: np.ndarray) -> list[np.ndarray]:
-    """Base-frame poses of the joints' internal frames (z along each axis) at ``q``."""
-    out, T = [], np.eye(4)
-    for P, kind, qi in zip(robot.joint_placements, robot.joint_kinds, q, strict=True):
-        M = np.eye(4)
-        if kind == "prismatic":
-            M[2, 3] = qi
-        else:
-            c, s = np.cos(qi), np.sin(qi)
-            M[:2, :2] = [[c, -s], [s, c]]
-        T = T @ P @ M
-        out.append(T)
+    """Base-frame poses of the joints' internal frames (z along each axis) at ``q``, every joint of a tree
+    (read from ``fk_all``: a frame of joint i placed by ``frame_placements`` in joint i's internal frame)."""
+    poses = robot.fk_all(q)
+    internal: dict[int, np.ndarray] = {}
+    for k, (name, parent) in enumerate(zip(robot.frame_names, robot.frame_parents, strict=True)):
+        if parent is not None and (parent not in internal or name == robot.joint_names[parent]):
+            internal[parent] = poses[k] @ np.linalg.inv(robot.frame_placements[k])
+    out, placements = [], robot.joint_placements
+    for i, parent in enumerate(robot.parents):  # a joint without frames: its placement after its parent's
+        out.append(internal.get(i, (np.eye(4) if parent is None else out[parent]) @ placements[i]))
     return out
 
 
-def stick_collision(robot: Model, radius: float | None = None) -> Any:
-    """A collision model of sticks: a capsule on each joint's first frame from the joint's origin to the
-    next joint's (or the tip's), of ``radius`` (m; default 4 % of the reach, at least 1 cm). For drawing a
-    robot that has no collision geometry."""
-    from ..collision import Capsule, CollisionModel
+def stick_geometries(robot: Model, radius: float | None = None) -> list[tuple[str, str, Any, np.ndarray]]:
+    """Sticks for a robot without geometry, as ``(name, frame, Capsule, placement (4, 4))``: for each joint
+    a capsule from its origin to each child joint's origin (every branch), or to its farthest frame when it
+    has no child; for a fixed-base tree, from the base's origin to the joints on it. ``radius`` m (default 4 %
+    of the reach, at least 1 cm; 2 cm when the reach is unknown, as for a tree)."""
+    from ..collision import Capsule
 
     q = robot.neutral()
-    poses = dict(zip(robot.frame_names, robot.fk_all(q), strict=True))
+    poses = robot.fk_all(q)
+    names, fparents = robot.frame_names, robot.frame_parents
     joints = joint_poses(robot, q)
     if radius is None:
         try:
             radius = max(0.01, 0.04 * robot.reach()[1])
         except DiffikError:
-            radius = 0.03
-    ends = [J[:3, 3] for J in joints[1:]] + [poses[robot.tip][:3, 3]]
-    geometries = []
-    for i, (J, end) in enumerate(zip(joints, ends, strict=True)):
-        frames = [f for f, p in zip(robot.frame_names, robot.frame_parents, strict=True) if p == i]
+            radius = 0.02
+    out: list[tuple[str, str, Any, np.ndarray]] = []
+    floating = any(
+        k in ("free-flyer", "planar") for k, p in zip(robot.joint_kinds, robot.parents, strict=True) if p is None
+    )
+
+    def stick(frame: str, a: np.ndarray, b: np.ndarray) -> None:  # a == b: a ball at the joint
+        X = np.linalg.inv(poses[names.index(frame)])
+        pa, pb = (X @ np.append(a, 1.0))[:3], (X @ np.append(b, 1.0))[:3]
+        out.append((f"stick_{len(out)}", frame, Capsule(radius, a=pa, b=pb), np.eye(4)))
+
+    for i, J in enumerate(joints):
+        frames = [k for k, p in enumerate(fparents) if p == i]
         if not frames:
             continue
-        X = np.linalg.inv(poses[frames[0]])
-        a, b = (X @ np.append(J[:3, 3], 1.0))[:3], (X @ np.append(end, 1.0))[:3]
-        geometries.append((frames[0], Capsule(radius, a=a, b=b)))
+        children = [c for c, p in enumerate(robot.parents) if p == i]
+        ends = [joints[c][:3, 3] for c in children]
+        if not ends:
+            far = max(frames, key=lambda k: np.linalg.norm(poses[k][:3, 3] - J[:3, 3]))
+            ends = [poses[far][:3, 3]]
+        for end in ends:
+            stick(names[frames[0]], J[:3, 3], end)
+        base = poses[names.index(robot.base)][:3, 3]
+        if robot.parents[i] is None and not floating and not robot.is_chain and np.linalg.norm(J[:3, 3] - base) > 0:
+            stick(robot.base, base, J[:3, 3])  # a palm, a torso
+    return out
+
+
+def stick_collision(robot: Model, radius: float | None = None) -> Any:
+    """A collision model of sticks (:func:`stick_geometries`); for drawing a robot that has no collision
+    geometry. Its joints must each have one value (a collision model's rule)."""
+    from ..collision import CollisionModel
+
+    geometries = [(frame, shape) for _, frame, shape, _ in stick_geometries(robot, radius)]
     return CollisionModel(robot, geometries=geometries, pairs=[])
 
 
@@ -133,7 +158,10 @@ def urdf_visuals(
 
     path = pathlib.Path(urdf)
     text = path.read_text(encoding="utf-8")
-    Model.from_urdf_string(text, base=robot.base, tip=robot.tip)
+    if robot.is_chain and robot.has_one_value_joints:
+        Model.from_urdf_string(text, base=robot.base, tip=robot.tip)
+    else:  # a tree, a floating base: the whole file
+        Model.from_urdf_string(text)
     frames = set(robot.frame_names)
     dirs = [pathlib.Path(d) for d in (package_dirs or [])] + list(path.resolve().parents)[:6]
     out = []
