@@ -6,7 +6,7 @@
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use diffik::ik::{target_from_row_major, IkOptions, IkResult, IkSolver, MERGE_TOLERANCE};
+use diffik::ik::{target_from_row_major, IkOptions, IkResult, IkSolver, PoseLibraries, MERGE_TOLERANCE};
 use diffik::{Error, Model, SE3};
 use numpy::{PyArray1, PyReadonlyArrayDyn};
 use pyo3::exceptions::{PyIndexError, PyTypeError};
@@ -316,6 +316,7 @@ fn solve_one(
 fn solve_targets(
     py: Python<'_>,
     model: &Model,
+    libraries: &Arc<PoseLibraries>,
     target: &Bound<'_, PyAny>,
     q0: Option<&Bound<'_, PyAny>>,
     options: &IkOptions,
@@ -345,7 +346,7 @@ fn solve_targets(
         Targets::Many(ts) => {
             let start = start(py, q0, nq, Some(ts.len()))?;
             let q0 = start.as_ref().map(slice).transpose()?;
-            let rs = batch_in_chunks(py, model, &ts, q0, options)?;
+            let rs = batch_in_chunks(py, model, libraries, &ts, q0, options)?;
             Ok(Py::new(py, PyIkBatchResult::new(rs, nq))?.into_any())
         }
     }
@@ -429,7 +430,10 @@ pub(crate) fn ik(
     let overrides = merged.as_ref().or(overrides);
     let options = settings(py, options.as_deref(), overrides)?.for_robot(py, robot)?;
     let model = &*robot.inner;
-    solve_targets(py, model, target, q0, &options, |t, q0, interrupted| model.ik_until(t, q0, &options, interrupted))
+    let libraries = &robot.libraries;
+    solve_targets(py, model, libraries, target, q0, &options, |t, q0, interrupted| {
+        model.ik_until_with(t, q0, &options, libraries, interrupted)
+    })
 }
 
 /// Distinct solutions for one (4, 4) target (base frame, m): a list of
@@ -500,7 +504,7 @@ impl PyIkSolver {
         };
         let model = robot.get();
         let core = options.get().settings.for_robot(py, model)?;
-        let solver = IkSolver::new(model.inner.clone(), core.clone()).py(py)?;
+        let solver = IkSolver::with_libraries(model.inner.clone(), core.clone(), model.libraries.clone()).py(py)?;
         Ok(Self { robot: robot.unbind(), options: options.unbind(), core, solver: Mutex::new(solver) })
     }
 
@@ -520,9 +524,9 @@ impl PyIkSolver {
     /// batch (N, 4, 4) -> IkBatchResult; `q0` as for :func:`diffik.ik`.
     #[pyo3(signature = (target, q0=None))]
     fn solve(&self, py: Python<'_>, target: &Bound<'_, PyAny>, q0: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
-        let model = self.robot.get().inner.clone();
+        let robot = self.robot.get();
         let solver = &self.solver;
-        solve_targets(py, &model, target, q0, &self.core, |t, q0, interrupted| {
+        solve_targets(py, &robot.inner, &robot.libraries, target, q0, &self.core, |t, q0, interrupted| {
             // A solve that panicked cannot have left the workspace in a state
             // the next solve depends on: each solve sets it up afresh.
             let mut s = solver.lock().unwrap_or_else(|e| e.into_inner());
@@ -629,6 +633,7 @@ const CHUNK_SLOW: std::time::Duration = std::time::Duration::from_millis(80);
 fn batch_in_chunks(
     py: Python<'_>,
     model: &diffik::Model,
+    libraries: &Arc<PoseLibraries>,
     targets: &[SE3],
     q0: Option<&[f64]>,
     options: &IkOptions,
@@ -649,7 +654,8 @@ fn batch_in_chunks(
             other => other,
         };
         let t0 = std::time::Instant::now();
-        let rs = py.detach(|| model.ik_batch(chunk, starts, &o)).map_err(|e| reindex(e, first)).py(py)?;
+        let rs =
+            py.detach(|| model.ik_batch_with(chunk, starts, &o, libraries)).map_err(|e| reindex(e, first)).py(py)?;
         let took = t0.elapsed();
         out.extend(rs);
         py.check_signals()?;

@@ -25,6 +25,9 @@ pub struct PyModel {
     /// The analyzer of the last single `dk.analyze` call on this model, reused
     /// when the next one has the same task and options.
     pub(crate) last_analyzer: Mutex<Option<crate::analysis::LastAnalyzer>>,
+    /// IK's pose libraries of this model (its starts without q0 and its
+    /// restarts), built on first use and shared by every solve on it.
+    pub(crate) libraries: Arc<diffik::ik::PoseLibraries>,
 }
 
 impl PyModel {
@@ -35,6 +38,7 @@ impl PyModel {
             data: Mutex::new(data),
             structures: Default::default(),
             last_analyzer: Mutex::new(None),
+            libraries: Arc::default(),
         }
     }
 

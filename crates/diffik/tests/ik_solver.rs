@@ -69,3 +69,35 @@ fn a_start_slightly_outside_the_limits_is_clamped_beyond_it_refused() {
     // The solver is still usable after an error.
     assert!(solver.solve(&goal, None).unwrap().success);
 }
+
+#[test]
+fn pose_libraries_kept_beside_the_model_change_no_result() {
+    // The Model holds no memo: the starts' libraries live in what the caller keeps (an IkSolver, or a
+    // PoseLibraries shared by several solvers and calls); built once or afresh, they give the same answers.
+    let robot = robots::ur5().unwrap();
+    let mut data = robot.data();
+    let shared = Arc::new(diffik::ik::PoseLibraries::default());
+    let options = IkOptions { max_restarts: 4, ..IkOptions::default() };
+    let mut a = IkSolver::with_libraries(&robot, options.clone(), Arc::clone(&shared)).unwrap();
+    let mut b = IkSolver::with_libraries(&robot, options.clone(), Arc::clone(&shared)).unwrap();
+    let targets = robot.random_configurations(20, 11).unwrap();
+    let goals: Vec<_> = targets.chunks(robot.nq()).map(|q| robot.fk(&mut data, q).unwrap()).collect();
+    for goal in &goals {
+        let mut fresh = robot.ik(goal, None, &options).unwrap();
+        for mut r in [
+            a.solve(goal, None).unwrap(),
+            b.solve(goal, None).unwrap(),
+            robot.ik_with(goal, None, &options, &shared).unwrap(),
+        ] {
+            r.elapsed = fresh.elapsed;
+            assert_eq!(r, fresh);
+        }
+        fresh.elapsed = Default::default();
+    }
+    let batch = robot.ik_batch_with(&goals, None, &options, &shared).unwrap();
+    let alone = robot.ik_batch(&goals, None, &options).unwrap();
+    for (mut x, y) in batch.into_iter().zip(alone) {
+        x.elapsed = y.elapsed;
+        assert_eq!(x, y);
+    }
+}

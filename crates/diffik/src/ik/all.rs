@@ -42,7 +42,7 @@ impl Model {
         single.objective = IkObjective::First;
         let solver = Solver::new(self, &single)?;
         let target = check_target(target, "target")?;
-        let mut ws = Workspace::new(self);
+        let mut ws = Workspace::new(self, std::sync::Arc::default());
         let start = solver.start(&ws, q0, "q0")?;
         let mut rng_seed_source = crate::model::Rng::new(options.seed);
         let mut q = start.clone();

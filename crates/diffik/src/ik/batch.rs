@@ -4,9 +4,12 @@
 //! result equals the single solve [`Model::ik`] with that seed, whatever
 //! the number of threads.
 
+use std::sync::Arc;
+
 use rayon::prelude::*;
 
 use super::options::IkOptions;
+use super::pose_library::PoseLibraries;
 use super::result::IkResult;
 use super::solve::{Solver, Start, Workspace};
 use super::target::check_target;
@@ -23,10 +26,22 @@ impl Model {
     /// row-major (one start per item). Every target and start is checked
     /// before any solve; the error names the first bad item.
     pub fn ik_batch(&self, targets: &[SE3], q0: Option<&[f64]>, options: &IkOptions) -> Result<Vec<IkResult>> {
+        self.ik_batch_with(targets, q0, options, &Arc::default())
+    }
+
+    /// [`Model::ik_batch`] drawing its starts on `libraries`, this model's
+    /// (see [`Model::ik_with`]); every thread shares them.
+    pub fn ik_batch_with(
+        &self,
+        targets: &[SE3],
+        q0: Option<&[f64]>,
+        options: &IkOptions,
+        libraries: &Arc<PoseLibraries>,
+    ) -> Result<Vec<IkResult>> {
         let solver = Solver::new(self, options)?;
         let n = targets.len();
         let nq = self.nq();
-        let ws = Workspace::new(self);
+        let ws = Workspace::new(self, Arc::clone(libraries));
         let checked: Vec<SE3> = targets
             .iter()
             .enumerate()
@@ -62,7 +77,10 @@ impl Model {
             .par_iter()
             .enumerate()
             // One workspace per piece of work rayon splits off, reused by its items.
-            .map_init(|| Workspace::new(self), |ws, (i, t)| solver.solve(ws, t, start(i), seed(i)))
+            .map_init(
+                || Workspace::new(self, Arc::clone(libraries)),
+                |ws, (i, t)| solver.solve(ws, t, start(i), seed(i)),
+            )
             .collect())
     }
 }

@@ -75,6 +75,7 @@ mod limits;
 mod normal;
 mod objective;
 mod options;
+mod pose_library;
 mod restart;
 mod result;
 mod solve;
@@ -88,6 +89,7 @@ pub use collision::{IkCollision, BLOCKED_BAND, COLLISION_MARGIN, DEFAULT_INFLUEN
 pub use limits::Q0_LIMIT_SLACK;
 pub use objective::{IkObjective, MERGE_TOLERANCE};
 pub use options::{IkMethod, IkOptions, TaskAxes, FULL_POSE, ORIENTATION_ONLY, POSITION_ONLY, STALL_WINDOW_MAX};
+pub use pose_library::PoseLibraries;
 pub use result::{IkResult, IkStatus};
 pub use solver::IkSolver;
 pub use target::{check_target, target_from_row_major, TARGET_ROTATION_TOLERANCE};

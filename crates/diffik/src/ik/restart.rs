@@ -16,7 +16,8 @@ use std::sync::Arc;
 
 use super::limits::{self, Bound};
 use super::options::IkOptions;
-use crate::model::{take_best, FrameId, PoseLibrary, PosesOf, Rng};
+use super::pose_library::{take_best, PoseLibraries, PoseLibrary, PosesOf};
+use crate::model::{FrameId, Rng};
 use crate::spatial::SE3;
 use crate::Model;
 
@@ -98,6 +99,8 @@ impl Library {
 
 /// The restarts of one solve after another, kept by a workspace.
 pub(crate) struct Restarts {
+    /// The model's libraries, which `library` is fetched from.
+    libraries: Arc<PoseLibraries>,
     library: Library,
     /// The library's candidates for the current target, `(score, entry)`;
     /// each library restart takes the best left.
@@ -111,8 +114,8 @@ pub(crate) struct Restarts {
 }
 
 impl Restarts {
-    pub fn new() -> Self {
-        Self { library: Library::Unknown, candidates: Vec::new(), taken: 0, draws: 0, found: false }
+    pub fn new(libraries: Arc<PoseLibraries>) -> Self {
+        Self { libraries, library: Library::Unknown, candidates: Vec::new(), taken: 0, draws: 0, found: false }
     }
 
     /// A new target: its seeds are looked up at its first restart.
@@ -180,7 +183,7 @@ impl Restarts {
         // A workspace serves one model and one solver's options; a query for
         // other poses fetches their library.
         if !self.library.is_for(query.of) {
-            self.library = match model.pose_library(query.of) {
+            self.library = match self.libraries.get(model, query.of) {
                 Ok(library) => Library::Ready(query.of, library),
                 Err(_) => Library::Unavailable(query.of),
             };
@@ -214,7 +217,7 @@ mod tests {
             let target = model.fk(&mut data, q).unwrap();
             let unseeded = solver.solve(&target, None).unwrap();
             let mut entry = vec![0.0; 7];
-            assert!(Restarts::new().library_entry(&model, Some(&query), &target, &bounds, &mut entry));
+            assert!(Restarts::new(Arc::default()).library_entry(&model, Some(&query), &target, &bounds, &mut entry));
             if unseeded.restarts == 0 {
                 let seeded = solver.solve(&target, Some(&entry)).unwrap();
                 assert_eq!((seeded.q, seeded.iterations), (unseeded.q, unseeded.iterations));

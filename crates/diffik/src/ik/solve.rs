@@ -3,6 +3,7 @@
 //! restarts' starts, within the iteration, restart and time budget. Its
 //! entry points are in `solver.rs`.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use super::collision::{CollisionState, IkCollision, BLOCKED_BAND};
@@ -10,6 +11,7 @@ use super::fk::{self, Trig};
 use super::limits::{self, Bound};
 use super::objective::{self, Distinct, IkObjective, MERGE_TOLERANCE};
 use super::options::{IkMethod, IkOptions, STALL_WINDOW_MAX};
+use super::pose_library::PoseLibraries;
 use super::restart::{Restarts, SeedQuery};
 use super::result::{IkResult, IkStatus};
 use super::step::{next_mu, Step, StepBuffers, StepStart};
@@ -75,7 +77,9 @@ pub(crate) struct Workspace {
 }
 
 impl Workspace {
-    pub fn new(model: &Model) -> Self {
+    /// A workspace for solves on `model`, its restarts drawing on `libraries`
+    /// (the model's: see [`PoseLibraries`]).
+    pub fn new(model: &Model, libraries: Arc<PoseLibraries>) -> Self {
         let n = model.nq();
         Self {
             data: model.data(),
@@ -90,7 +94,7 @@ impl Workspace {
             best: None,
             collision: None,
             constrained: false,
-            restarts: Restarts::new(),
+            restarts: Restarts::new(libraries),
         }
     }
 }

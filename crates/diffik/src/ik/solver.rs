@@ -3,9 +3,11 @@
 //! solves (a control loop's IK).
 
 use std::borrow::Borrow;
+use std::sync::Arc;
 
 use super::limits;
 use super::options::IkOptions;
+use super::pose_library::PoseLibraries;
 use super::result::IkResult;
 use super::solve::{Chain, Solver, Start, Workspace};
 use super::target::check_target;
@@ -18,8 +20,8 @@ impl Model {
     /// the tip) at `target` (a pose in the base frame).
     ///
     /// The search starts at `q0` (`nq` values within the limits) and
-    /// restarts, first from the configurations of the model's pose library
-    /// whose poses are nearest the target, then from random configurations
+    /// restarts, first from the configurations of a pose library of the
+    /// model whose poses are nearest the target, then from random configurations
     /// drawn from `options.seed`, until it converges or the budget
     /// (`max_iterations` per attempt, `max_restarts`, `max_time`) is spent.
     /// Without `q0`, a search for the first solution starts from the
@@ -29,6 +31,11 @@ impl Model {
     /// measures from.
     /// Not converging is a status of the result, not an error: the result
     /// then holds the configuration with the smallest weighted error found.
+    ///
+    /// The pose library is built for the call when a start or a restart
+    /// needs it (about a millisecond) and dropped after: to solve on one model
+    /// again and again, keep an [`IkSolver`] or pass the model's
+    /// [`PoseLibraries`] ([`Model::ik_with`]).
     ///
     /// Errors: invalid options, a non-finite target or one whose rotation is
     /// not orthonormal within [`super::TARGET_ROTATION_TOLERANCE`], a `q0` of
@@ -49,6 +56,18 @@ impl Model {
         self.ik_until(target, q0, options, &|| false)
     }
 
+    /// [`Model::ik`] drawing its starts on `libraries`, this model's, kept
+    /// by the caller between solves (each library is then built once).
+    pub fn ik_with(
+        &self,
+        target: &SE3,
+        q0: Option<&[f64]>,
+        options: &IkOptions,
+        libraries: &Arc<PoseLibraries>,
+    ) -> Result<IkResult> {
+        self.ik_until_with(target, q0, options, libraries, &|| false)
+    }
+
     /// [`Model::ik`] that asks `interrupted` before each restart and stops
     /// with [`Error::Interrupted`](crate::Error::Interrupted) when it answers
     /// true (e.g. on Ctrl-C during a solve with a large restart budget).
@@ -59,9 +78,21 @@ impl Model {
         options: &IkOptions,
         interrupted: &dyn Fn() -> bool,
     ) -> Result<IkResult> {
+        self.ik_until_with(target, q0, options, &Arc::default(), interrupted)
+    }
+
+    /// [`Model::ik_until`] drawing its starts on `libraries` (see [`Model::ik_with`]).
+    pub fn ik_until_with(
+        &self,
+        target: &SE3,
+        q0: Option<&[f64]>,
+        options: &IkOptions,
+        libraries: &Arc<PoseLibraries>,
+        interrupted: &dyn Fn() -> bool,
+    ) -> Result<IkResult> {
         let solver = Solver::new(self, options)?;
         let target = check_target(target, "target")?;
-        let mut ws = Workspace::new(self);
+        let mut ws = Workspace::new(self, Arc::clone(libraries));
         let given = q0.is_some();
         let result = solver
             .start(&ws, q0, "q0")
@@ -101,17 +132,25 @@ pub struct IkSolver<M: Borrow<Model> = Model> {
     chain: Chain,
     ws: Workspace,
     start: Vec<f64>,
+    libraries: Arc<PoseLibraries>,
 }
 
 impl<M: Borrow<Model>> IkSolver<M> {
     /// A solver of `model` with `options`, which are validated here
     /// ([`IkOptions::validate`]).
     pub fn new(model: M, options: IkOptions) -> Result<Self> {
+        Self::with_libraries(model, options, Arc::default())
+    }
+
+    /// [`IkSolver::new`] drawing its starts on `libraries`, the model's pose
+    /// libraries, shared with other solvers of the same model (each library
+    /// is then built once for all of them).
+    pub fn with_libraries(model: M, options: IkOptions, libraries: Arc<PoseLibraries>) -> Result<Self> {
         let m = model.borrow();
         let chain = Chain::new(m, &options)?;
-        let ws = Workspace::new(m);
+        let ws = Workspace::new(m, Arc::clone(&libraries));
         let start = vec![0.0; m.nq()];
-        Ok(Self { model, options, chain, ws, start })
+        Ok(Self { model, options, chain, ws, start, libraries })
     }
 
     /// The model.
@@ -138,7 +177,7 @@ impl<M: Borrow<Model>> IkSolver<M> {
         q0: Option<&[f64]>,
         interrupted: &dyn Fn() -> bool,
     ) -> Result<IkResult> {
-        let Self { model, options, chain, ws, start } = self;
+        let Self { model, options, chain, ws, start, .. } = self;
         let model = (*model).borrow();
         let solver = Solver::with_chain(model, options, *chain);
         let target = check_target(target, "target")?;
@@ -161,7 +200,7 @@ impl<M: Borrow<Model>> IkSolver<M> {
     /// [`Model::ik_batch`] with this solver's options (the items run on the
     /// threads' own workspaces).
     pub fn solve_batch(&self, targets: &[SE3], q0: Option<&[f64]>) -> Result<Vec<IkResult>> {
-        self.model().ik_batch(targets, q0, &self.options)
+        self.model().ik_batch_with(targets, q0, &self.options, &self.libraries)
     }
 }
 

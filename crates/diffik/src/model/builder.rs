@@ -278,7 +278,6 @@ impl ModelBuilder {
                     Some(super::Body { frame: FrameId(f), mass: *mass, com: *com })
                 })
                 .collect(),
-            pose_libraries: Default::default(),
         })
     }
 }

@@ -97,7 +97,6 @@ impl Model {
             tip: FrameId(tip_id),
             implicit_tip: false,
             bodies,
-            pose_libraries: Default::default(),
         })
     }
 
@@ -198,7 +197,6 @@ impl Model {
             tip: self.tip,
             implicit_tip: self.implicit_tip,
             bodies: self.bodies.clone(),
-            pose_libraries: Default::default(),
         })
     }
 }

@@ -121,7 +121,6 @@ impl Model {
             tip: FrameId(rows.len()),
             implicit_tip: false,
             bodies: Vec::new(),
-            pose_libraries: Default::default(),
         };
         if let Some(tool) = tool {
             model = model.with_tool("tool", tool)?;

@@ -9,7 +9,6 @@ mod dh;
 mod frame;
 mod joint;
 mod layout;
-mod pose_library;
 mod rng;
 pub mod robots;
 mod screws;
@@ -25,7 +24,6 @@ pub use dh::{DhConvention, DhRow};
 pub use frame::{Body, Frame, FrameId};
 pub use joint::{Joint, JointKind, Mimic};
 pub(crate) use layout::Layout;
-pub(crate) use pose_library::{take_best, PoseLibrary, PosesOf};
 pub(crate) use rng::Rng;
 pub use screws::ScrewAxis;
 pub(crate) use tree::Topology;
@@ -74,8 +72,6 @@ pub struct Model {
     pub(crate) implicit_tip: bool,
     pub(crate) frames: Vec<Frame>,
     pub(crate) tip: FrameId,
-    /// IK's restart seeds, per joint, made on first use ([`Model::pose_library`]).
-    pub(crate) pose_libraries: pose_library::PoseLibraries,
 }
 
 impl Model {

@@ -142,18 +142,7 @@ impl Model {
             return Err(bad(format!("{} bytes follow the model", bytes.len() - r.at)));
         }
         let layout = Layout::new(&joints).map_err(|e| bad(e.to_string()))?;
-        Ok(Model {
-            name,
-            layout,
-            joints,
-            placements,
-            topology,
-            frames,
-            tip: FrameId(tip),
-            implicit_tip,
-            bodies,
-            pose_libraries: Default::default(),
-        })
+        Ok(Model { name, layout, joints, placements, topology, frames, tip: FrameId(tip), implicit_tip, bodies })
     }
 }
 

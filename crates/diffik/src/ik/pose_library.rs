@@ -1,9 +1,10 @@
 //! Configurations drawn once within the limits and the pose each gives one
 //! frame (a named frame, or a joint's own), bucketed by position on a grid:
 //! which known configurations put that frame nearest a given pose? IK's restarts start from them
-//! ([`crate::ik`]). A model builds each library on first use and keeps it
-//! ([`Model::pose_library`]); the draws are fixed, so every solve on the
-//! model sees the same library whichever thread built it.
+//! ([`crate::ik`]). [`PoseLibraries`] builds each library on first use and
+//! keeps it, beside the model it was made for (an [`super::IkSolver`] keeps
+//! one, and so does the Python `Model`); the draws are fixed, so every solve
+//! sees the same library whichever thread built it.
 
 use std::sync::{Arc, Mutex};
 
@@ -297,12 +298,23 @@ fn pose_entry(t: &SE3) -> [f32; 7] {
     [p.x as f32, p.y as f32, p.z as f32, u.w as f32, u.i as f32, u.j as f32, u.k as f32]
 }
 
-/// A model's libraries, one per frame asked for, built on first use. A
-/// clone starts empty (a cloned model may get another tip and recomputes).
+/// The pose libraries of one model, one per frame asked for, built on first
+/// use: IK's starts without `q0` and its restarts come from them. Keep one
+/// for as long as the model lives and pass it to every solve on that model
+/// ([`super::IkSolver::with_libraries`], [`Model::ik_until_with`]), so that
+/// each library is built once (about a millisecond); a solve given none
+/// builds what it needs and drops it. A memo serves one model: the one
+/// whose solves first filled it. A clone starts empty.
 #[derive(Default)]
-pub(crate) struct PoseLibraries(Mutex<Vec<(PosesOf, Arc<PoseLibrary>)>>);
+pub struct PoseLibraries(Mutex<Vec<(PosesOf, Arc<PoseLibrary>)>>);
 
 impl PoseLibraries {
+    /// The library of `of` for `model`, built on the first call and kept.
+    pub(crate) fn get(&self, model: &Model, of: PosesOf) -> Result<Arc<PoseLibrary>> {
+        let count = POSE_LIBRARY_SIZE.min(POSE_LIBRARY_WORK / of.moving(model)?.max(1)).max(1);
+        self.get_or_build(of, || PoseLibrary::build(model, of, count))
+    }
+
     /// The library of `of`, built by `build` on the first call. Errors
     /// are returned and not kept.
     pub(crate) fn get_or_build(
@@ -332,16 +344,6 @@ impl std::fmt::Debug for PoseLibraries {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let known = self.0.lock().map(|l| l.len()).unwrap_or(0);
         write!(f, "PoseLibraries({known} frames)")
-    }
-}
-
-impl Model {
-    /// The pose library of `of` ([`PoseLibrary`], of [`POSE_LIBRARY_SIZE`]
-    /// entries, fewer beyond 64 moving joints), built on the first call and
-    /// kept.
-    pub(crate) fn pose_library(&self, of: PosesOf) -> Result<Arc<PoseLibrary>> {
-        let count = POSE_LIBRARY_SIZE.min(POSE_LIBRARY_WORK / of.moving(self)?.max(1)).max(1);
-        self.pose_libraries.get_or_build(of, || PoseLibrary::build(self, of, count))
     }
 }
 
