@@ -48,7 +48,9 @@ def is_builtin(source: str) -> bool:
     return pathlib.Path(source).suffix.lower() != ".urdf" and source in robots.names()
 
 
-def load(source: str, base: str | None = None, tip: str | None = None, floating_base: Literal["free", "planar"] | None = None):
+def load(
+    source: str, base: str | None = None, tip: str | None = None, floating_base: Literal["free", "planar"] | None = None
+):
     """The robot a user named: a built-in (``diffik robots``) or a URDF file: the whole tree, on a
     ``floating_base`` ("free" or "planar") when given, or the chain from ``base`` (default: the root link)
     to ``tip``."""

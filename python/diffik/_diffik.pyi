@@ -27,6 +27,7 @@ __all__ = [
     "IkResult",
     "IkBatchResult",
     "IkSolver",
+    "MultiIkResult",
     "ik",
     "ik_all",
     "_linalg_pinv",

@@ -346,6 +346,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
         base=args.base,
         tip=args.tip,
         package_dirs=args.package_dir,
+        floating_base=args.floating_base,
     )
 
 
@@ -519,6 +520,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", default="ik", choices=["ik", "qp", "clik"], help="how the robot follows (ik)")
     p.add_argument("--base", help="URDF: the chain's base link (default: the root)")
     p.add_argument("--tip", help="URDF: the chain's tip link (needed when the tree has several leaves)")
+    p.add_argument(
+        "--floating-base",
+        choices=["free", "planar"],
+        help="URDF: the whole tree on a moving base (its position and yaw get sliders; no target to follow)",
+    )
     p.add_argument(
         "--package-dir",
         action="append",

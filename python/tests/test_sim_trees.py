@@ -190,8 +190,7 @@ def test_a_controller_refuses_a_mimic_tree_with_a_way_out():
 
 @pytest.mark.parametrize("name", ["talos", "solo12"])
 def test_a_floating_base_robot_replays_kinematically(name):
-    from diffik.sim._run import replay
-
+    replay = dk.sim.replay
     path = urdf_path(name)
     robot = dk.Model.from_urdf(path, floating_base="free")
     sim = dk.sim.mujoco_model(robot, None, urdf=path)
@@ -206,3 +205,50 @@ def test_a_floating_base_robot_replays_kinematically(name):
     np.testing.assert_allclose(res.q_dot[0], 10.0 * robot.difference(qs[0], qs[1]), atol=1e-12)
     with pytest.raises(dk.InvalidParameterError, match=r"\(K, 39\)|\(K, 19\)"):
         replay(sim, qs[:, :-1])
+
+
+REPLAY_VIDEO = """
+import sys
+import numpy as np
+from PIL import Image
+import diffik as dk
+path, out = sys.argv[1], sys.argv[2]
+robot = dk.Model.from_urdf(path, floating_base="free")
+sim = dk.sim.mujoco_model(robot, None, urdf=path)
+a = robot.neutral()
+a[2] = 0.3
+b = a.copy()
+b[:3] = [0.4, 0.2, 0.3]
+b[3:7] = [0.0, 0.0, np.sin(0.6), np.cos(0.6)]
+qs = np.array([robot.interpolate(a, b, t) for t in np.linspace(0.0, 1.0, 6)])
+dk.sim.video(dk.sim.replay(sim, qs, rate=5.0), out, fps=5, size=(160, 120))
+with Image.open(out) as gif:
+    frames = []
+    for k in range(gif.n_frames):
+        gif.seek(k)
+        frames.append(np.asarray(gif.convert("RGB"), dtype=float))
+changed = (np.abs(frames[0] - frames[-1]).max(axis=2) > 40).mean()
+print(len(frames), changed)
+"""
+
+
+def test_a_replay_of_a_floating_base_robot_renders(tmp_path):
+    """The video of a replay places the base from q (the quaternion reordered for MuJoCo): the robot moves
+    across the frames. MuJoCo's offscreen renderer through EGL, in a child process (MUJOCO_GL is read when
+    MuJoCo is imported)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    out = subprocess.run(
+        [sys.executable, "-c", REPLAY_VIDEO, urdf_path("solo12"), str(tmp_path / "replay.gif")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    )
+    assert out.returncode == 0, out.stderr
+    count, change = out.stdout.split()
+    assert int(count) >= 2
+    assert float(change) > 0.002  # the body moved and turned: its sticks' pixels changed

@@ -9,6 +9,8 @@ and a controller run against its physics.
   contact and constraint forces from MuJoCo).
 - :func:`qpos_to_q`, :func:`q_to_qpos`, :func:`qvel_to_v`, :func:`v_to_qvel` convert MuJoCo's state to
   diffik's and back for a model loaded by ``dk.Model.from_mjcf`` (docs/guide.md, "Loading MJCF").
+- :func:`replay` sets each configuration of a path as MuJoCo's state (no dynamics): the way to show a
+  floating-base robot, whose balance is not this library's to control (docs/sim.md).
 - :func:`plot` draws a result (tip path, position error, joints within their limits); :func:`video`
   renders it with MuJoCo's offscreen renderer into an animated GIF.
 
@@ -40,7 +42,7 @@ from ._mjcf import (
     compile_model,
     urdf_inertials,
 )
-from ._run import MAX_STEPS, SimResult, check_controller, simulate
+from ._run import MAX_STEPS, SimResult, check_controller, replay, simulate
 
 __all__ = [
     "ACTUATORS",
@@ -58,6 +60,7 @@ __all__ = [
     "q_to_qpos",
     "qpos_to_q",
     "qvel_to_v",
+    "replay",
     "run",
     "urdf_inertials",
     "v_to_qvel",

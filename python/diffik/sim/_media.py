@@ -111,7 +111,7 @@ def video(
     renderer = mujoco.Renderer(model, height, width)
     try:
         for k in steps:
-            data.qpos[:] = res.q[k]
+            data.qpos[:] = res.sim.q_to_qpos(res.q[k])  # quaternions reordered, mimic joints placed
             mujoco.mj_forward(model, data)
             renderer.update_scene(data, camera=cam)
             scene = renderer.scene

@@ -27,6 +27,7 @@ from .._diffik import Model, Shape
 from .._errors import InvalidParameterError
 from .._rotations import quat_wxyz as _quat
 from ..ik import rpy_matrix
+from ._sticks import add_sticks
 
 #: The mass (kg) and rotational inertia (kg m^2, each principal axis) given to a joint none of whose
 #: frames has an inertia in the URDF or a geometry to compute one from (at its first frame's origin).
@@ -275,12 +276,12 @@ def joint_map(robot: Model) -> list[JointMap]:
                 "world only: make it the model's base (floating_base='free')"
             )
         master, mult, off = None, 1.0, 0.0
-        g = shared.get(iq[i]) if kind in ONE_VALUE else None
-        if g is not None:
-            heads = [k for k in g if abs(slope[k] - 1.0) < 1e-9 and abs(intercept[k]) < 1e-9]
+        members = shared.get(iq[i]) if kind in ONE_VALUE else None
+        if members is not None:
+            heads = [k for k in members if abs(slope[k] - 1.0) < 1e-9 and abs(intercept[k]) < 1e-9]
             if not heads or not np.isfinite(slope[i]):
                 raise InvalidParameterError(
-                    f"joint '{name}' shares q[{iq[i]}] with {', '.join(names[k] for k in g if k != i)} and no "
+                    f"joint '{name}' shares q[{iq[i]}] with {', '.join(names[k] for k in members if k != i)} and no "
                     "joint of them takes that value as it is: this model cannot be written for MuJoCo"
                 )
             if i != heads[0]:
@@ -506,9 +507,11 @@ def build_xml(
                 j.set("actuatorfrcrange", f"{_num(-effort[jm.iv])} {_num(effort[jm.iv])}")
         j.set("damping", "0")
 
-    # Frame bodies with their geoms and inertias.
+    # Frame bodies with their geoms and inertias; sticks to see a robot that has no geometry.
     geoms: dict[str, list[tuple[str, Any, np.ndarray]]] = {}
-    if collision is not None:
+    if collision is None:
+        add_sticks(robot, world, joint_bodies)
+    else:
         check_collision(robot, collision)
         for gname, frame, shape, placement in collision.geometries:
             geoms.setdefault(frame, []).append((gname, shape, placement))

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import html
 import threading
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -204,14 +204,15 @@ class Viewer:
         gui = self.server.gui
         self._follow_gui = None
         if self.following:
-            self._follow_gui = gui.add_dropdown("follow", FOLLOW, initial_value=self._follow)
+            dropdown = gui.add_dropdown("follow", FOLLOW, initial_value=self._follow)
+            self._follow_gui = dropdown
 
-            @self._follow_gui.on_update
+            @dropdown.on_update
             def _(_event: Any) -> None:
-                self.set_follow(self._follow_gui.value)
+                self.set_follow(dropdown.value)
 
         self._readout = gui.add_html("")
-        self._sliders = []
+        self._sliders: list[Any] = []
         with gui.add_folder("joints"):
             for label, _, _, lo, hi in self._slots:
                 value = float(np.clip(self._slot_value(len(self._sliders)), lo, hi))
@@ -240,6 +241,8 @@ class Viewer:
             self._connections += 1
 
     def _gizmo_moved(self) -> None:
+        if self._gizmo is None:
+            return
         T = np.eye(4)
         T[:3, :3] = _rotation(np.asarray(self._gizmo.wxyz, dtype=float))
         T[:3, 3] = self._gizmo.position
@@ -440,7 +443,7 @@ class Viewer:
                 "near_singular": False,
                 "explain": self.note,
             }
-            self._readout.content = _note_html(self.note)
+            self._readout.content = _note_html(self.note or "")
             self._set_sliders(sliders)
             return
         tip = poses[self.robot.tip]
@@ -583,7 +586,7 @@ def show(
     port: int = 8080,
     follow: str = "ik",
     frame: str | None = None,
-    floating_base: str | None = None,
+    floating_base: Literal["free", "planar"] | None = None,
 ) -> Viewer:
     """Serves the viewer of ``robot`` on http://HOST:PORT and returns it (the server runs in the background
     until ``close()`` or the end of the program). ``robot`` may be a built-in's name or a URDF file's path,

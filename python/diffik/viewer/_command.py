@@ -5,7 +5,7 @@ from __future__ import annotations
 import pathlib
 import sys
 import time
-from typing import Any
+from typing import Any, Literal
 
 from .._diffik import Model
 from .._errors import DiffikError, InvalidParameterError
@@ -17,7 +17,7 @@ def load(
     base: str | None = None,
     tip: str | None = None,
     package_dirs: list[str] | None = None,
-    floating_base: str | None = None,
+    floating_base: Literal["free", "planar"] | None = None,
 ) -> tuple[Model, Any, Any, str]:
     """A built-in robot by name, or a URDF file: ``(robot, collision, visuals, description)``. A URDF is its
     whole tree (the chain ``base`` -> ``tip`` when a tip is given; on a ``floating_base`` "free" or "planar"
@@ -59,7 +59,7 @@ def command(
     base: str | None = None,
     tip: str | None = None,
     package_dirs: list[str] | None = None,
-    floating_base: str | None = None,
+    floating_base: Literal["free", "planar"] | None = None,
 ) -> int:
     """``diffik view``: serves until Ctrl-C."""
     check_port(port)

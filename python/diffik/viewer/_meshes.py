@@ -23,7 +23,8 @@ def joint_poses(robot: Model, q: np.ndarray) -> list[np.ndarray]:
     for k, (name, parent) in enumerate(zip(robot.frame_names, robot.frame_parents, strict=True)):
         if parent is not None and (parent not in internal or name == robot.joint_names[parent]):
             internal[parent] = poses[k] @ np.linalg.inv(robot.frame_placements[k])
-    out, placements = [], robot.joint_placements
+    out: list[np.ndarray] = []
+    placements = robot.joint_placements
     for i, parent in enumerate(robot.parents):  # a joint without frames: its placement after its parent's
         out.append(internal.get(i, (np.eye(4) if parent is None else out[parent]) @ placements[i]))
     return out
