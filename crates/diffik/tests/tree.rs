@@ -287,6 +287,39 @@ fn a_reduced_model_keeps_every_frame_where_the_full_model_puts_it() {
 }
 
 #[test]
+fn a_floating_base_is_drawn_within_the_limits_it_is_given() {
+    let m = every_kind();
+    assert!(m.lower()[..3].iter().all(|x| x.is_infinite()));
+    let limited = m.with_joint_limits("root", -0.5, 2.0).unwrap().with_joint_limits("hip", 0.25, 0.5).unwrap();
+    let (lower, upper) = (limited.lower(), limited.upper());
+    assert_eq!((&lower[..3], &upper[..3]), (&[-0.5; 3][..], &[2.0; 3][..]));
+    let hip = limited.idx_q(limited.joint_id("hip").unwrap()).unwrap();
+    assert_eq!((lower[hip], upper[hip + 1]), (0.25, 0.5));
+    let draws = limited.random_configurations(200, SEED).unwrap();
+    for q in draws.chunks(limited.nq()) {
+        assert!(limited.within_limits(q), "{q:?}");
+        assert!(limited.check_configuration(q).is_ok());
+    }
+    // spread over the box, not at one corner
+    let xs: Vec<f64> = draws.chunks(limited.nq()).map(|q| q[0]).collect();
+    assert!(xs.iter().any(|&x| x < 0.0) && xs.iter().any(|&x| x > 1.5));
+    let mut outside = limited.neutral();
+    outside[1] = 2.5;
+    assert!(!limited.within_limits(&outside));
+    for (joint, lo, hi, says) in [
+        ("root", 1.0, 1.0, "lower < upper"),
+        ("root", f64::NAN, 1.0, "lower < upper"),
+        ("wrist", -1.0, 1.0, "spherical"),
+        ("finger", -1.0, 1.0, "limit 'slide' instead"),
+        ("knee", -1.0, 1.0, "make it revolute"),
+        ("elbow", -1.0, 1.0, "valid names"),
+    ] {
+        let err = m.with_joint_limits(joint, lo, hi).unwrap_err().to_string();
+        assert!(err.contains(says), "{joint}: {err}");
+    }
+}
+
+#[test]
 fn upper_layers_refuse_what_they_do_not_take_yet_clearly() {
     let m = every_kind();
     let options = diffik::ik::IkOptions::default();

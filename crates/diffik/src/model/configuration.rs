@@ -25,6 +25,43 @@ impl Model {
         self.q_bounds(|j| j.upper, f64::INFINITY)
     }
 
+    /// This model with `joint`'s position limits `[lower, upper]` (rad or m;
+    /// `-inf`/`inf` for none). For a free-flyer or planar joint they bound
+    /// each of its translations (m): a floating base is unbounded until it is
+    /// given limits, and [`Model::random_configurations`] then draws the base
+    /// within them (else within +-1 m).
+    ///
+    /// # Errors
+    /// An unknown joint (the names listed), `lower >= upper` or NaN, a mimic
+    /// joint (it follows its master's limits), a spherical joint (no position
+    /// limits), finite limits on a continuous joint (it wraps: load it as
+    /// revolute).
+    pub fn with_joint_limits(&self, joint: &str, lower: f64, upper: f64) -> Result<Model> {
+        let j = self.joint_id(joint)?;
+        let (kind, name) = (self.joints[j].kind, &self.joints[j].name);
+        let refuse = |why: String| Err(Error::invalid("joint limits", format!("joint '{name}': {why}")));
+        if lower.is_nan() || upper.is_nan() || lower >= upper {
+            return refuse(format!("lower = {lower}, upper = {upper}; give lower < upper (-inf or inf for none)"));
+        }
+        if let Some(m) = self.joints[j].mimic {
+            return refuse(format!(
+                "a mimic joint follows its master's limits; limit '{}' instead",
+                self.joints[m.master].name
+            ));
+        }
+        match kind {
+            JointKind::Spherical => return refuse("a spherical joint has no position limits".into()),
+            JointKind::Continuous if lower.is_finite() || upper.is_finite() => {
+                return refuse("a continuous joint wraps around; to limit it, make it revolute".into())
+            }
+            _ => {}
+        }
+        let mut m = self.clone();
+        m.joints[j].lower = lower;
+        m.joints[j].upper = upper;
+        Ok(m)
+    }
+
     fn q_bounds(&self, bound: impl Fn(&Joint) -> f64, free: f64) -> Vec<f64> {
         let mut out = Vec::with_capacity(self.nq());
         for j in self.joints.iter().filter(|j| j.mimic.is_none()) {
@@ -369,7 +406,11 @@ fn sample_between(lo: f64, hi: f64, u: f64) -> f64 {
 
 fn sampling_bounds(lower: f64, upper: f64, angle: bool) -> (f64, f64) {
     let default = if angle { std::f64::consts::PI } else { 1.0 };
-    let lo = if lower.is_finite() { lower } else { -default };
-    let hi = if upper.is_finite() { upper } else { default };
-    (lo, hi)
+    match (lower.is_finite(), upper.is_finite()) {
+        (true, true) => (lower, upper),
+        // one side given: a range of the default's width from it
+        (true, false) => (lower, lower + 2.0 * default),
+        (false, true) => (upper - 2.0 * default, upper),
+        (false, false) => (-default, default),
+    }
 }
