@@ -209,7 +209,8 @@ pub(crate) fn names_near(asked: &str, names: &[String]) -> String {
     let asked = asked.to_lowercase();
     let near = |n: &String| {
         let n = n.to_lowercase();
-        !asked.is_empty() && (n.contains(&asked) || asked.contains(&n))
+        // a name of one or two letters is in too many others to point at one
+        asked.chars().count() >= 3 && (n.contains(&asked) || (n.chars().count() >= 3 && asked.contains(&n)))
     };
     let (mut first, rest): (Vec<String>, Vec<String>) = names.iter().cloned().partition(near);
     first.extend(rest);
