@@ -41,17 +41,19 @@ impl Model {
         }
         self.forward_kinematics(data, q)?;
         let n = self.joints.len();
+        let Data { joint_poses, subtree_mass: mass, subtree_moment: moment, .. } = data;
         // mass and first moment (sum m p) of the links each joint carries, then of its subtree
-        let mut mass = vec![0.0; n];
-        let mut moment = vec![Vector3::zeros(); n];
+        mass.fill(0.0);
+        moment.fill(Vector3::zeros());
         let mut sum = Vector3::zeros();
         for b in self.moving_bodies() {
-            let p = self.frame_pose_unchecked(data, b.frame).transform_point(&b.com);
+            let f = &self.frames[b.frame.0];
+            let Some(j) = f.parent_joint else { continue };
+            // the link's centre in its joint's frame, then in the world
+            let p = joint_poses[j].transform_point(&f.offset.transform_point(&b.com));
             sum += p * b.mass;
-            if let Some(j) = self.frames[b.frame.0].parent_joint {
-                mass[j] += b.mass;
-                moment[j] += p * b.mass;
-            }
+            mass[j] += b.mass;
+            moment[j] += p * b.mass;
         }
         for i in (0..n).rev() {
             if let Some(p) = self.topology.parent(i) {
@@ -66,12 +68,11 @@ impl Model {
                 continue;
             }
             let centre = moment[i] / mass[i];
-            let (axes, count) = self.joint_axes(i, &data.joint_poses[i]);
-            for (column, axis, scale) in axes.iter().take(count) {
-                let (v, _) = axis.velocity_at(&centre);
-                let mut col = out.column_mut(*column);
-                col += v * (scale * mass[i] / total);
-            }
+            let share = mass[i] / total;
+            self.for_each_axis(i, &joint_poses[i], &centre, |column, v, _, scale| {
+                let mut col = out.column_mut(column);
+                col += v * (scale * share);
+            });
         }
         Ok(sum / total)
     }

@@ -1,4 +1,4 @@
-use nalgebra::Matrix6xX;
+use nalgebra::{Matrix6xX, Vector3};
 
 use crate::spatial::SE3;
 use crate::Model;
@@ -17,6 +17,12 @@ pub struct Data {
     /// `(sin q_i, cos q_i)` of the angular joints, computed ahead of the
     /// pose products.
     pub(crate) trig: Vec<(f64, f64)>,
+    /// Per joint, the mass (kg) and first moment (kg m) of the links it
+    /// carries: the centre-of-mass Jacobian's scratch.
+    pub(crate) subtree_mass: Vec<f64>,
+    pub(crate) subtree_moment: Vec<Vector3<f64>>,
+    /// A second `6 x nv` Jacobian, the relative Jacobian's scratch.
+    pub(crate) jacobian_b: Matrix6xX<f64>,
 }
 
 impl Data {
@@ -25,6 +31,9 @@ impl Data {
             joint_poses: vec![SE3::identity(); model.joints().len()],
             jacobian: Matrix6xX::zeros(model.nv()),
             trig: vec![(0.0, 1.0); model.joints().len()],
+            subtree_mass: vec![0.0; model.joints().len()],
+            subtree_moment: vec![Vector3::zeros(); model.joints().len()],
+            jacobian_b: Matrix6xX::zeros(model.nv()),
         }
     }
 

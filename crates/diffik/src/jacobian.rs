@@ -154,12 +154,36 @@ impl Model {
         }
         out.fill(0.0);
         for &i in self.frame_support(frame) {
-            let (axes, count) = self.joint_axes(i, &data.joint_poses[i]);
-            for (column, axis, scale) in axes.iter().take(count) {
-                let (v, _) = axis.velocity_at(point);
-                let mut col = out.column_mut(*column);
-                col += v * *scale;
-            }
+            self.for_each_axis(i, &data.joint_poses[i], point, |column, v, _, scale| {
+                let mut col = out.column_mut(column);
+                col += v * scale;
+            });
+        }
+    }
+
+    /// Calls `add(column, v, w, factor)` for each velocity entry of joint
+    /// `i` whose moving frame is at `t`: `(v, w)` is the velocity of the
+    /// point `at` (base coordinates) and the angular velocity per unit rate,
+    /// `factor` a mimic joint's multiplier (1 otherwise). A one-value joint
+    /// gives its one column straight from its z axis.
+    #[inline(always)]
+    pub(crate) fn for_each_axis(
+        &self,
+        i: usize,
+        t: &SE3,
+        at: &Vector3<f64>,
+        mut add: impl FnMut(usize, Vector3<f64>, Vector3<f64>, f64),
+    ) {
+        let joint = &self.joints[i];
+        if joint.kind.is_one_value() {
+            let (v, w) = one_value_velocity(&joint.kind, t, at);
+            add(self.layout.idx_v[i], v, w, joint.mimic.map_or(1.0, |m| m.multiplier));
+            return;
+        }
+        let (axes, count) = self.joint_axes(i, t);
+        for (column, axis, scale) in axes.iter().take(count) {
+            let (v, w) = axis.velocity_at(at);
+            add(*column, v, w, *scale);
         }
     }
 
@@ -243,14 +267,15 @@ impl Model {
         let nv = out.ncols();
         let columns = out.as_mut_slice();
         for &i in self.frame_support(frame).iter().filter(|&&i| i < n) {
-            let (axes, count) = self.joint_axes(i, &poses[i]);
-            for (column, axis, scale) in axes.iter().take(count).filter(|a| a.0 < nv) {
-                let (v, w) = axis.velocity_at(&p.translation);
+            self.for_each_axis(i, &poses[i], &p.translation, |column, v, w, scale| {
+                if column >= nv {
+                    return;
+                }
                 let twist = express(v, w, &p, reference);
                 for (x, t) in columns[6 * column..6 * column + 6].iter_mut().zip(twist) {
                     *x += scale * t;
                 }
-            }
+            });
         }
     }
 }
@@ -306,14 +331,20 @@ fn point_column(kind: &JointKind, t: &SE3, point: &Vector3<f64>) -> Vector3<f64>
 /// for the frame at `p`, in `reference`.
 #[inline(always)]
 fn twist_column(kind: &JointKind, t: &SE3, p: &SE3, reference: Reference) -> [f64; 6] {
-    let tip = p.translation;
-    let z = Vector3::new(t.rotation[(0, 2)], t.rotation[(1, 2)], t.rotation[(2, 2)]);
-    let (v, w) = match kind {
-        JointKind::Prismatic => (z, Vector3::zeros()),
-        JointKind::Helical { pitch } => (z.cross(&(tip - t.translation)) + z * *pitch, z),
-        _ => (z.cross(&(tip - t.translation)), z),
-    };
+    let (v, w) = one_value_velocity(kind, t, &p.translation);
     express(v, w, p, reference)
+}
+
+/// The velocity `(v, w)` of the point `at` (base coordinates) per unit rate
+/// of a one-value joint of kind `kind` whose internal frame is at `t`.
+#[inline(always)]
+fn one_value_velocity(kind: &JointKind, t: &SE3, at: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let z = Vector3::new(t.rotation[(0, 2)], t.rotation[(1, 2)], t.rotation[(2, 2)]);
+    match kind {
+        JointKind::Prismatic => (z, Vector3::zeros()),
+        JointKind::Helical { pitch } => (z.cross(&(at - t.translation)) + z * *pitch, z),
+        _ => (z.cross(&(at - t.translation)), z),
+    }
 }
 
 /// A motion a joint's velocity entry drives, in base coordinates.

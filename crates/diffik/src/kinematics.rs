@@ -63,7 +63,7 @@ impl Model {
     pub(crate) fn fk_joints(&self, data: &mut Data, q: &[f64], count: usize) {
         if !self.is_plain_chain() {
             for i in 0..count.min(self.joints.len()) {
-                data.joint_poses[i] = self.joint_pose(&data.joint_poses, q, i);
+                self.place_joint(&mut data.joint_poses, q, i);
             }
             return;
         }
@@ -84,8 +84,39 @@ impl Model {
             return self.fk_joints(data, q, self.joints_moving(frame));
         }
         for &i in self.frame_support(frame) {
-            data.joint_poses[i] = self.joint_pose(&data.joint_poses, q, i);
+            self.place_joint(&mut data.joint_poses, q, i);
         }
+    }
+
+    /// `poses[i]` <- the base-frame pose of joint `i`'s moving frame at `q`,
+    /// given its parent's in `poses`: any joint kind, any tree. A one-value
+    /// joint turns or slides the placed frame about its z column in place
+    /// (a few products, no 3 x 3 product by its motion).
+    #[inline(always)]
+    pub(crate) fn place_joint(&self, poses: &mut [SE3], q: &[f64], i: usize) {
+        let joint = &self.joints[i];
+        let placement = &self.placements[i];
+        let mut t = match self.topology.parent(i) {
+            None => *placement,
+            Some(p) => poses[p].mul(placement),
+        };
+        let a = self.layout.idx_q[i];
+        let value = || joint.mimic.map_or(q[a], |m| m.multiplier * q[a] + m.offset);
+        match joint.kind {
+            JointKind::Revolute | JointKind::Continuous => {
+                let (s, c) = value().sin_cos();
+                rotate_z(&mut t, s, c);
+            }
+            JointKind::Prismatic => translate_z(&mut t, value()),
+            JointKind::Helical { pitch } => {
+                let v = value();
+                translate_z(&mut t, pitch * v);
+                let (s, c) = v.sin_cos();
+                rotate_z(&mut t, s, c);
+            }
+            JointKind::FreeFlyer | JointKind::Planar | JointKind::Spherical => t = t.mul(&self.joint_motion(q, i)),
+        }
+        poses[i] = t;
     }
 
     /// The motion of joint `i` at `q` alone: its moving frame in its frame
@@ -116,18 +147,6 @@ impl Model {
             }
         }
         t
-    }
-
-    /// The base-frame pose of joint `i`'s moving frame at `q`, given its
-    /// parent's in `poses`: any joint kind, any tree.
-    #[inline]
-    pub(crate) fn joint_pose(&self, poses: &[SE3], q: &[f64], i: usize) -> SE3 {
-        let placement = &self.placements[i];
-        let t = match self.topology.parent(i) {
-            None => *placement,
-            Some(p) => poses[p].mul(placement),
-        };
-        t.mul(&self.joint_motion(q, i))
     }
 
     /// Number of joints, from the first, whose poses `frame` needs: every
@@ -184,6 +203,24 @@ impl Model {
         out.extend((0..self.frames.len()).map(|i| self.frame_pose_unchecked(data, FrameId(i))));
         Ok(())
     }
+
+    /// Poses of all frames into `out` as row-major 4 x 4 matrices, 16
+    /// values per frame in [`Model::frames`] order (numpy's `(n_frames, 4,
+    /// 4)`; translations in m), without an intermediate list.
+    pub fn fk_all_row_major(&self, data: &mut Data, q: &[f64], out: &mut [f64]) -> Result<()> {
+        if out.len() != 16 * self.frames.len() {
+            return Err(Error::SizeMismatch {
+                what: "values of the frame poses (16 per frame)".into(),
+                expected: 16 * self.frames.len(),
+                got: out.len(),
+            });
+        }
+        self.forward_kinematics(data, q)?;
+        for (i, chunk) in out.chunks_exact_mut(16).enumerate() {
+            self.frame_pose_unchecked(data, FrameId(i)).write_row_major(chunk);
+        }
+        Ok(())
+    }
 }
 
 /// The base-frame poses of the first `count` joints at `q` into `poses`,
@@ -199,26 +236,39 @@ pub(crate) fn chain_poses(model: &Model, poses: &mut [SE3], q: &[f64], trig: &[(
     let n = count.min(poses.len()).min(q.len()).min(trig.len()).min(model.joints.len()).min(model.placements.len());
     let (poses, q, trig) = (&mut poses[..n], &q[..n], &trig[..n]);
     let (joints, placements) = (&model.joints[..n], &model.placements[..n]);
+    if model.topology.is_chain() {
+        let mut t = SE3::identity();
+        for i in 0..n {
+            t = if i == 0 { placements[0] } else { t.mul(&placements[i]) };
+            move_one_value(&mut t, &joints[i].kind, q[i], trig[i]);
+            poses[i] = t;
+        }
+        return;
+    }
     let topology = &model.topology;
-    let mut t = SE3::identity();
     for i in 0..n {
-        t = match topology.parent(i) {
+        let mut t = match topology.parent(i) {
             None => placements[i],
-            Some(p) if p + 1 == i => t.mul(&placements[i]),
             Some(p) => poses[p].mul(&placements[i]),
         };
-        let (s, c) = trig[i];
-        match joints[i].kind {
-            JointKind::Revolute | JointKind::Continuous => rotate_z(&mut t, s, c),
-            JointKind::Prismatic => translate_z(&mut t, q[i]),
-            JointKind::Helical { pitch } => {
-                translate_z(&mut t, pitch * q[i]);
-                rotate_z(&mut t, s, c);
-            }
-            // Only one-value joints come here (a plain chain or tree).
-            JointKind::FreeFlyer | JointKind::Planar | JointKind::Spherical => {}
-        }
+        move_one_value(&mut t, &joints[i].kind, q[i], trig[i]);
         poses[i] = t;
+    }
+}
+
+/// `t` <- `t` times the motion of a one-value joint of kind `kind` at
+/// value `qi`, `(s, c)` its sine and cosine when angular.
+#[inline(always)]
+fn move_one_value(t: &mut SE3, kind: &JointKind, qi: f64, (s, c): (f64, f64)) {
+    match *kind {
+        JointKind::Revolute | JointKind::Continuous => rotate_z(t, s, c),
+        JointKind::Prismatic => translate_z(t, qi),
+        JointKind::Helical { pitch } => {
+            translate_z(t, pitch * qi);
+            rotate_z(t, s, c);
+        }
+        // Only one-value joints come here (a plain chain or tree).
+        JointKind::FreeFlyer | JointKind::Planar | JointKind::Spherical => {}
     }
 }
 

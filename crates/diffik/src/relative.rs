@@ -41,12 +41,21 @@ impl Model {
                 got: out.ncols(),
             });
         }
-        self.forward_kinematics(data, q)?;
+        self.check_configuration(q)?;
+        self.check_data(data)?;
+        // the joints that move either frame: along a chain those up to the
+        // farther one's parent, on a tree both supports
+        if self.topology.is_chain() {
+            self.fk_joints(data, q, self.joints_moving(frame).max(self.joints_moving(relative_to)));
+        } else {
+            self.fk_frame_joints(data, q, frame);
+            self.fk_frame_joints(data, q, relative_to);
+        }
         let a = self.frame_pose_unchecked(data, relative_to);
         let b = self.frame_pose_unchecked(data, frame);
-        let mut ja = Matrix6xX::zeros(self.nv());
-        self.jacobian_of_poses(&data.joint_poses, relative_to, Reference::World, &mut ja);
-        self.jacobian_of_poses(&data.joint_poses, frame, Reference::World, out);
+        let Data { joint_poses, jacobian_b: ja, .. } = data;
+        self.jacobian_of_poses(joint_poses, relative_to, Reference::World, ja);
+        self.jacobian_of_poses(joint_poses, frame, Reference::World, out);
         let d = b.translation - a.translation;
         let rt = a.rotation.transpose();
         for c in 0..self.nv() {
