@@ -14,8 +14,9 @@ of ``--calls`` random configurations):
   ``computeFrameJacobian(..., LOCAL_WORLD_ALIGNED)``;
 - the four end frames' Jacobians: diffik ``jacobians(q, ends)`` ((4, 6, nv), one pass) against
   ``computeJointJacobians`` + ``updateFramePlacements`` + four ``getFrameJacobian``;
-- the centre of mass and its Jacobian (when this diffik has ``Model.com_jacobian``): ``com(q)`` +
-  ``com_jacobian(q)`` against ``jacobianCenterOfMass`` (which computes both);
+- the centre of mass and its Jacobian (when this diffik has ``Model.com_jacobian``): one
+  ``com_jacobian(q, with_com=True)`` call, which gives both, against ``jacobianCenterOfMass`` (which
+  computes both);
 
 and, in configurations per second, the batched FK of the four end frames (feet and hands of Talos,
 feet of Solo12, fingertips of the hand): four ``fk(Q, frame=f)`` calls over ``--batch``
@@ -84,7 +85,7 @@ def bench_robot(name: str, args, pin) -> dict | None:
     }
     has_com = hasattr(robot, "com_jacobian")
     if has_com:
-        diffik_t["com + com_jacobian"] = per_call(lambda q: (robot.com(q), robot.com_jacobian(q)), qs, args.repeat)
+        diffik_t["com + com_jacobian"] = per_call(lambda q: robot.com_jacobian(q, with_com=True), qs, args.repeat)
     QB = robot.random_configurations(args.batch, seed=1)
     t_batch = once(lambda: [robot.fk(QB, frame=f) for f in ends], max(3, args.repeat // 3))
     row["diffik_s"] = diffik_t
@@ -131,7 +132,9 @@ def bench_robot(name: str, args, pin) -> dict | None:
             sys.exit(f"{name}: the end frames' Jacobians differ from Pinocchio's")
         if has_com:
             Jc = pin.jacobianCenterOfMass(model, data, p)
-            if not (np.allclose(robot.com(q), data.com[0], atol=1e-10) and np.allclose(robot.com_jacobian(q), Jc)):
+            c, Jd = robot.com_jacobian(q, with_com=True)
+            same = np.allclose(c, data.com[0], atol=1e-10) and np.allclose(Jd, Jc) and np.allclose(c, robot.com(q))
+            if not (same and np.array_equal(Jd, robot.com_jacobian(q))):
                 sys.exit(f"{name}: the centre of mass or its Jacobian differs from Pinocchio's")
 
     pin_t = {

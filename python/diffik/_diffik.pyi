@@ -159,8 +159,13 @@ class Model:
         """kg; 0 when the links have no <inertial>."""
     def com(self, q: ArrayLike) -> _F64:
         """(3,) centre of mass, m, world frame."""
-    def com_jacobian(self, q: ArrayLike) -> _F64:
-        """(3, nv): c_dot = J v."""
+    @overload
+    def com_jacobian(self, q: ArrayLike, with_com: Literal[False] = False) -> _F64:
+        """(3, nv): c_dot = J v; with_com=True: (com (3,), J (3, nv)) from the same pass."""
+    @overload
+    def com_jacobian(self, q: ArrayLike, with_com: Literal[True]) -> tuple[_F64, _F64]: ...
+    @overload
+    def com_jacobian(self, q: ArrayLike, with_com: bool) -> _F64 | tuple[_F64, _F64]: ...
     def relative_jacobian(self, q: ArrayLike, frame: str, relative_to: str) -> tuple[_F64, _F64]:
         """(pose (4, 4), J (6, nv)) of `frame` in `relative_to`, rows [p_dot; w] in relative_to's axes."""
     def jacobians(self, q: ArrayLike, frames: Sequence[str], reference: str = "world") -> _F64:

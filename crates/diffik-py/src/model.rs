@@ -311,9 +311,11 @@ impl PyModel {
         crate::whole::com(self, py, q)
     }
 
-    /// Jacobian of the centre of mass at q, (3, nv): c_dot = J v.
-    fn com_jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        crate::whole::com_jacobian(self, py, q)
+    /// Jacobian of the centre of mass at q, (3, nv): c_dot = J v. With with_com=True, the
+    /// pair (com (3,), J (3, nv)) from the same pass (the centre of mass is computed with J).
+    #[pyo3(signature = (q, with_com=false))]
+    fn com_jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, with_com: bool) -> PyResult<Bound<'py, PyAny>> {
+        crate::whole::com_jacobian(self, py, q, with_com)
     }
 
     /// (pose (4, 4), J (6, nv)): the pose of `frame` in `relative_to` and its Jacobian, rows
@@ -540,13 +542,13 @@ impl PyModel {
     fn fk_all<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let a = self.one_configuration(q)?;
         let values = slice(&a)?;
-        let mut poses = Vec::new();
-        self.with_data(|d| self.inner.fk_all(d, values, &mut poses)).py(py)?;
-        let mut out = vec![0.0; poses.len() * 16];
-        for (pose, chunk) in poses.iter().zip(out.chunks_exact_mut(16)) {
-            pose.write_row_major(chunk);
+        let array = numpy_zeros(py, &[self.inner.frames().len(), 4, 4])?;
+        {
+            let mut rw = array.try_readwrite()?;
+            let out = mut_slice(&mut rw)?;
+            self.with_data(|d| self.inner.fk_all_row_major(d, values, out)).py(py)?;
         }
-        to_numpy(py, &[poses.len(), 4, 4], out)
+        Ok(array.into_any())
     }
 
     /// Geometric Jacobian of `frame` (default: the tip), (6, nv) or (N, 6, nv).
@@ -566,14 +568,18 @@ impl PyModel {
         let model = &self.inner;
         match batch {
             None => {
-                let mut out = vec![0.0; 6 * nv];
-                self.with_data(|d| {
-                    model.frame_jacobian(d, values, frame, reference)?;
-                    copy_jacobian(d, &mut out);
-                    Ok(())
-                })
-                .py(py)?;
-                to_numpy(py, &[6, nv], out)
+                let array = numpy_zeros(py, &[6, nv])?;
+                {
+                    let mut rw = array.try_readwrite()?;
+                    let out = mut_slice(&mut rw)?;
+                    self.with_data(|d| {
+                        model.frame_jacobian(d, values, frame, reference)?;
+                        copy_jacobian(d, out);
+                        Ok(())
+                    })
+                    .py(py)?;
+                }
+                Ok(array.into_any())
             }
             Some(n) => filled_array(py, &[n, 6, nv], |out| model.jacobian_batch(values, frame, reference, out))?.py(py),
         }

@@ -4,10 +4,11 @@
 
 use diffik::{Model, Reference};
 use nalgebra::{Matrix3xX, Matrix6xX};
+use numpy::PyArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{f64_array, slice, to_numpy};
+use crate::convert::{f64_array, mut_slice, numpy_zeros, slice, to_numpy};
 use crate::errors::{raise, IntoPyResult};
 use crate::model::{pose_to_numpy, PyModel};
 
@@ -36,16 +37,33 @@ pub(crate) fn com<'py>(model: &PyModel, py: Python<'py>, q: &Bound<'py, PyAny>) 
     to_numpy(py, &[3], c.as_slice().to_vec())
 }
 
+/// J (3, nv), or (com (3,), J) when `with_com`; J written straight into numpy.
 pub(crate) fn com_jacobian<'py>(
     model: &PyModel,
     py: Python<'py>,
     q: &Bound<'py, PyAny>,
+    with_com: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let a = model.one_configuration(q)?;
     let values = slice(&a)?;
-    let mut j = Matrix3xX::zeros(model.inner.nv());
-    model.with_data(|d| model.inner.com_jacobian(d, values, &mut j)).py(py)?;
-    to_numpy(py, &[3, model.inner.nv()], row_major(&j))
+    let nv = model.inner.nv();
+    let mut j = Matrix3xX::zeros(nv);
+    let c = model.with_data(|d| model.inner.com_jacobian(d, values, &mut j)).py(py)?;
+    let array = numpy_zeros(py, &[3, nv])?;
+    {
+        let mut rw = array.try_readwrite()?;
+        let out = mut_slice(&mut rw)?;
+        for (r, row) in out.chunks_exact_mut(nv.max(1)).enumerate().take(3) {
+            for (c, x) in row.iter_mut().enumerate() {
+                *x = j[(r, c)];
+            }
+        }
+    }
+    if !with_com {
+        return Ok(array.into_any());
+    }
+    let com = to_numpy(py, &[3], c.as_slice().to_vec())?;
+    Ok(pyo3::types::PyTuple::new(py, [com, array.into_any()])?.into_any())
 }
 
 pub(crate) fn relative<'py>(
