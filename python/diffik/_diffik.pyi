@@ -241,6 +241,9 @@ class Model:
     def with_tool(self, tool: ArrayLike, name: str = "tool") -> Model:
         """A copy whose tip is the current tip followed by the fixed (4, 4) transform `tool`."""
     def with_tip(self, frame: str) -> Model: ...
+    def with_joint_limits(self, joint: str, lower: float, upper: float) -> Model:
+        """A copy with `joint`'s position limits (rad or m); a floating base's translations (m) for a
+        free-flyer or planar joint, which is unbounded until given them."""
     def to_bytes(self) -> bytes:
         """The model as bytes (name, joints, placements, limits, frames, tip; every number exact)."""
     @staticmethod

@@ -30,6 +30,9 @@ def test_com_and_its_jacobian_equal_pinocchios(name, base):
         qp = to_pinocchio(model, pm, q)
         c, jac = model.com(q), model.com_jacobian(q)
         assert c.shape == (3,) and jac.shape == (3, model.nv)
+        both = model.com_jacobian(q, with_com=True)  # one pass gives the pair
+        np.testing.assert_allclose(both[0], c, rtol=0, atol=1e-14)  # the same sum in another order
+        np.testing.assert_array_equal(both[1], jac)
         want_j = pin.jacobianCenterOfMass(pm, pd, qp)
         want_c = pin.centerOfMass(pm, pd, qp)
         worst = (max(worst[0], np.abs(c - want_c).max()), max(worst[1], np.abs(jac - want_j).max()))

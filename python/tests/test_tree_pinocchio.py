@@ -112,3 +112,14 @@ def test_a_tree_says_where_each_joint_is_and_refuses_what_it_cannot_take():
         dk.Model.from_urdf(path, floating_base="wheels")
     with pytest.raises(dk.InvalidParameterError, match="one value"):
         dk.ik(model, np.eye(4))
+
+
+def test_a_floating_base_takes_limits_and_is_drawn_within_them():
+    model = dk.Model.from_urdf(urdf("solo12"), floating_base="free")
+    assert np.isinf(model.lower[:3]).all()
+    limited = model.with_joint_limits("root_joint", -0.5, 0.5)
+    np.testing.assert_array_equal(limited.lower[:3], -0.5)
+    qs = limited.random_configurations(500, SEED)
+    assert limited.within_limits(qs).all() and np.abs(qs[:, :3]).max() > 0.4
+    with pytest.raises(dk.InvalidParameterError, match="lower < upper"):
+        model.with_joint_limits("root_joint", 1.0, -1.0)

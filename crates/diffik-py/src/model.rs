@@ -678,6 +678,13 @@ impl PyModel {
         self.inner.with_tip(frame).py(py).map(Self::new)
     }
 
+    /// A copy with `joint`'s position limits [lower, upper] (rad or m; -inf/inf for none); for a
+    /// free-flyer or planar joint the range of each of its translations (m): a floating base is
+    /// unbounded until given limits, and random_configurations then draws it within them.
+    fn with_joint_limits(&self, py: Python<'_>, joint: &str, lower: f64, upper: f64) -> PyResult<Self> {
+        self.inner.with_joint_limits(joint, lower, upper).py(py).map(Self::new)
+    }
+
     /// The model as bytes (name, joints, placements, limits, frames, tip; every number exact):
     /// `Model.from_bytes` rebuilds it in any process.
     fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
