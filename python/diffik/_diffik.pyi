@@ -148,6 +148,8 @@ class Model:
     @property
     def joint_names(self) -> list[str]: ...
     @property
+    def velocity_names(self) -> list[str]: ...
+    @property
     def parents(self) -> list[int | None]:
         """Per joint, the joint it hangs from (None: the base); parents come first."""
     @property
@@ -671,6 +673,7 @@ def _analysis_analyze(
     task: str | ArrayLike | None = None,
     rcond: float | None = None,
     near: float | None = None,
+    frame: str | None = None,
 ) -> Report | dict: ...
 def _analysis_find_singularities(
     model: Model,

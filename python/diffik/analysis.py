@@ -118,15 +118,20 @@ class BatchReport:
         return f"BatchReport(N={len(self)}, {counts})"
 
 
-def analyze(robot, q, task="full", rcond: float | None = None, near: float | None = None):
-    """Singularity analysis of ``robot`` at ``q`` (n,) -> :class:`Report`, or ``Q`` (N, n) -> :class:`BatchReport`.
+def analyze(robot, q, task="full", rcond: float | None = None, near: float | None = None, *, frame: str | None = None):
+    """Singularity analysis of ``robot`` at ``q`` (nq,) -> :class:`Report`, or ``Q`` (N, nq) -> :class:`BatchReport`.
 
     ``task``: ``"full"`` (default), ``"position"``, ``"orientation"`` or six flags
-    ``[vx, vy, vz, wx, wy, wz]``. ``rcond`` (default 1e-10) is the relative rank cutoff and ``near``
-    (default 1e-2) the relative threshold below which a direction counts as lost. Batches are spread
-    over the cores with the GIL released. Bad input raises a :class:`~diffik.DiffikError` subclass.
+    ``[vx, vy, vz, wx, wy, wz]``. ``frame``: the analysed frame (default the tip; on a tree with several
+    leaves, name one: a hand, a foot, a fingertip); its world Jacobian is (6, nv) and the columns of the
+    joints that do not move it are zero. On a floating base the base's six columns alone span every
+    twist, so no frame is ever singular: analyse a limb with ``robot.chain(base, frame)`` or a model loaded
+    without the floating base. ``dependent_joints`` has nv rows, named by ``robot.velocity_names()``.
+    ``rcond`` (default 1e-10) is the relative rank cutoff and ``near`` (default 1e-2) the relative
+    threshold below which a direction counts as lost. Batches are spread over the cores with the GIL
+    released. Bad input raises a :class:`~diffik.DiffikError` subclass.
     """
-    out = _analyze(robot, q, task, rcond, near)
+    out = _analyze(robot, q, task, rcond, near, frame)
     if isinstance(out, dict):
         return BatchReport(out)
     return out

@@ -47,7 +47,7 @@ pub(crate) fn parse_task(py: Python<'_>, task: &Bound<'_, PyAny>) -> PyResult<Ta
 
 fn options(rcond: Option<f64>, near: Option<f64>) -> AnalysisOptions {
     let d = AnalysisOptions::default();
-    AnalysisOptions { rcond: rcond.unwrap_or(d.rcond), near: near.unwrap_or(d.near) }
+    AnalysisOptions { rcond: rcond.unwrap_or(d.rcond), near: near.unwrap_or(d.near), frame: None }
 }
 
 /// Row-major copy of a matrix as a numpy array.
@@ -213,7 +213,7 @@ impl PyReport {
 /// One report for q of shape (n,), a list of reports for (N, n).
 #[pyfunction]
 #[pyo3(name = "_analysis_analyze")]
-#[pyo3(signature = (model, q, task=None, rcond=None, near=None))]
+#[pyo3(signature = (model, q, task=None, rcond=None, near=None, frame=None))]
 pub(crate) fn analyze<'py>(
     py: Python<'py>,
     model: PyRef<'py, PyModel>,
@@ -221,12 +221,17 @@ pub(crate) fn analyze<'py>(
     task: Option<&Bound<'py, PyAny>>,
     rcond: Option<f64>,
     near: Option<f64>,
+    frame: Option<String>,
 ) -> PyResult<Py<PyAny>> {
     let task = match task {
         Some(t) => parse_task(py, t)?,
         None => Task::Full,
     };
-    let opts = options(rcond, near);
+    let mut opts = options(rcond, near);
+    opts.frame = Some(match &frame {
+        None => model.inner.default_frame().py(py)?,
+        Some(f) => model.inner.frame_id(f).py(py)?,
+    });
     let (values, batch) = model.configurations(q)?;
     let qs = slice(&values)?.to_vec();
     let robot = model.inner.clone();

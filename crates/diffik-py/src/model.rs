@@ -267,7 +267,8 @@ impl PyModel {
         self.inner.nq()
     }
 
-    /// Number of joint velocities (equal to nq).
+    /// Number of joint velocities (the length of v and of a Jacobian's rows; nq on an arm,
+    /// nq - 1 with a free-flyer, whose quaternion has four values and three velocities).
     #[getter]
     fn nv(&self) -> usize {
         self.inner.nv()
@@ -277,6 +278,14 @@ impl PyModel {
     #[getter]
     fn joint_names(&self) -> Vec<String> {
         self.inner.joint_names()
+    }
+
+    /// A name per entry of v (nv): a one-value joint's own name; a free-flyer's `name.vx` ...
+    /// `name.wz` (body axes); a planar joint's `name.vx`, `name.vy`, `name.wz`; a ball joint's
+    /// `name.wx` ... `name.wz`. Mimic joints have none. The joint names on an arm.
+    #[getter]
+    fn velocity_names(&self) -> Vec<String> {
+        self.inner.velocity_names()
     }
 
     /// For each joint (joint order), the index of the joint it hangs from, or None for the

@@ -319,6 +319,149 @@ fn a_floating_base_is_drawn_within_the_limits_it_is_given() {
     }
 }
 
+/// Two planar two-link arms (1 m links, z axes) on one fixed base, a
+/// fixed-base tree with two leaves.
+fn two_arms() -> Model {
+    let p = |xyz: [f64; 3]| SE3::from_xyz_rpy(xyz, [0.0; 3]);
+    let lim = Limits::position(-3.0, 3.0);
+    let z = [0.0, 0.0, 1.0];
+    let mut b = ModelBuilder::new("two_arms", "base");
+    b.joint("l1", JointKind::Revolute, "base", "l_upper", p([0.0, 0.5, 0.0]), z, lim).unwrap();
+    b.joint("l2", JointKind::Revolute, "l_upper", "l_fore", p([1.0, 0.0, 0.0]), z, lim).unwrap();
+    b.frame("l_hand", "l_fore", p([1.0, 0.0, 0.0])).unwrap();
+    b.joint("r1", JointKind::Revolute, "base", "r_upper", p([0.0, -0.5, 0.0]), z, lim).unwrap();
+    b.joint("r2", JointKind::Revolute, "r_upper", "r_fore", p([1.0, 0.0, 0.0]), z, lim).unwrap();
+    b.frame("r_hand", "r_fore", p([1.0, 0.0, 0.0])).unwrap();
+    b.build("l_hand").unwrap()
+}
+
+#[test]
+fn velocity_names_name_every_entry_of_v() {
+    let m = every_kind();
+    let names = m.velocity_names();
+    assert_eq!(names.len(), m.nv());
+    assert_eq!(&names[..6], ["root.vx", "root.vy", "root.vz", "root.wx", "root.wy", "root.wz"]);
+    assert!(names.contains(&"wrist.wy".to_string()) && names.contains(&"hip.wz".to_string()), "{names:?}");
+    assert!(!names.contains(&"finger".to_string()), "a mimic joint has no entry of v: {names:?}");
+    assert_eq!(two_arms().velocity_names(), two_arms().joint_names());
+}
+
+#[test]
+fn analysis_of_a_frame_on_a_tree_reads_that_frame_and_its_arm() {
+    use diffik::analysis::{AnalysisOptions, Analyzer, SingularityKind, Task};
+    let m = two_arms();
+    let (l_hand, r_hand) = (m.frame_id("l_hand").unwrap(), m.frame_id("r_hand").unwrap());
+    // the left arm stretched, the right one bent
+    let q = [0.0, 0.0, 0.4, 1.2];
+    let mut data = m.data();
+    for (frame, stretched) in [(l_hand, true), (r_hand, false)] {
+        let options = AnalysisOptions { frame: Some(frame), ..Default::default() };
+        let mut a = Analyzer::new(&m, Task::Position, options).unwrap();
+        let rep = a.analyze(&m, &mut data, &q).unwrap();
+        // the singular values are the frame's own Jacobian's (x, y rows)
+        let j = m.frame_jacobian(&mut data, &q, frame, Reference::World).unwrap().clone();
+        let sv = j.rows(0, 2).into_owned().svd(false, false).singular_values;
+        assert_close(&rep.singular_values, &sv, 1e-12, "singular values");
+        assert_eq!(rep.singular, stretched);
+        if stretched {
+            assert_eq!(rep.kind, SingularityKind::Boundary);
+            assert_eq!(rep.name, Some("elbow"));
+            // the lost combination moves only this arm's joints
+            let dep = rep.dependent_joints.column(0);
+            assert!(dep[2].abs() < 1e-12 && dep[3].abs() < 1e-12, "{dep}");
+            let text = rep.explain();
+            assert!(text.contains("q1_dot") && !text.contains("q3_dot"), "{text}");
+        } else {
+            assert_eq!(rep.kind, SingularityKind::Regular);
+        }
+    }
+    // the default frame is the model's tip
+    let tip =
+        Analyzer::new(&m, Task::Position, AnalysisOptions::default()).unwrap().analyze(&m, &mut data, &q).unwrap();
+    assert!(tip.singular);
+}
+
+#[test]
+fn a_floating_base_tree_is_analysed_with_the_base_columns() {
+    use diffik::analysis::{AnalysisOptions, Analyzer, Task};
+    let m = every_kind();
+    let options = AnalysisOptions { frame: Some(m.frame_id("foot").unwrap()), ..Default::default() };
+    let mut a = Analyzer::new(&m, Task::Full, options).unwrap();
+    let mut data = m.data();
+    let qs = m.random_configurations(cases(), SEED).unwrap();
+    for q in qs.chunks(m.nq()) {
+        let rep = a.analyze(&m, &mut data, q).unwrap();
+        // the base alone spans every twist: never singular
+        assert_eq!(rep.rank, 6);
+        assert!(!rep.singular && rep.manipulability > 0.0 && rep.manipulability.is_finite());
+        assert_eq!(rep.dependent_joints.nrows(), m.nv());
+    }
+    // the search moves q as an arm's: refused with a clear message
+    let err = diffik::analysis::find_singularities(&m, &Default::default()).unwrap_err().to_string();
+    assert!(err.contains("one value") && err.contains("chain"), "{err}");
+}
+
+#[test]
+fn a_collision_model_of_a_tree_pairs_bodies_that_do_not_hang_from_each_other() {
+    use diffik::collision::{CollisionModel, Geometry, Shape};
+    let m = every_kind();
+    let capsule = Shape::capsule(0.02, 0.1).unwrap();
+    let geometries: Vec<Geometry> = ["body", "upper", "fore", "hand", "tcp", "thigh", "shin", "foot"]
+        .iter()
+        .map(|f| Geometry {
+            name: f.to_string(),
+            frame: m.frame_id(f).unwrap(),
+            placement: SE3::identity(),
+            shape: capsule.clone(),
+        })
+        .collect();
+    let cm = CollisionModel::new(&m, geometries, None).unwrap();
+    let named: Vec<(String, String)> =
+        (0..cm.pairs().len()).filter_map(|i| cm.pair_names(i).map(|(a, b)| (a.to_string(), b.to_string()))).collect();
+    let has = |a: &str, b: &str| named.iter().any(|(x, y)| (x == a && y == b) || (x == b && y == a));
+    let listed = |a: &str, b: &str| {
+        has(a, b)
+            || cm.excluded_pairs().iter().any(|e| {
+                let (x, y) = (&cm.geometries()[e.a].name, &cm.geometries()[e.b].name);
+                (x == a && y == b) || (x == b && y == a)
+            })
+    };
+    // adjacent bodies (one hangs from the other) are never paired
+    for (a, b) in [("body", "upper"), ("upper", "fore"), ("fore", "hand"), ("body", "thigh"), ("thigh", "shin")] {
+        assert!(!listed(a, b), "{a}-{b} are adjacent: {named:?}");
+    }
+    // bodies on other branches, or two apart, are paired (or excluded for touching)
+    for (a, b) in [("upper", "thigh"), ("hand", "shin"), ("body", "fore"), ("tcp", "foot")] {
+        assert!(listed(a, b), "{a}-{b} are not adjacent: {named:?}");
+    }
+    // distance Jacobian rows (nv) against finite differences through integrate
+    let (mut data, mut cdata) = (m.data(), cm.data(&m));
+    let h = 1e-6;
+    let qs = m.random_configurations(cases().min(20), SEED ^ 7).unwrap();
+    for q in qs.chunks(m.nq()) {
+        m.forward_kinematics(&mut data, q).unwrap();
+        cm.compute(&m, &data, &mut cdata, f64::INFINITY).unwrap();
+        cm.compute_jacobians(&m, &data, &mut cdata, f64::INFINITY).unwrap();
+        let d0: Vec<f64> = cdata.results().iter().map(|r| r.distance).collect();
+        let rows = cdata.jacobians().to_vec();
+        let (mut dp, mut cp) = (m.data(), cm.data(&m));
+        for c in 0..m.nv() {
+            let mut e = vec![0.0; m.nv()];
+            e[c] = h;
+            let qp = m.integrate(q, &e).unwrap();
+            m.forward_kinematics(&mut dp, &qp).unwrap();
+            cm.compute(&m, &dp, &mut cp, f64::INFINITY).unwrap();
+            for (p, r) in cp.results().iter().enumerate() {
+                if d0[p] > 1e-3 {
+                    let fd = (r.distance - d0[p]) / h;
+                    let got = rows[p * m.nv() + c];
+                    assert!((fd - got).abs() < 1e-4, "pair {p} column {c}: {got} vs fd {fd}");
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn upper_layers_refuse_what_they_do_not_take_yet_clearly() {
     let m = every_kind();

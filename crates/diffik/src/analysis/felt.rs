@@ -63,6 +63,7 @@ pub struct FeltSingularity {
 /// reports), else the curves would describe nothing and it is an error.
 pub fn felt_singularity(model: &Model, q_singular: &[f64], options: &FeltOptions) -> Result<FeltSingularity> {
     model.check_configuration(q_singular)?;
+    model.require_one_value_joints("felt_singularity")?;
     if options.joint >= model.nq() {
         return Err(Error::invalid(
             "joint",

@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::{AlignedAxes, Posture, SingularityKind, BOUNDARY_ANGLE_DEG};
-use crate::model::JointKind;
+use crate::model::{FrameId, JointKind};
 use crate::{Data, Model};
 
 /// Joint axes and the geometry of the arm at one pose, from `Data`.
@@ -37,20 +37,21 @@ pub(super) fn axis_of(data: &Data, i: usize) -> (Vector3<f64>, Vector3<f64>) {
     }
 }
 
-pub(super) fn geometry(model: &Model, data: &Data) -> Geometry {
-    let tip = model.frame_pose_unchecked(data, model.tip()).translation;
-    let n = model.nq().min(data.joint_poses.len());
+pub(super) fn geometry(model: &Model, data: &Data, frame: FrameId, arm: &[(usize, usize)]) -> Geometry {
+    let tip = model.frame_pose_unchecked(data, frame).translation;
+    let n = arm.len();
+    let axis = |k: usize| axis_of(data, arm[k].0);
     let mut size = 0.0;
-    for i in 0..n {
-        let (_, o) = axis_of(data, i);
-        let next = if i + 1 < n { axis_of(data, i + 1).1 } else { tip };
+    for k in 0..n {
+        let (_, o) = axis(k);
+        let next = if k + 1 < n { axis(k + 1).1 } else { tip };
         size += (next - o).norm();
     }
     let size = if size > 0.0 { size } else { 1.0 };
-    let (z1, o1) = axis_of(data, 0);
+    let (z1, o1) = if n > 0 { axis(0) } else { (Vector3::z(), Vector3::zeros()) };
     let foot = |p: &Vector3<f64>| o1 + z1 * z1.dot(&(p - o1));
     let (shoulder, normal, reach) = if n >= 2 {
-        let (z2, o2) = axis_of(data, 1);
+        let (z2, o2) = axis(1);
         let cross = z1.cross(&z2);
         let cn = cross.norm();
         let shoulder = if cn > 1e-9 {
@@ -74,10 +75,10 @@ pub(super) fn geometry(model: &Model, data: &Data) -> Geometry {
 }
 
 pub(super) fn classify(
-    model: &Model,
     data: &Data,
     geo: &Geometry,
     uv: &Vector3<f64>,
+    arm: &[(usize, usize)],
 ) -> (SingularityKind, Option<Posture>, Option<f64>) {
     let un = uv.norm();
     let rn = geo.reach.norm();
@@ -90,44 +91,49 @@ pub(super) fn classify(
         return (SingularityKind::Internal, None, Some(angle));
     }
     let dir = geo.reach / rn;
-    let n = model.nq().min(data.joint_poses.len());
-    let beyond = (1..n).any(|i| {
-        let (_, o) = axis_of(data, i);
+    let beyond = arm.iter().skip(1).any(|&(j, _)| {
+        let (_, o) = axis_of(data, j);
         (o - geo.shoulder).dot(&dir) > rn + 1e-6 * geo.size
     });
     let posture = if beyond { Posture::Folded } else { Posture::Stretched };
     (SingularityKind::Boundary, Some(posture), Some(angle))
 }
 
-/// Pairs of revolute joints that take part in a dependent combination
-/// (component at least a quarter of the largest) with axes within 10 degrees
-/// of each other and lines within 5 % of the robot's size.
-pub(super) fn aligned_axes(model: &Model, data: &Data, dep: &DMatrix<f64>, size: f64) -> Vec<AlignedAxes> {
+/// Pairs of revolute joints of the arm that take part in a dependent
+/// combination (component at least a quarter of the largest) with axes
+/// within 10 degrees of each other and lines within 5 % of the robot's size;
+/// each named by its Jacobian column.
+pub(super) fn aligned_axes(
+    model: &Model,
+    data: &Data,
+    dep: &DMatrix<f64>,
+    size: f64,
+    arm: &[(usize, usize)],
+) -> Vec<AlignedAxes> {
     let mut out = Vec::new();
-    let n = model.nq().min(dep.nrows());
+    let revolute = |k: usize| model.joints[arm[k].0].kind != JointKind::Prismatic;
     for c in 0..dep.ncols() {
         let col = dep.column(c);
         let big = col.amax();
-        let involved: Vec<usize> = (0..n)
-            .filter(|&i| {
-                col[i].abs() >= 0.25 * big && model.joints.get(i).is_some_and(|j| j.kind != JointKind::Prismatic)
-            })
+        // positions along the arm
+        let involved: Vec<usize> = (0..arm.len())
+            .filter(|&k| col.get(arm[k].1).is_some_and(|x| x.abs() >= 0.25 * big) && revolute(k))
             .collect();
         for (a_i, &a) in involved.iter().enumerate() {
             for &b in involved.iter().skip(a_i + 1) {
-                let (za, oa) = axis_of(data, a);
-                let (zb, ob) = axis_of(data, b);
+                let (za, oa) = axis_of(data, arm[a].0);
+                let (zb, ob) = axis_of(data, arm[b].0);
                 let angle = za.cross(&zb).norm().atan2(za.dot(&zb).abs());
                 let w = ob - oa;
                 let distance = (w - za * za.dot(&w)).norm();
+                let (first, second) = (arm[a].1, arm[b].1);
                 if angle <= 10f64.to_radians()
                     && distance <= 0.05 * size
-                    && !out.iter().any(|x: &AlignedAxes| x.first == a && x.second == b)
+                    && !out.iter().any(|x: &AlignedAxes| x.first == first && x.second == second)
                 {
-                    let wrist_rolls = b == a + 2
-                        && model.joints.get(a + 1).is_some_and(|j| j.kind != JointKind::Prismatic)
-                        && axis_of(data, a + 1).0.dot(&za).abs() < 0.2;
-                    out.push(AlignedAxes { first: a, second: b, angle, distance, wrist_rolls });
+                    let wrist_rolls =
+                        b == a + 2 && revolute(a + 1) && axis_of(data, arm[a + 1].0).0.dot(&za).abs() < 0.2;
+                    out.push(AlignedAxes { first, second, angle, distance, wrist_rolls });
                 }
             }
         }
@@ -136,13 +142,14 @@ pub(super) fn aligned_axes(model: &Model, data: &Data, dep: &DMatrix<f64>, size:
 }
 
 pub(super) fn recognise(
-    n: usize,
+    arm: &[(usize, usize)],
     kind: SingularityKind,
     aligned: &[AlignedAxes],
     geo: &Geometry,
     uv: &Vector3<f64>,
 ) -> Option<&'static str> {
-    let wrist_start = n.saturating_sub(3);
+    // the column of the arm's third joint from the frame
+    let wrist_start = arm.len().checked_sub(3).map_or(0, |k| arm[k].1);
     if aligned.iter().any(|a| a.wrist_rolls && a.first >= wrist_start) {
         return Some("wrist");
     }

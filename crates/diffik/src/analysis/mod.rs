@@ -82,6 +82,7 @@ use crate::dense::eigen::sym3_eigenvalues;
 use crate::dense::gram::{accepts_sym3, GramSvd};
 use crate::error::{Error, Result};
 use crate::linalg::{LinalgWorkspace, DEFAULT_RCOND};
+use crate::model::FrameId;
 use crate::statics::{Ellipsoid, NEAR_SINGULAR_RCOND};
 use crate::{Data, Model, Reference};
 use geometry::{aligned_axes, classify, geometry, linear_part, recognise};
@@ -126,7 +127,6 @@ pub struct Analyzer {
     /// For each analysed row, its index among the task rows.
     row_in_task: Vec<usize>,
     generic_rank: usize,
-    n: usize,
     jt: DMatrix<f64>,
     ws: LinalgWorkspace,
     gram: GramSvd,
@@ -139,6 +139,46 @@ pub struct Analyzer {
     robot: Arc<str>,
     joint_names: Arc<[String]>,
     nq: usize,
+    /// The analysed frame.
+    frame: FrameId,
+    /// The frame's arm: its supporting one-value joints, base to frame, each
+    /// with its column of the Jacobian.
+    arm: Vec<(usize, usize)>,
+    /// The columns of the Jacobian (entries of v) that can move the frame,
+    /// ascending: the analysed matrix is `J[rows, cols]` (`m x n`); the
+    /// others are zero and would only add arbitrary null-space directions.
+    cols: Vec<usize>,
+    /// The model's nv: the rows of the reported joint combinations.
+    nv: usize,
+}
+
+/// The entries of v that can move `frame`: those of every joint on its
+/// support, and a mimic joint's master's.
+fn columns_of(model: &Model, frame: FrameId) -> Vec<usize> {
+    let mut cols = Vec::new();
+    for &j in model.frame_support(frame) {
+        let joint = &model.joints[j];
+        let owner = joint.mimic.map_or(j, |m| m.master);
+        if let Some(start) = model.idx_v(owner) {
+            let width = if joint.mimic.is_some() { 1 } else { model.joints[owner].kind.nv() };
+            cols.extend(start..start + width);
+        }
+    }
+    cols.sort_unstable();
+    cols.dedup();
+    cols
+}
+
+/// The joints of `frame`'s support that have one value of their own (not
+/// the floating or planar base, not ball or mimic joints), base to frame,
+/// each with its column (`idx_v`): the arm whose geometry the analysis reads.
+fn arm_of(model: &Model, frame: FrameId) -> Vec<(usize, usize)> {
+    model
+        .frame_support(frame)
+        .iter()
+        .filter(|&&j| model.joints[j].mimic.is_none() && model.joints[j].kind.is_one_value())
+        .filter_map(|&j| model.idx_v(j).map(|c| (j, c)))
+        .collect()
 }
 
 #[derive(Debug, Clone)]
@@ -244,35 +284,54 @@ impl Analyzer {
     /// has this task's, and kept there when not. A memo serves one model:
     /// give each model its own (the Python `Model` keeps one).
     pub fn with_memo(model: &Model, task: Task, options: AnalysisOptions, memo: &StructureCache) -> Result<Self> {
-        model.require_one_value_joints("the singularity analysis")?;
         options.check()?;
+        if let Some(frame) = options.frame {
+            model.check_frame(frame)?;
+        }
         let task_rows = task.rows();
         if task_rows.is_empty() {
             return Err(Error::invalid("task", "it selects no rows of [vx, vy, vz, wx, wy, wz]"));
         }
-        let n = model.nv();
-        if n == 0 {
+        if model.nv() == 0 {
             return Err(Error::invalid("model", "it has no joints, so there is no Jacobian to analyse"));
         }
-        let (rows, generic_rank) = memo.get_or_compute(task.mask(), || Self::structure(model, task, &task_rows))?;
+        let frame = options.frame.unwrap_or(model.tip());
+        if columns_of(model, frame).is_empty() {
+            return Err(Error::invalid(
+                "frame",
+                format!(
+                    "no joint moves '{}' (it is fixed to the base), so there is no Jacobian to analyse; choose a \
+                     frame on a moving link",
+                    model.frames()[frame.index()].name
+                ),
+            ));
+        }
+        // the memo keeps the tip's structure; another frame's is sampled anew
+        let (rows, generic_rank) = if frame == model.tip() {
+            memo.get_or_compute(task.mask(), || Self::structure(model, task, frame, &task_rows))?
+        } else {
+            Self::structure(model, task, frame, &task_rows)?
+        };
         Ok(Self::with_structure(model, task, options, task_rows, rows, generic_rank))
     }
 
     /// The task rows `model` can move (zero rows at every sampled
     /// configuration dropped) and the generic rank.
-    fn structure(model: &Model, task: Task, task_rows: &[usize]) -> Result<(Vec<usize>, usize)> {
-        let (n, nq) = (model.nv(), model.nq());
+    fn structure(model: &Model, task: Task, frame: FrameId, task_rows: &[usize]) -> Result<(Vec<usize>, usize)> {
+        let nq = model.nq();
+        let cols = columns_of(model, frame);
+        let n = cols.len();
         let mut data = model.data();
         let mut samples = model.random_configurations(GENERIC_SAMPLES, GENERIC_SEED)?;
         samples.extend(model.neutral());
         let mut row_max = [0.0_f64; 6];
         let mut jacobians = Vec::with_capacity(GENERIC_SAMPLES + 1);
         for q in samples.chunks(nq) {
-            let j = model.jacobian(&mut data, q, Reference::World)?;
+            let j = model.frame_jacobian(&mut data, q, frame, Reference::World)?;
             for (r, m) in row_max.iter_mut().enumerate() {
                 *m = j.row(r).iter().fold(*m, |a, &x| a.max(x.abs()));
             }
-            jacobians.push(j.clone());
+            jacobians.push(j.select_columns(&cols));
         }
         let overall = row_max.iter().copied().fold(0.0, f64::max);
         let rows: Vec<usize> =
@@ -282,8 +341,13 @@ impl Analyzer {
             return Err(Error::invalid(
                 "task",
                 format!(
-                    "{} cannot move its tip in any row of the task {} ([{}] are zero at every configuration); choose other rows",
+                    "{} cannot move {} in any row of the task {} ([{}] are zero at every configuration); choose other rows",
                     model.name(),
+                    if frame == model.tip() {
+                        "its tip".to_string()
+                    } else {
+                        format!("'{}'", model.frames()[frame.index()].name)
+                    },
                     task.label(),
                     names.join(", ")
                 ),
@@ -312,7 +376,9 @@ impl Analyzer {
         rows: Vec<usize>,
         generic_rank: usize,
     ) -> Self {
-        let (n, nq) = (model.nv(), model.nq());
+        let frame = options.frame.unwrap_or(model.tip());
+        let cols = columns_of(model, frame);
+        let (n, nq) = (cols.len(), model.nq());
         let row_in_task = rows.iter().filter_map(|r| task_rows.iter().position(|t| t == r)).collect();
         let m = rows.len();
         let (jt, ws) = (DMatrix::zeros(m, n), LinalgWorkspace::new(m, n));
@@ -327,7 +393,6 @@ impl Analyzer {
             task_rows,
             row_in_task,
             generic_rank,
-            n,
             jt,
             ws,
             gram,
@@ -337,8 +402,12 @@ impl Analyzer {
             lin,
             ang,
             robot: Arc::from(model.name()),
-            joint_names: Arc::from(model.joint_names()),
+            joint_names: Arc::from(model.velocity_names()),
             nq,
+            frame,
+            arm: arm_of(model, frame),
+            cols,
+            nv: model.nv(),
         }
     }
 
@@ -399,9 +468,11 @@ impl Analyzer {
                 ),
             ));
         }
-        let j = model.jacobian(data, q, Reference::World)?;
+        let j = model.frame_jacobian(data, q, self.frame, Reference::World)?;
         for (i, &r) in self.rows.iter().enumerate() {
-            self.jt.row_mut(i).copy_from(&j.row(r));
+            for (c, &col) in self.cols.iter().enumerate() {
+                self.jt[(i, c)] = j[(r, col)];
+            }
         }
         Ok(&self.jt)
     }
@@ -426,7 +497,7 @@ impl Analyzer {
     /// Analyses the task Jacobian of `model` at `q` (nq values, rad or m).
     pub fn analyze(&mut self, model: &Model, data: &mut Data, q: &[f64]) -> Result<Report> {
         self.decompose_report(model, data, q)?;
-        let (m_task, n) = (self.task_rows.len(), self.n);
+        let m_task = self.task_rows.len();
         let rcond = self.options.rcond;
         let s = self.sig.clone();
         let k = s.len();
@@ -449,11 +520,13 @@ impl Analyzer {
         let lost: Vec<usize> = (0..g).rev().filter(|&i| smax == 0.0 || s[i] <= self.options.near * smax).collect();
         let d = lost.len();
         let mut lost_directions = DMatrix::zeros(m_task, d);
-        let mut dependent_joints = DMatrix::zeros(n, d);
+        let mut dependent_joints = DMatrix::zeros(self.nv, d);
         let mut lost_singular_values = DVector::zeros(d);
         for (c, &i) in lost.iter().enumerate() {
             lost_directions.column_mut(c).copy_from(&axes.column(i));
-            dependent_joints.column_mut(c).copy_from(&v.column(i));
+            for (r, &col) in self.cols.iter().enumerate() {
+                dependent_joints[(col, c)] = v[(r, i)];
+            }
             lost_singular_values[c] = s[i];
         }
 
@@ -466,8 +539,9 @@ impl Analyzer {
             None => None,
         };
 
-        let geo = geometry(model, data);
-        let aligned = if d == 0 { Vec::new() } else { aligned_axes(model, data, &dependent_joints, geo.size) };
+        let geo = geometry(model, data, self.frame, &self.arm);
+        let aligned =
+            if d == 0 { Vec::new() } else { aligned_axes(model, data, &dependent_joints, geo.size, &self.arm) };
         let (kind, posture, reach_angle) = if d == 0 {
             (SingularityKind::Regular, None, None)
         } else if !aligned.is_empty() {
@@ -475,13 +549,13 @@ impl Analyzer {
             (SingularityKind::Internal, None, None)
         } else {
             let uv = linear_part(&self.task_rows, &lost_directions.column(0).into_owned());
-            classify(model, data, &geo, &uv)
+            classify(data, &geo, &uv, &self.arm)
         };
         let name = if d == 0 {
             None
         } else {
             let uv = linear_part(&self.task_rows, &lost_directions.column(0).into_owned());
-            recognise(n, kind, &aligned, &geo, &uv)
+            recognise(&self.arm, kind, &aligned, &geo, &uv)
         };
 
         Ok(Report {

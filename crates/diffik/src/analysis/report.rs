@@ -87,11 +87,15 @@ pub struct AnalysisOptions {
     /// Relative threshold of lost directions: `sigma_i <= near * sigma_max`;
     /// in `(0, 1)`.
     pub near: f64,
+    /// The analysed frame; `None` is the model's tip. On a tree, the columns
+    /// of the joints that do not move the frame are zero, and the arm of the
+    /// geometric tests (boundary, aligned axes) is the frame's support.
+    pub frame: Option<FrameId>,
 }
 
 impl Default for AnalysisOptions {
     fn default() -> Self {
-        Self { rcond: DEFAULT_RCOND, near: NEAR_SINGULAR_RCOND }
+        Self { rcond: DEFAULT_RCOND, near: NEAR_SINGULAR_RCOND, frame: None }
     }
 }
 

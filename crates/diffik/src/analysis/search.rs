@@ -257,6 +257,7 @@ pub fn find_singularities_until(
             format!("expected a relative tolerance in (0, 1e-3) (default 1e-12), got {}", options.tolerance),
         ));
     }
+    model.require_one_value_joints("the singularity search")?;
     let analyzer = Analyzer::new(model, options.task, options.analysis)?;
     let angular = model.joints().iter().map(|j| j.kind.is_angular()).collect();
     let mut s = Searcher { model, analyzer, data: model.data(), angular };

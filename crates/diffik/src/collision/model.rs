@@ -90,8 +90,8 @@ pub struct ExcludedPair {
 /// query writes into a [`CollisionData`] from [`CollisionModel::data`].
 ///
 /// Self-collision pairs are all pairs of geometries on bodies that are not
-/// the same or adjacent in the chain (a body is a joint's output with the
-/// frames fixed to it), less those closer than
+/// the same or adjacent in the tree (one hangs from the other; a body is a
+/// joint's output with the frames fixed to it), less those closer than
 /// [`NEUTRAL_EXCLUSION_DISTANCE`] at [`Model::neutral`]; or the pairs given.
 /// Every robot geometry is paired with every obstacle.
 #[derive(Debug, Clone)]
@@ -114,7 +114,6 @@ impl CollisionModel {
     /// the self-collision pairs by geometry name; `None` takes every pair of
     /// geometries on non-adjacent bodies that is apart at the neutral pose.
     pub fn new(model: &Model, geometries: Vec<Geometry>, pairs: Option<&[(String, String)]>) -> Result<Self> {
-        model.require_one_value_joints("a collision model")?;
         let mut checked = Vec::with_capacity(geometries.len());
         for g in geometries {
             checked.push(check_geometry(model, g)?);
@@ -162,7 +161,13 @@ impl CollisionModel {
     /// those in contact at the neutral configuration and those that stay
     /// close at every sampled configuration.
     fn default_pairs(&mut self, model: &Model) -> Result<()> {
-        let body = |g: &Geometry| model.frames()[g.frame.index()].parent_joint.map_or(-1i64, |j| j as i64);
+        let body = |g: &Geometry| model.frames()[g.frame.index()].parent_joint;
+        let parents = model.parents();
+        // Bodies are adjacent when one hangs from the other's joint (the
+        // world is the parent of the joints with no parent).
+        let adjacent = |a: Option<usize>, b: Option<usize>| {
+            a == b || b.is_some_and(|b| parents[b] == a) || a.is_some_and(|a| parents[a] == b)
+        };
         let mut data = model.data();
         model.forward_kinematics(&mut data, &model.neutral())?;
         let poses: Vec<SE3> =
@@ -170,7 +175,7 @@ impl CollisionModel {
         for i in 0..self.geometries.len() {
             for j in i + 1..self.geometries.len() {
                 let (gi, gj) = (&self.geometries[i], &self.geometries[j]);
-                if (body(gi) - body(gj)).abs() <= 1 {
+                if adjacent(body(gi), body(gj)) {
                     continue;
                 }
                 let c = super::distance::distance(&gi.shape, &poses[i], &gj.shape, &poses[j])?;

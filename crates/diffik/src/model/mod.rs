@@ -180,6 +180,29 @@ impl Model {
         self.joints.iter().map(|j| j.name.clone()).collect()
     }
 
+    /// A name for each entry of `v` (nv): a one-value joint's own name; a
+    /// free-flyer's `name.vx`, `.vy`, `.vz`, `.wx`, `.wy`, `.wz` (body
+    /// axes); a planar joint's `name.vx`, `.vy`, `.wz`; a spherical joint's
+    /// `name.wx`, `.wy`, `.wz`. Mimic joints have no entry. On a model of
+    /// one-value joints these are [`Model::joint_names`].
+    pub fn velocity_names(&self) -> Vec<String> {
+        let mut out = Vec::with_capacity(self.nv());
+        for j in self.joints.iter().filter(|j| j.mimic.is_none()) {
+            let parts: &[&str] = match j.kind {
+                JointKind::FreeFlyer => &["vx", "vy", "vz", "wx", "wy", "wz"],
+                JointKind::Planar => &["vx", "vy", "wz"],
+                JointKind::Spherical => &["wx", "wy", "wz"],
+                _ => &[],
+            };
+            if parts.is_empty() {
+                out.push(j.name.clone());
+            } else {
+                out.extend(parts.iter().map(|p| format!("{}.{p}", j.name)));
+            }
+        }
+        out
+    }
+
     /// Placement of each joint's internal frame in its parent joint's
     /// internal frame (the base frame for a joint on the base), in joint
     /// order. Each internal frame has its z axis along the joint axis, so
