@@ -111,7 +111,9 @@ def test_model_bytes_that_are_cut_or_changed_are_refused_cleanly():
             m = dk.Model.from_bytes(bytes(bad))
         except dk.DiffikError:
             continue
-        assert np.all(np.isfinite(m.fk(m.neutral())))
+        # a flipped byte may still make a valid model, a tree without a tip among them: every frame's
+        # pose (which needs no tip) is finite
+        assert np.all(np.isfinite(m.fk_all(m.neutral())))
 
 
 @pytest.mark.parametrize("name", ["panda", "ur5", "iiwa14", "puma560"])
