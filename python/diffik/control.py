@@ -61,14 +61,18 @@ from . import _diffik
 from ._diffik import (
     AccelerationLimit,
     CollisionLimit,
+    ComTask,
     Controller,
     ControlResult,
     DampingTask,
+    FixedFrame,
     FrameTask,
     ManipulabilityTask,
     NullspaceTask,
     PositionLimit,
     PostureTask,
+    RelativeFrameTask,
+    SupportPolygonLimit,
     TrackResult,
     VelocityLimit,
 )
@@ -80,11 +84,15 @@ __all__ = [
     "QP",
     "AccelerationLimit",
     "CollisionLimit",
+    "ComTask",
     "DampingTask",
+    "FixedFrame",
     "FrameTask",
     "ManipulabilityTask",
     "PositionLimit",
     "PostureTask",
+    "RelativeFrameTask",
+    "SupportPolygonLimit",
     "VelocityLimit",
     "CLIK",
     "ControlResult",
@@ -205,6 +213,16 @@ class QP(Controller):
     ``status == "infeasible"`` and returns the safe rates that violate the acceleration limit least.
     A ``CollisionLimit(collision_model, influence, safety, gain)`` in ``limits`` adds velocity dampers
     for every pair closer than ``influence``; move its obstacles with ``set_obstacle_pose(name, pose)``.
+
+    Whole robots (floating bases, mimic and ball joints) are taken: the rates are the velocity ``v``
+    (nv,) (a free-flyer's ``[v; w]`` of its body in its own axes, as Pinocchio's), ``q`` is (nq,) and
+    moves by ``robot.integrate(q, v * dt)``. ``ComTask``, ``RelativeFrameTask`` and
+    ``PostureTask(joints=[...])`` are tasks of their own; ``FixedFrame(frame, mask=None)`` (a contact:
+    the frame's twist is zero, kept in every status) and ``SupportPolygonLimit(frames, margin)`` are
+    limits. Tasks built with ``target=`` (or retargeted with ``task.set_target(...)``, which every QP
+    built from that task object picks up at its next step) need no target in ``step(q, dt=...)``;
+    ``set_task_target(name, target)`` retargets one task of this QP by its frame name, ``"com"`` or
+    ``"posture"``. See docs/wholebody.md.
     """
 
     def __new__(
@@ -365,7 +383,8 @@ def track(
     """Runs ``controller`` along ``trajectory`` from ``q0`` (n,) with period ``dt`` (s).
 
     At each ``t_k = k dt`` up to the trajectory's duration the target is the trajectory's pose and
-    twist at ``t_k``; the rates are computed at ``q_k`` and ``q_{k+1} = q_k + dt q_dot_k``. Returns a
+    twist at ``t_k``; the rates are computed at ``q_k`` and ``q_{k+1} = q_k + dt q_dot_k``
+    (``robot.integrate(q_k, dt q_dot_k)`` on a whole robot: ``q`` is (K, nq), ``q_dot`` (K, nv)). Returns a
     ``TrackResult`` (arrays ``t``, ``q``, ``q_dot``, ``pose``, ``desired``, ``position_error``, ...,
     and ``summary()``). ``progress=True`` shows a bar (tqdm, if installed). Ctrl-C stops the run.
     """

@@ -172,6 +172,18 @@ pub struct PyController {
     /// One copy per robot of the batch, made from `inner` by the first
     /// batched step (empty until then, or after `reset_batch()`).
     batch: Vec<Inner>,
+    /// The QP's task handles that carry a target, read before each step.
+    links: Vec<Link>,
+    /// The QP's task names (frame, "com", "posture"; empty for the others), in task order.
+    names: Vec<String>,
+}
+
+/// A QP task built from a handle: the task's place, the handle's target and the version of it the
+/// controller holds.
+struct Link {
+    index: usize,
+    cell: std::sync::Arc<crate::qp_wholebody::TargetCell>,
+    seen: u64,
 }
 
 fn twist(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vector6<f64>> {
@@ -201,9 +213,10 @@ impl PyController {
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let model: Arc<Model> = robot.borrow(py).inner.clone();
-        diffik::control::controller::check_has_joints(&model).py(py)?;
+        diffik::control::controller::check_has_velocities(&model).py(py)?;
         let empty = PyDict::new(py);
         let kwargs = options.unwrap_or(&empty);
+        let (mut links, mut names) = (Vec::new(), Vec::new());
         let inner = match law {
             "resolved_rate" | "clik" | "transpose" => {
                 let (law, o) = self::options(py, &model, law, frame.as_deref(), kwargs)?;
@@ -217,7 +230,17 @@ impl PyController {
                         "QP takes its frames in its tasks (FrameTask(frame))".into(),
                     ));
                 }
-                Inner::Qp(QpController::new(model.clone(), crate::qp::qp_options(py, &model, kwargs)?).py(py)?)
+                let setup = crate::qp::qp_setup(py, &model, kwargs)?;
+                let qp = QpController::with_constraints(model.clone(), setup.options, setup.constraints).py(py)?;
+                for (index, (cell, name)) in setup.handles.into_iter().enumerate() {
+                    names.push(name);
+                    if let Some(cell) = cell {
+                        // the target the handle had when the controller was built is the controller's already
+                        let seen = cell.version();
+                        links.push(Link { index, cell, seen });
+                    }
+                }
+                Inner::Qp(qp)
             }
             "priority" => {
                 let (_, o) = self::options(py, &model, "priority", None, kwargs)?;
@@ -251,7 +274,7 @@ impl PyController {
                 ))
             }
         };
-        Ok(Self { inner, robot, batch: Vec::new() })
+        Ok(Self { inner, robot, batch: Vec::new(), links, names })
     }
 
     /// The robot this controller drives.
@@ -264,12 +287,12 @@ impl PyController {
     /// the control period `dt` (s): shape (n,). With `q` of shape (N, n) and `target` (4, 4) or
     /// (N, 4, 4), and `target_twist` (N, 6), steps N robots at once on all cores: shape (N, n),
     /// each row by its own copy of the controller, kept from call to call.
-    #[pyo3(signature = (q, target, target_twist=None, *, dt))]
+    #[pyo3(signature = (q, target=None, target_twist=None, *, dt))]
     fn step<'py>(
         slf: &Bound<'py, Self>,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
-        target: &Bound<'py, PyAny>,
+        target: Option<&Bound<'py, PyAny>>,
         target_twist: Option<&Bound<'py, PyAny>>,
         dt: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
@@ -277,21 +300,28 @@ impl PyController {
         let this = &mut *this;
         let qa = f64_array(q, "q")?;
         let shape = shape_of(&qa);
-        let n = this.inner.get().model().nv();
+        let (nq, n) = (this.inner.get().model().nq(), this.inner.get().model().nv());
+        this.sync_targets(py)?;
         match shape.as_slice() {
-            [m] if *m == n => {
-                let pose = pose_from_numpy(target, "target")?;
-                let tw = twist(py, target_twist)?;
-                let c = this.inner.get();
-                c.set_target(pose, tw);
-                let q_dot = c.step(slice(&qa)?, dt).py(py)?;
+            [m] if *m == nq => {
+                this.set_given_target(py, target, target_twist)?;
+                let q_dot = this.inner.get().step(slice(&qa)?, dt).py(py)?;
                 to_numpy(py, &[n], q_dot.as_slice().to_vec())
             }
-            [rows, m] if *m == n => this.step_many(py, slice(&qa)?, *rows, target, target_twist, dt),
+            [rows, m] if *m == nq => {
+                let Some(target) = target.filter(|t| !t.is_none()) else {
+                    return Err(raise(
+                        py,
+                        "InvalidParameterError",
+                        "a batched step takes a target (4, 4) or (N, 4, 4)".into(),
+                    ));
+                };
+                this.step_many(py, slice(&qa)?, *rows, target, target_twist, dt)
+            }
             _ => Err(raise(
                 py,
                 "ShapeError",
-                format!("expected q of shape ({n},) or (N, {n}), got shape {}", shape_str(&shape)),
+                format!("expected q of shape ({nq},) or (N, {nq}) (nq), got shape {}", shape_str(&shape)),
             )),
         }
     }
@@ -355,10 +385,14 @@ impl PyController {
     fn set_task_target(
         &mut self,
         py: Python<'_>,
-        k: usize,
+        k: &Bound<'_, PyAny>,
         pose: &Bound<'_, PyAny>,
         twist: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
+        if let Ok(name) = k.extract::<String>() {
+            return self.set_named_target(py, &name, pose, twist);
+        }
+        let k: usize = k.extract()?;
         let pose = pose_from_numpy(pose, "pose")?;
         let tw = self::twist(py, twist)?;
         self.each(|inner| match inner {
@@ -371,6 +405,12 @@ impl PyController {
                 "this controller has one frame task: set its target with step/solve".into(),
             )),
         })
+    }
+
+    /// Advances the QP's task handles' shared targets into this controller now (`step`/`solve` do
+    /// it themselves).
+    fn _sync_targets(&mut self, py: Python<'_>) -> PyResult<()> {
+        self.sync_targets(py)
     }
 
     /// Smallest distance of the last step's collision query (m; inf without a collision limit).
@@ -510,36 +550,122 @@ impl PyController {
     }
 
     /// The full result of one step: rates, error, sigma_min, scale, status, active constraints.
-    #[pyo3(signature = (q, target, target_twist=None, *, dt))]
+    #[pyo3(signature = (q, target=None, target_twist=None, *, dt))]
     fn solve(
         slf: &Bound<'_, Self>,
         py: Python<'_>,
         q: &Bound<'_, PyAny>,
-        target: &Bound<'_, PyAny>,
+        target: Option<&Bound<'_, PyAny>>,
         target_twist: Option<&Bound<'_, PyAny>>,
         dt: f64,
     ) -> PyResult<PyControlResult> {
         let mut this = crate::exclusive::exclusive(slf)?;
+        let this = &mut *this;
         let qa = f64_array(q, "q")?;
-        let n = this.inner.get().model().nv();
-        if shape_of(&qa) != [n] {
-            return Err(raise(py, "ShapeError", format!("expected q of shape ({n},); batches go to step()")));
+        let nq = this.inner.get().model().nq();
+        if shape_of(&qa) != [nq] {
+            return Err(raise(py, "ShapeError", format!("expected q of shape ({nq},) (nq); batches go to step()")));
         }
-        let pose = pose_from_numpy(target, "target")?;
-        let tw = twist(py, target_twist)?;
-        let c = this.inner.get();
-        c.set_target(pose, tw);
-        let r = c.solve(slice(&qa)?, dt).py(py)?;
+        this.sync_targets(py)?;
+        this.set_given_target(py, target, target_twist)?;
+        let r = this.inner.get().solve(slice(&qa)?, dt).py(py)?;
         Ok(PyControlResult::new(r.clone()))
     }
 }
 
 impl PyController {
+    /// Sets the target given to `step`/`solve` (task 0's); without one, the tasks keep theirs
+    /// (a QP's, an MPC's or a TaskPriority's; the simple controllers need one).
+    fn set_given_target(
+        &mut self,
+        py: Python<'_>,
+        target: Option<&Bound<'_, PyAny>>,
+        target_twist: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        match target.filter(|t| !t.is_none()) {
+            Some(t) => {
+                let pose = pose_from_numpy(t, "target")?;
+                let tw = twist(py, target_twist)?;
+                self.inner.get().set_target(pose, tw);
+                Ok(())
+            }
+            None if matches!(self.inner, Inner::Cartesian(_)) => Err(raise(
+                py,
+                "InvalidParameterError",
+                "this controller follows the target given to each step: pass target (4, 4)".into(),
+            )),
+            None => Ok(()),
+        }
+    }
+
+    /// Gives the QP (and every copy of a batch) the targets its task handles were set to since
+    /// its last step.
+    pub(crate) fn sync_targets(&mut self, py: Python<'_>) -> PyResult<()> {
+        for k in 0..self.links.len() {
+            let version = self.links[k].cell.version();
+            if version == self.links[k].seen {
+                continue;
+            }
+            let Some(given) = self.links[k].cell.get() else { continue };
+            let index = self.links[k].index;
+            self.retarget(py, index, &given)?;
+            self.links[k].seen = version;
+        }
+        Ok(())
+    }
+
+    /// Sets QP task `index`'s target (of every copy of a batch too).
+    fn retarget(&mut self, py: Python<'_>, index: usize, given: &crate::qp_wholebody::GivenTarget) -> PyResult<()> {
+        self.each(|inner| match inner {
+            Inner::Qp(c) => {
+                let z = c
+                    .levels()
+                    .flat_map(|l| l.iter())
+                    .nth(index)
+                    .and_then(|t| match t {
+                        diffik::control::QpTask::Com(ct) => ct.target.map(|c| c.z),
+                        _ => None,
+                    })
+                    .unwrap_or(0.0);
+                c.set_target_of(index, given.resolve(z)).py(py)
+            }
+            _ => Err(raise(py, "InvalidParameterError", "only a QP's tasks take targets by name".into())),
+        })
+    }
+
     /// Applies a setting to the controller and to every robot's copy of a batch (the original
     /// first: an error leaves the copies as they were).
     fn each(&mut self, mut set: impl FnMut(&mut Inner) -> PyResult<()>) -> PyResult<()> {
         set(&mut self.inner)?;
         self.batch.iter_mut().try_for_each(set)
+    }
+
+    /// A QP's task by name: a frame task's or relative frame task's frame (a pose (4, 4)), "com"
+    /// (a position (3,) or (2,)), "posture" (a configuration (nq,)).
+    fn set_named_target(
+        &mut self,
+        py: Python<'_>,
+        name: &str,
+        target: &Bound<'_, PyAny>,
+        twist: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        if !matches!(self.inner, Inner::Qp(_)) {
+            return Err(raise(py, "InvalidParameterError", "only a QP finds its tasks by name; pass the index".into()));
+        }
+        let Some(index) = self.names.iter().position(|n| n == name) else {
+            let named: Vec<&str> = self.names.iter().filter(|n| !n.is_empty()).map(String::as_str).collect();
+            return Err(raise(
+                py,
+                "InvalidParameterError",
+                format!("no task of this QP is named '{name}'; its tasks are named: {}", named.join(", ")),
+            ));
+        };
+        let given = match name {
+            "com" => crate::qp_wholebody::com_target(target, twist)?,
+            "posture" => crate::qp_wholebody::GivenTarget::Posture(slice(&f64_array(target, "q_ref")?)?.to_vec()),
+            _ => crate::qp_wholebody::pose_target(target, twist)?,
+        };
+        self.retarget(py, index, &given)
     }
 
     fn step_many<'py>(

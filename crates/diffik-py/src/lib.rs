@@ -18,6 +18,7 @@ mod linalg;
 mod model;
 mod orientation;
 mod qp;
+mod qp_wholebody;
 mod spatial;
 mod statics;
 mod track;
@@ -50,5 +51,6 @@ fn _diffik(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<trajectory::PyTrajectory>()?;
     m.add_function(wrap_pyfunction!(orientation::orientation_error, m)?)?;
     control::register(m)?;
+    qp_wholebody::register(m)?;
     Ok(())
 }

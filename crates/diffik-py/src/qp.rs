@@ -9,8 +9,13 @@ use diffik::Model;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use std::sync::Arc;
+
+use diffik::control::QpConstraints;
+
 use crate::convert::{f64_array, shape_of, slice};
 use crate::errors::{raise, IntoPyResult};
+use crate::qp_wholebody::{pose_target, GivenTarget, TargetCell};
 
 fn three_costs(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 3]> {
     if let Ok(c) = obj.extract::<f64>() {
@@ -31,12 +36,13 @@ pub struct PyFrameTask {
     cost: [f64; 6],
     gain: f64,
     error: OrientationErrorKind,
+    cell: Arc<TargetCell>,
 }
 
 #[pymethods]
 impl PyFrameTask {
     #[new]
-    #[pyo3(signature = (frame=None, position_cost=None, orientation_cost=None, gain=10.0, error="axis_angle"))]
+    #[pyo3(signature = (frame=None, position_cost=None, orientation_cost=None, gain=10.0, error="axis_angle", target=None))]
     fn new(
         py: Python<'_>,
         frame: Option<String>,
@@ -44,11 +50,20 @@ impl PyFrameTask {
         orientation_cost: Option<&Bound<'_, PyAny>>,
         gain: f64,
         error: &str,
+        target: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let cost = |obj: Option<&Bound<'_, PyAny>>, what| obj.map_or(Ok([1.0; 3]), |c| three_costs(py, c, what));
         let (p, o) = (cost(position_cost, "position_cost")?, cost(orientation_cost, "orientation_cost")?);
         let error = OrientationErrorKind::parse(error).py(py)?;
-        Ok(Self { frame, cost: [p[0], p[1], p[2], o[0], o[1], o[2]], gain, error })
+        let given = target.filter(|t| !t.is_none()).map(|t| pose_target(t, None)).transpose()?;
+        Ok(Self { frame, cost: [p[0], p[1], p[2], o[0], o[1], o[2]], gain, error, cell: TargetCell::with(given) })
+    }
+    /// Sets the target pose (4, 4, world) and twist (6,); every QP built with this task takes it at
+    /// its next step.
+    #[pyo3(signature = (target, twist=None))]
+    fn set_target(&self, target: &Bound<'_, PyAny>, twist: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        self.cell.set(pose_target(target, twist)?);
+        Ok(())
     }
     fn __repr__(&self) -> String {
         format!("FrameTask({:?}, cost={:?}, gain={})", self.frame.as_deref().unwrap_or("tip"), self.cost, self.gain)
@@ -59,18 +74,25 @@ impl PyFrameTask {
 #[pyclass(name = "PostureTask", module = "diffik.control", frozen)]
 #[derive(Clone)]
 pub struct PyPostureTask {
-    q_ref: Option<Vec<f64>>,
     cost: f64,
     gain: f64,
+    joints: Option<Vec<String>>,
+    cell: Arc<TargetCell>,
 }
 
 #[pymethods]
 impl PyPostureTask {
     #[new]
-    #[pyo3(signature = (q_ref=None, cost=1e-3, gain=1.0))]
-    fn new(q_ref: Option<&Bound<'_, PyAny>>, cost: f64, gain: f64) -> PyResult<Self> {
+    #[pyo3(signature = (q_ref=None, cost=1e-3, gain=1.0, joints=None))]
+    fn new(q_ref: Option<&Bound<'_, PyAny>>, cost: f64, gain: f64, joints: Option<Vec<String>>) -> PyResult<Self> {
         let q_ref = q_ref.map(|q| f64_array(q, "q_ref").and_then(|a| Ok(slice(&a)?.to_vec()))).transpose()?;
-        Ok(Self { q_ref, cost, gain })
+        Ok(Self { cost, gain, joints, cell: TargetCell::with(q_ref.map(GivenTarget::Posture)) })
+    }
+    /// Sets the reference configuration (nq,); every QP built with this task takes it at its next step.
+    fn set_target(&self, q_ref: &Bound<'_, PyAny>) -> PyResult<()> {
+        let q = slice(&f64_array(q_ref, "q_ref")?)?.to_vec();
+        self.cell.set(GivenTarget::Posture(q));
+        Ok(())
     }
 }
 
@@ -200,35 +222,70 @@ fn frame_id(py: Python<'_>, model: &Model, frame: &Option<String>) -> PyResult<d
     }
 }
 
+/// A task resolved against `model`, the handle's target cell (if it carries one) and the name
+/// `set_task_target` finds it by (the frame, "com" or "posture").
+pub(crate) struct Resolved {
+    pub task: QpTask,
+    pub cell: Option<Arc<TargetCell>>,
+    pub name: String,
+}
+
 fn task(py: Python<'_>, model: &Model, obj: &Bound<'_, PyAny>) -> PyResult<QpTask> {
+    Ok(resolve_task(py, model, obj)?.task)
+}
+
+pub(crate) fn resolve_task(py: Python<'_>, model: &Model, obj: &Bound<'_, PyAny>) -> PyResult<Resolved> {
+    let plain = |task| Ok(Resolved { task, cell: None, name: String::new() });
     if let Ok(t) = obj.cast::<PyFrameTask>() {
         let t = t.get();
         let frame = frame_id(py, model, &t.frame)?;
-        let target = model.fk_frame(&mut model.data(), &model.neutral(), frame).py(py)?;
+        let mut target = model.fk_frame(&mut model.data(), &model.neutral(), frame).py(py)?;
+        let mut twist = nalgebra::Vector6::zeros();
+        if let Some(GivenTarget::Pose(p, w)) = t.cell.get() {
+            (target, twist) = (p, w);
+        }
         let mut task = FrameTask::new(frame, target, t.gain);
         task.error = t.error;
-        return Ok(QpTask::Frame { task, cost: t.cost });
+        task.target_twist = twist;
+        let name = model.frame(frame).py(py)?.name.clone();
+        return Ok(Resolved { task: QpTask::Frame { task, cost: t.cost }, cell: Some(t.cell.clone()), name });
     }
     if let Ok(t) = obj.cast::<PyPostureTask>() {
         let t = t.get();
-        return Ok(QpTask::Posture {
-            q_ref: t.q_ref.clone().unwrap_or_else(|| model.neutral()),
-            cost: t.cost,
-            gain: t.gain,
-        });
+        let q_ref = match t.cell.get() {
+            Some(GivenTarget::Posture(q)) => q,
+            _ => model.neutral(),
+        };
+        let task = match &t.joints {
+            None => QpTask::Posture { q_ref, cost: t.cost, gain: t.gain },
+            Some(names) => {
+                let names: Vec<&str> = names.iter().map(String::as_str).collect();
+                QpTask::posture_of(model, &names, q_ref, t.cost, t.gain).py(py)?
+            }
+        };
+        return Ok(Resolved { task, cell: Some(t.cell.clone()), name: "posture".into() });
+    }
+    if let Ok(t) = obj.cast::<crate::qp_wholebody::PyComTask>() {
+        let t = t.get();
+        return Ok(Resolved { task: t.resolve(), cell: Some(t.cell.clone()), name: "com".into() });
+    }
+    if let Ok(t) = obj.cast::<crate::qp_wholebody::PyRelativeFrameTask>() {
+        let t = t.get();
+        let name = t.frame_name().to_string();
+        return Ok(Resolved { task: t.resolve(py, model)?, cell: Some(t.cell.clone()), name });
     }
     if let Ok(t) = obj.cast::<PyDampingTask>() {
-        return Ok(QpTask::Damping { cost: t.get().cost });
+        return plain(QpTask::Damping { cost: t.get().cost });
     }
     if let Ok(t) = obj.cast::<PyManipulabilityTask>() {
         let t = t.get();
-        return Ok(QpTask::Manipulability { frame: frame_id(py, model, &t.frame)?, gain: t.gain });
+        return plain(QpTask::Manipulability { frame: frame_id(py, model, &t.frame)?, gain: t.gain });
     }
     Err(raise(
         py,
         "InvalidParameterError",
-        "tasks must be FrameTask, PostureTask, DampingTask or ManipulabilityTask (or lists of them, one per \
-         priority level)"
+        "tasks must be FrameTask, PostureTask, ComTask, RelativeFrameTask, DampingTask or ManipulabilityTask (or \
+         lists of them, one per priority level)"
             .into(),
     ))
 }
@@ -246,13 +303,37 @@ fn limit(py: Python<'_>, model: &Model, obj: &Bound<'_, PyAny>) -> PyResult<QpLi
     Err(raise(
         py,
         "InvalidParameterError",
-        "limits must be PositionLimit, VelocityLimit, AccelerationLimit or CollisionLimit".into(),
+        "limits must be PositionLimit, VelocityLimit, AccelerationLimit, CollisionLimit, FixedFrame or \
+         SupportPolygonLimit"
+            .into(),
     ))
 }
 
 /// The QP options from `QP(robot, tasks=..., limits=..., damping=...)`: `tasks` a list of
 /// tasks (one level) or a list of lists (levels, highest first); `None` takes the defaults.
 pub(crate) fn qp_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDict>) -> PyResult<QpOptions> {
+    let setup = qp_setup(py, model, kwargs)?;
+    if !setup.constraints.fixed.is_empty() || setup.constraints.support.is_some() {
+        return Err(raise(
+            py,
+            "InvalidParameterError",
+            "FixedFrame and SupportPolygonLimit are limits of the QP controller (QP); the MPC does not take them yet"
+                .into(),
+        ));
+    }
+    Ok(setup.options)
+}
+
+/// Everything `QP(robot, tasks=..., limits=..., damping=...)` is built from.
+pub(crate) struct QpSetup {
+    pub options: QpOptions,
+    pub constraints: QpConstraints,
+    /// Per task (levels in order): its handle's target cell and its name.
+    pub handles: Vec<(Option<Arc<TargetCell>>, String)>,
+}
+
+/// The QP's options, hard constraints and task handles from its keyword arguments.
+pub(crate) fn qp_setup(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDict>) -> PyResult<QpSetup> {
     for key in kwargs.keys() {
         let key: String = key.extract()?;
         if !["tasks", "limits", "damping"].contains(&key.as_str()) {
@@ -264,19 +345,35 @@ pub(crate) fn qp_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDic
         }
     }
     let mut o = QpOptions::defaults(model).py(py)?;
+    let mut constraints = QpConstraints::default();
     let get = |k: &str| kwargs.get_item(k).ok().flatten().filter(|v| !v.is_none());
+    let mut handles = Vec::new();
     if let Some(tasks) = get("tasks") {
         let items: Vec<Bound<'_, PyAny>> = tasks.try_iter()?.collect::<PyResult<_>>()?;
         let nested =
             items.iter().any(|i| i.cast::<pyo3::types::PyList>().is_ok() || i.cast::<pyo3::types::PyTuple>().is_ok());
-        o.levels = if nested {
+        let levels: Vec<Vec<Resolved>> = if nested {
             items
                 .iter()
-                .map(|level| level.try_iter()?.map(|t| task(py, model, &t?)).collect::<PyResult<Vec<_>>>())
+                .map(|level| level.try_iter()?.map(|t| resolve_task(py, model, &t?)).collect::<PyResult<Vec<_>>>())
                 .collect::<PyResult<_>>()?
         } else {
-            vec![items.iter().map(|t| task(py, model, t)).collect::<PyResult<_>>()?]
+            vec![items.iter().map(|t| resolve_task(py, model, t)).collect::<PyResult<_>>()?]
         };
+        o.levels = levels
+            .into_iter()
+            .map(|level| {
+                level
+                    .into_iter()
+                    .map(|r| {
+                        handles.push((r.cell, r.name));
+                        r.task
+                    })
+                    .collect()
+            })
+            .collect();
+    } else {
+        handles = vec![(None, String::new()); o.levels.iter().map(Vec::len).sum()];
     }
     if let Some(limits) = get("limits") {
         o.limits.clear();
@@ -293,13 +390,20 @@ pub(crate) fn qp_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDic
                     safety: c.safety,
                     gain: c.gain,
                 });
+            } else if let Ok(f) = l.cast::<crate::qp_wholebody::PyFixedFrame>() {
+                constraints.fixed.push(f.get().resolve(py, model)?);
+            } else if let Ok(p) = l.cast::<crate::qp_wholebody::PySupportPolygonLimit>() {
+                if constraints.support.is_some() {
+                    return Err(raise(py, "InvalidParameterError", "give at most one SupportPolygonLimit".into()));
+                }
+                constraints.support = Some(p.get().resolve(py, model)?);
             } else {
                 o.limits.push(limit(py, model, &l)?);
             }
         }
     }
     o.damping = get("damping").map(|d| d.extract::<f64>()).transpose()?.unwrap_or(DEFAULT_QP_DAMPING);
-    Ok(o)
+    Ok(QpSetup { options: o, constraints, handles })
 }
 
 /// The MPC options from `MPC(robot, tasks=..., limits=..., horizon=..., dt=..., ...)`: the tasks
@@ -337,6 +441,16 @@ pub(crate) fn mpc_options(py: Python<'_>, model: &Model, kwargs: &Bound<'_, PyDi
         }
     }
     let qp = qp_options(py, model, &shared)?;
+    if qp.levels.iter().flatten().any(|t| matches!(t, QpTask::Com(_) | QpTask::Relative(_) | QpTask::PostureOf { .. }))
+    {
+        return Err(raise(
+            py,
+            "InvalidParameterError",
+            "ComTask, RelativeFrameTask and PostureTask(joints=...) are tasks of the QP controller (QP); the MPC \
+             does not take them yet"
+                .into(),
+        ));
+    }
     if get("tasks").is_some() {
         let mut levels = qp.levels;
         if levels.len() != 1 {

@@ -31,12 +31,12 @@ impl PyTrackResult {
     fn t<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         to_numpy(py, &[self.log.len()], self.log.t.clone())
     }
-    /// Configurations at the start of each step (K, n).
+    /// Configurations at the start of each step (K, nq).
     #[getter]
     fn q<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_numpy(py, &[self.log.len(), self.log.nv], self.log.q.clone())
+        to_numpy(py, &[self.log.len(), self.log.nq], self.log.q.clone())
     }
-    /// Rates applied over each step (K, n).
+    /// Rates applied over each step (K, nv).
     #[getter]
     fn q_dot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         to_numpy(py, &[self.log.len(), self.log.nv], self.log.q_dot.clone())
@@ -131,9 +131,10 @@ fn _track(
 ) -> PyResult<PyTrackResult> {
     let qa = f64_array(q0, "q0")?;
     let mut c = crate::exclusive::exclusive(controller)?;
-    let n = c.inner.get().model().nv();
+    c.sync_targets(py)?;
+    let n = c.inner.get().model().nq();
     if shape_of(&qa) != [n] {
-        return Err(raise(py, "ShapeError", format!("expected q0 of shape ({n},)")));
+        return Err(raise(py, "ShapeError", format!("expected q0 of shape ({n},) (nq)")));
     }
     let q0 = slice(&qa)?.to_vec();
     let pending: std::sync::Mutex<Option<PyErr>> = std::sync::Mutex::new(None);

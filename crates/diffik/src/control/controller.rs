@@ -107,8 +107,22 @@ pub fn check_rate_limits(name: &str, unit: &str, limits: &[f64], nv: usize) -> R
     }
 }
 
-/// Refuses a model without joints: a controller has no rate to give it.
+/// Refuses a model without joints, and one whose joints are not all
+/// one-value joints: the resolved-rate, CLIK, transpose and priority
+/// controllers and the MPC take serial layouts (`q[i]`, `v[i]` joint `i`'s)
+/// only; the QP controller ([`check_has_velocities`]) takes any model.
 pub fn check_has_joints(model: &Model) -> Result<()> {
+    check_has_velocities(model)?;
+    model.require_one_value_joints(
+        "this controller (ResolvedRate, CLIK, JacobianTranspose, TaskPriority, MPC; the QP controller drives whole \
+         robots)",
+    )
+}
+
+/// Refuses a model without joints: a controller has no rate to give it.
+/// Any layout is taken (floating bases, mimic and ball joints): the rates
+/// are the velocity `v` (`nv`).
+pub fn check_has_velocities(model: &Model) -> Result<()> {
     if model.nv() == 0 {
         return Err(Error::invalid(
             "model",
@@ -118,7 +132,7 @@ pub fn check_has_joints(model: &Model) -> Result<()> {
             ),
         ));
     }
-    model.require_one_value_joints("a controller")
+    Ok(())
 }
 
 /// A resolved-rate, CLIK or transpose controller for one frame.

@@ -93,6 +93,10 @@ pub(crate) struct Bounds {
     pub upper_kind: Vec<Option<ConstraintKind>>,
     /// Joints whose acceleration limit had to give way this step.
     pub conflicts: Vec<usize>,
+    /// Per entry of `v` of a model that is not a serial layout: the entry
+    /// of `q` and the position limits of its one-value joint (`None` for a
+    /// floating base's, a planar or ball joint's), made at the first step.
+    position: Vec<Option<(usize, f64, f64)>>,
 }
 
 impl Bounds {
@@ -103,6 +107,7 @@ impl Bounds {
             lower_kind: vec![None; n],
             upper_kind: vec![None; n],
             conflicts: Vec::with_capacity(n),
+            position: Vec::new(),
         }
     }
 
@@ -125,73 +130,89 @@ impl Bounds {
                 gain = Some(gain.map_or(*g, |old: f64| old.min(*g)));
             }
         }
-        for i in 0..n {
-            let (mut v, mut a) = (f64::INFINITY, f64::INFINITY);
-            for l in limits {
-                match l {
-                    QpLimit::Velocity { limits } => v = v.min(limits[i]),
-                    QpLimit::Acceleration { limits } => a = a.min(limits[i]),
-                    QpLimit::Position { .. } => {}
-                }
+        if model.has_one_value_joints() {
+            // q[i] and v[i] are joint i's
+            for (i, (j, &qi)) in model.joints().iter().zip(q).enumerate().take(n) {
+                self.entry(i, gain.map(|g| (g, qi, j.lower, j.upper)), limits, prev, dt);
             }
-            let speed = v.is_finite().then_some(ConstraintKind::Velocity);
-            // rates toward each limit: -q_dot <= lo.hard, q_dot <= hi.hard
-            let mut lo = Side { hard: v, soft: v, hard_kind: speed, soft_kind: speed };
-            let mut hi = lo;
-            if let Some(gain) = gain {
-                let j = &model.joints()[i];
-                let (lower, upper) = inner_limits(j.lower, j.upper);
-                hi.position(upper - q[i], v, a, gain, dt, ConstraintKind::PositionUpper);
-                lo.position(q[i] - lower, v, a, gain, dt, ConstraintKind::PositionLower);
-            }
-            let (mut lo_h, mut hi_h) = (-lo.hard, hi.hard);
-            let (mut lo_hk, mut hi_hk) = (lo.hard_kind, hi.hard_kind);
-            if lo_h > hi_h {
-                // beyond one limit (inside both the interval is never empty): the way back wins over the
-                // braking bound of the other side
-                if hi_h < 0.0 {
-                    (lo_h, lo_hk) = (hi_h, hi_hk);
-                } else {
-                    (hi_h, hi_hk) = (lo_h, lo_hk);
-                }
-            }
-            let (lo_s, lo_sk) = if -lo.soft > lo_h { ((-lo.soft).min(hi_h), lo.soft_kind) } else { (lo_h, lo_hk) };
-            let (hi_s, hi_sk) = if hi.soft < hi_h { (hi.soft.max(lo_s), hi.soft_kind) } else { (hi_h, hi_hk) };
-            let lo = Side { hard: lo_h, soft: lo_s, hard_kind: lo_hk, soft_kind: lo_sk };
-            let hi = Side { hard: hi_h, soft: hi_s, hard_kind: hi_hk, soft_kind: hi_sk };
-            let accel = a.is_finite().then(|| (prev[i] - a * dt, prev[i] + a * dt));
-            let (l, u, lk, uk) = match accel {
-                None => (lo.soft, hi.soft, lo.soft_kind, hi.soft_kind),
-                Some((a_lo, a_hi)) => {
-                    let (h_lo, h_hi) = (lo.hard.max(a_lo), hi.hard.min(a_hi));
-                    if h_lo <= h_hi {
-                        // the soft bounds clamped into the acceleration box within the hard interval
-                        let (mut l, mut lk) =
-                            (h_lo, if a_lo > lo.hard { Some(ConstraintKind::Acceleration) } else { lo.hard_kind });
-                        let (mut u, mut uk) =
-                            (h_hi, if a_hi < hi.hard { Some(ConstraintKind::Acceleration) } else { hi.hard_kind });
-                        if lo.soft > l {
-                            (l, lk) = (lo.soft.min(u), lo.soft_kind);
-                        }
-                        if hi.soft < u {
-                            (u, uk) = (hi.soft.max(l), hi.soft_kind);
-                        }
-                        (l, u, lk, uk)
-                    } else {
-                        // moving faster than it can stop (a start outside the limits, or the rates given
-                        // before): the hard interval's point nearest the acceleration box
-                        self.conflicts.push(i);
-                        let x = if a_lo > hi.hard { hi.hard } else { lo.hard };
-                        let k = if a_lo > hi.hard { hi.hard_kind } else { lo.hard_kind };
-                        (x, x, k, k)
-                    }
-                }
-            };
-            self.lower[i] = l;
-            self.upper[i] = u;
-            self.lower_kind[i] = lk;
-            self.upper_kind[i] = uk;
+            return;
         }
+        if self.position.len() != n {
+            self.position = position_limits_of_v(model);
+        }
+        for i in 0..n {
+            let position = self.position[i].and_then(|(at, lower, upper)| gain.map(|g| (g, q[at], lower, upper)));
+            self.entry(i, position, limits, prev, dt);
+        }
+    }
+
+    /// The bounds of entry `i` of `v`; `position` is `(gain, q value,
+    /// lower, upper)` of its one-value joint when a position limit applies.
+    fn entry(&mut self, i: usize, position: Option<(f64, f64, f64, f64)>, limits: &[QpLimit], prev: &[f64], dt: f64) {
+        let (mut v, mut a) = (f64::INFINITY, f64::INFINITY);
+        for l in limits {
+            match l {
+                QpLimit::Velocity { limits } => v = v.min(limits[i]),
+                QpLimit::Acceleration { limits } => a = a.min(limits[i]),
+                QpLimit::Position { .. } => {}
+            }
+        }
+        let speed = v.is_finite().then_some(ConstraintKind::Velocity);
+        // rates toward each limit: -q_dot <= lo.hard, q_dot <= hi.hard
+        let mut lo = Side { hard: v, soft: v, hard_kind: speed, soft_kind: speed };
+        let mut hi = lo;
+        if let Some((gain, qi, lower, upper)) = position {
+            let (lower, upper) = inner_limits(lower, upper);
+            hi.position(upper - qi, v, a, gain, dt, ConstraintKind::PositionUpper);
+            lo.position(qi - lower, v, a, gain, dt, ConstraintKind::PositionLower);
+        }
+        let (mut lo_h, mut hi_h) = (-lo.hard, hi.hard);
+        let (mut lo_hk, mut hi_hk) = (lo.hard_kind, hi.hard_kind);
+        if lo_h > hi_h {
+            // beyond one limit (inside both the interval is never empty): the way back wins over the
+            // braking bound of the other side
+            if hi_h < 0.0 {
+                (lo_h, lo_hk) = (hi_h, hi_hk);
+            } else {
+                (hi_h, hi_hk) = (lo_h, lo_hk);
+            }
+        }
+        let (lo_s, lo_sk) = if -lo.soft > lo_h { ((-lo.soft).min(hi_h), lo.soft_kind) } else { (lo_h, lo_hk) };
+        let (hi_s, hi_sk) = if hi.soft < hi_h { (hi.soft.max(lo_s), hi.soft_kind) } else { (hi_h, hi_hk) };
+        let lo = Side { hard: lo_h, soft: lo_s, hard_kind: lo_hk, soft_kind: lo_sk };
+        let hi = Side { hard: hi_h, soft: hi_s, hard_kind: hi_hk, soft_kind: hi_sk };
+        let accel = a.is_finite().then(|| (prev[i] - a * dt, prev[i] + a * dt));
+        let (l, u, lk, uk) = match accel {
+            None => (lo.soft, hi.soft, lo.soft_kind, hi.soft_kind),
+            Some((a_lo, a_hi)) => {
+                let (h_lo, h_hi) = (lo.hard.max(a_lo), hi.hard.min(a_hi));
+                if h_lo <= h_hi {
+                    // the soft bounds clamped into the acceleration box within the hard interval
+                    let (mut l, mut lk) =
+                        (h_lo, if a_lo > lo.hard { Some(ConstraintKind::Acceleration) } else { lo.hard_kind });
+                    let (mut u, mut uk) =
+                        (h_hi, if a_hi < hi.hard { Some(ConstraintKind::Acceleration) } else { hi.hard_kind });
+                    if lo.soft > l {
+                        (l, lk) = (lo.soft.min(u), lo.soft_kind);
+                    }
+                    if hi.soft < u {
+                        (u, uk) = (hi.soft.max(l), hi.soft_kind);
+                    }
+                    (l, u, lk, uk)
+                } else {
+                    // moving faster than it can stop (a start outside the limits, or the rates given
+                    // before): the hard interval's point nearest the acceleration box
+                    self.conflicts.push(i);
+                    let x = if a_lo > hi.hard { hi.hard } else { lo.hard };
+                    let k = if a_lo > hi.hard { hi.hard_kind } else { lo.hard_kind };
+                    (x, x, k, k)
+                }
+            }
+        };
+        self.lower[i] = l;
+        self.upper[i] = u;
+        self.lower_kind[i] = lk;
+        self.upper_kind[i] = uk;
     }
 
     /// The constraint behind an active bound.
@@ -245,6 +266,36 @@ pub(crate) fn braking_rate(r: f64, a: f64, dt: f64) -> f64 {
     let r = r.max(0.0);
     let ratio = if a == f64::INFINITY { 0.0 } else { 2.0 * r / a };
     2.0 * r / (dt + (dt * dt + ratio).sqrt())
+}
+
+/// Per entry of `v`: the entry of `q` and the position limits of the
+/// one-value joint it moves, narrowed by the limits of the mimic joints
+/// that follow it (`q_mimic = multiplier q + offset`); `None` for the
+/// entries of a free-flyer, planar or spherical joint (their translations
+/// are bounded by rows of their own, [`super::base_limits`]).
+pub(crate) fn position_limits_of_v(model: &Model) -> Vec<Option<(usize, f64, f64)>> {
+    let mut out = vec![None; model.nv()];
+    for (j, joint) in model.joints().iter().enumerate() {
+        let (Some(a), Some(b)) = (model.idx_q(j), model.idx_v(j)) else { continue };
+        if joint.mimic.is_some() || !joint.kind.is_one_value() {
+            continue;
+        }
+        out[b] = Some((a, joint.lower, joint.upper));
+    }
+    for joint in model.joints() {
+        let Some(m) = joint.mimic else { continue };
+        let Some(b) = model.idx_v(m.master) else { continue };
+        let Some((a, lo, hi)) = out[b] else { continue };
+        if m.multiplier == 0.0 {
+            continue;
+        }
+        // the mimic's limits as limits of its master's value
+        let (x, y) = ((joint.lower - m.offset) / m.multiplier, (joint.upper - m.offset) / m.multiplier);
+        let (x, y) = if m.multiplier > 0.0 { (x, y) } else { (y, x) };
+        let (lo, hi) = (lo.max(if x.is_nan() { lo } else { x }), hi.min(if y.is_nan() { hi } else { y }));
+        out[b] = Some((a, lo, hi.max(lo)));
+    }
+    out
 }
 
 /// The limits moved a relative `1e-12` inward, so that `q + dt q_dot`

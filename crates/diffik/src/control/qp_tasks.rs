@@ -2,9 +2,11 @@
 //! `A` and targets `b` (the QP minimises `sum |A q_dot - b|^2`), or a linear
 //! term; it knows nothing of the solver.
 
-use nalgebra::{DMatrix, DVector, Matrix6xX};
+use nalgebra::{DMatrix, DVector, Matrix3xX, Matrix6xX};
 
+use super::com_task::ComTask;
 use super::nullspace::manipulability_gradient_into;
+use super::relative_task::RelativeTask;
 use super::result::ControlResult;
 use super::task::{check_gain, FrameTask, TaskState};
 use crate::error::{readable, Error, Result};
@@ -27,15 +29,35 @@ pub enum QpTask {
         /// Weight per component.
         cost: [f64; 6],
     },
-    /// `cost |q_dot - gain (q_ref - q)|^2`: drift toward a posture.
+    /// `cost |q_dot - gain (q_ref - q)|^2`: drift toward a posture; on a
+    /// model that is not a serial layout `q_ref - q` is
+    /// `Model::difference(q, q_ref)` (`nv`; a floating base's is its body
+    /// twist toward the reference pose).
     Posture {
-        /// The posture (n).
+        /// The posture (nq).
         q_ref: Vec<f64>,
         /// Weight.
         cost: f64,
         /// 1/s.
         gain: f64,
     },
+    /// [`QpTask::Posture`] on some entries of `v` only (those of the joints
+    /// named to [`QpTask::posture_of`]): one row per entry,
+    /// `sqrt(cost) (v_i - gain difference(q, q_ref)_i)`.
+    PostureOf {
+        /// The entries of `v` it acts on (ascending, each once).
+        dofs: Vec<usize>,
+        /// The posture (nq).
+        q_ref: Vec<f64>,
+        /// Weight.
+        cost: f64,
+        /// 1/s.
+        gain: f64,
+    },
+    /// The centre of mass following a target ([`ComTask`], 3 rows).
+    Com(ComTask),
+    /// A frame's pose in another frame following a target ([`RelativeTask`], 6 rows).
+    Relative(RelativeTask),
     /// `cost |q_dot|^2`: smaller rates (on top of the controller's damping).
     Damping {
         /// Weight.
@@ -63,7 +85,9 @@ impl QpTask {
     /// Rows this task adds to its level.
     pub fn rows(&self, nv: usize) -> usize {
         match self {
-            Self::Frame { .. } => 6,
+            Self::Frame { .. } | Self::Relative(_) => 6,
+            Self::Com(_) => 3,
+            Self::PostureOf { dofs, .. } => dofs.len(),
             Self::Posture { .. } | Self::Damping { .. } => nv,
             Self::Manipulability { .. } => 0,
         }
@@ -85,6 +109,20 @@ impl QpTask {
                 nonneg("cost", *cost)?;
                 nonneg("gain", *gain)
             }
+            Self::PostureOf { dofs, q_ref, cost, gain } => {
+                model.check_configuration(q_ref)?;
+                if dofs.is_empty() || dofs.windows(2).any(|w| w[0] >= w[1]) || dofs.iter().any(|&i| i >= model.nv()) {
+                    return Err(Error::invalid(
+                        "joints",
+                        "the posture task's entries of v must be ascending, each once, below nv; name the joints \
+                         with QpTask::posture_of",
+                    ));
+                }
+                nonneg("cost", *cost)?;
+                nonneg("gain", *gain)
+            }
+            Self::Com(t) => t.check(model),
+            Self::Relative(t) => t.check(model),
             Self::Damping { cost } => nonneg("cost", *cost),
             Self::Manipulability { frame, gain } => {
                 model.frame(*frame)?;
@@ -94,10 +132,48 @@ impl QpTask {
     }
 }
 
+impl QpTask {
+    /// A posture task on the joints `joints` (names; the entries of `v` of
+    /// each, a floating base's six included) toward `q_ref` (nq).
+    ///
+    /// # Errors
+    /// An unknown joint (the names listed), a mimic joint (it has no entry
+    /// of its own: name its master), no joint.
+    pub fn posture_of(model: &Model, joints: &[&str], q_ref: Vec<f64>, cost: f64, gain: f64) -> Result<Self> {
+        let mut dofs = Vec::new();
+        for name in joints {
+            let j = model.joint_id(name)?;
+            let joint = &model.joints()[j];
+            if let Some(m) = joint.mimic {
+                return Err(Error::invalid(
+                    "joints",
+                    format!(
+                        "joint '{name}' mimics '{}' and has no velocity of its own; name '{}' instead",
+                        model.joints()[m.master].name,
+                        model.joints()[m.master].name
+                    ),
+                ));
+            }
+            let first = model.idx_v(j).unwrap_or(0);
+            dofs.extend(first..first + joint.kind.nv());
+        }
+        if dofs.is_empty() {
+            return Err(Error::invalid("joints", "name at least one joint (or pass joints=None for all)"));
+        }
+        dofs.sort_unstable();
+        dofs.dedup();
+        let task = Self::PostureOf { dofs, q_ref, cost, gain };
+        task.check(model)?;
+        Ok(task)
+    }
+}
+
 /// Scratch shared by the tasks of one controller.
 #[derive(Debug, Clone)]
 pub(crate) struct TaskScratch {
     pub j6: Matrix6xX<f64>,
+    jc: Matrix3xX<f64>,
+    diff: Vec<f64>,
     dj: Matrix6xX<f64>,
     gram: DMatrix<f64>,
     pinv_t: DMatrix<f64>,
@@ -107,6 +183,8 @@ impl TaskScratch {
     pub fn new(nv: usize) -> Self {
         Self {
             j6: Matrix6xX::zeros(nv),
+            jc: Matrix3xX::zeros(nv),
+            diff: vec![0.0; nv],
             dj: Matrix6xX::zeros(nv),
             gram: DMatrix::zeros(6, 6),
             pinv_t: DMatrix::zeros(6, nv),
@@ -146,12 +224,35 @@ pub(crate) fn fill(
         }
         QpTask::Posture { q_ref, cost, gain } => {
             let w = cost.sqrt();
+            if !model.has_one_value_joints() {
+                s.diff.copy_from_slice(&model.difference(q, q_ref)?);
+            }
             for i in 0..n {
                 for c in 0..n {
                     a[(first + i, c)] = if i == c { w } else { 0.0 };
                 }
-                b[first + i] = w * gain * (q_ref[i] - q[i]);
+                let d = if model.has_one_value_joints() { q_ref[i] - q[i] } else { s.diff[i] };
+                b[first + i] = w * gain * d;
             }
+            Ok(None)
+        }
+        QpTask::PostureOf { dofs, q_ref, cost, gain } => {
+            let w = cost.sqrt();
+            s.diff.copy_from_slice(&model.difference(q, q_ref)?);
+            for (r, &i) in dofs.iter().enumerate() {
+                for c in 0..n {
+                    a[(first + r, c)] = if i == c { w } else { 0.0 };
+                }
+                b[first + r] = w * gain * s.diff[i];
+            }
+            Ok(None)
+        }
+        QpTask::Com(t) => {
+            t.fill(model, data, q, &mut s.jc, a, b, first)?;
+            Ok(None)
+        }
+        QpTask::Relative(t) => {
+            t.fill(model, data, q, &mut s.j6, a, b, first)?;
             Ok(None)
         }
         QpTask::Damping { cost } => {

@@ -24,6 +24,10 @@ pub enum ControlStatus {
     /// collision rows themselves (broken least by the elastic solve, where
     /// they conflict with the position and speed limits); in the MPC, the
     /// plan's rows or a start in collision it leaves through the one-step QP.
+    /// A QP's fixed frames are kept in every status: where their equalities
+    /// conflict with the joint limits, the limits give way (the position
+    /// limits first, listed with the fixed frames as
+    /// [`ConstraintKind::FixedFrame`]).
     Infeasible,
     /// The solver stopped at its iteration limit. The rates still keep the
     /// position, speed and acceleration limits (the QP: its last iterate
@@ -52,7 +56,9 @@ impl ControlStatus {
 pub struct ActiveConstraint {
     /// What kind of limit.
     pub kind: ConstraintKind,
-    /// The joint, or the collision pair, it concerns.
+    /// What it concerns: the entry of `v` of a joint limit (the joint's
+    /// index on a serial arm), the collision pair, the fixed frame, the
+    /// support polygon's edge, or the entry of `q` of a base's limit.
     pub index: usize,
 }
 
@@ -69,6 +75,13 @@ pub enum ConstraintKind {
     Acceleration,
     /// A velocity damper between a collision pair.
     Collision,
+    /// A fixed frame (its index among the fixed frames) whose equalities
+    /// conflicted with the other hard limits: it was kept, they gave way.
+    FixedFrame,
+    /// An edge of the support polygon holding the centre of mass back.
+    SupportPolygon,
+    /// A position limit of a floating base's translation (its entry of `q`).
+    BasePosition,
 }
 
 impl ConstraintKind {
@@ -80,6 +93,9 @@ impl ConstraintKind {
             Self::Velocity => "velocity",
             Self::Acceleration => "acceleration",
             Self::Collision => "collision",
+            Self::FixedFrame => "fixed_frame",
+            Self::SupportPolygon => "support_polygon",
+            Self::BasePosition => "base_position",
         }
     }
 }
@@ -87,7 +103,9 @@ impl ConstraintKind {
 /// The answer of one control step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlResult {
-    /// Joint rates to apply (n; rad/s or m/s).
+    /// Joint rates to apply (nv; rad/s or m/s): the velocity `v` of each
+    /// joint (a free-flyer's `[v; w]` of its body in its own axes); move `q`
+    /// with `Model::integrate(q, dt q_dot)`.
     pub q_dot: DVector<f64>,
     /// The frame's pose at `q`.
     pub pose: SE3,

@@ -1,6 +1,6 @@
 //! Running a whole path: sample the trajectory, step the controller at the
 //! measured `q`, integrate with Euler steps `q += dt q_dot` (the notes'
-//! loop), and log every step.
+//! loop; `Model::integrate` on a whole robot), and log every step.
 
 use std::time::{Duration, Instant};
 
@@ -15,16 +15,19 @@ pub const MAX_TRACK_STEPS: usize = 10_000_000;
 /// Longest time [`track`] runs without asking whether it was interrupted.
 const POLL_PERIOD: Duration = Duration::from_millis(50);
 
-/// Every step of a [`track`] run, as flat arrays (`K` steps, `n` joints).
+/// Every step of a [`track`] run, as flat arrays (`K` steps, `nq` values
+/// of `q`, `nv` of the rates).
 #[derive(Debug, Clone, Default)]
 pub struct TrackLog {
-    /// Number of joints.
+    /// Entries of each rate (`nv`).
     pub nv: usize,
+    /// Entries of each configuration (`nq`).
+    pub nq: usize,
     /// Times `t_k = k dt` (K).
     pub t: Vec<f64>,
-    /// Configurations at the start of each step (K x n, row-major).
+    /// Configurations at the start of each step (K x nq, row-major).
     pub q: Vec<f64>,
-    /// Rates applied over each step (K x n).
+    /// Rates applied over each step (K x nv).
     pub q_dot: Vec<f64>,
     /// Pose of the controlled frame at `q_k` (K).
     pub pose: Vec<SE3>,
@@ -107,7 +110,8 @@ impl TrackLog {
 /// Runs `controller` along `trajectory` from `q0` with period `dt`: at each
 /// `t_k = k dt` for `k = 0 ..= floor(duration / dt)`, the target is the
 /// sample at `t_k` (pose and twist), the controller answers at `q_k`, and
-/// `q_{k+1} = q_k + dt q_dot_k`. `interrupted` (Ctrl-C) and
+/// `q_{k+1} = q_k + dt q_dot_k` (`Model::integrate(q_k, dt q_dot_k)` on a
+/// model that is not a serial layout). `interrupted` (Ctrl-C) and
 /// `progress(done, total)` are called every 1024 steps, and after any step
 /// that ends 50 ms (`POLL_PERIOD`) or more after the last call, so a slow
 /// controller (an MPC over a long horizon) stops within a step or two.
@@ -134,8 +138,8 @@ pub fn track(
         ));
     }
     let steps = steps_f as usize;
-    let mut log = TrackLog { nv: n, ..TrackLog::default() };
-    log.q = try_vec("tracked configurations", steps, n)?;
+    let mut log = TrackLog { nv: n, nq: q0.len(), ..TrackLog::default() };
+    log.q = try_vec("tracked configurations", steps, q0.len())?;
     log.q_dot = try_vec("tracked rates", steps, n)?;
     for v in [
         &mut log.t,
@@ -151,6 +155,8 @@ pub fn track(
     log.desired.reserve(steps);
     log.status.reserve(steps);
     let mut q = q0.to_vec();
+    let (nq, simple) = (q0.len(), controller.model().has_one_value_joints());
+    let mut step = vec![0.0; n];
     let mut seconds = 0.0;
     let mut polled = Instant::now();
     for k in 0..steps {
@@ -179,8 +185,15 @@ pub fn track(
         log.scale.push(r.scale);
         log.status.push(r.status);
         log.active.extend(r.active.iter().map(|a| (k, *a)));
-        for (qi, vi) in q.iter_mut().zip(r.q_dot.iter()) {
-            *qi += dt * vi;
+        if simple {
+            for (qi, vi) in q.iter_mut().zip(r.q_dot.iter()) {
+                *qi += dt * vi;
+            }
+        } else {
+            for (s, vi) in step.iter_mut().zip(r.q_dot.iter()) {
+                *s = dt * vi;
+            }
+            controller.model().integrate_into(&log.q[k * nq..(k + 1) * nq], &step, &mut q)?;
         }
     }
     progress(steps, steps);
