@@ -110,7 +110,7 @@ def test_a_tree_says_where_each_joint_is_and_refuses_what_it_cannot_take():
     np.testing.assert_allclose(np.linalg.norm(model.normalize(q)[3:7]), 1.0)
     with pytest.raises(dk.InvalidParameterError, match="floating_base"):
         dk.Model.from_urdf(path, floating_base="wheels")
-    with pytest.raises(dk.InvalidParameterError, match="one value"):
+    with pytest.raises(dk.InvalidParameterError, match=r"one value.*targets=\{frame: pose\}, fixed="):
         dk.ik(model, np.eye(4))
 
 

@@ -467,5 +467,5 @@ fn upper_layers_refuse_what_they_do_not_take_yet_clearly() {
     let m = every_kind();
     let options = diffik::ik::IkOptions::default();
     let err = diffik::ik::IkSolver::new(&m, options).map(|_| ()).unwrap_err().to_string();
-    assert!(err.contains("one value") && err.contains("chain"), "{err}");
+    assert!(err.contains("one value") && err.contains("chain") && err.contains("targets="), "{err}");
 }

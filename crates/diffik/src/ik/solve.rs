@@ -16,7 +16,7 @@ use super::restart::{Restarts, SeedQuery};
 use super::result::{IkResult, IkStatus};
 use super::step::{next_mu, Step, StepBuffers, StepStart};
 use super::task::{Evaluation, Task};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::jacobian::Reference;
 use crate::model::{FrameId, Rng};
 use crate::spatial::SE3;
@@ -135,7 +135,20 @@ pub(crate) struct Chain {
 impl Chain {
     /// Validates `options` against `model`.
     pub fn new(model: &Model, options: &IkOptions) -> Result<Self> {
-        model.require_one_value_joints("the IK solver")?;
+        if !model.has_one_value_joints() {
+            // a floating base alone reaches any pose: what a whole robot's
+            // IK needs is several frames, some held (the targets solver)
+            model.require_one_value_joints("the single-frame IK solver").map_err(|e| match e {
+                Error::InvalidParameter { name, reason } => Error::InvalidParameter {
+                    name,
+                    reason: format!(
+                        "{reason}; for a whole robot give several frames at once, some held where they are: \
+                         ik(robot, targets={{frame: pose}}, fixed=[frames]) in Python, Model::ik_targets in Rust"
+                    ),
+                },
+                other => other,
+            })?;
+        }
         options.validate(model)?;
         let frame = options.target_frame(model);
         let moving = model.joints_moving(frame);
