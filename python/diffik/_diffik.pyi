@@ -72,6 +72,10 @@ __all__ = [
     "TrackResult",
     "_track",
     "FrameTask",
+    "ComTask",
+    "RelativeFrameTask",
+    "FixedFrame",
+    "SupportPolygonLimit",
     "PostureTask",
     "DampingTask",
     "ManipulabilityTask",
@@ -771,12 +775,15 @@ class Controller:
     ) -> Self: ...
     @property
     def robot(self) -> Model: ...
-    def step(self, q: ArrayLike, target: ArrayLike, target_twist: ArrayLike | None = None, *, dt: float) -> _F64:
-        """Joint rates (n,) for ``q`` (n,) over the control period ``dt`` (s); for ``q`` (N, n), the
-        rates (N, n) of N robots, each stepped by its own copy of the controller, kept from call to
-        call (made by the first batched call; ``reset_batch`` starts over)."""
+    def step(
+        self, q: ArrayLike, target: ArrayLike | None = None, target_twist: ArrayLike | None = None, *, dt: float
+    ) -> _F64:
+        """Joint rates (nv,) for ``q`` (nq,) over the control period ``dt`` (s); for ``q`` (N, nq), the
+        rates (N, nv) of N robots, each stepped by its own copy of the controller, kept from call to
+        call (made by the first batched call; ``reset_batch`` starts over). Without ``target`` a QP, MPC
+        or TaskPriority keeps its tasks' targets (a single step only)."""
     def solve(
-        self, q: ArrayLike, target: ArrayLike, target_twist: ArrayLike | None = None, *, dt: float
+        self, q: ArrayLike, target: ArrayLike | None = None, target_twist: ArrayLike | None = None, *, dt: float
     ) -> ControlResult: ...
     @property
     def batch_size(self) -> int:
@@ -784,10 +791,13 @@ class Controller:
     def reset_batch(self, rows: Sequence[int] | None = None) -> None:
         """Forgets the batch's per-robot states (the next batched ``step`` starts a batch of any size
         from this controller's state), or starts the robots ``rows`` over from it."""
-    def set_task_target(self, k: int, pose: ArrayLike, twist: ArrayLike | None = None) -> None:
+    def set_task_target(self, k: int | str, pose: ArrayLike, twist: ArrayLike | None = None) -> None:
         """Sets the target pose (4, 4) and twist (6,) of frame task ``k``: of a TaskPriority (0 is the highest), a
         QP (its frame tasks over every level, in order) or an MPC (task 0 follows the reference; the others hold
-        their target, with no twist). ``step`` and ``solve`` set task 0's."""
+        their target, with no twist). ``step`` and ``solve`` set task 0's. A QP also finds a task by name: a
+        frame task's or relative frame task's frame (a pose), ``"com"`` (a position (3,) or (2,), ``twist`` its
+        velocity) or ``"posture"`` (a configuration (nq,))."""
+    def _sync_targets(self) -> None: ...
     def set_obstacle_pose(self, name: str, pose: ArrayLike) -> None:
         """Moves obstacle ``name`` of a QP's collision limit to ``pose`` (4, 4)."""
     @property
@@ -860,13 +870,63 @@ class FrameTask:
         orientation_cost: float | ArrayLike | None = None,
         gain: float = 10.0,
         error: str = "axis_angle",
+        target: ArrayLike | None = None,
     ) -> Self: ...
+    def set_target(self, target: ArrayLike, twist: ArrayLike | None = None) -> None:
+        """Sets the target pose (4, 4) and twist (6,); every QP built with this task takes it at its next step."""
 
 @final
 class PostureTask:
-    """``cost |q_dot - gain (q_ref - q)|^2``; ``q_ref=None`` is the neutral pose."""
+    """``cost |v - gain difference(q, q_ref)|^2`` (nv rows, or those of ``joints``); ``q_ref=None`` is the
+    neutral pose."""
 
-    def __new__(cls, q_ref: ArrayLike | None = None, cost: float = 1e-3, gain: float = 1.0) -> Self: ...
+    def __new__(
+        cls, q_ref: ArrayLike | None = None, cost: float = 1e-3, gain: float = 1.0, joints: Sequence[str] | None = None
+    ) -> Self: ...
+    def set_target(self, q_ref: ArrayLike) -> None:
+        """Sets the reference configuration (nq,); every QP built with this task takes it at its next step."""
+
+@final
+class ComTask:
+    """The centre of mass (3,) following a target: rows ``sqrt(cost) J_com`` (3 x nv), values
+    ``gain (c_d - c)``; a (2,) target or ``mask`` controls (x, y) only; ``target=None`` holds the CoM
+    where the first step finds it."""
+
+    def __new__(
+        cls, cost: float = 1.0, gain: float = 1.0, target: ArrayLike | None = None, mask: Sequence[bool] | None = None
+    ) -> Self: ...
+    def set_target(self, target: ArrayLike, velocity: ArrayLike | None = None) -> None: ...
+
+@final
+class RelativeFrameTask:
+    """``frame``'s pose in ``root``'s frame following a target (relative Jacobian, 6 x nv, root's axes)."""
+
+    def __new__(
+        cls,
+        frame: str,
+        root: str,
+        cost: float | ArrayLike | None = None,
+        gain: float = 10.0,
+        target: ArrayLike | None = None,
+        error: str = "axis_angle",
+    ) -> Self: ...
+    def set_target(self, target: ArrayLike, twist: ArrayLike | None = None) -> None: ...
+
+@final
+class FixedFrame:
+    """Hard limit: ``frame``'s twist is zero (its world Jacobian's selected rows as equalities);
+    ``mask="position"`` for a point contact; ``gain`` in [0, 1] feeds the drift back per step."""
+
+    def __new__(cls, frame: str, mask: str | Sequence[bool] | None = None, gain: float = 0.0) -> Self: ...
+
+@final
+class SupportPolygonLimit:
+    """Hard limit: the CoM's ground projection inside the convex hull of the soles of ``frames`` shrunk by
+    ``margin`` (m); ``polygon`` the soles' corners (K, 2) in each frame's axes (one for all, or one per frame)."""
+
+    def __new__(
+        cls, frames: Sequence[str], margin: float = 0.01, polygon: ArrayLike | None = None, gain: float = 0.5
+    ) -> Self: ...
 
 @final
 class DampingTask:
