@@ -25,6 +25,11 @@ use crate::ik::limits::Bound;
 /// Singular values of `J_f` below this times the largest count as zero.
 const RANK_TOLERANCE: f64 = 1e-10;
 
+/// The smallest diagonal entry of the Cholesky factor of `J_f J_f^T` at
+/// least this times the largest (about `cond(J_f) <= 1e5`): the fixed
+/// frames' rows are then taken as of full rank without an SVD.
+const CHOLESKY_SPREAD: f64 = 1e-5;
+
 /// The linearised problem at one configuration.
 pub(super) struct System {
     /// Stacked target Jacobian, `k x nv` (rows of masked components zero).
@@ -109,6 +114,12 @@ fn solve(sys: &System, lambda: f64, lambda_f: f64, held: &[Option<f64>], dv: &mu
     let mut a = jt.clone();
     if sys.jf.nrows() > 0 {
         let jf = sys.jf.select_columns(free.iter());
+        // the masked components' rows are zero: leave them out of the factor
+        let rows: Vec<usize> = (0..jf.nrows()).filter(|&i| jf.row(i).iter().any(|x| *x != 0.0)).collect();
+        let (jf_rows, rf_rows) = (jf.select_rows(rows.iter()), rf.select_rows(rows.iter()));
+        if !rows.is_empty() && project_well_conditioned(&jf_rows, &jt, &rf_rows, lambda_f, &mut a, &mut dv_free) {
+            return finish(&jt, &a, &rt, lambda, free, dv_free, dv);
+        }
         let svd = jf.svd(true, true);
         if let (Some(u), Some(vt)) = (&svd.u, &svd.v_t) {
             let smax = svd.singular_values.iter().fold(0.0_f64, |m, s| m.max(*s));
@@ -126,8 +137,62 @@ fn solve(sys: &System, lambda: f64, lambda_f: f64, held: &[Option<f64>], dv: &mu
             }
         }
     }
-    let r = &rt - &jt * &dv_free;
-    let gram = &a * a.transpose();
+    finish(&jt, &a, &rt, lambda, free, dv_free, dv);
+}
+
+/// The fixed frames' part through the Cholesky factor of `J_f J_f^T`
+/// (`m x m`) when `J_f` is well conditioned (its rank full, the factor's
+/// diagonal within [`CHOLESKY_SPREAD`]): `dv_f = J_f^T (J_f J_f^T +
+/// lambda_f I)^-1 r_f` and `A = J_t - (J_t J_f^T) (J_f J_f^T)^-1 J_f`, the
+/// SVD forms' values with every singular value kept, at a fraction of the
+/// cost. False (and nothing written) otherwise: the SVD then truncates.
+fn project_well_conditioned(
+    jf: &DMatrix<f64>,
+    jt: &DMatrix<f64>,
+    rf: &DVector<f64>,
+    lambda_f: f64,
+    a: &mut DMatrix<f64>,
+    dv_free: &mut DVector<f64>,
+) -> bool {
+    let g = jf * jf.transpose();
+    let Some(l) = g.clone().cholesky() else { return false };
+    let diag = l.l_dirty().diagonal();
+    let (lo, hi) = diag.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &d| (lo.min(d), hi.max(d)));
+    if !(lo > CHOLESKY_SPREAD * hi) {
+        return false;
+    }
+    let y = if lambda_f > 0.0 {
+        let mut gd = g;
+        for i in 0..gd.nrows() {
+            gd[(i, i)] += lambda_f;
+        }
+        match gd.cholesky() {
+            Some(c) => c.solve(rf),
+            None => return false,
+        }
+    } else {
+        l.solve(rf)
+    };
+    dv_free.gemv_tr(1.0, jf, &y, 0.0);
+    // X = (J_f J_f^T)^-1 J_f J_t^T, m x k; A = J_t - X^T J_f
+    let x = l.solve(&(jf * jt.transpose()));
+    a.gemm_tr(-1.0, &x, jf, 1.0);
+    true
+}
+
+/// Adds the targets' damped least-squares step within the null space to
+/// `dv_free` and writes the free joints' entries of `dv`.
+fn finish(
+    jt: &DMatrix<f64>,
+    a: &DMatrix<f64>,
+    rt: &DVector<f64>,
+    lambda: f64,
+    free: Vec<usize>,
+    mut dv_free: DVector<f64>,
+    dv: &mut DVector<f64>,
+) {
+    let r = rt - jt * &dv_free;
+    let gram = a * a.transpose();
     let mut damping = lambda;
     for _ in 0..8 {
         let mut g = gram.clone();

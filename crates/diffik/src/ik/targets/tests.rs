@@ -136,3 +136,48 @@ fn the_step_keeps_the_fixed_rows_and_solves_the_damped_targets_in_their_null_spa
     let grad = &p * (sys.jt.transpose() * (&sys.jt * &dv - &sys.et) + lambda * &dv_n);
     assert!(grad.amax() < 1e-10, "gradient in the null space {:e}", grad.amax());
 }
+
+#[test]
+fn the_factored_and_the_truncated_svd_steps_agree() {
+    // Full-rank fixed rows take the Cholesky factor of J_f J_f^T; the same rows with a masked (zero) row
+    // added take it too, and with one row repeated (rank deficient: the factor is singular) the truncated
+    // SVD. The three systems have one solution.
+    let (k, m, n) = (12, 6, 20);
+    let mut rng = crate::model::Rng::new(5);
+    let mut r = |rows, cols| DMatrix::from_fn(rows, cols, |_, _| rng.next_f64() - 0.5);
+    let (jt, et, jf, ef) = (r(k, n), r(k, 1).column(0).into_owned(), r(m, n), r(m, 1).column(0).into_owned());
+    let stack = |extra: Option<usize>| {
+        let mut jf2 = jf.clone().insert_row(m, 0.0);
+        let mut ef2 = ef.clone().insert_row(m, 0.0);
+        if let Some(i) = extra {
+            jf2.set_row(m, &jf.row(i));
+            ef2[m] = ef[i];
+        }
+        System { jt: jt.clone(), et: et.clone(), jf: jf2, ef: ef2 }
+    };
+    let plain = || System { jt: jt.clone(), et: et.clone(), jf: jf.clone(), ef: ef.clone() };
+    // joint 3 with limits -2..2, placed so that the free step would cross one: held there in every system
+    let model = body_with_limbs();
+    let limits = [super::step::Limit { v: 3, q: 3, bound: crate::ik::limits::bound(&model.joints()[1]) }];
+    let mut free = DVector::zeros(n);
+    step(&plain(), 1e-3, 0.0, &[], &vec![0.0; n], &mut vec![None; n], &mut free);
+    let mut q = vec![0.0; n];
+    q[3] = (2.0 - 0.5 * free[3].abs()) * free[3].signum();
+    for lambda_f in [0.0, 1e-4] {
+        let mut steps = Vec::new();
+        // a repeated row counts twice in the damped restoring step: compared undamped only
+        let systems =
+            if lambda_f == 0.0 { vec![plain(), stack(None), stack(Some(2))] } else { vec![plain(), stack(None)] };
+        for sys in systems {
+            let mut dv = DVector::zeros(n);
+            step(&sys, 1e-3, lambda_f, &limits, &q, &mut vec![None; n], &mut dv);
+            steps.push(dv);
+        }
+        for other in &steps[1..] {
+            let d = (other - &steps[0]).amax();
+            assert!(d < 1e-9 * (1.0 + steps[0].amax()), "steps differ by {d:e} (lambda_f {lambda_f})");
+        }
+        assert!((q[3] + steps[0][3]).abs() <= 2.0 + 1e-12, "the held joint stays at its limit");
+        assert!((steps[0][3] - free[3]).abs() > 1e-6, "the limit held the joint");
+    }
+}
