@@ -158,7 +158,7 @@ fn project_well_conditioned(
     let Some(l) = g.clone().cholesky() else { return false };
     let diag = l.l_dirty().diagonal();
     let (lo, hi) = diag.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &d| (lo.min(d), hi.max(d)));
-    if !(lo > CHOLESKY_SPREAD * hi) {
+    if lo.is_nan() || lo <= CHOLESKY_SPREAD * hi {
         return false;
     }
     let y = if lambda_f > 0.0 {
