@@ -5,7 +5,7 @@ Poses are (4, 4) homogeneous matrices of a frame in the base frame (m). Jacobian
 J), "body" = the same twist in tip axes, "space" = the twist at the base origin in base axes.
 """
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from os import PathLike
 from typing import Any, Literal, NoReturn, TypeAlias, TypedDict, final, overload
 
@@ -585,13 +585,33 @@ def ik_all(
 class IkSolver:
     """One robot and one set of options, checked once, with the workspace kept between solves (a control loop)."""
 
-    def __new__(cls, robot: Model, options: IkOptions | None = None, **overrides: Unpack[_IkFields]) -> IkSolver: ...
+    @overload
+    def __new__(cls, robot: Model, options: IkOptions | None = None, **overrides: Unpack[_IkFields]) -> IkSolver:
+        """One frame (options.frame): solve takes (4, 4) or (N, 4, 4) targets."""
+    @overload
+    def __new__(
+        cls,
+        robot: Model,
+        options: IkOptions | None = None,
+        *,
+        frames: Sequence[str],
+        masks: Mapping[str, str | Sequence[bool]] | None = None,
+        weights: Mapping[str, float] | None = None,
+        fixed: Sequence[str] | None = None,
+        **overrides: Any,
+    ) -> IkSolver:
+        """Several frames at once (masks and weights per frame, fixed frames held): solve takes {frame: (4, 4)}."""
     @property
     def robot(self) -> Model: ...
     @property
     def options(self) -> IkOptions: ...
-    def solve(self, target: ArrayLike, q0: ArrayLike | None = None) -> IkResult | IkBatchResult:
-        """(4, 4) target -> IkResult; (N, 4, 4) -> IkBatchResult; the same results as ik(robot, target, q0, options)."""
+    def solve(
+        self,
+        target: ArrayLike | Mapping[str, ArrayLike] | Sequence[Mapping[str, ArrayLike]],
+        q0: ArrayLike | None = None,
+    ) -> IkResult | IkBatchResult | MultiIkResult | list[MultiIkResult]:
+        """(4, 4) target -> IkResult; (N, 4, 4) -> IkBatchResult; the same results as ik(robot, target, q0, options).
+        With frames=: {frame: (4, 4)} -> MultiIkResult, a list of N such dicts -> list of N results (over the cores)."""
 
 # linalg (documented in diffik/linalg.py); j is (m, n) or (N, m, n)
 def _linalg_pinv(j: ArrayLike, rcond: float) -> _F64: ...

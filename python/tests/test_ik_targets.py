@@ -286,6 +286,43 @@ def test_bad_input_raises_clear_errors():
         dk.ik(robot)
 
 
+def test_a_solver_of_several_frames_equals_ik_and_solves_batches():
+    robot, ref, q0 = _talos()
+    feet = ["left_sole_link", "right_sole_link"]
+    hands = ["gripper_left_base_link", "gripper_right_base_link"]
+    solver = dk.IkSolver(robot, frames=hands, fixed=feet, masks={hands[1]: "position"}, max_restarts=5)
+    assert "frames=" in repr(solver) and solver.options.max_restarts == 5
+    rng = np.random.default_rng(SEED)
+    sets = []
+    while len(sets) < max(CASES // 20, 4):
+        q = _walk(robot, _random_joints(robot, q0, rng, lambda n: n.startswith(("arm_", "torso_"))), feet, {}, rng)
+        if q is not None:
+            sets.append({h: robot.fk(q, h) for h in hands})
+    singles = [solver.solve(t, q0) for t in sets]
+    for t, res in zip(sets, singles, strict=True):
+        direct = dk.ik(robot, targets=t, q0=q0, fixed=feet, masks={hands[1]: "position"}, max_restarts=5)
+        np.testing.assert_array_equal(res.q, direct.q)
+        assert res.status == direct.status
+        _check(robot, ref, res, t, {hands[1]: "position"}, feet, q0)
+    # a list of target sets is solved over the cores, each as alone
+    batch = solver.solve(sets, q0)
+    assert isinstance(batch, list) and len(batch) == len(sets)
+    for one, many in zip(singles, batch, strict=True):
+        np.testing.assert_array_equal(one.q, many.q)
+    assert sum(r.success for r in batch) == sum(r.success for r in singles) >= len(sets) - 1
+    # errors name what is wrong
+    with pytest.raises(dk.InvalidParameterError, match="no pose for"):
+        solver.solve({hands[0]: sets[0][hands[0]]})
+    with pytest.raises(dk.InvalidParameterError, match="not one of the target"):
+        solver.solve({**sets[0], "head_2_link": np.eye(4)})
+    with pytest.raises(dk.UnknownNameError):
+        dk.IkSolver(robot, frames=["no_such_frame"])
+    with pytest.raises(dk.InvalidParameterError, match="does not apply"):
+        dk.IkSolver(robot, frames=hands, task="position")
+    with pytest.raises(TypeError, match="frames="):
+        dk.IkSolver(dk.robots.panda(), fixed=["panda_link8"])
+
+
 def test_matches_pink_residuals_when_installed():
     """Pink (differential IK on Pinocchio, QP solver daqp) on the same two-hand Baxter problem: pink's
     iterations reach the targets (so the problem is fair), diffik's answer meets them within the tolerance,

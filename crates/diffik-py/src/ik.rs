@@ -481,31 +481,65 @@ pub(crate) fn ik_all(
 pub struct PyIkSolver {
     robot: Py<PyModel>,
     options: Py<PyIkOptions>,
-    core: IkOptions,
-    solver: Mutex<IkSolver<Arc<Model>>>,
+    kind: SolverKind,
+}
+
+/// One frame (the IK of the notes) or several at once (`frames=`).
+enum SolverKind {
+    One { core: IkOptions, solver: Box<Mutex<IkSolver<Arc<Model>>>> },
+    Several(crate::ik_targets::MultiSolver),
 }
 
 #[pymethods]
 impl PyIkSolver {
     #[new]
-    #[pyo3(signature = (robot, options=None, **overrides))]
+    #[pyo3(signature = (robot, options=None, *, frames=None, masks=None, weights=None, fixed=None, **overrides))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         robot: Bound<'_, PyModel>,
         options: Option<Bound<'_, PyIkOptions>>,
+        frames: Option<&Bound<'_, PyAny>>,
+        masks: Option<&Bound<'_, PyAny>>,
+        weights: Option<&Bound<'_, PyAny>>,
+        fixed: Option<&Bound<'_, PyAny>>,
         overrides: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let options = match (options, overrides) {
+        let model = robot.get();
+        if let Some(frames) = frames {
+            let given = options.as_ref().map(|o| o.get());
+            let multi =
+                crate::ik_targets::MultiSolver::new(py, model, frames, masks, weights, fixed, given, overrides)?;
+            let options = match (options, overrides) {
+                (Some(o), None) => o,
+                (o, kw) => Bound::new(py, PyIkOptions { settings: settings(py, o.as_ref().map(|o| o.get()), kw)? })?,
+            };
+            return Ok(Self { robot: robot.unbind(), options: options.unbind(), kind: SolverKind::Several(multi) });
+        }
+        if masks.is_some() || fixed.is_some() {
+            return Err(PyTypeError::new_err(
+                "masks= and fixed= go with frames=[...] (several frames at once); for one frame use task= and weights=",
+            ));
+        }
+        let overrides = match weights {
+            Some(w) => {
+                let d = overrides.map_or_else(|| Ok(PyDict::new(py)), |o| o.copy())?;
+                d.set_item("weights", w)?;
+                Some(d)
+            }
+            None => overrides.cloned(),
+        };
+        let options = match (options, overrides.as_ref()) {
             (Some(o), None) => o,
             (o, kw) => {
                 let s = settings(py, o.as_ref().map(|o| o.get()), kw)?;
                 Bound::new(py, PyIkOptions { settings: s })?
             }
         };
-        let model = robot.get();
         let core = options.get().settings.for_robot(py, model)?;
         let solver = IkSolver::with_libraries(model.inner.clone(), core.clone(), model.libraries.clone()).py(py)?;
-        Ok(Self { robot: robot.unbind(), options: options.unbind(), core, solver: Mutex::new(solver) })
+        let kind = SolverKind::One { core, solver: Box::new(Mutex::new(solver)) };
+        Ok(Self { robot: robot.unbind(), options: options.unbind(), kind })
     }
 
     /// The robot.
@@ -521,12 +555,18 @@ impl PyIkSolver {
     }
 
     /// Solves `target`, a (4, 4) pose in the base frame (m) -> IkResult, or a
-    /// batch (N, 4, 4) -> IkBatchResult; `q0` as for :func:`diffik.ik`.
+    /// batch (N, 4, 4) -> IkBatchResult; `q0` as for :func:`diffik.ik`. A
+    /// solver of several `frames` takes a dict {frame: (4, 4)} (one pose
+    /// per frame) -> MultiIkResult, or a list of N dicts -> a list of N
+    /// results solved over the cores (`q0` (nq,) or (N, nq)).
     #[pyo3(signature = (target, q0=None))]
     fn solve(&self, py: Python<'_>, target: &Bound<'_, PyAny>, q0: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
         let robot = self.robot.get();
-        let solver = &self.solver;
-        solve_targets(py, &robot.inner, &robot.libraries, target, q0, &self.core, |t, q0, interrupted| {
+        let (core, solver) = match &self.kind {
+            SolverKind::One { core, solver } => (core, solver),
+            SolverKind::Several(multi) => return multi.solve(py, robot, target, q0),
+        };
+        solve_targets(py, &robot.inner, &robot.libraries, target, q0, core, |t, q0, interrupted| {
             // A solve that panicked cannot have left the workspace in a state
             // the next solve depends on: each solve sets it up afresh.
             let mut s = solver.lock().unwrap_or_else(|e| e.into_inner());
@@ -536,7 +576,11 @@ impl PyIkSolver {
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         let options = self.options.bind(py).repr()?;
-        Ok(format!("IkSolver(robot='{}', options={options})", self.robot.get().inner.name()))
+        let frames = match &self.kind {
+            SolverKind::One { .. } => String::new(),
+            SolverKind::Several(multi) => format!(", {}", multi.describe()),
+        };
+        Ok(format!("IkSolver(robot='{}'{frames}, options={options})", self.robot.get().inner.name()))
     }
 }
 

@@ -2,11 +2,12 @@
 //! several frames to their targets at once on a whole robot (the core's
 //! `Model::ik_targets`), and its result `MultiIkResult`.
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use diffik::ik::target_from_row_major;
-use diffik::ik::targets::{FixedFrame, Mask, MultiIkOptions, MultiIkResult, TargetSpec};
-use diffik::FrameId;
+use diffik::ik::targets::{FixedFrame, Mask, MultiIkOptions, MultiIkResult, MultiIkSolver, TargetFrame, TargetSpec};
+use diffik::{FrameId, Model};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -245,37 +246,34 @@ fn check_keys(py: Python<'_>, dict: &Bound<'_, PyDict>, allowed: &[String], what
     Ok(())
 }
 
-/// :func:`diffik.ik` with ``targets=``.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn ik_targets(
+/// The target frames named `names` with their masks and weights, and the
+/// fixed frames, from the keywords of :func:`diffik.ik` / ``IkSolver``.
+struct Frames {
+    names: Vec<String>,
+    frames: Vec<TargetFrame>,
+    fixed_names: Vec<String>,
+    fixed: Vec<FixedFrame>,
+}
+
+fn as_dict<'py>(obj: Option<&Bound<'py, PyAny>>, what: &str) -> PyResult<Option<Bound<'py, PyDict>>> {
+    obj.map(|d| {
+        d.cast::<PyDict>()
+            .cloned()
+            .map_err(|_| PyTypeError::new_err(format!("{what}: pass a dict {{frame name: ...}}")))
+    })
+    .transpose()
+}
+
+fn frames_of(
     py: Python<'_>,
     robot: &PyModel,
-    targets: &Bound<'_, PyAny>,
-    q0: Option<&Bound<'_, PyAny>>,
-    given: Option<&PyIkOptions>,
-    overrides: Option<&Bound<'_, PyDict>>,
+    names: Vec<String>,
     masks: Option<&Bound<'_, PyAny>>,
     weights: Option<&Bound<'_, PyAny>>,
     fixed: Option<&Bound<'_, PyAny>>,
-) -> PyResult<Py<PyAny>> {
-    let o = options(py, given, overrides)?;
-    let targets = targets
-        .cast::<PyDict>()
-        .map_err(|_| PyTypeError::new_err("targets: pass a dict {frame name: (4, 4) pose in the base frame}"))?;
-    fn as_dict<'py>(obj: Option<&Bound<'py, PyAny>>, what: &str) -> PyResult<Option<Bound<'py, PyDict>>> {
-        obj.map(|d| {
-            d.cast::<PyDict>()
-                .cloned()
-                .map_err(|_| PyTypeError::new_err(format!("{what}: pass a dict {{frame name: ...}}")))
-        })
-        .transpose()
-    }
+) -> PyResult<Frames> {
     let masks = as_dict(masks, "masks")?;
     let weights = as_dict(weights, "weights")?;
-    let mut names = Vec::new();
-    for (k, _) in targets.iter() {
-        names.push(name_of(&k, "targets")?);
-    }
     let fixed_names: Vec<String> = match fixed {
         None => Vec::new(),
         Some(f) if f.is_instance_of::<PyString>() => vec![name_of(f, "fixed")?],
@@ -294,21 +292,50 @@ pub(crate) fn ik_targets(
             None => Ok(Mask::POSE),
         }
     };
-    let mut specs = Vec::with_capacity(names.len());
-    for (k, v) in targets.iter() {
-        let name = name_of(&k, "targets")?;
-        let frame: FrameId = robot.frame(py, Some(&name))?;
-        let weight = match weights.as_ref().map(|w| w.get_item(&name)).transpose()?.flatten() {
+    let mut frames = Vec::with_capacity(names.len());
+    for name in &names {
+        let frame: FrameId = robot.frame(py, Some(name))?;
+        let weight = match weights.as_ref().map(|w| w.get_item(name)).transpose()?.flatten() {
             Some(w) => {
                 w.extract::<f64>().map_err(|_| PyTypeError::new_err(format!("weights['{name}']: pass a float")))?
             }
             None => 1.0,
         };
-        specs.push(TargetSpec { frame, pose: pose_of(py, &v, &name)?, mask: mask(&name)?, weight });
+        frames.push(TargetFrame { frame, mask: mask(name)?, weight });
     }
     let mut held = Vec::with_capacity(fixed_names.len());
     for name in &fixed_names {
         held.push(FixedFrame { frame: robot.frame(py, Some(name))?, mask: mask(name)? });
+    }
+    Ok(Frames { names, frames, fixed_names, fixed: held })
+}
+
+/// :func:`diffik.ik` with ``targets=``.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn ik_targets(
+    py: Python<'_>,
+    robot: &PyModel,
+    targets: &Bound<'_, PyAny>,
+    q0: Option<&Bound<'_, PyAny>>,
+    given: Option<&PyIkOptions>,
+    overrides: Option<&Bound<'_, PyDict>>,
+    masks: Option<&Bound<'_, PyAny>>,
+    weights: Option<&Bound<'_, PyAny>>,
+    fixed: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Py<PyAny>> {
+    let o = options(py, given, overrides)?;
+    let targets = targets
+        .cast::<PyDict>()
+        .map_err(|_| PyTypeError::new_err("targets: pass a dict {frame name: (4, 4) pose in the base frame}"))?;
+    let mut names = Vec::new();
+    for (k, _) in targets.iter() {
+        names.push(name_of(&k, "targets")?);
+    }
+    let f = frames_of(py, robot, names, masks, weights, fixed)?;
+    let mut specs = Vec::with_capacity(f.names.len());
+    for ((k, v), t) in targets.iter().zip(&f.frames) {
+        let name = name_of(&k, "targets")?;
+        specs.push(TargetSpec { frame: t.frame, pose: pose_of(py, &v, &name)?, mask: t.mask, weight: t.weight });
     }
     let q0 = match q0 {
         None => None,
@@ -316,9 +343,114 @@ pub(crate) fn ik_targets(
     };
     let model = robot.inner.clone();
     let long = o.max_time.is_none_or(|t| t > Duration::from_millis(100));
+    let held = &f.fixed;
     let solve =
-        |interrupted: &(dyn Fn() -> bool + Sync)| model.ik_targets_until(&specs, &held, q0.as_deref(), &o, interrupted);
+        |interrupted: &(dyn Fn() -> bool + Sync)| model.ik_targets_until(&specs, held, q0.as_deref(), &o, interrupted);
     let r = if long { interruptible(py, solve)? } else { py.detach(|| solve(&|| false)) };
     let inner = r.py(py)?;
+    let (names, fixed_names) = (f.names, f.fixed_names);
     Ok(Py::new(py, PyMultiIkResult { inner, names, fixed_names, q: PyOnceLock::new() })?.into_any())
+}
+
+/// The multi-target form of ``IkSolver(robot, frames=[...], masks=, weights=, fixed=)``.
+pub(crate) struct MultiSolver {
+    solver: MultiIkSolver<Arc<Model>>,
+    names: Vec<String>,
+    fixed_names: Vec<String>,
+}
+
+impl MultiSolver {
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn new(
+        py: Python<'_>,
+        robot: &PyModel,
+        frames: &Bound<'_, PyAny>,
+        masks: Option<&Bound<'_, PyAny>>,
+        weights: Option<&Bound<'_, PyAny>>,
+        fixed: Option<&Bound<'_, PyAny>>,
+        given: Option<&PyIkOptions>,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let o = options(py, given, overrides)?;
+        let names: Vec<String> = if frames.is_instance_of::<PyString>() {
+            vec![name_of(frames, "frames")?]
+        } else {
+            frames.extract().map_err(|_| PyTypeError::new_err("frames: pass a list of frame names"))?
+        };
+        let f = frames_of(py, robot, names, masks, weights, fixed)?;
+        let solver = MultiIkSolver::new(robot.inner.clone(), &f.frames, &f.fixed, o).py(py)?;
+        Ok(Self { solver, names: f.names, fixed_names: f.fixed_names })
+    }
+
+    /// The poses of one dict {frame: (4, 4)} in the solver's frame order.
+    fn poses(&self, py: Python<'_>, targets: &Bound<'_, PyDict>, out: &mut Vec<diffik::SE3>) -> PyResult<()> {
+        check_keys(py, targets, &self.names, "targets")?;
+        for name in &self.names {
+            let v = targets.get_item(name)?.ok_or_else(|| {
+                raise(
+                    py,
+                    "InvalidParameterError",
+                    format!("targets: no pose for '{name}'; give one (4, 4) pose for each of {:?}", self.names),
+                )
+            })?;
+            out.push(pose_of(py, &v, name)?);
+        }
+        Ok(())
+    }
+
+    /// ``solve({frame: pose}, q0)`` -> MultiIkResult; ``solve([{...}, ...], q0)`` -> a list of them,
+    /// spread over the cores (q0 (nq,) for all or (N, nq)).
+    pub(crate) fn solve(
+        &self,
+        py: Python<'_>,
+        robot: &PyModel,
+        targets: &Bound<'_, PyAny>,
+        q0: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Py<PyAny>> {
+        let result = |inner: MultiIkResult| PyMultiIkResult {
+            inner,
+            names: self.names.clone(),
+            fixed_names: self.fixed_names.clone(),
+            q: PyOnceLock::new(),
+        };
+        let long = self.solver.options().max_time.is_none_or(|t| t > Duration::from_millis(100));
+        if let Ok(one) = targets.cast::<PyDict>() {
+            let mut poses = Vec::with_capacity(self.names.len());
+            self.poses(py, one, &mut poses)?;
+            let q0 = match q0 {
+                None => None,
+                Some(q) => Some(slice(&robot.one_configuration(q)?)?.to_vec()),
+            };
+            let solve =
+                |interrupted: &(dyn Fn() -> bool + Sync)| self.solver.solve_until(&poses, q0.as_deref(), interrupted);
+            let r = if long { interruptible(py, solve)? } else { py.detach(|| solve(&|| false)) };
+            return Ok(Py::new(py, result(r.py(py)?))?.into_any());
+        }
+        let sets: Vec<Bound<'_, PyDict>> = targets
+            .extract()
+            .map_err(|_| PyTypeError::new_err("targets: pass a dict {frame name: (4, 4) pose} or a list of them"))?;
+        let mut poses = Vec::new();
+        poses.try_reserve_exact(sets.len() * self.names.len()).map_err(|_| {
+            pyo3::exceptions::PyMemoryError::new_err(format!("cannot allocate {} target sets; solve fewer", sets.len()))
+        })?;
+        for set in &sets {
+            self.poses(py, set, &mut poses)?;
+        }
+        let q0s = match q0 {
+            None => None,
+            Some(q) => Some(slice(&f64_array(q, "q0")?)?.to_vec()),
+        };
+        let solve =
+            |interrupted: &(dyn Fn() -> bool + Sync)| self.solver.solve_batch(&poses, q0s.as_deref(), interrupted);
+        let rs = interruptible(py, solve)?.py(py)?;
+        let list = pyo3::types::PyList::empty(py);
+        for r in rs {
+            list.append(Py::new(py, result(r))?)?;
+        }
+        Ok(list.into_any().unbind())
+    }
+
+    pub(crate) fn describe(&self) -> String {
+        format!("frames={:?}, fixed={:?}", self.names, self.fixed_names)
+    }
 }

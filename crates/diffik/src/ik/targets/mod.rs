@@ -48,7 +48,10 @@
 //! ```
 
 mod solve;
+mod solver;
 mod step;
+
+pub use solver::{MultiIkSolver, TargetFrame};
 
 use std::time::Duration;
 

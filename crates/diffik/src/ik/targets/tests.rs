@@ -181,3 +181,43 @@ fn the_factored_and_the_truncated_svd_steps_agree() {
         assert!((steps[0][3] - free[3]).abs() > 1e-6, "the limit held the joint");
     }
 }
+
+#[test]
+fn a_solver_checks_its_frames_once_and_its_batch_equals_single_solves() {
+    use super::{MultiIkSolver, TargetFrame};
+    let m = body_with_limbs();
+    let (targets, fixed, q0) = problem_parts(&m);
+    let frames: Vec<TargetFrame> =
+        targets.iter().map(|t| TargetFrame { frame: t.frame, mask: t.mask, weight: t.weight }).collect();
+    let options = MultiIkOptions::default();
+    let solver = MultiIkSolver::new(&m, &frames, &fixed, options.clone()).unwrap();
+    let poses: Vec<SE3> = targets.iter().map(|t| t.pose).collect();
+    let one = solver.solve(&poses, Some(&q0)).unwrap();
+    let direct = m.ik_targets(&targets, &fixed, Some(&q0), &options).unwrap();
+    assert_eq!(
+        (&one.q, one.status, one.iterations, one.restarts),
+        (&direct.q, direct.status, direct.iterations, direct.restarts)
+    );
+    // a batch of three sets, one start for all: each equal to its single solve
+    let qs = m.random_configurations(3, 21).unwrap();
+    let mut data = m.data();
+    let mut sets = Vec::new();
+    for q in qs.chunks(m.nq()) {
+        sets.extend(frames.iter().map(|f| m.fk_frame(&mut data, q, f.frame).unwrap()));
+    }
+    let batch = solver.solve_batch(&sets, Some(&q0), &|| false).unwrap();
+    assert_eq!(batch.len(), 3);
+    for (i, r) in batch.iter().enumerate() {
+        let single = solver.solve(&sets[2 * i..2 * i + 2], Some(&q0)).unwrap();
+        assert_eq!(r.q, single.q, "solve {i}");
+        assert_eq!(r.status, single.status);
+    }
+    // wrong counts and frames given twice are errors that say so
+    let err = solver.solve(&poses[..1], None).unwrap_err().to_string();
+    assert!(err.contains("one per target frame"), "{err}");
+    let err = solver.solve_batch(&sets[..3], None, &|| false).unwrap_err().to_string();
+    assert!(err.contains("whole sets of 2"), "{err}");
+    let twice = [frames[0], frames[0]];
+    let err = MultiIkSolver::new(&m, &twice, &fixed, options).unwrap_err().to_string();
+    assert!(err.contains("twice"), "{err}");
+}
