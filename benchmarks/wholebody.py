@@ -3,8 +3,8 @@ on the same problem, in one process.
 
 Run:  python benchmarks/wholebody.py [--steps 300] [--repeat 5] [--json out.json]
 
-Robot: example-robot-data's talos_reduced.urdf on a free-flyer (nq = 39, nv = 38), knees bent, the pelvis
-at 1.02 m. The problem: both hands (``gripper_{left,right}_base_link``) follow targets moving along small
+Robot: example-robot-data's talos_reduced.urdf on a free-flyer (nq = 39, nv = 38) in the ``half_sitting``
+stance of its SRDF (knees and elbows bent, no joint at a limit). The problem: both hands (``gripper_{left,right}_base_link``) follow targets moving along small
 circles (3 cm radius in the sagittal plane, centred 5 cm ahead of and 3 cm above where each hand
 starts, one turn in ``steps * dt``; orientations kept), frame tasks of cost 1 and gain 5/s; both soles
 held (diffik: ``FixedFrame(gain=0.5)``, twelve equality rows; pink and mink: frame tasks of cost 1e4
@@ -29,9 +29,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import pathlib
 import subprocess
 import sys
 import time
+import xml.etree.ElementTree as ET
 
 import numpy as np
 
@@ -46,12 +48,15 @@ from _timing import cpu_name  # noqa: E402
 TARGETS = {"step_us": 8.0, "pink_ratio": 20.0}
 
 
-def stance(robot) -> np.ndarray:
+def stance(robot, urdf_path) -> np.ndarray:
+    """Talos's ``half_sitting`` of its SRDF (talos_data/srdf/talos.srdf): knees bent, elbows bent."""
+    srdf = pathlib.Path(urdf_path).parents[1] / "srdf" / "talos.srdf"
     q = robot.neutral()
-    q[2] = 1.02
-    for side in ("left", "right"):
-        for k, angle in (("3", -0.41), ("4", 0.86), ("5", -0.45)):
-            q[robot.idx_q(f"leg_{side}_{k}_joint")] = angle
+    state = ET.parse(srdf).getroot().find("group_state[@name='half_sitting']")
+    for joint in state.findall("joint"):
+        values = [float(v) for v in joint.get("value").split()]
+        a = robot.idx_q(joint.get("name"))
+        q[a : a + len(values)] = values  # the free-flyer's (x y z qx qy qz qw), as diffik's
     return q
 
 
@@ -133,7 +138,7 @@ def main() -> None:
         print("example-robot-data is not installed (pip install example-robot-data): no Talos; skipped")
         return
     robot = dk.Model.from_urdf(str(path), floating_base="free")
-    q0 = stance(robot)
+    q0 = stance(robot, path)
     samples, statuses = closed_loop(robot, q0, path_targets(robot, q0, args.steps))
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     print(f"# {time.strftime('%Y-%m-%d')}  commit {commit}  CPU {cpu_name()}  load {os.getloadavg()[0]:.2f}")

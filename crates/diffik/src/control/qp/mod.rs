@@ -19,7 +19,9 @@
 //! (equalities of every level, [`super::fixed_frame`]) and the support
 //! polygon ([`super::support_polygon`]).
 
+mod fast;
 mod hard;
+mod reduced;
 mod solve;
 mod targets;
 
@@ -98,6 +100,7 @@ impl QpOptions {
 #[derive(Debug, Clone)]
 struct Level {
     tasks: Vec<QpTask>,
+    kinds: fast::RowKinds,
     a: DMatrix<f64>,
     b: DVector<f64>,
     lin: DVector<f64>,
@@ -124,6 +127,10 @@ pub struct QpController {
     no_rows: DMatrix<f64>,
     collision: Option<CollisionRows>,
     solver: QpWorkspace,
+    /// The direct solve of a level whose equality-constrained minimiser meets every bound and row.
+    direct: fast::DirectSolve,
+    /// Per level: its QP over the free entries, the equalities eliminated.
+    reduced: Vec<reduced::ReducedQp>,
     x: DVector<f64>,
     prev: Vec<f64>,
     /// The bounds without the acceleration limits, for when those give way.
@@ -209,7 +216,8 @@ impl QpController {
             .into_iter()
             .map(|tasks| {
                 let rows = tasks.iter().map(|t| t.rows(n)).sum();
-                Level { tasks, a: DMatrix::zeros(rows, n), b: DVector::zeros(rows), lin: DVector::zeros(n) }
+                let kinds = fast::RowKinds::new(&tasks, n);
+                Level { tasks, kinds, a: DMatrix::zeros(rows, n), b: DVector::zeros(rows), lin: DVector::zeros(n) }
             })
             .collect();
         // level k's equalities: the fixed frames', then those of levels 0..k
@@ -220,6 +228,7 @@ impl QpController {
             acc += l.a.nrows();
         }
         let max_eq = eq_rows.last().copied().unwrap_or(0);
+        let max_dense = levels.iter().map(|l| l.kinds.dense_rows()).max().unwrap_or(0);
         let collision = options.collision.map(|c| CollisionRows::new(&model, c)).transpose()?;
         let rows = collision.as_ref().map_or(0, |c| c.max_rows()) + hard.inequalities();
         let limits_without_acceleration: Vec<QpLimit> =
@@ -244,6 +253,8 @@ impl QpController {
             no_rows: DMatrix::zeros(0, n),
             collision,
             solver: QpWorkspace::new(n, rows, max_eq),
+            direct: fast::DirectSolve::new(n, max_eq, max_dense),
+            reduced: eq_rows.iter().map(|&p| reduced::ReducedQp::new(n.saturating_sub(p), p.min(n), rows)).collect(),
             x: DVector::zeros(n),
             prev: vec![0.0; n],
             relaxed: Bounds::new(n),
@@ -343,15 +354,19 @@ impl QpController {
 
     /// `H = A^T A + damping I`, `g = -A^T b - lin` of level `k`.
     fn objective(&mut self, k: usize) {
-        let level = &self.levels[k];
-        level.a.tr_mul_to(&level.a, &mut self.h);
-        for i in 0..self.h.nrows() {
-            self.h[(i, i)] += self.damping_now;
-        }
-        level.a.tr_mul_to(&level.b, &mut self.g);
-        self.g.neg_mut();
-        self.g -= &level.lin;
+        objective_into(&self.levels[k], self.damping_now, &mut self.h, &mut self.g);
     }
+}
+
+/// `H = A^T A + damping I`, `g = -A^T b - lin` of `level`.
+fn objective_into(level: &Level, damping: f64, h: &mut DMatrix<f64>, g: &mut DVector<f64>) {
+    level.a.tr_mul_to(&level.a, h);
+    for i in 0..h.nrows() {
+        h[(i, i)] += damping;
+    }
+    level.a.tr_mul_to(&level.b, g);
+    g.neg_mut();
+    *g -= &level.lin;
 }
 
 impl Controller for QpController {

@@ -6,9 +6,10 @@ use nalgebra::{DMatrix, DVector};
 use super::super::collision_limit::PROMISE_TOLERANCE;
 use super::super::limits::Bounds;
 use super::super::result::{ActiveConstraint, ConstraintKind, ControlStatus};
+use super::fast::Direct;
 use super::{QpController, ELASTIC_RHO, SHORTENINGS};
 use crate::error::Result;
-use crate::qp::{QpProblem, QpStatus};
+use crate::qp::{QpProblem, QpSolution, QpStatus};
 
 /// How far a fixed frame's equalities may be off at an accepted answer,
 /// relative to `|E| |v| + |f|` (the solver keeps them to `1e-12`).
@@ -94,7 +95,6 @@ impl QpController {
         self.relaxed_in_use = false;
         self.rows_broken = false;
         for k in 0..self.levels.len() {
-            self.objective(k);
             // the fixed frames' rows, then the levels above this one
             let e = (self.e[k].nrows() > 0).then(|| (&self.e[k], self.f[k].as_slice()));
             let (c, d) = match &self.collision {
@@ -103,8 +103,28 @@ impl QpController {
                 None => (&self.no_rows, &[][..]),
             };
             let b = if self.relaxed_in_use { &self.relaxed } else { &self.bounds };
-            let problem = QpProblem { h: &self.h, g: &self.g, lower: &b.lower, upper: &b.upper, c, d, e };
-            let mut solution = self.solver.solve(&problem, &mut self.x_try)?;
+            let level = &self.levels[k];
+            let direct = self.direct.solve(&level.a, &level.b, &level.lin, &level.kinds, self.damping_now, e, b, c, d);
+            let answered = match direct {
+                // the minimiser under the equalities alone meets every bound and row: the QP's answer
+                Direct::Solved => {
+                    self.x_try.copy_from(&self.direct.x);
+                    true
+                }
+                // else the QP over the free entries, when the solver answers it and the rows hold
+                Direct::Constrained => {
+                    self.reduced[k].solve(&self.direct.elimination(), b, c, d, &mut self.x_try)?
+                        && keeps(&self.x_try, e, c, d)
+                }
+                Direct::Failed => false,
+            };
+            let mut solution = if answered {
+                QpSolution { status: QpStatus::Solved, iterations: 0, objective: 0.0, max_violation: 0.0 }
+            } else {
+                super::objective_into(level, self.damping_now, &mut self.h, &mut self.g);
+                let problem = QpProblem { h: &self.h, g: &self.g, lower: &b.lower, upper: &b.upper, c, d, e };
+                self.solver.solve(&problem, &mut self.x_try)?
+            };
             if k > 0 {
                 if solution.status != QpStatus::Solved {
                     // a lower level that cannot be solved keeps the higher levels' answer
@@ -270,6 +290,23 @@ impl QpController {
             }
         }
     }
+}
+
+/// Whether `x` of the reduced QP keeps the equalities `e` and the rows
+/// `c x <= d` to [`FIXED_TOLERANCE`] of their rounding scale (the
+/// reduced solve keeps them to the rounding of the elimination).
+fn keeps(x: &DVector<f64>, e: Option<(&DMatrix<f64>, &[f64])>, c: &DMatrix<f64>, d: &[f64]) -> bool {
+    let rows_hold = (0..c.nrows()).all(|i| {
+        let (excess, scale) = row_excess(c, d, x, i);
+        excess <= FIXED_TOLERANCE * scale
+    });
+    let equalities_hold = e.is_none_or(|(e, f)| {
+        (0..e.nrows()).all(|i| {
+            let (excess, scale) = row_excess(e, f, x, i);
+            excess.abs() <= FIXED_TOLERANCE * scale.max(1e-300)
+        })
+    });
+    rows_hold && equalities_hold
 }
 
 /// `c_i^T x - d_i` and its rounding scale `|c_i|^T |x| + |d_i|`.
