@@ -129,6 +129,14 @@ pub(super) fn check(model: &Model, options: &MpcOptions) -> Result<Checked> {
         return Err(Error::invalid("tasks", "the MPC needs a frame task (FrameTask) to follow the target"));
     };
     for t in &options.tasks {
+        if matches!(t, QpTask::Com(_) | QpTask::Relative(_) | QpTask::PostureOf { .. }) {
+            return Err(Error::invalid(
+                "tasks",
+                "the MPC takes frame, posture (of every joint), damping and manipulability tasks; a centre-of-mass \
+                 task (ComTask), a relative frame task (RelativeTask) or a posture of some joints (posture_of) is a \
+                 task of the QP controller (QpController) only: drop it, or use a QpController",
+            ));
+        }
         t.check(model)?;
     }
     for l in &options.limits {
