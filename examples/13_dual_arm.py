@@ -15,9 +15,10 @@ held by both grippers, one on each side, facing each other; the grasp is found b
    limit: with the relative task the grip holds; without it (hands' tasks only) the left hand reaches
    its side, the right one falls short, and the box would be dropped.
 
-Each run prints the relative pose's error (largest along the way and at the end), each hand's error
-from its side of the box and the arm joints held at a limit at the end (``ControlResult.active``). Without example-robot-data (pip install example-robot-data) it says so and
-stops. See docs/wholebody.md.
+Each run prints the grip error, the left gripper's position error in the right gripper's frame
+(largest along the way and at the end), each hand's error from its side of the box and the arm joints
+held at a limit at the end (``ControlResult.active``). Without example-robot-data (pip install
+example-robot-data) it says so and stops. See docs/wholebody.md.
 """
 
 import pathlib
