@@ -112,7 +112,9 @@ pub(crate) struct CollisionRows {
     /// The next configuration's query, for [`CollisionRows::correct`].
     probe_data: Data,
     probe: CollisionData,
+    /// `q + dt x` (nq) and `dt x` (nv).
     q_next: Vec<f64>,
+    step: Vec<f64>,
     /// Per pair, the distance at the start of an MPC step (empty: none).
     start: Vec<f64>,
 }
@@ -140,7 +142,8 @@ impl CollisionRows {
             rhs: Vec::with_capacity(pairs),
             probe_data: model.data(),
             probe: limit.collision.data(model),
-            q_next: vec![0.0; model.nv()],
+            q_next: vec![0.0; model.nq()],
+            step: vec![0.0; model.nv()],
             start: Vec::with_capacity(pairs),
             limit,
         })
@@ -289,10 +292,19 @@ impl CollisionRows {
         Ok(worst)
     }
 
-    /// The distances at `q + dt x` into the probe.
+    /// The distances at `q + dt x` (`Model::integrate` on a model that is
+    /// not a serial layout) into the probe.
     fn probe_at(&mut self, model: &Model, q: &[f64], x: &[f64], dt: f64) -> Result<()> {
-        for ((next, q), x) in self.q_next.iter_mut().zip(q).zip(x) {
-            *next = q + dt * x;
+        if model.has_one_value_joints() {
+            for ((next, q), x) in self.q_next.iter_mut().zip(q).zip(x) {
+                *next = q + dt * x;
+            }
+        } else {
+            // any layout: q (nq) moved by the rates x (nv) through the model's integration
+            for (s, x) in self.step.iter_mut().zip(x) {
+                *s = dt * x;
+            }
+            model.integrate_into(q, &self.step, &mut self.q_next)?;
         }
         model.forward_kinematics(&mut self.probe_data, &self.q_next)?;
         let CollisionLimit { collision, influence, .. } = &self.limit;

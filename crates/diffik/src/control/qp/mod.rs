@@ -172,9 +172,8 @@ impl QpController {
     ///
     /// # Errors
     /// As [`QpController::new`]; a fixed frame or contact frame that does
-    /// not exist; a collision limit on a model that is not a serial layout,
-    /// or together with a support polygon or a limited floating base (not
-    /// supported yet).
+    /// not exist; a collision limit together with a support polygon or a
+    /// limited floating base (not supported yet).
     pub fn with_constraints(model: Arc<Model>, options: QpOptions, constraints: QpConstraints) -> Result<Self> {
         let n = model.nv();
         super::controller::check_has_velocities(&model)?;
@@ -197,13 +196,6 @@ impl QpController {
             l.check(&model)?;
         }
         let hard = HardRows::new(&model, constraints, &options.limits)?;
-        if options.collision.is_some() && !model.has_one_value_joints() {
-            return Err(Error::invalid(
-                "CollisionLimit",
-                "the QP's collision limit takes models whose joints each have one value of their own (a serial \
-                 layout) for now; drop it for this model, or cut the chain with model.chain(base, tip)",
-            ));
-        }
         if options.collision.is_some() && hard.inequalities() > 0 {
             return Err(Error::invalid(
                 "CollisionLimit",
