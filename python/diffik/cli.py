@@ -347,7 +347,14 @@ def _cmd_view(args: argparse.Namespace) -> int:
         tip=args.tip,
         package_dirs=args.package_dir,
         floating_base=args.floating_base,
+        frames=_frame_list(args.frames),
+        fixed=_frame_list(args.fixed),
     )
+
+
+def _frame_list(text: str | None) -> list[str] | None:
+    """``a,b`` -> ["a", "b"]; None stays None."""
+    return None if text is None else [n.strip() for n in text.split(",") if n.strip()]
 
 
 ROBOT_HELP = "a built-in robot (see 'diffik robots') or the path of a URDF file"
@@ -523,8 +530,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--floating-base",
         choices=["free", "planar"],
-        help="URDF: the whole tree on a moving base (its position and yaw get sliders; no target to follow)",
+        help="URDF: the whole tree on a moving base (its position and yaw get sliders; targets with --frames)",
     )
+    p.add_argument(
+        "--frames",
+        metavar="A,B",
+        help="several frames following targets at once (a gizmo each, multi-target IK; any tree or base)",
+    )
+    p.add_argument("--fixed", metavar="C,D", help="with --frames: frames held where they are (the feet)")
     p.add_argument(
         "--package-dir",
         action="append",

@@ -15,8 +15,8 @@ page's world), metres. Importing ``diffik`` does not import viser.
 
 from __future__ import annotations
 
-import html
 import threading
+from collections.abc import Sequence
 from typing import Any, Literal
 
 import numpy as np
@@ -25,9 +25,13 @@ from numpy.typing import ArrayLike
 from .._diffik import Model
 from .._errors import DiffikError, InvalidParameterError
 from .._rotations import quat_wxyz as _wxyz
+from . import _panel, _tasks
+from ._meshes import ellipsoid_mesh as _ellipsoid
 from ._meshes import rotation_from_wxyz as _rotation
 from ._meshes import shape_mesh as _mesh
 from ._meshes import stick_collision, stick_geometries, urdf_visuals
+from ._panel import BASE_RANGE as BASE_RANGE  # the sliders' range (m) of a floating base's position
+from ._panel import check_port
 
 __all__ = ["FOLLOW", "Viewer", "show", "stick_collision", "stick_geometries", "urdf_visuals"]
 
@@ -38,8 +42,6 @@ ROBOT_RGB = (238, 128, 40)
 NEAR_RGB = (220, 30, 30)
 ELLIPSOID_RGB = (60, 120, 230)
 ELLIPSOID_SCALE = 0.25
-#: Range (m) of the sliders of a floating base's position.
-BASE_RANGE = 2.0
 
 
 def _viser() -> Any:
@@ -48,16 +50,6 @@ def _viser() -> Any:
     except ImportError as e:  # pragma: no cover - depends on the environment
         raise ImportError('diffik.viewer needs viser: pip install "diffik[viewer]"') from e
     return viser
-
-
-def check_port(port: Any) -> int:
-    """``port`` as a TCP port number (0 to 65535; 0 lets the system choose), or InvalidParameterError: checked
-    before a server or a thread starts (viser searches upward from a port it cannot bind, so a port of -1
-    would never return)."""
-    if isinstance(port, (bool, np.bool_)) or not isinstance(port, (int, np.integer)) or not 0 <= port <= 65535:
-        shown = repr(port) if len(repr(port)) <= 40 else repr(port)[:40] + "..."
-        raise InvalidParameterError(f"port = {shown}; give a TCP port number from 0 to 65535, e.g. 8080")
-    return int(port)
 
 
 class Viewer:
@@ -69,6 +61,12 @@ class Viewer:
     (default: the neutral pose). ``visuals``: meshes to draw instead of the collision shapes, as
     :func:`urdf_visuals` returns them. ``frame``: the frame that follows the target (default: the model's
     tip), needed on a tree with several end frames.
+
+    ``frames``: several frames that follow targets at once, a gizmo each, solved together by
+    ``dk.IkSolver(robot, frames=frames, fixed=fixed, masks=masks)`` from the current configuration (``follow``
+    ``"ik"``) or stepped there by the QP controller (``"qp"``), on any model (a floating base, a tree); the
+    ``fixed`` frames are held where they are. The page then draws the centre of mass (when the model has
+    inertials), its ground projection and the fixed frames' support polygon, with a readout line per frame.
 
     Whole robots: every branch is drawn; a slider per joint with a value of its own (a mimic joint follows
     its master's), and for a floating base its position (x, y, z; x, y for a planar base) and yaw. The
@@ -88,6 +86,9 @@ class Viewer:
         rate: float = 50.0,
         visuals: list[tuple[str, Any, np.ndarray]] | None = None,
         frame: str | None = None,
+        frames: Sequence[str] | None = None,
+        fixed: Sequence[str] | None = None,
+        masks: str | dict[str, Any] | None = None,
     ) -> None:
         if not isinstance(robot, Model):
             raise InvalidParameterError(f"robot must be a dk.Model, got {type(robot).__name__}")
@@ -103,8 +104,15 @@ class Viewer:
                     f"frame '{frame}' is not a frame of '{robot.name}'; name one of frame_names"
                 )
             robot = robot.with_tip(frame)
+        if frames is not None and frame is not None:
+            raise InvalidParameterError("give frame= (one frame) or frames=[...] (several), not both")
+        if frames is None and (fixed is not None or masks is not None):
+            raise InvalidParameterError("fixed= and masks= go with frames=[...]: name the frames that follow targets")
+        self._tasks = _tasks.TaskFrames(robot, frames, fixed, masks) if frames is not None else None
+        if self._tasks is not None and follow == "clik":
+            raise InvalidParameterError("several frames follow by 'ik' or 'qp'; CLIK takes one frame (frame=...)")
         self.robot = robot
-        self.note = _follow_note(robot)
+        self.note = None if self._tasks is not None else _panel.follow_note(robot)
         self.rate = float(rate)
         self._lock = threading.RLock()
         self._quiet = False  # set while the sliders are moved by the program, not by the user
@@ -114,7 +122,7 @@ class Viewer:
         if q.shape != (robot.nq,) or not np.all(np.isfinite(q)):
             raise InvalidParameterError(f"q0 must be {robot.nq} finite joint values")
         self._q = self._clip(q)
-        self._slots = _slots(robot)
+        self._slots = _panel.slots(robot)
         if isinstance(collision, str):
             if collision != "builtin":
                 raise InvalidParameterError(f"collision = {collision!r}; give a CollisionModel, 'builtin' or None")
@@ -130,7 +138,12 @@ class Viewer:
             collision = stick_collision(robot)
         self.collision = collision
         self.visuals = visuals
-        self._target = robot.fk(self._q) if self.following else np.eye(4)
+        self._targets = self._tasks.poses(self._q) if self._tasks is not None else {}
+        self._status: str | None = None
+        if self._tasks is not None:
+            self._target = self._targets[self._tasks.frames[0]]
+        else:
+            self._target = robot.fk(self._q) if self.following else np.eye(4)
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._connections = 0
         self.server.on_client_connect(self._connected)
@@ -185,6 +198,7 @@ class Viewer:
                 wxyz=_wxyz(pose[:3, :3]),
                 position=pose[:3, 3],
             )
+        self._gizmos: dict[str, Any] = {}
         if not self.following:
             self._gizmo = None
             return
@@ -193,6 +207,17 @@ class Viewer:
             reach = max(0.1, 0.2 * self.robot.reach()[1])
         except DiffikError:
             pass
+        if self._tasks is not None:
+            self._gizmo = None
+            for f in self._tasks.frames:
+                T = self._targets[f]
+                rot = self._tasks.position_only(f)
+                g = scene.add_transform_controls(
+                    f"/targets/{f}", scale=reach, disable_rotations=rot, wxyz=_wxyz(T[:3, :3]), position=T[:3, 3]
+                )
+                g.on_update(lambda _event, f=f: self._gizmo_moved(f))
+                self._gizmos[f] = g
+            return
         T = self._target
         self._gizmo = scene.add_transform_controls("/target", scale=reach, wxyz=_wxyz(T[:3, :3]), position=T[:3, 3])
 
@@ -204,7 +229,8 @@ class Viewer:
         gui = self.server.gui
         self._follow_gui = None
         if self.following:
-            dropdown = gui.add_dropdown("follow", FOLLOW, initial_value=self._follow)
+            modes = FOLLOW if self._tasks is None else ("ik", "qp")
+            dropdown = gui.add_dropdown("follow", modes, initial_value=self._follow)
             self._follow_gui = dropdown
 
             @dropdown.on_update
@@ -221,18 +247,9 @@ class Viewer:
                 self._sliders.append(s)
 
     def _aim_camera(self) -> None:
-        """The first view: from the front right, above, at a distance that shows the whole reach."""
-        try:
-            centre, radius = self.robot.reach()
-        except DiffikError:  # a tree, a floating base: the box of its frames
-            points = self.robot.fk_all(self._q)[:, :3, 3]
-            lo, hi = points.min(axis=0), points.max(axis=0)
-            centre, radius = 0.5 * (lo + hi), max(0.5 * float(np.linalg.norm(hi - lo)), 0.3)
-        look = np.asarray(centre, dtype=float) * [1.0, 1.0, 0.6]
+        look, position = _panel.camera(self.robot, self._q)
         cam = self.server.initial_camera
-        cam.look_at = tuple(look)
-        cam.position = tuple(look + 1.5 * max(radius, 0.3) * np.array([0.9, 0.75, 0.55]))
-        cam.up = (0.0, 0.0, 1.0)
+        cam.look_at, cam.position, cam.up = tuple(look), tuple(position), (0.0, 0.0, 1.0)
 
     # -- events -----------------------------------------------------------------------------------
 
@@ -240,13 +257,17 @@ class Viewer:
         with self._lock:
             self._connections += 1
 
-    def _gizmo_moved(self) -> None:
-        if self._gizmo is None:
+    def _gizmo_moved(self, frame: str | None = None) -> None:
+        gizmo = self._gizmo if frame is None else self._gizmos[frame]
+        if gizmo is None:
             return
         T = np.eye(4)
-        T[:3, :3] = _rotation(np.asarray(self._gizmo.wxyz, dtype=float))
-        T[:3, 3] = self._gizmo.position
-        self._set_target(T, move_gizmo=False)
+        T[:3, :3] = _rotation(np.asarray(gizmo.wxyz, dtype=float))
+        T[:3, 3] = gizmo.position
+        if frame is None:
+            self._set_target(T, move_gizmo=False)
+        else:
+            self._set_targets({frame: T}, move_gizmo=False)
 
     def _slider_moved(self, _event: Any) -> None:
         if self._quiet:
@@ -256,14 +277,12 @@ class Viewer:
             for k, s in enumerate(self._sliders):
                 _, kind, i, _, _ = self._slots[k]
                 if kind == "yaw":  # the base's yaw: a rotation about the world's z (roll and pitch kept)
-                    R = _yaw(float(s.value) - _yaw_of(q[i : i + 4])) @ _quat_matrix(q[i : i + 4])
+                    R = _panel.yaw(float(s.value) - _panel.yaw_of(q[i : i + 4])) @ _panel.quat_matrix(q[i : i + 4])
                     q[i : i + 4] = _wxyz(R)[[1, 2, 3, 0]]
                 else:
                     q[i] = float(s.value)
             self._q = self._clip(q)
-            if self.following:
-                self._target = self.robot.fk(self._q)
-                self._place_gizmo()
+            self._targets_to_frames()
             self._refresh(sliders=False)
 
     # -- the API ----------------------------------------------------------------------------------
@@ -316,15 +335,47 @@ class Viewer:
             self._follow = follow
             self._controller = None
 
-    def set_target(self, pose: ArrayLike) -> None:
+    def set_target(self, pose: ArrayLike, frame: str | None = None) -> None:
         """Moves the target (and its gizmo on the page) to ``pose`` (4, 4); with ``"ik"`` the robot is
-        there when this returns, with a controller it moves there at the viewer's rate."""
+        there when this returns, with a controller it moves there at the viewer's rate. With several task
+        frames, ``frame`` names the one (default: the first); the others keep their targets."""
         if not self.following:
             raise InvalidParameterError(f"this model cannot follow a target: {self.note}")
-        T = np.asarray(pose, dtype=float)
-        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-            raise InvalidParameterError("the target must be a finite (4, 4) pose")
-        self._set_target(T, move_gizmo=True)
+        if self._tasks is not None:
+            self.set_targets({self._tasks.frames[0] if frame is None else frame: pose})
+            return
+        if frame is not None and frame != self.robot.tip:
+            raise InvalidParameterError(f"this viewer follows '{self.robot.tip}' only; frames=[...] takes several")
+        self._set_target(_panel.pose(pose), move_gizmo=True)
+
+    def set_targets(self, targets: dict[str, ArrayLike]) -> None:
+        """Moves the targets of some task frames ({frame: (4, 4)}, the others kept) and solves them all at
+        once (``frames=[...]`` viewers)."""
+        if self._tasks is None:
+            raise InvalidParameterError("set_targets takes a viewer of several frames: Viewer(robot, frames=[...])")
+        for f in targets:
+            if f not in self._tasks.frames:
+                raise InvalidParameterError(f"'{f}' is not a task frame; name one of {self._tasks.frames}")
+        self._set_targets({f: _panel.pose(T) for f, T in targets.items()}, move_gizmo=True)
+
+    @property
+    def targets(self) -> dict[str, np.ndarray]:
+        """The task frames' targets {frame: (4, 4)} (empty for a viewer of one frame)."""
+        with self._lock:
+            return {f: T.copy() for f, T in self._targets.items()}
+
+    @property
+    def markers(self) -> dict[str, Any]:
+        """The scene handles (viser) of the centre of mass ``com``, ``com_ground``, ``com_line`` and the
+        ``support_polygon`` (line segments, ``points`` (K, 2, 3)) of a viewer of several frames."""
+        return dict(getattr(self, "_markers", {}))
+
+    @property
+    def gizmos(self) -> dict[str, Any]:
+        """The target gizmos' scene handles (viser) by frame (the one frame's under its name)."""
+        if self._gizmo is not None:
+            return {self.robot.tip: self._gizmo}
+        return dict(self._gizmos)
 
     def set_q(self, q: ArrayLike) -> None:
         """Shows the joint values ``q`` (nq,) (clipped to the limits, quaternions made unit); the target
@@ -334,9 +385,7 @@ class Viewer:
             raise InvalidParameterError(f"q must be {self.robot.nq} finite joint values")
         with self._lock:
             self._q = self._clip(q)
-            if self.following:
-                self._target = self.robot.fk(self._q)
-                self._place_gizmo()
+            self._targets_to_frames()
             self._refresh()
 
     def state(self) -> dict[str, Any]:
@@ -344,10 +393,17 @@ class Viewer:
         ``sigma_min``, ``manipulability``, ``condition_number`` (of the tip's full Jacobian),
         ``near_singular``, ``explain`` (text), ``readout`` (the panel's HTML), ``follow``, ``clients``
         (browsers connected now) and ``connections`` (browsers that ever connected); ``note`` why the model
-        cannot follow a target (None when it can; then the readouts are NaN and ``tip`` is None)."""
+        cannot follow a target (None when it can; then the readouts are NaN and ``tip`` is None).
+
+        With several task frames also ``targets`` {frame: (4, 4)}, ``frames`` {frame: {position_error (m),
+        manipulability, near_singular, explain}}, ``com`` (3,) and ``com_ground`` (3,) (None without
+        inertials), ``support_polygon`` (K, 3), ``com_margin`` (m, the CoM's ground projection inside the polygon: > 0;
+        None without inertials or a polygon), ``status`` (the last IK solve's); ``position_error`` is then
+        the largest frame's, ``tip`` and ``target`` the first frame's."""
         with self._lock:
             return {
                 **self._readings,
+                "targets": self.targets,
                 "q": self._q.copy(),
                 "target": self._target.copy(),
                 "follow": self._follow,
@@ -371,6 +427,30 @@ class Viewer:
 
     # -- internals --------------------------------------------------------------------------------
 
+    def _set_targets(self, updates: dict[str, np.ndarray], move_gizmo: bool) -> None:
+        assert self._tasks is not None
+        with self._lock:
+            self._targets.update(updates)
+            self._target = self._targets[self._tasks.frames[0]]
+            if move_gizmo:
+                self._place_gizmo()
+            if self._follow == "ik":
+                res = self._tasks.solve(self._targets, self._q)  # from where the robot is, the fixed frames held
+                self._q, self._status = res.q, res.status
+                self._refresh()
+            elif self._controller is not None:
+                for f, T in updates.items():
+                    self._controller.set_task_target(f, T)
+
+    def _targets_to_frames(self) -> None:
+        """The targets (and gizmos) to the followed frames' poses at the current q."""
+        if self._tasks is not None:
+            self._targets = self._tasks.poses(self._q)
+            self._target = self._targets[self._tasks.frames[0]]
+        elif self.following:
+            self._target = self.robot.fk(self._q)
+        self._place_gizmo()
+
     def _set_target(self, T: np.ndarray, move_gizmo: bool) -> None:
         from ..ik import ik
 
@@ -390,9 +470,12 @@ class Viewer:
 
     def _slot_value(self, k: int) -> float:
         _, kind, i, _, _ = self._slots[k]
-        return _yaw_of(self._q[i : i + 4]) if kind == "yaw" else float(self._q[i])
+        return _panel.yaw_of(self._q[i : i + 4]) if kind == "yaw" else float(self._q[i])
 
     def _place_gizmo(self) -> None:
+        for f, g in self._gizmos.items():
+            g.wxyz = _wxyz(self._targets[f][:3, :3])
+            g.position = self._targets[f][:3, 3]
         if self._gizmo is None:
             return
         self._gizmo.wxyz = _wxyz(self._target[:3, :3])
@@ -407,9 +490,17 @@ class Viewer:
             with self._lock:
                 if self._follow == "ik" or not self.following:
                     continue
-                if self._controller is None:
+                if self._controller is None and self._tasks is not None:
+                    self._controller = self._tasks.controller(self._targets, self._q)
+                elif self._controller is None:
                     self._controller = control.QP(self.robot) if self._follow == "qp" else control.CLIK(self.robot)
                 try:
+                    if self._tasks is not None:  # the tasks carry their targets
+                        v = self._controller.step(self._q, dt=dt)
+                        if np.abs(v).max() >= 1e-6:
+                            self._q = self._clip(self.robot.integrate(self._q, dt * v))
+                            self._refresh()
+                        continue
                     q_dot = self._controller.step(self._q, self._target, dt=dt)
                 except DiffikError as e:  # the controller refused this state: back to IK, and say why
                     self._follow = "ik"
@@ -432,6 +523,9 @@ class Viewer:
                 T = poses[frame]
                 handle.wxyz = _wxyz(T[:3, :3])
                 handle.position = T[:3, 3]
+        if self._tasks is not None:
+            self._refresh_tasks(q, sliders)
+            return
         if not self.following:
             nan = float("nan")
             self._readings = {
@@ -443,7 +537,7 @@ class Viewer:
                 "near_singular": False,
                 "explain": self.note,
             }
-            self._readout.content = _note_html(self.note or "")
+            self._readout.content = _panel.note_html(self.note or "")
             self._set_sliders(sliders)
             return
         tip = poses[self.robot.tip]
@@ -460,9 +554,18 @@ class Viewer:
             "near_singular": near,
             "explain": rep.explain(),
         }
-        self._readout.content = _readout_html(self._readings)
+        self._readout.content = _panel.readout_html(self._readings)
         axes, lengths = pos.velocity_ellipsoid
         self._draw_ellipsoid(tip[:3, 3], axes, lengths, near)
+        self._set_sliders(sliders)
+
+    def _refresh_tasks(self, q: np.ndarray, sliders: bool) -> None:
+        """The readouts of several task frames, the centre of mass and the support polygon."""
+        assert self._tasks is not None
+        self._readings = r = self._tasks.state(q, self._targets, self._status)
+        with self.server.atomic():
+            self._markers = _tasks.draw(self.server.scene, r["com"], r["com_ground"], r["support_polygon"])
+        self._readout.content = _tasks.readout_html(r)
         self._set_sliders(sliders)
 
     def _set_sliders(self, sliders: bool) -> None:
@@ -476,106 +579,16 @@ class Viewer:
             self._quiet = False
 
     def _draw_ellipsoid(self, centre: np.ndarray, axes: np.ndarray, lengths: np.ndarray, near: bool) -> None:
-        import trimesh
-
-        sphere = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
-        full = np.zeros(3)
-        full[: len(lengths)] = lengths
-        basis = np.zeros((3, 3))
-        basis[:, : axes.shape[1]] = axes
-        A = basis * np.maximum(ELLIPSOID_SCALE * full, 2e-3)
-        v = np.asarray(sphere.vertices) @ A.T
+        v, f = _ellipsoid(axes, lengths, ELLIPSOID_SCALE)
         self.server.scene.add_mesh_simple(
             "/velocity_ellipsoid",
-            v.astype(np.float32),
-            np.asarray(sphere.faces, dtype=np.uint32),
+            v,
+            f,
             color=NEAR_RGB if near else ELLIPSOID_RGB,
             opacity=0.35,
             position=centre,
             cast_shadow=False,
         )
-
-
-def _follow_note(robot: Model) -> str | None:
-    """Why ``robot`` cannot follow a target (None when it can): IK and the controllers take models whose
-    joints each have one value, and a frame to place."""
-    if not robot.has_one_value_joints:
-        kinds = sorted({k for k in robot.joint_kinds if k not in ("revolute", "continuous", "prismatic", "helical")})
-        what = f"a {' and a '.join(kinds)} joint" if kinds else "mimic joints"
-        return (
-            f"following a target needs a model whose joints each have one value, and this one has {what}; the "
-            "sliders move it. To follow a target, load it with a fixed base (and mimic=False) and name a frame "
-            "(frame=..., diffik view --tip LINK)"
-        )
-    try:
-        robot.fk(robot.neutral())
-    except DiffikError:
-        return (
-            "this tree has several end frames: following a target needs a frame, so name it (frame=..., "
-            "diffik view --tip LINK); the sliders move every joint"
-        )
-    return None
-
-
-def _slots(robot: Model) -> list[tuple[str, str, int, float, float]]:
-    """The sliders: (label, "value" or "yaw", index into q, min, max), in q's order; none for a mimic joint
-    (its master's moves it) or a spherical joint."""
-    out: list[tuple[str, str, int, float, float]] = []
-    seen: set[int] = set()
-    for name, kind in zip(robot.joint_names, robot.joint_kinds, strict=True):
-        i = robot.idx_q(name)
-        if i in seen:
-            continue
-        seen.add(i)
-        if kind == "free-flyer":
-            out += [(f"{name} {a} (m)", "value", i + k, -BASE_RANGE, BASE_RANGE) for k, a in enumerate("xyz")]
-            out.append((f"{name} yaw (rad)", "yaw", i + 3, -np.pi, np.pi))
-        elif kind == "planar":
-            out += [(f"{name} {a} (m)", "value", i + k, -BASE_RANGE, BASE_RANGE) for k, a in enumerate("xy")]
-            out.append((f"{name} yaw (rad)", "value", i + 2, -np.pi, np.pi))
-        elif kind != "spherical":
-            lo, hi = robot.lower[i], robot.upper[i]
-            wide = 1.0 if kind == "prismatic" else np.pi
-            out.append((name, "value", i, lo if np.isfinite(lo) else -wide, hi if np.isfinite(hi) else wide))
-    return out
-
-
-def _quat_matrix(xyzw: np.ndarray) -> np.ndarray:
-    x, y, z, w = xyzw
-    return _rotation(np.array([w, x, y, z]))
-
-
-def _yaw_of(xyzw: np.ndarray) -> float:
-    """The yaw (rad) of a quaternion (x, y, z, w): the heading of its x axis in the world's x-y plane."""
-    R = _quat_matrix(np.asarray(xyzw, dtype=float))
-    return float(np.arctan2(R[1, 0], R[0, 0]))
-
-
-def _yaw(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _note_html(note: str) -> str:
-    return (
-        '<div style="font-family: sans-serif; font-size: 0.8em; padding: 0 0.5em; color: #8a5a00">'
-        f"{html.escape(note)}</div>"
-    )
-
-
-def _readout_html(r: dict[str, Any]) -> str:
-    colour = "#d21e1e" if r["near_singular"] else "#1a7f37"
-    word = "near a singularity" if r["near_singular"] else "regular"
-    explain = html.escape(r["explain"]).replace("\n", "<br>")
-    return (
-        f'<div style="font-family: monospace; font-size: 0.8em; padding: 0 0.5em">'
-        f'<b style="color: {colour}">{word}</b><br>'
-        f'sigma_min: <span style="color: {colour}">{r["sigma_min"]:.4f}</span><br>'
-        f"manipulability: {r['manipulability']:.4g}<br>"
-        f"condition number: {r['condition_number']:.4g}<br>"
-        f"tip to target: {1e3 * r['position_error']:.1f} mm<br>"
-        f'<div style="font-family: sans-serif; margin-top: 0.4em">{explain}</div></div>'
-    )
 
 
 def show(

@@ -7,6 +7,8 @@ import sys
 import time
 from typing import Any, Literal
 
+import numpy as np
+
 from .._diffik import Model
 from .._errors import DiffikError, InvalidParameterError
 from . import Viewer, check_port
@@ -60,12 +62,21 @@ def command(
     tip: str | None = None,
     package_dirs: list[str] | None = None,
     floating_base: Literal["free", "planar"] | None = None,
+    frames: list[str] | None = None,
+    fixed: list[str] | None = None,
 ) -> int:
-    """``diffik view``: serves until Ctrl-C."""
+    """``diffik view``: serves until Ctrl-C. ``frames``: several frames following targets at once, ``fixed``
+    frames held (on a free-flyer the base is first raised so that the lowest fixed frame stands on z = 0)."""
     check_port(port)
     robot, collision, visuals, what = load(source, base, tip, package_dirs, floating_base)
-    viewer = Viewer(robot, collision, host=host, port=port, follow=controller, visuals=visuals)
-    if viewer.following:
+    q0 = on_the_ground(robot, fixed or []) if frames else None
+    viewer = Viewer(
+        robot, collision, host=host, port=port, follow=controller, visuals=visuals, frames=frames, fixed=fixed, q0=q0
+    )
+    if frames:
+        held = f", {', '.join(fixed)} fixed" if fixed else ""
+        print(f"diffik view: {what}, {', '.join(frames)} following their targets by {controller}{held}")
+    elif viewer.following:
         print(f"diffik view: {what}, following the target by {controller}")
     else:
         print(f"diffik view: {what}, {len(robot.joint_names)} joints; {viewer.note}")
@@ -80,3 +91,14 @@ def command(
         viewer.close()  # viser says "(viser) Server stopped" here, on a line of its own
     print("diffik view: stopped", flush=True)
     return 0
+
+
+def on_the_ground(robot: Model, fixed: list[str]) -> np.ndarray:
+    """The neutral configuration, on a free-flyer raised (or lowered) so that the lowest of the ``fixed`` frames
+    is at z = 0; else the neutral configuration itself."""
+    q = robot.neutral()
+    names = [n for n in fixed if n in robot.frame_names]
+    if names and robot.joint_kinds and robot.joint_kinds[0] == "free-flyer":
+        i = robot.idx_q(robot.joint_names[0])
+        q[i + 2] -= min(robot.fk(q, n)[2, 3] for n in names)
+    return q

@@ -113,6 +113,21 @@ def shape_mesh(shape: Any) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(m.vertices, dtype=np.float32), np.asarray(m.faces, dtype=np.uint32)
 
 
+def ellipsoid_mesh(axes: np.ndarray, lengths: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """An ellipsoid's mesh (vertices (V, 3) float32, faces (F, 3) uint32) about the origin: semi-axes along the
+    columns of ``axes`` (3, k), of lengths ``scale * lengths`` (k,) (at least 2 mm; a missing axis flat)."""
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+    full = np.zeros(3)
+    full[: len(lengths)] = lengths
+    basis = np.zeros((3, 3))
+    basis[:, : axes.shape[1]] = axes
+    A = basis * np.maximum(scale * full, 2e-3)
+    v = np.asarray(sphere.vertices) @ A.T
+    return v.astype(np.float32), np.asarray(sphere.faces, dtype=np.uint32)
+
+
 def rotation_from_wxyz(wxyz: np.ndarray) -> np.ndarray:
     w, x, y, z = wxyz / np.linalg.norm(wxyz)
     return np.array(
