@@ -323,6 +323,36 @@ def test_a_solver_of_several_frames_equals_ik_and_solves_batches():
         dk.IkSolver(dk.robots.panda(), fixed=["panda_link8"])
 
 
+def test_collision_free_solutions_of_several_frames():
+    """Talos reaching with both hands, feet fixed, a collision model from its URDF: about half the plain
+    solutions put a hand into the torso or a leg; with collision= every success is clear by min_distance,
+    and a failure says "collision" where the targets were met only in collision."""
+    import pathlib
+
+    robot, ref, q0 = _talos()
+    path = _urdf("talos")
+    cm = dk.collision.CollisionModel(robot, urdf=path, package_dirs=[str(pathlib.Path(path).parents[4])])
+    feet = ["left_sole_link", "right_sole_link"]
+    hands = ["gripper_left_base_link", "gripper_right_base_link"]
+    rng = np.random.default_rng(SEED)
+    plain_in_collision = clear = 0
+    n = max(CASES // 5, 20)
+    for _ in range(n):
+        q = _random_joints(robot, q0, rng, lambda name: name.startswith(("arm_", "torso_")))
+        targets = {h: robot.fk(q, h) for h in hands}
+        plain = dk.ik(robot, targets=targets, q0=q0, fixed=feet)
+        plain_in_collision += plain.success and cm.min_distance(plain.q) < 0.005
+        res = dk.ik(robot, targets=targets, q0=q0, fixed=feet, collision=cm, min_distance=0.005)
+        _check(robot, ref, res, targets, {}, feet, q0)
+        if res.success:
+            assert cm.min_distance(res.q) >= 0.005
+            clear += 1
+        else:
+            assert res.status in ("collision", "stalled", "max_iterations"), res.status
+    assert plain_in_collision >= n // 5, "the check is not vacuous: plain solutions collide"
+    assert clear >= 0.9 * n, f"{clear}/{n} clear solutions"
+
+
 def test_matches_pink_residuals_when_installed():
     """Pink (differential IK on Pinocchio, QP solver daqp) on the same two-hand Baxter problem: pink's
     iterations reach the targets (so the problem is fair), diffik's answer meets them within the tolerance,

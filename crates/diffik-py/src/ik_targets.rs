@@ -21,8 +21,7 @@ use crate::model::PyModel;
 
 /// Fields of IkOptions that belong to one frame's task: with `targets=` the
 /// masks and weights are given per frame instead.
-const SINGLE_FRAME_FIELDS: [&str; 9] =
-    ["frame", "task", "weights", "axes", "collision", "min_distance", "objective", "prefer_nearest", "method"];
+const SINGLE_FRAME_FIELDS: [&str; 7] = ["frame", "task", "weights", "axes", "objective", "prefer_nearest", "method"];
 
 /// The outcome of :func:`diffik.ik` with ``targets=``: the configuration,
 /// the status, and per target frame its errors and whether it is met.
@@ -146,7 +145,7 @@ impl PyMultiIkResult {
 }
 
 /// The options of a multi-target solve: IkOptions' tolerances, budget,
-/// damping and seed; `max_iterations` and `max_step` keep the multi-target
+/// damping, seed and collision model (with its min_distance); `max_iterations` and `max_step` keep the multi-target
 /// defaults (200, 0.5) unless given (an infinite `max_step` keeps 0.5).
 fn options(
     py: Python<'_>,
@@ -184,6 +183,7 @@ fn options(
         step_tolerance: core.step_tolerance,
         seed: core.seed,
         max_time: core.max_time,
+        collision: core.collision,
     };
     o.validate().py(py)?;
     Ok(o)

@@ -55,6 +55,7 @@ pub use solver::{MultiIkSolver, TargetFrame};
 
 use std::time::Duration;
 
+use super::collision::IkCollision;
 use super::result::IkStatus;
 use crate::error::{Error, Result};
 use crate::model::FrameId;
@@ -182,6 +183,13 @@ pub struct MultiIkOptions {
     pub seed: u64,
     /// Wall-time budget; `None` (the default) for none.
     pub max_time: Option<Duration>,
+    /// Collision-free solutions: a configuration meeting the targets counts
+    /// as converged only with every pair of the collision model at least
+    /// `min_distance` apart; one in collision stalls its attempt and the
+    /// search restarts elsewhere. When none is found and the best
+    /// configuration met the targets in collision, the status is
+    /// [`IkStatus::Collision`]. Default none.
+    pub collision: Option<IkCollision>,
 }
 
 impl Default for MultiIkOptions {
@@ -197,6 +205,7 @@ impl Default for MultiIkOptions {
             step_tolerance: 1e-12,
             seed: 0,
             max_time: None,
+            collision: None,
         }
     }
 }
@@ -226,6 +235,9 @@ impl MultiIkOptions {
             if t.is_zero() {
                 return Err(Error::invalid("max_time", "max_time = 0; pass a positive duration or none"));
             }
+        }
+        if let Some(c) = &self.collision {
+            c.check_distances()?;
         }
         Ok(())
     }

@@ -9,6 +9,7 @@ use nalgebra::{DVector, Matrix6xX};
 
 use super::step::{self, Limit, System};
 use super::{FixedFrame, MultiIkOptions, MultiIkResult, TargetError, TargetSpec, FIXED_TOLERANCE};
+use crate::collision::CollisionData;
 use crate::error::{Error, Result};
 use crate::ik::limits::{bound, Q0_LIMIT_SLACK};
 use crate::ik::options::IkOptions;
@@ -66,6 +67,9 @@ struct Point {
     /// Largest drift (m or rad).
     drift: f64,
     met: bool,
+    /// Met with the fixed frames held, but a pair of the collision model is
+    /// closer than `min_distance` (measured only at such points).
+    collides: bool,
 }
 
 impl Point {
@@ -74,7 +78,7 @@ impl Point {
     }
 
     fn converged(&self) -> bool {
-        self.met && self.drift <= FIXED_TOLERANCE
+        self.met && self.drift <= FIXED_TOLERANCE && !self.collides
     }
 }
 
@@ -106,6 +110,9 @@ impl<'a> Problem<'a> {
         options: &'a MultiIkOptions,
     ) -> Result<Self> {
         options.validate()?;
+        if let Some(c) = &options.collision {
+            c.check(model)?;
+        }
         if targets.is_empty() {
             return Err(Error::invalid("targets", "none given; pass at least one target (a frame and its pose)"));
         }
@@ -230,7 +237,21 @@ impl<'a> Problem<'a> {
             evs,
             fixed,
             met,
+            collides: false,
         })
+    }
+
+    /// [`Problem::evaluate`], and where the targets are met with the fixed
+    /// frames held, the collision model's pairs (`data` holds the poses).
+    fn evaluate_clear(&self, data: &mut Data, cdata: &mut Option<CollisionData>, q: &[f64]) -> Result<Point> {
+        let mut p = self.evaluate(data, q)?;
+        if let (Some(c), Some(cd)) = (&self.options.collision, cdata.as_mut()) {
+            if p.met && p.drift <= FIXED_TOLERANCE {
+                c.model.compute(self.model, data, cd, c.min_distance)?;
+                p.collides = cd.min_distance() < c.min_distance;
+            }
+        }
+        Ok(p)
     }
 
     /// The linearised system at `p`, whose FK is in `data`.
@@ -276,12 +297,13 @@ impl<'a> Problem<'a> {
     pub fn solve(&self, interrupted: &dyn Fn() -> bool) -> Result<MultiIkResult> {
         let started = Instant::now();
         let mut data = self.model.data();
-        let mut best = self.evaluate(&mut data, &self.q0)?;
+        let mut cdata = self.options.collision.as_ref().map(|c| c.model.data(self.model));
+        let mut best = self.evaluate_clear(&mut data, &mut cdata, &self.q0)?;
         let (mut iterations, mut restarts) = (0, 0);
         let mut status;
         let mut start = self.q0.clone();
         loop {
-            let a = self.attempt(&mut data, &start, &mut best, started, interrupted)?;
+            let a = self.attempt(&mut data, &mut cdata, &start, &mut best, started, interrupted)?;
             iterations += a.iterations;
             status = a.status;
             let out_of_time = self.options.max_time.is_some_and(|t| started.elapsed() >= t);
@@ -297,9 +319,11 @@ impl<'a> Problem<'a> {
             restarts += 1;
             start = self.restart(restarts)?;
         }
-        let p = self.evaluate(&mut data, &best.q)?;
+        let p = self.evaluate_clear(&mut data, &mut cdata, &best.q)?;
         if p.converged() {
             status = IkStatus::Converged;
+        } else if p.collides {
+            status = IkStatus::Collision;
         }
         let targets = self
             .frames
@@ -350,6 +374,7 @@ impl<'a> Problem<'a> {
     fn attempt(
         &self,
         data: &mut Data,
+        cdata: &mut Option<CollisionData>,
         start: &[f64],
         best: &mut Point,
         started: Instant,
@@ -361,7 +386,7 @@ impl<'a> Problem<'a> {
         let mut dv = DVector::zeros(nv);
         let mut held = vec![None; nv];
         let mut q_new = vec![0.0; self.model.nq()];
-        let mut p = self.evaluate(data, start)?;
+        let mut p = self.evaluate_clear(data, cdata, start)?;
         self.linearise(data, &p, &mut sys, &mut jac)?;
         let mut mu = o.damping;
         let (mut rejections, mut iterations) = (0, 0);
@@ -396,7 +421,7 @@ impl<'a> Problem<'a> {
             }
             iterations += 1;
             self.advance(&p.q, &dv, &mut q_new)?;
-            let trial = self.evaluate(data, &q_new)?;
+            let trial = self.evaluate_clear(data, cdata, &q_new)?;
             let restoring = trial.met && trial.drift < p.drift;
             if trial.merit() < p.merit() || restoring {
                 p = trial;
