@@ -515,7 +515,7 @@ class MultiIkResult:
         """status == "converged": every target met, every fixed frame held."""
     @property
     def status(self) -> str:
-        """ "converged", "max_iterations", "stalled" or "timeout"."""
+        """ "converged", "max_iterations", "stalled", "timeout" or "collision" (met only in collision)."""
     @property
     def errors(self) -> dict[str, tuple[float, float]]:
         """{frame: (position error m, rotation error rad)} of the selected components at q."""
