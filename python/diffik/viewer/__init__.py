@@ -209,14 +209,14 @@ class Viewer:
             pass
         if self._tasks is not None:
             self._gizmo = None
-            for f in self._tasks.frames:
-                T = self._targets[f]
-                rot = self._tasks.position_only(f)
+            for name in self._tasks.frames:
+                T = self._targets[name]
+                rot = self._tasks.position_only(name)
                 g = scene.add_transform_controls(
-                    f"/targets/{f}", scale=reach, disable_rotations=rot, wxyz=_wxyz(T[:3, :3]), position=T[:3, 3]
+                    f"/targets/{name}", scale=reach, disable_rotations=rot, wxyz=_wxyz(T[:3, :3]), position=T[:3, 3]
                 )
-                g.on_update(lambda _event, f=f: self._gizmo_moved(f))
-                self._gizmos[f] = g
+                g.on_update(lambda _event, name=name: self._gizmo_moved(name))
+                self._gizmos[name] = g
             return
         T = self._target
         self._gizmo = scene.add_transform_controls("/target", scale=reach, wxyz=_wxyz(T[:3, :3]), position=T[:3, 3])
