@@ -203,9 +203,9 @@ def main() -> None:
     us = {}
     for name, ctrl in controllers(robot).items():
         if name.startswith("ResolvedRate"):
-            fn = lambda a, s=ctrl.step: s(a[0], a[1], a[2], cp.DT)  # noqa: E731
+            fn = lambda a, s=ctrl.step: s(a[0], a[1], a[2], dt=cp.DT)  # noqa: E731
         else:
-            fn = lambda a, s=ctrl.step: s(a[0], a[1], None, cp.DT)  # noqa: E731
+            fn = lambda a, s=ctrl.step: s(a[0], a[1], None, dt=cp.DT)  # noqa: E731
         us[name] = per_call(fn, items, args.repeat) * 1e6
     qp_name = "QP (frame + posture, position + velocity limits)"
     qp = qp_controller(robot)

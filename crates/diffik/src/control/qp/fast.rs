@@ -87,6 +87,12 @@ pub(super) struct DirectSolve {
     basis: Vec<usize>,
     free: Vec<usize>,
     is_basic: Vec<bool>,
+    /// The columns where `E` has a non-zero entry (the others have no
+    /// `W` entries: `W_ij = 0` for every `i`), and per free entry whether
+    /// its column is one of them.
+    support: Vec<usize>,
+    in_support: Vec<bool>,
+    coupled: Vec<bool>,
     /// `A_d`, column-major `rd x n`.
     ad: Vec<f64>,
     /// `A_d s - b_d`.
@@ -113,6 +119,9 @@ impl DirectSolve {
             basis: Vec::with_capacity(p),
             free: Vec::with_capacity(n),
             is_basic: vec![false; n],
+            support: Vec::with_capacity(n + 1),
+            in_support: vec![false; n + 1],
+            coupled: vec![false; n],
             ad: vec![0.0; max_dense * n],
             offset: vec![0.0; max_dense],
             z: vec![0.0; (max_dense + p) * n],
@@ -165,10 +174,13 @@ impl DirectSolve {
         let r = n - p;
         let rd = kinds.dense.len();
         // A_d, column-major, and its offset A_d s - b_d
-        for (t, &row) in kinds.dense.iter().enumerate() {
-            for j in 0..n {
-                self.ad[t + j * rd] = a[(row, j)];
+        for j in 0..n {
+            let col = a.column(j);
+            for (t, &row) in kinds.dense.iter().enumerate() {
+                self.ad[t + j * rd] = col[row];
             }
+        }
+        for (t, &row) in kinds.dense.iter().enumerate() {
             let mut o = -b[row];
             for (i, &bi) in self.basis.iter().enumerate() {
                 o += a[(row, bi)] * self.ge[i * (n + 1) + n];
@@ -180,6 +192,11 @@ impl DirectSolve {
         for (k, &j) in self.free.iter().enumerate() {
             let (col, _) = self.z[k * zr..].split_at_mut(zr);
             col[..rd].copy_from_slice(&self.ad[j * rd..(j + 1) * rd]);
+            self.coupled[k] = self.in_support[j];
+            if !self.coupled[k] {
+                col[rd..].fill(0.0);
+                continue;
+            }
             for (i, &bi) in self.basis.iter().enumerate() {
                 let w = self.ge[i * (n + 1) + j];
                 if w != 0.0 {
@@ -195,12 +212,17 @@ impl DirectSolve {
             let zk = &self.z[k * zr..(k + 1) * zr];
             for m in k..r {
                 let zm = &self.z[m * zr..(m + 1) * zr];
-                self.h[m + k * r] = dot(zk, zm);
+                // the W rows of a column outside E's support are zero
+                let len = if self.coupled[k] && self.coupled[m] { zr } else { rd };
+                self.h[m + k * r] = dot(&zk[..len], &zm[..len]);
             }
             self.h[k + k * r] += self.diag[self.free[k]];
             let mut g = dot(&zk[..rd], &self.offset[..rd]) + self.lin[self.free[k]];
-            for (i, &bi) in self.basis.iter().enumerate() {
-                g -= self.ge[i * (n + 1) + self.free[k]] * (self.lin[bi] + self.diag[bi] * self.ge[i * (n + 1) + n]);
+            if self.coupled[k] {
+                for (i, &bi) in self.basis.iter().enumerate() {
+                    g -=
+                        self.ge[i * (n + 1) + self.free[k]] * (self.lin[bi] + self.diag[bi] * self.ge[i * (n + 1) + n]);
+                }
             }
             self.gr[k] = g;
         }
@@ -233,7 +255,9 @@ impl DirectSolve {
             let row = &self.ge[i * (n + 1)..(i + 1) * (n + 1)];
             let mut v = row[n];
             for (k, &j) in self.free.iter().enumerate() {
-                v -= row[j] * self.y[k];
+                if self.coupled[k] {
+                    v -= row[j] * self.y[k];
+                }
             }
             self.x[bi] = v;
         }
@@ -283,6 +307,8 @@ impl DirectSolve {
         self.basis.clear();
         self.free.clear();
         self.is_basic.fill(false);
+        self.support.clear();
+        self.in_support.fill(false);
         let Some((e, f)) = e else {
             self.free.extend(0..n);
             return true;
@@ -290,12 +316,22 @@ impl DirectSolve {
         let p = e.nrows();
         let w = n + 1;
         let mut largest = 0.0f64;
-        for i in 0..p {
-            for j in 0..n {
-                self.ge[i * w + j] = e[(i, j)];
-                largest = largest.max(e[(i, j)].abs());
+        for j in 0..n {
+            let col = e.column(j);
+            let mut any = false;
+            for (i, v) in col.iter().enumerate() {
+                self.ge[i * w + j] = *v;
+                largest = largest.max(v.abs());
+                any |= *v != 0.0;
             }
-            self.ge[i * w + n] = f[i];
+            if any {
+                self.support.push(j);
+                self.in_support[j] = true;
+            }
+        }
+        self.support.push(n);
+        for (i, fi) in f.iter().enumerate().take(p) {
+            self.ge[i * w + n] = *fi;
         }
         if largest == 0.0 {
             return p == 0;
@@ -303,16 +339,17 @@ impl DirectSolve {
         for step in 0..p {
             // row `step`'s largest entry (its basic columns are zero by now)
             let (mut best, mut pc) = (0.0, 0);
-            for (j, v) in self.ge[step * w..step * w + n].iter().enumerate() {
-                if v.abs() > best {
-                    (best, pc) = (v.abs(), j);
+            let row = &self.ge[step * w..(step + 1) * w];
+            for &j in &self.support[..self.support.len() - 1] {
+                if row[j].abs() > best {
+                    (best, pc) = (row[j].abs(), j);
                 }
             }
             if best <= PIVOT_TOLERANCE * largest {
                 return false;
             }
             let inv = 1.0 / self.ge[step * w + pc];
-            for j in 0..w {
+            for &j in &self.support {
                 self.ge[step * w + j] *= inv;
             }
             self.ge[step * w + pc] = 1.0;
@@ -321,8 +358,9 @@ impl DirectSolve {
             for row in head.chunks_exact_mut(w).chain(tail.chunks_exact_mut(w).take(p - step - 1)) {
                 let factor = row[pc];
                 if factor != 0.0 {
-                    for (x, pv) in row.iter_mut().zip(pivot.iter()) {
-                        *x -= factor * pv;
+                    // outside the support both rows are zero
+                    for &j in &self.support {
+                        row[j] -= factor * pivot[j];
                     }
                     row[pc] = 0.0;
                 }

@@ -246,7 +246,14 @@ impl QpController {
             collision,
             solver: QpWorkspace::new(n, rows, max_eq),
             direct: fast::DirectSolve::new(n, max_eq, max_dense),
-            reduced: eq_rows.iter().map(|&p| reduced::ReducedQp::new(n.saturating_sub(p), p.min(n), rows)).collect(),
+            // a level without equalities has no reduced QP (it is the full one)
+            reduced: eq_rows
+                .iter()
+                .map(|&p| {
+                    let (r, p, m) = if p == 0 { (0, 0, 0) } else { (n.saturating_sub(p), p.min(n), rows) };
+                    reduced::ReducedQp::new(r, p, m)
+                })
+                .collect(),
             x: DVector::zeros(n),
             prev: vec![0.0; n],
             relaxed: Bounds::new(n),

@@ -111,12 +111,13 @@ impl QpController {
                     self.x_try.copy_from(&self.direct.x);
                     true
                 }
-                // else the QP over the free entries, when the solver answers it and the rows hold
-                Direct::Constrained => {
+                // else the QP over the free entries, when the solver answers it and the rows hold (without
+                // equalities that is the full QP itself, below)
+                Direct::Constrained if e.is_some() => {
                     self.reduced[k].solve(&self.direct.elimination(), b, c, d, &mut self.x_try)?
                         && keeps(&self.x_try, e, c, d)
                 }
-                Direct::Failed => false,
+                Direct::Constrained | Direct::Failed => false,
             };
             let mut solution = if answered {
                 QpSolution { status: QpStatus::Solved, iterations: 0, objective: 0.0, max_violation: 0.0 }
