@@ -87,11 +87,10 @@ pub(super) struct DirectSolve {
     basis: Vec<usize>,
     free: Vec<usize>,
     is_basic: Vec<bool>,
-    /// The columns where `E` has a non-zero entry (the others have no
-    /// `W` entries: `W_ij = 0` for every `i`), and per free entry whether
-    /// its column is one of them.
-    support: Vec<usize>,
-    in_support: Vec<bool>,
+    /// The columns `lo..hi` from `E`'s first to its last non-zero column
+    /// (outside them `W_ij = 0` for every `i`), and per free entry whether
+    /// its column is within them.
+    span: (usize, usize),
     coupled: Vec<bool>,
     /// `A_d`, column-major `rd x n`.
     ad: Vec<f64>,
@@ -119,8 +118,7 @@ impl DirectSolve {
             basis: Vec::with_capacity(p),
             free: Vec::with_capacity(n),
             is_basic: vec![false; n],
-            support: Vec::with_capacity(n + 1),
-            in_support: vec![false; n + 1],
+            span: (0, 0),
             coupled: vec![false; n],
             ad: vec![0.0; max_dense * n],
             offset: vec![0.0; max_dense],
@@ -192,7 +190,7 @@ impl DirectSolve {
         for (k, &j) in self.free.iter().enumerate() {
             let (col, _) = self.z[k * zr..].split_at_mut(zr);
             col[..rd].copy_from_slice(&self.ad[j * rd..(j + 1) * rd]);
-            self.coupled[k] = self.in_support[j];
+            self.coupled[k] = self.span.0 <= j && j < self.span.1;
             if !self.coupled[k] {
                 col[rd..].fill(0.0);
                 continue;
@@ -212,7 +210,7 @@ impl DirectSolve {
             let zk = &self.z[k * zr..(k + 1) * zr];
             for m in k..r {
                 let zm = &self.z[m * zr..(m + 1) * zr];
-                // the W rows of a column outside E's support are zero
+                // the W rows of a column outside E's span are zero
                 let len = if self.coupled[k] && self.coupled[m] { zr } else { rd };
                 self.h[m + k * r] = dot(&zk[..len], &zm[..len]);
             }
@@ -307,8 +305,7 @@ impl DirectSolve {
         self.basis.clear();
         self.free.clear();
         self.is_basic.fill(false);
-        self.support.clear();
-        self.in_support.fill(false);
+        self.span = (0, 0);
         let Some((e, f)) = e else {
             self.free.extend(0..n);
             return true;
@@ -316,6 +313,7 @@ impl DirectSolve {
         let p = e.nrows();
         let w = n + 1;
         let mut largest = 0.0f64;
+        let (mut lo, mut hi) = (n, 0);
         for j in 0..n {
             let col = e.column(j);
             let mut any = false;
@@ -325,11 +323,11 @@ impl DirectSolve {
                 any |= *v != 0.0;
             }
             if any {
-                self.support.push(j);
-                self.in_support[j] = true;
+                lo = lo.min(j);
+                hi = j + 1;
             }
         }
-        self.support.push(n);
+        self.span = (lo.min(hi), hi);
         for (i, fi) in f.iter().enumerate().take(p) {
             self.ge[i * w + n] = *fi;
         }
@@ -339,29 +337,32 @@ impl DirectSolve {
         for step in 0..p {
             // row `step`'s largest entry (its basic columns are zero by now)
             let (mut best, mut pc) = (0.0, 0);
-            let row = &self.ge[step * w..(step + 1) * w];
-            for &j in &self.support[..self.support.len() - 1] {
-                if row[j].abs() > best {
-                    (best, pc) = (row[j].abs(), j);
+            let (lo, hi) = self.span;
+            for (j, v) in self.ge[step * w + lo..step * w + hi].iter().enumerate() {
+                if v.abs() > best {
+                    (best, pc) = (v.abs(), lo + j);
                 }
             }
             if best <= PIVOT_TOLERANCE * largest {
                 return false;
             }
             let inv = 1.0 / self.ge[step * w + pc];
-            for &j in &self.support {
-                self.ge[step * w + j] *= inv;
+            let (lo, hi) = self.span;
+            for v in &mut self.ge[step * w + lo..step * w + hi] {
+                *v *= inv;
             }
+            self.ge[step * w + n] *= inv;
             self.ge[step * w + pc] = 1.0;
             let (head, rest) = self.ge.split_at_mut(step * w);
             let (pivot, tail) = rest.split_at_mut(w);
             for row in head.chunks_exact_mut(w).chain(tail.chunks_exact_mut(w).take(p - step - 1)) {
                 let factor = row[pc];
                 if factor != 0.0 {
-                    // outside the support both rows are zero
-                    for &j in &self.support {
-                        row[j] -= factor * pivot[j];
+                    // outside the span both rows are zero
+                    for (x, pv) in row[lo..hi].iter_mut().zip(&pivot[lo..hi]) {
+                        *x -= factor * pv;
                     }
+                    row[n] -= factor * pivot[n];
                     row[pc] = 0.0;
                 }
             }
