@@ -526,6 +526,9 @@ class MultiIkResult:
     def fixed_drift(self) -> dict[str, float]:
         """{fixed frame: largest selected error from its pose at q0, m or rad}."""
     @property
+    def com_drift(self) -> float | None:
+        """With "com" among the fixed frames: the centre of mass's largest held-axis drift from q0's, m."""
+    @property
     def iterations(self) -> int: ...
     @property
     def restarts(self) -> int: ...

@@ -353,6 +353,50 @@ def test_collision_free_solutions_of_several_frames():
     assert clear >= 0.9 * n, f"{clear}/{n} clear solutions"
 
 
+def test_the_centre_of_mass_held_over_its_ground_point():
+    """fixed=[..., "com"] holds the centre of mass's x, y where they are at q0 (masks={"com": "xyz"} all
+    three) as equality rows: every converged answer has it there to 1e-10 (Pinocchio's centerOfMass when
+    installed), the feet held too; without it the same reaches move it by centimetres."""
+    robot, ref, q0 = _talos()
+    feet = ["left_sole_link", "right_sole_link"]
+    hands = ["gripper_left_base_link", "gripper_right_base_link"]
+    c0 = robot.com(q0)
+    try:
+        import pinocchio as pin
+
+        def com(q):
+            return pin.centerOfMass(ref.model, ref.data, q)
+    except ImportError:
+        com = robot.com
+    rng = np.random.default_rng(SEED + 3)
+    moved = solved = 0
+    n = max(CASES // 10, 10)
+    for _ in range(n):
+        q = _random_joints(robot, q0, rng, lambda name: name.startswith("arm_"))
+        targets = {h: robot.fk(q, h) for h in hands}
+        plain = dk.ik(robot, targets=targets, q0=q0, fixed=feet)
+        moved = max(moved, np.abs(robot.com(plain.q)[:2] - c0[:2]).max()) if plain.success else moved
+        res = dk.ik(robot, targets=targets, q0=q0, fixed=[*feet, "com"])
+        _check(robot, ref, res, targets, {}, feet, q0)
+        assert res.com_drift is not None and plain.com_drift is None
+        if res.success:
+            solved += 1
+            assert np.abs(com(res.q)[:2] - c0[:2]).max() <= 1e-10
+            assert res.com_drift <= 1e-10
+    assert moved > 0.005, "the check is not vacuous: the plain reaches move the centre of mass"
+    assert solved >= 0.8 * n, f"{solved}/{n}"
+    # all three axes, and the errors
+    res = dk.ik(robot, targets=targets, q0=q0, fixed=[*feet, "com"], masks={"com": "xyz"})
+    if res.success:
+        assert np.abs(robot.com(res.q) - c0).max() <= 1e-10
+    with pytest.raises(dk.InvalidParameterError, match="masks\\['com'\\]"):
+        dk.ik(robot, targets=targets, q0=q0, fixed=["com"], masks={"com": "z_only"})
+    hand = dk.Model.from_urdf(_urdf("allegro"))
+    if hand.mass == 0:
+        with pytest.raises(dk.DiffikError):
+            dk.ik(hand, targets={"link_3.0_tip": hand.fk(hand.neutral(), "link_3.0_tip")}, fixed=["com"])
+
+
 def test_matches_pink_residuals_when_installed():
     """Pink (differential IK on Pinocchio, QP solver daqp) on the same two-hand Baxter problem: pink's
     iterations reach the targets (so the problem is fair), diffik's answer meets them within the tolerance,

@@ -95,6 +95,13 @@ impl PyMultiIkResult {
         Ok(d)
     }
 
+    /// With "com" among the fixed frames: the largest held-axis drift of the
+    /// centre of mass from q0's (m); else None.
+    #[getter]
+    fn com_drift(&self) -> Option<f64> {
+        self.inner.com_drift
+    }
+
     /// Trial steps over all attempts.
     #[getter]
     fn iterations(&self) -> usize {
@@ -184,6 +191,7 @@ fn options(
         seed: core.seed,
         max_time: core.max_time,
         collision: core.collision,
+        hold_com: None,
     };
     o.validate().py(py)?;
     Ok(o)
@@ -253,6 +261,36 @@ struct Frames {
     frames: Vec<TargetFrame>,
     fixed_names: Vec<String>,
     fixed: Vec<FixedFrame>,
+    /// `"com"` among the fixed names (on a model with no frame of that
+    /// name): the centre of mass held, in these axes.
+    hold_com: Option<[bool; 3]>,
+}
+
+/// The axes of a held centre of mass: `masks["com"]` as "xy" (the default:
+/// over the same ground point), "xyz" (or "position"), or three bools.
+fn com_mask(py: Python<'_>, value: Option<Bound<'_, PyAny>>) -> PyResult<[bool; 3]> {
+    let Some(v) = value else { return Ok([true, true, false]) };
+    if let Ok(s) = v.cast::<PyString>() {
+        return match s.to_cow()?.to_ascii_lowercase().as_str() {
+            "xy" => Ok([true, true, false]),
+            "xyz" | "position" => Ok([true; 3]),
+            other => Err(raise(
+                py,
+                "InvalidParameterError",
+                format!("masks['com']: '{other}' is not a mask of the centre of mass; pass \"xy\", \"xyz\" or 3 bools"),
+            )),
+        };
+    }
+    let bools: Vec<bool> = v
+        .extract::<Vec<Bound<'_, PyAny>>>()
+        .map_err(|_| PyTypeError::new_err("masks['com']: pass \"xy\", \"xyz\" or 3 bools [x, y, z]"))?
+        .iter()
+        .map(|b| b.is_truthy())
+        .collect::<PyResult<_>>()?;
+    bools
+        .as_slice()
+        .try_into()
+        .map_err(|_| raise(py, "ShapeError", format!("masks['com']: expected 3 bools [x, y, z], got {}", bools.len())))
 }
 
 fn as_dict<'py>(obj: Option<&Bound<'py, PyAny>>, what: &str) -> PyResult<Option<Bound<'py, PyDict>>> {
@@ -274,12 +312,24 @@ fn frames_of(
 ) -> PyResult<Frames> {
     let masks = as_dict(masks, "masks")?;
     let weights = as_dict(weights, "weights")?;
-    let fixed_names: Vec<String> = match fixed {
+    let mut fixed_names: Vec<String> = match fixed {
         None => Vec::new(),
         Some(f) if f.is_instance_of::<PyString>() => vec![name_of(f, "fixed")?],
         Some(f) => f.extract().map_err(|_| PyTypeError::new_err("fixed: pass a list of frame names"))?,
     };
-    let all: Vec<String> = names.iter().chain(&fixed_names).cloned().collect();
+    // "com" (unless the model has a frame of that name) holds the centre of mass
+    let com_named = fixed_names.iter().any(|n| n == "com") && robot.inner.frame_id("com").is_err();
+    let hold_com = if com_named {
+        fixed_names.retain(|n| n != "com");
+        let value = masks.as_ref().map(|m| m.get_item("com")).transpose()?.flatten();
+        Some(com_mask(py, value)?)
+    } else {
+        None
+    };
+    let mut all: Vec<String> = names.iter().chain(&fixed_names).cloned().collect();
+    if hold_com.is_some() {
+        all.push("com".into());
+    }
     if let Some(m) = &masks {
         check_keys(py, m, &all, "masks")?;
     }
@@ -287,6 +337,7 @@ fn frames_of(
         check_keys(py, w, &names, "weights")?;
     }
     let mask = |name: &str| -> PyResult<Mask> {
+        // (names here are frames; "com" was taken out above)
         match masks.as_ref().map(|m| m.get_item(name)).transpose()?.flatten() {
             Some(v) => mask_of(py, &v, name),
             None => Ok(Mask::POSE),
@@ -307,7 +358,7 @@ fn frames_of(
     for name in &fixed_names {
         held.push(FixedFrame { frame: robot.frame(py, Some(name))?, mask: mask(name)? });
     }
-    Ok(Frames { names, frames, fixed_names, fixed: held })
+    Ok(Frames { names, frames, fixed_names, fixed: held, hold_com })
 }
 
 /// :func:`diffik.ik` with ``targets=``.
@@ -323,7 +374,7 @@ pub(crate) fn ik_targets(
     weights: Option<&Bound<'_, PyAny>>,
     fixed: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Py<PyAny>> {
-    let o = options(py, given, overrides)?;
+    let mut o = options(py, given, overrides)?;
     let targets = targets
         .cast::<PyDict>()
         .map_err(|_| PyTypeError::new_err("targets: pass a dict {frame name: (4, 4) pose in the base frame}"))?;
@@ -332,6 +383,7 @@ pub(crate) fn ik_targets(
         names.push(name_of(&k, "targets")?);
     }
     let f = frames_of(py, robot, names, masks, weights, fixed)?;
+    o.hold_com = f.hold_com;
     let mut specs = Vec::with_capacity(f.names.len());
     for ((k, v), t) in targets.iter().zip(&f.frames) {
         let name = name_of(&k, "targets")?;
@@ -371,13 +423,14 @@ impl MultiSolver {
         given: Option<&PyIkOptions>,
         overrides: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let o = options(py, given, overrides)?;
+        let mut o = options(py, given, overrides)?;
         let names: Vec<String> = if frames.is_instance_of::<PyString>() {
             vec![name_of(frames, "frames")?]
         } else {
             frames.extract().map_err(|_| PyTypeError::new_err("frames: pass a list of frame names"))?
         };
         let f = frames_of(py, robot, names, masks, weights, fixed)?;
+        o.hold_com = f.hold_com;
         let solver = MultiIkSolver::new(robot.inner.clone(), &f.frames, &f.fixed, o).py(py)?;
         Ok(Self { solver, names: f.names, fixed_names: f.fixed_names })
     }

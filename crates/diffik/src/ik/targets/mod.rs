@@ -190,6 +190,12 @@ pub struct MultiIkOptions {
     /// configuration met the targets in collision, the status is
     /// [`IkStatus::Collision`]. Default none.
     pub collision: Option<IkCollision>,
+    /// Hold the centre of mass where it is at `q0` in the selected world
+    /// axes (`[true, true, false]`: over the same ground point, the balance
+    /// of a standing robot; all three: the same point), as equality rows of
+    /// every step beside the fixed frames' (its Jacobian `3 x nv`). The
+    /// model needs inertials. Default none.
+    pub hold_com: Option<[bool; 3]>,
 }
 
 impl Default for MultiIkOptions {
@@ -206,6 +212,7 @@ impl Default for MultiIkOptions {
             seed: 0,
             max_time: None,
             collision: None,
+            hold_com: None,
         }
     }
 }
@@ -238,6 +245,9 @@ impl MultiIkOptions {
         }
         if let Some(c) = &self.collision {
             c.check_distances()?;
+        }
+        if self.hold_com.is_some_and(|m| !m.iter().any(|&b| b)) {
+            return Err(Error::invalid("hold_com", "the mask selects no axis; select at least one of x, y, z"));
         }
         Ok(())
     }
@@ -272,6 +282,9 @@ pub struct MultiIkResult {
     /// Per fixed frame, in the order given: the largest of its position (m)
     /// and rotation (rad) drift from `q0` at `q`.
     pub fixed_drift: Vec<f64>,
+    /// With [`MultiIkOptions::hold_com`], the largest selected drift of the
+    /// centre of mass from `q0`'s at `q` (m); else `None`.
+    pub com_drift: Option<f64>,
     /// Trial steps over all attempts.
     pub iterations: usize,
     /// Attempts after the first.

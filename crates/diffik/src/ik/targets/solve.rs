@@ -5,7 +5,7 @@
 
 use std::time::Instant;
 
-use nalgebra::{DVector, Matrix6xX};
+use nalgebra::{DVector, Matrix3xX, Matrix6xX, Vector3};
 
 use super::step::{self, Limit, System};
 use super::{FixedFrame, MultiIkOptions, MultiIkResult, TargetError, TargetSpec, FIXED_TOLERANCE};
@@ -52,6 +52,8 @@ pub(super) struct Problem<'a> {
     /// The limits' entries (index into `limits`) of joints that move a fixed frame.
     holding: Vec<bool>,
     q0: Vec<f64>,
+    /// The centre of mass at `q0` and the axes held ([`MultiIkOptions::hold_com`]).
+    com0: Option<(Vector3<f64>, [bool; 3])>,
 }
 
 /// Where an evaluation stands.
@@ -64,8 +66,10 @@ struct Point {
     energy: f64,
     /// Fixed frames' drift energy `D`.
     drift_energy: f64,
-    /// Largest drift (m or rad).
+    /// Largest drift (m or rad), the centre of mass's included.
     drift: f64,
+    /// The held axes' drift of the centre of mass, `c0 - c` (zero elsewhere).
+    com_error: Vector3<f64>,
     met: bool,
     /// Met with the fixed frames held, but a pair of the collision model is
     /// closer than `min_distance` (measured only at such points).
@@ -198,7 +202,12 @@ impl<'a> Problem<'a> {
                 }
             }
         }
+        let com0 = match options.hold_com {
+            Some(mask) => Some((model.com(&mut data, &q0)?, mask)),
+            None => None,
+        };
         Ok(Self {
+            com0,
             model,
             options,
             frames: targets.iter().map(|t| t.frame).collect(),
@@ -229,11 +238,19 @@ impl<'a> Problem<'a> {
             .map(|(f, t)| t.evaluate(&self.model.frame_pose_unchecked(data, *f)))
             .collect();
         let met = evs.iter().zip(&self.tasks).all(|(e, t)| t.converged(e));
+        let mut com_error = Vector3::zeros();
+        if let Some((c0, mask)) = &self.com0 {
+            let c = self.model.com(data, q)?;
+            for (i, &held) in mask.iter().enumerate() {
+                com_error[i] = if held { c0[i] - c[i] } else { 0.0 };
+            }
+        }
         Ok(Point {
             q: q.to_vec(),
             energy: evs.iter().map(|e| e.energy).sum(),
-            drift_energy: fixed.iter().map(|e| e.energy).sum(),
-            drift: fixed.iter().fold(0.0, |m, e| m.max(e.position_error).max(e.rotation_error)),
+            drift_energy: fixed.iter().map(|e| e.energy).sum::<f64>() + 0.5 * com_error.norm_squared(),
+            drift: fixed.iter().fold(com_error.amax(), |m, e| m.max(e.position_error).max(e.rotation_error)),
+            com_error,
             evs,
             fixed,
             met,
@@ -254,6 +271,11 @@ impl<'a> Problem<'a> {
         Ok(p)
     }
 
+    /// Rows of the fixed part: six per fixed frame, three for a held centre of mass.
+    fn fixed_rows(&self) -> usize {
+        6 * self.fixed_frames.len() + if self.com0.is_some() { 3 } else { 0 }
+    }
+
     /// The linearised system at `p`, whose FK is in `data`.
     fn linearise(&self, data: &mut Data, p: &Point, sys: &mut System, jac: &mut Matrix6xX<f64>) -> Result<()> {
         let parts = [
@@ -268,6 +290,21 @@ impl<'a> Problem<'a> {
                 e_out.rows_mut(6 * i, 6).copy_from(&ev.e);
             }
         }
+        if let Some((_, mask)) = &self.com0 {
+            // the last three rows of the fixed part: the held axes of J_c
+            let mut jc = Matrix3xX::zeros(self.model.nv());
+            self.model.com_jacobian(data, &p.q, &mut jc)?;
+            let r0 = 6 * self.fixed_frames.len();
+            for (i, &held) in mask.iter().enumerate() {
+                let mut row = sys.jf.row_mut(r0 + i);
+                if held {
+                    row.copy_from(&jc.row(i));
+                } else {
+                    row.fill(0.0);
+                }
+                sys.ef[r0 + i] = p.com_error[i];
+            }
+        }
         Ok(())
     }
 
@@ -276,7 +313,7 @@ impl<'a> Problem<'a> {
     pub fn system_at(&self, q: &[f64]) -> Result<(System, DVector<f64>)> {
         let mut data = self.model.data();
         let p = self.evaluate(&mut data, q)?;
-        let mut sys = System::new(self.tasks.len(), self.fixed_tasks.len(), self.model.nv());
+        let mut sys = System::new(self.tasks.len(), self.fixed_rows(), self.model.nv());
         self.linearise(&mut data, &p, &mut sys, &mut Matrix6xX::zeros(self.model.nv()))?;
         let e = DVector::from_iterator(sys.et.len() + sys.ef.len(), sys.et.iter().chain(sys.ef.iter()).copied());
         Ok((sys, e))
@@ -342,6 +379,7 @@ impl<'a> Problem<'a> {
             status,
             targets,
             fixed_drift: p.fixed.iter().map(|e| e.position_error.max(e.rotation_error)).collect(),
+            com_drift: self.com0.map(|_| p.com_error.amax()),
             q: p.q,
             iterations,
             restarts,
@@ -381,7 +419,7 @@ impl<'a> Problem<'a> {
         interrupted: &dyn Fn() -> bool,
     ) -> Result<Attempt> {
         let (nv, o) = (self.model.nv(), self.options);
-        let mut sys = System::new(self.tasks.len(), self.fixed_tasks.len(), nv);
+        let mut sys = System::new(self.tasks.len(), self.fixed_rows(), nv);
         let mut jac = Matrix6xX::zeros(nv);
         let mut dv = DVector::zeros(nv);
         let mut held = vec![None; nv];

@@ -43,12 +43,13 @@ pub(super) struct System {
 }
 
 impl System {
-    pub fn new(targets: usize, fixed: usize, nv: usize) -> Self {
+    /// Six rows per target, `fixed_rows` rows of equalities.
+    pub fn new(targets: usize, fixed_rows: usize, nv: usize) -> Self {
         Self {
             jt: DMatrix::zeros(6 * targets, nv),
             et: DVector::zeros(6 * targets),
-            jf: DMatrix::zeros(6 * fixed, nv),
-            ef: DVector::zeros(6 * fixed),
+            jf: DMatrix::zeros(fixed_rows, nv),
+            ef: DVector::zeros(fixed_rows),
         }
     }
 }
