@@ -233,13 +233,20 @@ impl DirectSolve {
         }
         solve_lower(&self.l[..r * r], r, &mut self.y[..r]);
         // one step of refinement: y += H^-1 (-g - H y)
+        for (res, g) in self.res[..r].iter_mut().zip(&self.gr[..r]) {
+            *res = -g;
+        }
         for k in 0..r {
-            let mut s = -self.gr[k];
-            for m in 0..r {
-                let hkm = if m >= k { self.h[m + k * r] } else { self.h[k + m * r] };
-                s -= hkm * self.y[m];
+            // column k of the lower triangle: H_kk y_k, H_mk y_k below, and H_km = H_mk y_m into row k
+            let col = &self.h[k * r..(k + 1) * r];
+            let yk = self.y[k];
+            let (head, tail) = self.res[..r].split_at_mut(k + 1);
+            let mut across = col[k] * yk;
+            for ((rm, hm), ym) in tail.iter_mut().zip(&col[k + 1..]).zip(&self.y[k + 1..r]) {
+                *rm -= hm * yk;
+                across += hm * ym;
             }
-            self.res[k] = s;
+            head[k] -= across;
         }
         solve_lower(&self.l[..r * r], r, &mut self.res[..r]);
         for (y, dy) in self.y[..r].iter_mut().zip(&self.res[..r]) {

@@ -129,6 +129,9 @@ pub struct QpController {
     solver: QpWorkspace,
     /// The direct solve of a level whose equality-constrained minimiser meets every bound and row.
     direct: fast::DirectSolve,
+    /// Whether every level of the last solve was answered by the direct
+    /// or reduced solve (which check the equalities themselves).
+    verified: bool,
     /// Per level: its QP over the free entries, the equalities eliminated.
     reduced: Vec<reduced::ReducedQp>,
     x: DVector<f64>,
@@ -246,6 +249,7 @@ impl QpController {
             collision,
             solver: QpWorkspace::new(n, rows, max_eq),
             direct: fast::DirectSolve::new(n, max_eq, max_dense),
+            verified: false,
             // a level without equalities has no reduced QP (it is the full one)
             reduced: eq_rows
                 .iter()
@@ -443,7 +447,7 @@ impl Controller for QpController {
             // an acceleration limit gave way: that is what the status reports, also at an iteration limit
             status = ControlStatus::Infeasible;
         }
-        if fixed > 0 && self.hard.fixed.residual(&self.x) > solve::FIXED_TOLERANCE {
+        if fixed > 0 && !(self.verified && settled) && self.hard.fixed.residual(&self.x) > solve::FIXED_TOLERANCE {
             // the fixed frames are kept in every status: here the joint limits give way to them
             self.hold_fixed()?;
             status = ControlStatus::Infeasible;

@@ -94,6 +94,7 @@ impl QpController {
         let mut status = ControlStatus::Ok;
         self.relaxed_in_use = false;
         self.rows_broken = false;
+        self.verified = true;
         for k in 0..self.levels.len() {
             // the fixed frames' rows, then the levels above this one
             let e = (self.e[k].nrows() > 0).then(|| (&self.e[k], self.f[k].as_slice()));
@@ -171,6 +172,8 @@ impl QpController {
                 }
             }
             self.x.copy_from(&self.x_try);
+            // the direct and reduced solves checked the fixed frames' rows (the first of every level's)
+            self.verified &= answered;
             self.record_active();
             if k + 1 < self.levels.len() {
                 // level k+1 keeps levels 0..=k: their rows and the values A q_dot they reached
