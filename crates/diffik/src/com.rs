@@ -31,6 +31,13 @@ impl Model {
     /// The centre of mass at `q` (m, world) and its Jacobian `3 x nv` into
     /// `out`: `c_dot = J_c v`.
     pub fn com_jacobian(&self, data: &mut Data, q: &[f64], out: &mut Matrix3xX<f64>) -> Result<Vector3<f64>> {
+        self.forward_kinematics(data, q)?;
+        self.com_jacobian_from_poses(data, out)
+    }
+
+    /// [`Model::com_jacobian`] from the joint poses in `data` (forward
+    /// kinematics already done at the configuration wanted).
+    pub(crate) fn com_jacobian_from_poses(&self, data: &mut Data, out: &mut Matrix3xX<f64>) -> Result<Vector3<f64>> {
         let total = self.check_mass()?;
         if out.ncols() != self.nv() {
             return Err(Error::SizeMismatch {
@@ -39,7 +46,6 @@ impl Model {
                 got: out.ncols(),
             });
         }
-        self.forward_kinematics(data, q)?;
         let n = self.joints.len();
         let Data { joint_poses, subtree_mass: mass, subtree_moment: moment, .. } = data;
         // mass and first moment (sum m p) of the links each joint carries, then of its subtree

@@ -61,20 +61,20 @@ impl ComTask {
         check_finite("CoM target velocity", self.target_velocity.as_slice())
     }
 
-    /// Fills rows `first..first + 3` of `a` and `b` at `q`; returns the
-    /// centre of mass. A target still unset becomes the centre of mass here.
+    /// Fills rows `first..first + 3` of `a` and `b` at the joint poses in
+    /// `data` (forward kinematics done at the step's `q`); returns the centre of mass. A
+    /// target still unset becomes the centre of mass here.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn fill(
         &self,
         model: &Model,
         data: &mut Data,
-        q: &[f64],
         jc: &mut Matrix3xX<f64>,
         a: &mut DMatrix<f64>,
         b: &mut DVector<f64>,
         first: usize,
     ) -> Result<Vector3<f64>> {
-        let c = model.com_jacobian(data, q, jc)?;
+        let c = model.com_jacobian_from_poses(data, jc)?;
         let target = self.target.unwrap_or(c);
         for i in 0..3 {
             let w = self.cost[i].sqrt();

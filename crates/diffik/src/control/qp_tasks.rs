@@ -248,7 +248,7 @@ pub(crate) fn fill(
             Ok(None)
         }
         QpTask::Com(t) => {
-            t.fill(model, data, q, &mut s.jc, a, b, first)?;
+            t.fill(model, data, &mut s.jc, a, b, first)?;
             Ok(None)
         }
         QpTask::Relative(t) => {

@@ -128,13 +128,13 @@ impl SupportPolygon {
     }
 
     /// Fills rows `c` (`max_rows x nv`, unused rows zero with `d = 1`) at
-    /// `q`; returns the number of edges and the centre of mass.
+    /// the joint poses in `data` (forward kinematics done at the step's
+    /// `q`); returns the number of edges.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn fill(
         &self,
         model: &Model,
         data: &mut Data,
-        q: &[f64],
         jc: &mut Matrix3xX<f64>,
         corners: &mut Vec<Vector2<f64>>,
         edges: &mut Vec<(Vector2<f64>, f64)>,
@@ -143,7 +143,7 @@ impl SupportPolygon {
         first: usize,
         dt: f64,
     ) -> Result<usize> {
-        let com = model.com_jacobian(data, q, jc)?;
+        let com = model.com_jacobian_from_poses(data, jc)?;
         self.edges(model, data, corners, edges);
         for (k, (n, h)) in edges.iter().enumerate() {
             let s = h - self.margin - (n.x * com.x + n.y * com.y);

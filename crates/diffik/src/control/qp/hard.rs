@@ -81,18 +81,8 @@ impl HardRows {
     pub fn fill(&mut self, model: &Model, data: &mut Data, q: &[f64], dt: f64) -> Result<()> {
         self.fixed.fill(model, data, dt);
         if let Some(s) = &self.support {
-            self.support_edges = s.fill(
-                model,
-                data,
-                q,
-                &mut self.jc,
-                &mut self.corners,
-                &mut self.edges,
-                &mut self.c,
-                &mut self.d,
-                0,
-                dt,
-            )?;
+            self.support_edges =
+                s.fill(model, data, &mut self.jc, &mut self.corners, &mut self.edges, &mut self.c, &mut self.d, 0, dt)?;
         }
         if let Some(gain) = self.position_gain {
             for (k, b) in self.base.iter().enumerate() {
