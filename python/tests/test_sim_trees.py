@@ -181,11 +181,13 @@ def test_a_controller_drives_one_frame_of_a_fixed_base_tree_in_physics(name, fra
     assert np.abs(res.q[:, others] - q0[others]).max() < 1e-3
 
 
-def test_a_controller_refuses_a_mimic_tree_with_a_way_out():
+def test_the_simple_controllers_refuse_a_mimic_tree_with_a_way_out_and_the_qp_drives_it():
     path = urdf_path("baxter")
     robot = dk.Model.from_urdf(path).with_tip("left_gripper")
-    with pytest.raises(dk.InvalidParameterError, match="mimic=False"):
-        dk.control.QP(robot)
+    with pytest.raises(dk.InvalidParameterError, match=r"mimic=False.*|QP controller drives whole robots"):
+        dk.control.CLIK(robot)
+    v = dk.control.QP(robot).step(robot.neutral(), dt=0.01)
+    assert v.shape == (robot.nv,) and np.isfinite(v).all()
 
 
 @pytest.mark.parametrize("name", ["talos", "solo12"])
