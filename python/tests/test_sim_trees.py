@@ -184,7 +184,7 @@ def test_a_controller_drives_one_frame_of_a_fixed_base_tree_in_physics(name, fra
 def test_the_simple_controllers_refuse_a_mimic_tree_with_a_way_out_and_the_qp_drives_it():
     path = urdf_path("baxter")
     robot = dk.Model.from_urdf(path).with_tip("left_gripper")
-    with pytest.raises(dk.InvalidParameterError, match=r"mimic=False.*|QP controller drives whole robots"):
+    with pytest.raises(dk.InvalidParameterError, match=r"QP controller drives whole robots.*mimic=False"):
         dk.control.CLIK(robot)
     v = dk.control.QP(robot).step(robot.neutral(), dt=0.01)
     assert v.shape == (robot.nv,) and np.isfinite(v).all()
