@@ -177,6 +177,11 @@ pub(crate) struct TaskScratch {
     dj: Matrix6xX<f64>,
     gram: DMatrix<f64>,
     pinv_t: DMatrix<f64>,
+    /// Whether the rows of the posture and damping tasks hold zeros off
+    /// their entry from an earlier fill into the same matrices (the QP
+    /// controller's, after its first step), so that only that entry is
+    /// written.
+    pub zeroed: bool,
 }
 
 impl TaskScratch {
@@ -188,8 +193,20 @@ impl TaskScratch {
             dj: Matrix6xX::zeros(nv),
             gram: DMatrix::zeros(6, 6),
             pinv_t: DMatrix::zeros(6, nv),
+            zeroed: false,
         }
     }
+}
+
+/// Row `row` of `a` as `w e_dof^T`; with `zeroed` (the row holds zeros
+/// but at `dof` from an earlier fill of the same task) only that entry.
+fn unit_row(a: &mut DMatrix<f64>, row: usize, dof: usize, w: f64, zeroed: bool) {
+    if !zeroed {
+        for c in 0..a.ncols() {
+            a[(row, c)] = 0.0;
+        }
+    }
+    a[(row, dof)] = w;
 }
 
 /// Fills rows `first..first + task.rows()` of `a` and `b`, and adds the
@@ -228,9 +245,7 @@ pub(crate) fn fill(
                 s.diff.copy_from_slice(&model.difference(q, q_ref)?);
             }
             for i in 0..n {
-                for c in 0..n {
-                    a[(first + i, c)] = if i == c { w } else { 0.0 };
-                }
+                unit_row(a, first + i, i, w, s.zeroed);
                 let d = if model.has_one_value_joints() { q_ref[i] - q[i] } else { s.diff[i] };
                 b[first + i] = w * gain * d;
             }
@@ -240,9 +255,7 @@ pub(crate) fn fill(
             let w = cost.sqrt();
             s.diff.copy_from_slice(&model.difference(q, q_ref)?);
             for (r, &i) in dofs.iter().enumerate() {
-                for c in 0..n {
-                    a[(first + r, c)] = if i == c { w } else { 0.0 };
-                }
+                unit_row(a, first + r, i, w, s.zeroed);
                 b[first + r] = w * gain * s.diff[i];
             }
             Ok(None)
@@ -258,9 +271,7 @@ pub(crate) fn fill(
         QpTask::Damping { cost } => {
             let w = cost.sqrt();
             for i in 0..n {
-                for c in 0..n {
-                    a[(first + i, c)] = if i == c { w } else { 0.0 };
-                }
+                unit_row(a, first + i, i, w, s.zeroed);
                 b[first + i] = 0.0;
             }
             Ok(None)

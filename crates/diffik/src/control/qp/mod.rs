@@ -339,6 +339,8 @@ impl QpController {
                 row += task.rows(self.model.nv());
             }
         }
+        // the levels' matrices are written by these fills alone: a posture row's zeros stay
+        self.scratch.zeroed = true;
         Ok(first)
     }
 
