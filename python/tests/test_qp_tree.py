@@ -288,3 +288,25 @@ def test_errors_name_what_to_do():
     # a posture subset of the legs only: the arms are free of it
     subset = QP(robot, tasks=[PostureTask(q0, cost=1.0, gain=1.0, joints=["leg_left_1_joint"])], limits=[])
     assert subset.step(q0, dt=DT).shape == (robot.nv,)
+
+
+def test_a_batch_of_floating_base_robots_equals_single_controllers_stepped_alike():
+    """q rows of nq (a quaternion each), rates of nv: N Talos robots stepped as a batch equal N single
+    controllers stepped alike, to the bit, also after they have stepped (each keeps its own state)."""
+    robot, q0 = talos()
+    rng = np.random.default_rng(7)
+    n = 5
+    qs = np.array([arms_moved(robot, q0, rng, 0.2) for _ in range(n)])
+    goal = robot.fk(q0, HANDS[0])
+    goal[:3, 3] += [0.05, 0.0, 0.05]
+    others = robot.fk(q0, HANDS[1])
+    batch, _ = talos_qp(robot, q0, [goal, others])
+    singles = [talos_qp(robot, q0, [goal, others])[0] for _ in range(n)]
+    for _ in range(3):
+        v = batch.step(qs, goal, dt=0.01)
+        assert v.shape == (n, robot.nv) and np.isfinite(v).all()
+        for r in range(n):
+            np.testing.assert_array_equal(v[r], singles[r].step(qs[r], goal, dt=0.01))
+        qs = np.array([robot.integrate(q, dq * 0.01) for q, dq in zip(qs, v, strict=True)])
+    with pytest.raises(dk.ShapeError):
+        batch.step(qs[:, :-1], goal, dt=0.01)

@@ -706,7 +706,7 @@ impl PyController {
             None => &[],
         };
         crate::exclusive::finite_twists(py, twists)?;
-        let n = self.inner.get().model().nv();
+        let (n, nq) = (self.inner.get().model().nv(), self.inner.get().model().nq());
         if rows == 0 {
             return to_numpy(py, &[0, n], Vec::new());
         }
@@ -734,7 +734,7 @@ impl PyController {
         // in blocks of rows, Ctrl-C checked between them
         // the blocks come in order: each takes the next rows' controllers
         crate::exclusive::filled_rows(py, rows, n, |r: std::ops::Range<usize>, out: &mut [f64]| {
-            let (qs, start) = (&qs[r.start * n..r.end * n], r.start);
+            let (qs, start) = (&qs[r.start * nq..r.end * nq], r.start);
             let twists = if twists.is_empty() { twists } else { &twists[r.start * 6..r.end * 6] };
             let target = |k: usize| target(start + k);
             let (block, rest) = std::mem::take(&mut batch).split_at_mut(r.len());

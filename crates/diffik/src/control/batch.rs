@@ -15,9 +15,9 @@ use crate::spatial::SE3;
 /// Rows stepped by one rayon task.
 const CHUNK: usize = 16;
 
-/// Steps `controllers[r]` once at row `r` of `qs` (`N x n` row-major) toward
-/// `target(r)` moving with row `r` of `twists` (`N x 6`, or empty: zero),
-/// writing its rates to row `r` of `out` (`N x n`). `target` is called on
+/// Steps `controllers[r]` once at row `r` of `qs` (`N x nq` row-major)
+/// toward `target(r)` moving with row `r` of `twists` (`N x 6`, or empty:
+/// zero), writing its rates to row `r` of `out` (`N x nv`). `target` is called on
 /// the worker threads, so a check or conversion of the targets runs in
 /// parallel too. `N` is `controllers.len()`; the controllers are usually
 /// `N` clones of one, made once and stepped by every call
@@ -34,6 +34,7 @@ pub fn step_batch<C: Controller>(
 ) -> Result<()> {
     let rows = controllers.len();
     let n = controllers.first().map_or(0, |c| c.model().nv());
+    let nq = controllers.first().map_or(0, |c| c.model().nq());
     let size = |what: &str, expected: usize, got: usize| {
         if expected == got {
             Ok(())
@@ -41,11 +42,11 @@ pub fn step_batch<C: Controller>(
             Err(Error::SizeMismatch { what: what.into(), expected, got })
         }
     };
-    if let Some(other) = controllers.iter().find(|c| c.model().nv() != n) {
-        return size("joints of every controller of the batch", n, other.model().nv());
+    if let Some(other) = controllers.iter().find(|c| c.model().nv() != n || c.model().nq() != nq) {
+        return size("joints of every controller of the batch", nq, other.model().nq());
     }
-    size("joint values (N x n, one row per controller)", rows * n, qs.len())?;
-    size("output values (N x n)", rows * n, out.len())?;
+    size("joint values (N x nq, one row per controller)", rows * nq, qs.len())?;
+    size("output values (N x nv)", rows * n, out.len())?;
     if !twists.is_empty() {
         size("twist values (N x 6)", rows * 6, twists.len())?;
     }
@@ -62,7 +63,7 @@ pub fn step_batch<C: Controller>(
                     Vector6::from_column_slice(&twists[6 * r..6 * r + 6])
                 };
                 c.set_target(target(r)?, twist);
-                row.copy_from_slice(c.step(&qs[r * n..r * n + n], dt)?.as_slice());
+                row.copy_from_slice(c.step(&qs[r * nq..(r + 1) * nq], dt)?.as_slice());
             }
             Ok(())
         },
