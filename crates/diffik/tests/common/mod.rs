@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod whole;
+
 use diffik::{robots, FrameId, Model, Reference, SE3};
 use nalgebra::{DMatrix, Matrix3, Matrix6xX, Vector3, Vector6};
 
